@@ -1,0 +1,401 @@
+"""Parameters of vehicle_sim: typed, documented, validated, loaded from ROS 2 params files.
+
+Every parameter has one entry in ``SCHEMA``: its dotted name (the ROS parameter name), type,
+default, allowed range, unit, symbol, the chapter equation it enters and a one-line meaning.
+The README's parameter table is generated from it (``python -m vehicle_sim.params --markdown``).
+
+Files use the ROS 2 params-file layout::
+
+    vehicle_sim:            # or /** for any node
+      ros__parameters:
+        vehicle:
+          mass: 1700.0
+        steering.ratio: 16.0   # dotted keys work too
+
+Conventions: SI units, radians, ISO 8855 axes (x forward, y left, z up). Cornering stiffnesses
+are per axle (both tyres added), N/rad.  Equation numbers refer to Pfeffer & Braess,
+"Basics of Lateral Vehicle Dynamics", Steering Handbook ch. 5 (see shared/PHYSICS.md).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import yaml
+
+STEERING_MODELS = ('analytic', 'simple', 'complex')
+TIMEOUT_ACTIONS = ('hold', 'release')
+INF = math.inf
+MAX_CURVE_POINTS = 8  # boost-curve table size
+
+
+class ParameterError(ValueError):
+    """A parameter file or value is invalid. The message is one line naming the key."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    kind: type          # float, int, bool, str or list (list of floats)
+    default: Any        # None: required
+    unit: str
+    symbol: str
+    equation: str
+    doc: str
+    low: float = -INF   # inclusive unless low_open
+    high: float = INF
+    low_open: bool = False
+    choices: tuple = ()
+
+
+def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=False):
+    return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
+
+
+# A default of None marks a required parameter: every params file must give the car's mass,
+# inertia, geometry, cornering stiffnesses and steering ratio, compliances and trails.
+SCHEMA: tuple[Spec, ...] = (
+    # --- vehicle body (5.11-5.13) ---
+    _f('vehicle.mass', None, 'kg', 'm', '5.11-5.13', 'vehicle mass', 0.0, INF, True),
+    _f('vehicle.yaw_inertia', None, 'kg m^2', 'Iz', '5.13', 'yaw moment of inertia about the CG',
+       0.0, INF, True),
+    _f('vehicle.cg_to_front_axle', None, 'm', 'lF', '5.8, 5.13', 'CG to front axle distance',
+       0.0, INF, True),
+    _f('vehicle.cg_to_rear_axle', None, 'm', 'lR', '5.9, 5.13', 'CG to rear axle distance',
+       0.0, INF, True),
+    _f('vehicle.kinematic_speed', 2.0, 'm/s', 'v_kin', 'low-speed blend',
+       'below v_kin/2 the lateral states follow the kinematic single-track model, above v_kin the '
+       'dynamic one; linear blend in between (the 1/v terms of 5.8/5.9 are singular at standstill)',
+       0.0, INF, True),
+    _f('vehicle.speed_time_constant', 2.0, 's', 'tau_v', '5.11',
+       'the speed follows speed_cmd as dv/dt = (v_cmd - v)/tau_v, limited to +-a_max: the net '
+       'longitudinal force of 5.11 (drive, brake and drag together)', 0.0, INF, True),
+    _f('vehicle.max_longitudinal_acceleration', 4.0, 'm/s^2', 'a_max', '5.11',
+       'limit of the drive/brake force divided by the mass', 0.0, INF, True),
+    # --- tyres (5.4) ---
+    _f('tyres.cornering_stiffness_front', None, 'N/rad', 'CaF', '5.4, 5.28',
+       'front axle cornering stiffness (both tyres)', 0.0, INF, True),
+    _f('tyres.cornering_stiffness_rear', None, 'N/rad', 'CaR', '5.4',
+       'rear axle cornering stiffness (both tyres); no rear compliance, so CaR,eff = CaR',
+       0.0, INF, True),
+    _f('tyres.relaxation_length', 0.0, 'm', 'sigma', 'tyre lag',
+       'first-order tyre lag dF/dt = v/sigma (C*alpha - F) on both axles; 0 switches it off, '
+       'otherwise >= 0.05 m (RK4 stability at 1 kHz up to 100 m/s)', 0.0, 10.0),
+    # --- steering system (5.17-5.28) ---
+    Spec('steering.model', str, 'analytic', '-', '', 'Table 5.2',
+         'steering model level: analytic (quasi-static compliance, exactly the closed forms), '
+         'simple (+ steering-wheel and rack inertia and damping), complex (+ column and rack '
+         'friction with pre-sliding, boost curve)', choices=STEERING_MODELS),
+    _f('steering.ratio', None, '-', 'iS', '5.17, 5.20', 'kinematic steering ratio dH/d',
+       0.0, INF, True),
+    _f('steering.torsion_bar_stiffness', None, 'N m/rad', 'CT', '5.23, 5.27',
+       'torsional stiffness between steering wheel and pinion (torsion bar and column)',
+       0.0, INF, True),
+    _f('steering.axle_stiffness', None, 'N m/rad', 'CR', '5.24, 5.27',
+       'torsional stiffness of tie rods and wheel mounting about the steering axes',
+       0.0, INF, True),
+    _f('steering.assist_ratio', 1.0, '-', 'AS', '5.22, 5.27',
+       'power-assist ratio: rack torque / (iS * torsion-bar torque); 1 = no assist', 1.0, 100.0),
+    _f('steering.caster_trail', None, 'm', 'r_tau', '5.21', 'constructive caster trail',
+       0.0, 0.2),
+    _f('steering.pneumatic_trail', None, 'm', 'rP', '5.21', 'pneumatic trail of the front tyres',
+       0.0, 0.2),
+    _f('steering.wheel_inertia', 0.045, 'kg m^2', 'JH', 'simple, complex',
+       'steering wheel and upper column inertia', 0.0, INF, True),
+    _f('steering.wheel_damping', 0.3, 'N m s/rad', 'dH', 'simple, complex',
+       'viscous damping of the steering column', 0.0, INF),
+    _f('steering.rack_inertia', 7.0, 'kg m^2', 'JR', 'simple, complex',
+       'rack, road wheels about the steering axes and assist motor, referred to the road-wheel '
+       'steer angle', 0.0, INF, True),
+    _f('steering.rack_damping', 350.0, 'N m s/rad', 'dR', 'simple, complex',
+       'viscous damping of rack and road wheels, referred to the road-wheel steer angle', 0.0, INF),
+    _f('steering.column_friction', 0.3, 'N m', 'Fc_H', 'complex',
+       'Coulomb friction level of the steering column (at the steering wheel)', 0.0, INF),
+    _f('steering.column_presliding_angle', 0.004, 'rad', 'z_H', 'complex',
+       'steering-wheel deflection at which column friction is fully developed (pre-sliding)',
+       0.0, 1.0, True),
+    _f('steering.rack_friction', 25.0, 'N m', 'Fc_R', 'complex',
+       'Coulomb friction level of the rack, as a torque about the steering axes', 0.0, INF),
+    _f('steering.rack_presliding_angle', 0.0005, 'rad', 'z_R', 'complex',
+       'road-wheel deflection at which rack friction is fully developed (pre-sliding)',
+       0.0, 1.0, True),
+    _f('steering.presliding_damping_ratio', 0.7, '-', 'zeta_f', 'complex',
+       'damping ratio of the friction elements in pre-sliding (sets the LuGre sigma1)', 0.0, 10.0),
+    Spec('steering.boost_torque', list, [], 'N m', 'MT_i', 'complex',
+         'boost curve: torsion-bar torques (ascending, >= 0); empty = linear assist AS'),
+    Spec('steering.boost_assist', list, [], 'N m', 'MA_i', 'complex',
+         'boost curve: assist torque at the pinion for each boost_torque (odd-symmetric)'),
+    Spec('steering.boost_speed', list, [], 'm/s', 'v_i', 'complex',
+         'boost speed points (ascending); empty = no speed dependence'),
+    Spec('steering.boost_speed_factor', list, [], '-', 'f_i', 'complex',
+         'factor on the assist torque at each boost_speed'),
+    _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'input limit',
+       'largest accepted steering-wheel angle command (about 1.4 turns)', 0.0, INF, True),
+    _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
+       'largest accepted steering-wheel torque command', 0.0, INF, True),
+    # --- simulation ---
+    _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
+       'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
+    _f('simulation.initial_speed', 80.0 / 3.6, 'm/s', 'v0', '5.11',
+       'speed at start and after reset; speed_cmd starts here too', 0.0, 100.0),
+    # --- node (ROS adapter only) ---
+    _f('publish_rate_hz', 100.0, 'Hz', '', 'node', 'output publishing rate (in simulation time)',
+       0.1, 10000.0),
+    _f('real_time_factor', 1.0, '-', '', 'node',
+       'simulation speed over wall clock; 0 runs as fast as possible', 0.0, 1000.0),
+    Spec('publish_clock', bool, True, '-', '', 'node', 'publish /clock in simulation time'),
+    _f('command_timeout', 0.5, 's', '', 'node',
+       'commands older than this trigger timeout_action; 0 never times out', 0.0, INF),
+    Spec('timeout_action', str, 'hold', '-', '', 'node',
+         'on command timeout: hold the last command, or release the wheel (free control)',
+         choices=TIMEOUT_ACTIONS),
+    Spec('frame_id', str, 'odom', '-', '', 'node', 'odometry parent frame'),
+    Spec('child_frame_id', str, 'base_link', '-', '', 'node', 'vehicle frame (at the CG)'),
+    Spec('record', bool, False, '-', '', 'recorder', 'record inputs and outputs to an MCAP bag'),
+    Spec('record_dir', str, 'bags', '-', '', 'recorder', 'directory for recorded bags'),
+    Spec('bag_name', str, '', '-', '', 'recorder', 'bag name; empty = vehicle_sim_<timestamp>'),
+    _f('bag_split_size', 0.0, 'B', '', 'recorder', 'split bag files at this size; 0 = never',
+       0.0, INF),
+    _f('bag_split_duration', 0.0, 's', '', 'recorder',
+       'split bag files after this simulated duration; 0 = never', 0.0, INF),
+    _f('bag_chunk_duration', 1.0, 's', '', 'recorder',
+       'longest wall-clock time data waits in memory before its chunk is written (what SIGKILL '
+       'can lose)', 0.01, 60.0),
+)
+
+SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
+MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation')
+
+
+def _attr(name: str) -> str:
+    return name.split('.', 1)[1] if '.' in name else name
+
+
+def _group_class(group: str, doc: str):
+    fields = [(_attr(s.name), Any, dataclasses.field(default=s.default if s.kind is not list
+                                                      else tuple(s.default)))
+              for s in SCHEMA if s.name.split('.')[0] == group and '.' in s.name]
+    return dataclasses.make_dataclass(group.capitalize() + 'Params', fields, frozen=True,
+                                      namespace={'__doc__': doc})
+
+
+VehicleParams = _group_class('vehicle', 'Vehicle body (SI units).')
+TyreParams = _group_class('tyres', 'Axle tyre characteristics (per axle).')
+SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its dynamic levels.')
+SimulationParams = _group_class('simulation', 'Integrator and initial state.')
+NodeParams = dataclasses.make_dataclass(
+    'NodeParams',
+    [(s.name, Any, dataclasses.field(default=s.default)) for s in SCHEMA if '.' not in s.name],
+    frozen=True, namespace={'__doc__': 'ROS node and recorder settings (not physics).'})
+
+
+@dataclass(frozen=True)
+class Params:
+    """The full, validated parameter set."""
+    vehicle: Any = dataclasses.field(default_factory=VehicleParams)
+    tyres: Any = dataclasses.field(default_factory=TyreParams)
+    steering: Any = dataclasses.field(default_factory=SteeringParams)
+    simulation: Any = dataclasses.field(default_factory=SimulationParams)
+    node: Any = dataclasses.field(default_factory=NodeParams)
+
+    @property
+    def wheelbase(self) -> float:
+        return self.vehicle.cg_to_front_axle + self.vehicle.cg_to_rear_axle
+
+    def to_flat(self) -> dict[str, Any]:
+        """Dotted name -> value, for every parameter (the ROS parameter view)."""
+        out = {}
+        for s in SCHEMA:
+            value = getattr(self._group(s.name), _attr(s.name))
+            out[s.name] = list(value) if s.kind is list else value
+        return out
+
+    def _group(self, name: str):
+        return getattr(self, name.split('.')[0]) if '.' in name else self.node
+
+    def replace(self, **flat: Any) -> 'Params':
+        """A copy with some dotted-name values changed, validated like a file."""
+        merged = self.to_flat()
+        merged.update(flat)
+        return from_flat(merged, source='replace()')
+
+
+def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
+    """Validate and normalise one value; raise ParameterError with a one-line message."""
+    spec = SPECS.get(name)
+    if spec is None:
+        close = [k for k in SPECS if k.split('.')[-1] == name.split('.')[-1]]
+        hint = f" (did you mean '{close[0]}'?)" if close else ''
+        raise ParameterError(f"{source}: unknown parameter '{name}'{hint}")
+    where = f"{source}: parameter '{name}'"
+    if spec.kind is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f'{where} must be true or false, got {value!r}')
+        return value
+    if spec.kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(f'{where} must be a string, got {value!r}')
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(f"{where} = {value!r} is not one of {', '.join(spec.choices)}")
+        return value
+    if spec.kind is list:
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(f'{where} must be a list of numbers, got {value!r}')
+        items = []
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, (int, float)) \
+                    or not math.isfinite(item):
+                raise ParameterError(f'{where} must be a list of finite numbers, got {value!r}')
+            items.append(float(item))
+        return tuple(items)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f'{where} must be a number [{spec.unit}], got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f'{where} must be finite, got {value!r}')
+    too_low = value <= spec.low if spec.low_open else value < spec.low
+    if too_low or value > spec.high:
+        lo = '(' if spec.low_open else '['
+        raise ParameterError(f'{where} = {value:g} {spec.unit} is outside the allowed range '
+                             f'{lo}{spec.low:g}, {spec.high:g}]')
+    return value
+
+
+def _check_relations(flat: Mapping[str, Any], source: str) -> None:
+    for xs_name, ys_name in (('steering.boost_torque', 'steering.boost_assist'),
+                             ('steering.boost_speed', 'steering.boost_speed_factor')):
+        xs, ys = flat[xs_name], flat[ys_name]
+        if len(xs) != len(ys):
+            raise ParameterError(f"{source}: parameter '{ys_name}' needs one value per "
+                                 f"'{xs_name}' entry ({len(xs)}), got {len(ys)}")
+        if any(b <= a for a, b in zip(xs, xs[1:])) or any(x < 0 for x in xs):
+            raise ParameterError(f"{source}: parameter '{xs_name}' must be non-negative and "
+                                 f'strictly ascending, got {list(xs)}')
+    sigma = flat['tyres.relaxation_length']
+    if 0.0 < sigma < 0.05:
+        raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
+                             '0 (off) or at least 0.05 m')
+    if flat['steering.caster_trail'] + flat['steering.pneumatic_trail'] <= 0.0:
+        raise ParameterError(f"{source}: parameters 'steering.caster_trail' + "
+                             "'steering.pneumatic_trail' must be > 0 (no aligning torque, 5.21)")
+    for name in ('steering.boost_torque', 'steering.boost_speed'):
+        if len(flat[name]) > MAX_CURVE_POINTS:
+            raise ParameterError(f"{source}: parameter '{name}' has {len(flat[name])} points, "
+                                 f'at most {MAX_CURVE_POINTS}')
+    if len(flat['steering.boost_torque']) == 1:
+        raise ParameterError(f"{source}: parameter 'steering.boost_torque' needs at least 2 "
+                             'points (or none)')
+    bt, ba = flat['steering.boost_torque'], flat['steering.boost_assist']
+    if bt and (bt[0] != 0.0 or ba[0] != 0.0):
+        raise ParameterError(f"{source}: parameter 'steering.boost_torque' must start at 0 with "
+                             'boost_assist 0 (the curve is odd-symmetric)')
+    if any(b < a for a, b in zip(ba, ba[1:])):
+        raise ParameterError(f"{source}: parameter 'steering.boost_assist' must not decrease, "
+                             f'got {list(ba)}')
+    if any(f < 0 for f in flat['steering.boost_speed_factor']):
+        raise ParameterError(f"{source}: parameter 'steering.boost_speed_factor' must be >= 0")
+
+
+def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
+    """Build Params from dotted names; missing names take their defaults."""
+    values = {s.name: (list(s.default) if s.kind is list else s.default) for s in SCHEMA}
+    for name, value in flat.items():
+        values[name] = check_value(name, value, source)
+    for name, value in values.items():
+        if value is None:
+            raise ParameterError(f"{source}: required parameter '{name}' is missing")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    _check_relations(values, source)
+    groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS}
+    node = {}
+    for name, value in values.items():
+        if '.' in name:
+            g, attr = name.split('.', 1)
+            groups[g][attr] = value
+        else:
+            node[name] = value
+    return Params(vehicle=VehicleParams(**groups['vehicle']), tyres=TyreParams(**groups['tyres']),
+                  steering=SteeringParams(**groups['steering']),
+                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node))
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: str) -> None:
+    for key, value in tree.items():
+        if not isinstance(key, str):
+            raise ParameterError(f'{source}: key {key!r} is not a string')
+        name = prefix + key
+        if isinstance(value, Mapping):
+            _flatten(value, name + '.', out, source)
+        else:
+            if name in out:
+                raise ParameterError(f"{source}: parameter '{name}' is given twice")
+            out[name] = value
+
+
+def flat_from_yaml_text(text: str, source: str = 'params file',
+                        node_name: str = 'vehicle_sim') -> dict[str, Any]:
+    """Dotted name -> raw value from a ROS 2 params file (node name or /** sections)."""
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        problem = getattr(exc, 'problem', None) or 'invalid YAML'
+        raise ParameterError(f'{source}: not valid YAML{where}: {problem}') from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(f'{source}: expected a mapping with a "{node_name}:" or "/**:" '
+                             'section holding "ros__parameters:"')
+    flat: dict[str, Any] = {}
+    found = False
+    for section, body in doc.items():
+        name = str(section).lstrip('/')
+        if name not in (node_name, '**') and not name.endswith('/' + node_name):
+            continue
+        if not isinstance(body, Mapping) or not isinstance(body.get('ros__parameters'), Mapping):
+            raise ParameterError(f"{source}: section '{section}' has no 'ros__parameters' mapping")
+        found = True
+        _flatten(body['ros__parameters'], '', flat, source)
+    if not found:
+        raise ParameterError(f'{source}: no "{node_name}:" or "/**:" section with '
+                             '"ros__parameters:"')
+    flat.pop('use_sim_time', None)  # a standard ROS parameter, owned by rclpy
+    return flat
+
+
+def load(*paths: str) -> Params:
+    """Load and validate one or more params files; later files override earlier ones."""
+    flat: dict[str, Any] = {}
+    for path in paths:
+        try:
+            with open(path, encoding='utf-8') as fh:
+                text = fh.read()
+        except OSError as exc:
+            raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
+        flat.update(flat_from_yaml_text(text, source=str(path)))
+    return from_flat(flat, source=', '.join(str(p) for p in paths) or 'defaults')
+
+
+def markdown_table() -> str:
+    """The parameter reference table, for the README."""
+    rows = ['| parameter | symbol | unit | default | equation | meaning |',
+            '|---|---|---|---|---|---|']
+    for s in SCHEMA:
+        if s.default is None:
+            default = 'required'
+        else:
+            default = f'{s.default:g}' if s.kind is float else s.default
+        rng = ''
+        if s.choices:
+            rng = ' (' + ' / '.join(s.choices) + ')'
+        elif s.kind is float and (s.low != -INF or s.high != INF):
+            rng = f" ({'>' if s.low_open else '>='} {s.low:g}" + \
+                  (f', <= {s.high:g})' if s.high != INF else ')')
+        rows.append(f'| `{s.name}` | {s.symbol} | {s.unit} | {default} | {s.equation} | '
+                    f'{s.doc}{rng} |')
+    return '\n'.join(rows)
+
+
+if __name__ == '__main__':
+    print(markdown_table())
