@@ -106,10 +106,13 @@ SCHEMA: tuple[Spec, ...] = (
        'steering wheel and upper column inertia', 0.0, INF, True),
     _f('steering.wheel_damping', 0.3, 'N m s/rad', 'dH', 'simple, complex',
        'viscous damping of the steering column', 0.0, INF),
-    _f('steering.rack_inertia', 7.0, 'kg m^2', 'JR', 'simple, complex',
+    # JR and dR give the wheel-held steering mode 7.0 Hz with damping 0.83 at 80 km/h on the
+    # Table 5.2 car (Mouri et al. 2007: 6-7 Hz, 0.8-0.9); JR is dominated by the assist motor's
+    # inertia seen through its gear and iS^2.
+    _f('steering.rack_inertia', 16.0, 'kg m^2', 'JR', 'simple, complex',
        'rack, road wheels about the steering axes and assist motor, referred to the road-wheel '
        'steer angle', 0.0, INF, True),
-    _f('steering.rack_damping', 350.0, 'N m s/rad', 'dR', 'simple, complex',
+    _f('steering.rack_damping', 1100.0, 'N m s/rad', 'dR', 'simple, complex',
        'viscous damping of rack and road wheels, referred to the road-wheel steer angle', 0.0, INF),
     _f('steering.column_friction', 0.3, 'N m', 'Fc_H', 'complex',
        'Coulomb friction level of the steering column (at the steering wheel)', 0.0, INF),
