@@ -33,8 +33,9 @@ re-simulates bit-identically.
 
 Integrator: classic 4th-order Runge-Kutta at a fixed step h (default 1 ms); local error O(h^5),
 global O(h^4). For the linear levels the RK4 fixed point equals the exact equilibrium, so steady
-states match the closed forms to rounding. Friction deflections are clamped to their physical
-range |z| <= z_pre after each step.
+states match the closed forms to rounding. The friction deflections z are then set exactly from
+each step's displacement (the element is rate-independent), which keeps them in |z| <= z_pre
+however fast the motion; their RK4 stage values only shape the force within the step.
 """
 from __future__ import annotations
 
@@ -284,7 +285,22 @@ def _friction_rate(z, rate, z_pre):
 @numba.njit(cache=True, inline='always')
 def _friction(z, rate, Fc, z_pre, sigma1):
     """Friction torque sigma0 z + sigma1 dz/dt with sigma0 = Fc / z_pre; |.| -> Fc when sliding."""
+    z = min(max(z, -z_pre), z_pre)
     return Fc / z_pre * z + sigma1 * _friction_rate(z, rate, z_pre)
+
+
+@numba.njit(cache=True, inline='always')
+def _presliding_update(z, displacement, z_pre):
+    """Exact deflection after a monotonic displacement: dz/dtheta = 1 - sign(dtheta) z / z_pre.
+
+    The element is rate-independent (Dahl/LuGre without Stribeck), so within a step in which the
+    motion does not reverse, z depends only on the displacement; this replaces the RK4 value so
+    that fast motion (a steering-wheel angle step) cannot make the stiff z equation overshoot.
+    """
+    if displacement == 0.0:
+        return z
+    z_slide = z_pre if displacement > 0.0 else -z_pre
+    return z_slide + (z - z_slide) * math.exp(-abs(displacement) / z_pre)
 
 
 @numba.njit(cache=True)
@@ -370,6 +386,8 @@ def step(x, u, P, h):
     if angle_mode:
         # the wheel reaches the commanded angle at the end of the step, at constant rate
         x[X_SW_RATE] = (u[U_SW_ANGLE] - x[X_SW_ANGLE]) / h
+    sw_angle0, rack_angle0 = x[X_SW_ANGLE], x[X_RACK_ANGLE]
+    z_column0, z_rack0 = x[X_Z_COLUMN], x[X_Z_RACK]
     n = x.shape[0]
     k1 = np.empty(n)
     k2 = np.empty(n)
@@ -392,9 +410,9 @@ def step(x, u, P, h):
         x[X_SW_ANGLE] = u[U_SW_ANGLE]
     if x[X_SPEED] < 0.0:
         x[X_SPEED] = 0.0
-    zc, zr = P[P_Z_COLUMN], P[P_Z_RACK]
-    x[X_Z_COLUMN] = min(max(x[X_Z_COLUMN], -zc), zc)
-    x[X_Z_RACK] = min(max(x[X_Z_RACK], -zr), zr)
+    if P[P_LEVEL] == 2.0:
+        x[X_Z_COLUMN] = _presliding_update(z_column0, x[X_SW_ANGLE] - sw_angle0, P[P_Z_COLUMN])
+        x[X_Z_RACK] = _presliding_update(z_rack0, x[X_RACK_ANGLE] - rack_angle0, P[P_Z_RACK])
     if P[P_LEVEL] == 0.0:
         # quasi-static steering: keep the algebraic angles in the state for outputs and restarts
         d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
