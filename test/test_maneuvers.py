@@ -1,0 +1,156 @@
+"""Manoeuvre profiles against hand-computed values (vehicle_sim/maneuvers.py, no ROS).
+
+The profiles are closed-form arithmetic, so the expected values below are worked out by hand
+and compared to 1e-12 (a few ulps of the numbers involved).
+"""
+import math
+
+import pytest
+
+from vehicle_sim import maneuvers
+from vehicle_sim.maneuvers import ANGLE, TORQUE, ManeuverError, Runner, build
+
+TOL = 1e-12
+DEG = math.pi / 180.0
+V80 = 80 / 3.6
+
+
+def value(m, t):
+    return m.command(t).value
+
+
+def test_step_steer_angle_ramps_at_500_deg_per_s_by_default():
+    m = build('step_steer', {'speed': V80, 'amplitude': 30 * DEG})
+    assert m.mode == ANGLE and m.speed == V80
+    assert value(m, 0.5) == 0.0                       # before start_time = 1 s
+    assert value(m, 1.03) == pytest.approx(15 * DEG, abs=TOL)   # 0.03 s * 500 deg/s
+    assert value(m, 1.06) == pytest.approx(30 * DEG, abs=TOL)   # ramp ends: 30/500 = 0.06 s
+    assert value(m, 3.0) == pytest.approx(30 * DEG, abs=TOL)
+    # default duration: the ramp end (1.06 s) plus SETTLE_TIME (3 s)
+    assert m.duration == pytest.approx(4.06, abs=TOL)
+
+
+def test_step_steer_negative_amplitude_mirrors():
+    m = build('step_steer', {'speed': V80, 'amplitude': -0.2, 'rate': 1.0, 'start_time': 0.0})
+    assert value(m, 0.1) == pytest.approx(-0.1, abs=TOL)
+    assert value(m, 0.5) == pytest.approx(-0.2, abs=TOL)
+
+
+def test_step_steer_torque_mode_default_rate_100_nm_per_s():
+    m = build('step_steer', {'speed': 20.0, 'amplitude': 2.0, 'mode': TORQUE})
+    assert m.command(1.01) == maneuvers.Command(20.0, TORQUE, pytest.approx(1.0, abs=TOL))
+    assert value(m, 1.5) == 2.0
+
+
+def test_ramp_steer_with_and_without_limit():
+    m = build('ramp_steer', {'speed': 10.0, 'rate': 0.01})
+    assert value(m, 1.0) == 0.0
+    assert value(m, 11.0) == pytest.approx(0.1, abs=TOL)         # 10 s * 0.01 rad/s
+    assert m.duration == maneuvers.OPEN_ENDED_DURATION           # never constant
+    limited = build('ramp_steer', {'speed': 10.0, 'rate': -0.01, 'limit': 0.05})
+    assert value(limited, 4.0) == pytest.approx(-0.03, abs=TOL)
+    assert value(limited, 11.0) == pytest.approx(-0.05, abs=TOL)
+    assert limited.duration == pytest.approx(1 + 5 + 3, abs=TOL)  # start + 0.05/0.01 + settle
+
+
+def test_sine_steer_one_period_then_zero():
+    m = build('sine_steer', {'speed': V80, 'amplitude': 0.1, 'frequency': 0.5})
+    assert value(m, 1.5) == pytest.approx(0.1, abs=TOL)     # quarter period of 2 s
+    assert value(m, 2.0) == pytest.approx(0.0, abs=TOL)
+    assert value(m, 2.5) == pytest.approx(-0.1, abs=TOL)
+    assert value(m, 3.0) == 0.0                              # one period ends at 1 + 2 s
+    assert m.duration == pytest.approx(6.0, abs=TOL)
+
+
+def test_sine_steer_half_periods_and_continuous():
+    m = build('sine_steer', {'speed': V80, 'amplitude': 0.1, 'frequency': 0.5, 'cycles': 1.5})
+    assert value(m, 3.5) == pytest.approx(0.1, abs=TOL)     # sin(2 pi 0.5 2.5) = sin(2.5 pi)
+    assert value(m, 4.0) == 0.0
+    endless = build('sine_steer', {'speed': V80, 'amplitude': 0.1, 'cycles': math.inf})
+    assert value(endless, 101.5) == pytest.approx(0.1, abs=1e-10)   # 100 s = 50 periods later
+    assert endless.duration == maneuvers.OPEN_ENDED_DURATION
+
+
+def test_sweep_phase_by_hand():
+    # f0 = 1 Hz, f1 = 3 Hz, T = 1 s: phase/(2 pi) = tau + tau^2, 2 cycles at T (a zero crossing)
+    m = build('sweep_steer', {'speed': V80, 'amplitude': 0.2, 'start_frequency': 1.0,
+                              'end_frequency': 3.0, 'sweep_time': 1.0, 'start_time': 0.0})
+    assert value(m, 0.5) == pytest.approx(0.2 * math.sin(2 * math.pi * 0.75), abs=TOL)
+    assert value(m, 0.25) == pytest.approx(0.2 * math.sin(2 * math.pi * 0.3125), abs=TOL)
+    assert m.profile.constant_after == pytest.approx(1.0, abs=TOL)
+    assert value(m, 1.0) == 0.0
+
+
+def test_sweep_runs_on_to_its_next_zero_crossing():
+    # f0 = 1, f1 = 1.5, T = 1: phase/(2 pi) = tau + tau^2/4 is 1.25 at T; next half cycle is
+    # 1.5 at tau = 2 (sqrt(2.5) - 1) = 1.16228 s
+    m = build('sweep_steer', {'speed': V80, 'amplitude': 0.2, 'start_frequency': 1.0,
+                              'end_frequency': 1.5, 'sweep_time': 1.0, 'start_time': 0.0})
+    end = 2 * (math.sqrt(2.5) - 1)
+    assert m.profile.constant_after == pytest.approx(end, abs=TOL)
+    assert value(m, 1.1) == pytest.approx(0.2 * math.sin(2 * math.pi * (1.1 + 1.21 / 4)),
+                                          abs=TOL)
+    assert abs(value(m, end - 1e-6)) < 0.2 * 2 * math.pi * 1.6 * 1e-6   # |dv/dt| <= 2 pi f A
+    # constant frequency (f0 = f1 = 2 Hz, T = 1.1 s): 4.4 half cycles -> ends after 5, 1.25 s
+    flat = build('sweep_steer', {'speed': V80, 'amplitude': 0.2, 'start_frequency': 2.0,
+                                 'end_frequency': 2.0, 'sweep_time': 1.1, 'start_time': 0.0})
+    assert flat.profile.constant_after == pytest.approx(1.25, abs=TOL)
+
+
+def test_hold_is_constant_from_zero():
+    m = build('hold', {'speed': 5.0, 'amplitude': 3.0, 'mode': TORQUE})
+    assert [value(m, t) for t in (0.0, 1.0, 100.0)] == [3.0, 3.0, 3.0]
+    assert m.duration == maneuvers.SETTLE_TIME
+
+
+def test_release_lets_go_at_release_time():
+    m = build('release', {'speed': V80, 'amplitude': 40 * DEG})
+    assert m.command(2.0) == maneuvers.Command(V80, ANGLE, pytest.approx(40 * DEG, abs=TOL))
+    assert m.command(4.0) == maneuvers.Command(V80, TORQUE, 0.0)
+    assert m.duration == pytest.approx(4.0 + 3.0, abs=TOL)
+
+
+def test_release_time_works_on_any_manoeuvre():
+    m = build('sine_steer', {'speed': V80, 'amplitude': 0.1, 'release_time': 1.5})
+    assert m.command(1.25).mode == ANGLE
+    assert m.command(1.5) == maneuvers.Command(V80, TORQUE, 0.0)
+    assert m.duration == pytest.approx(4.5, abs=TOL)
+
+
+def test_explicit_duration_wins():
+    assert build('hold', {'speed': 5.0, 'amplitude': 0.1, 'duration': 12.5}).duration == 12.5
+
+
+@pytest.mark.parametrize('name, options, words', [
+    ('step_steer', {'speed': V80}, "'amplitude' [rad] is required"),
+    ('step_steer', {'speed': V80, 'mode': TORQUE}, "'amplitude' [N m] is required"),
+    ('step_steer', {'amplitude': 0.1}, "'speed' [m/s] is required"),
+    ('step_steer', {'speed': -1.0, 'amplitude': 0.1}, "'speed' = -1 m/s must be >= 0"),
+    ('step_steer', {'speed': V80, 'amplitude': math.nan}, "'amplitude' must be finite"),
+    ('step_steer', {'speed': V80, 'amplitude': 0.1, 'rate': 0.0}, "'rate' = 0 rad/s must be > 0"),
+    ('step_steer', {'speed': V80, 'amplitude': 0.1, 'frequency': 1.0}, "unknown option 'frequency'"),
+    ('step_steer', {'speed': V80, 'amplitude': 0.1, 'mode': 'force'}, "'mode' = 'force'"),
+    ('step_steer', {'speed': V80, 'amplitude': '3'}, "'amplitude' must be a number"),
+    ('release', {'speed': V80, 'amplitude': 0.1, 'mode': TORQUE}, "'mode' = 'torque'"),
+    ('sine_steer', {'speed': V80, 'amplitude': 0.1, 'cycles': 0.3}, "'cycles' = 0.3"),
+    ('ramp_steer', {'speed': V80, 'rate': 0.0}, "'rate' must not be 0"),
+    ('slalom', {}, "unknown manoeuvre 'slalom'"),
+])
+def test_bad_options_name_the_option(name, options, words):
+    with pytest.raises(ManeuverError, match='^[^\n]*$') as err:
+        build(name, options)
+    assert words in str(err.value)
+
+
+def test_runner_waits_for_the_speed_then_plays_in_sim_time():
+    m = build('step_steer', {'speed': 25.0, 'amplitude': 0.1, 'rate': 1.0, 'start_time': 0.0,
+                             'duration': 1.0})
+    runner = Runner(m)
+    # speed not reached: the profile is held at t = 0 (here 0 rad), speed_cmd already 25 m/s
+    assert runner.command(10.0, 22.0) == maneuvers.Command(25.0, ANGLE, 0.0)
+    assert runner.command(10.5, 24.98) == maneuvers.Command(25.0, ANGLE, 0.0)
+    # within SPEED_TOLERANCE (0.01 m/s): the profile starts at this time, 11 s
+    assert runner.command(11.0, 24.995).value == 0.0
+    assert runner.command(11.05, 25.0).value == pytest.approx(0.05, abs=TOL)
+    assert runner.command(12.0, 25.0).value == pytest.approx(0.1, abs=TOL)   # t = duration
+    assert runner.command(12.01, 25.0) is None

@@ -1,0 +1,344 @@
+"""Steering manoeuvres: pure functions of time -> command, and a registry of named manoeuvres.
+
+A manoeuvre drives the car at a constant speed (m/s) with a steering profile in one of two
+modes: ``angle`` (steering-wheel angle, rad, positive left, ISO 8855) or ``torque`` (driver
+torque on the steering wheel, N m, positive left). Every profile is a small frozen dataclass
+called with the time t (s) since the manoeuvre started; before a profile's start_time it
+commands 0. Any manoeuvre can end in free control: from ``release_time`` on it commands torque
+mode with 0 N m (the driver lets go, Fig. 5.17).
+
+The registry ``MANEUVERS`` maps a name (``step_steer``, ...) to a ``ManeuverType`` with typed,
+documented options; ``ManeuverType.build(options)`` checks them and returns a ``Maneuver``.
+The later ISO suite (ISO 4138 steady-state circle, ISO 7401 random input, ...) adds entries
+here; the CLI (vehicle_sim/maneuver.py) and docs/maneuvers.md follow the registry.
+
+``Runner`` is the time-stepping shared by the live publisher and offline runs: it holds the
+profile at t = 0 until the car has reached the manoeuvre speed, then plays it in the
+simulator's time. No ROS in here.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Callable, Mapping, Optional
+
+ANGLE = 'angle'
+TORQUE = 'torque'
+MODES = (ANGLE, TORQUE)
+COMMAND_UNITS = {ANGLE: 'rad', TORQUE: 'N m'}
+SETTLE_TIME = 3.0        # s of steady command after a profile ends, in the default duration
+OPEN_ENDED_DURATION = 10.0   # s, default duration of a profile that never becomes constant
+SPEED_TOLERANCE = 0.01   # m/s: the profile starts once |v - speed| is below this
+
+
+class ManeuverError(ValueError):
+    """An invalid manoeuvre option; the message is one line naming the option."""
+
+
+@dataclass(frozen=True)
+class Hold:
+    """A constant command from t = 0."""
+    value: float
+
+    def __call__(self, t: float) -> float:
+        return self.value
+
+    @property
+    def constant_after(self) -> float:
+        return 0.0
+
+
+@dataclass(frozen=True)
+class Ramp:
+    """0 until start_time, then rate*(t - start_time), limited to +-limit (inf: no limit).
+
+    With a fast rate this is the ISO 7401 step input ("a fast steering-wheel angle ramp").
+    """
+    start_time: float
+    rate: float
+    limit: float = math.inf
+
+    def __call__(self, t: float) -> float:
+        if t < self.start_time:
+            return 0.0
+        return max(-self.limit, min(self.limit, self.rate * (t - self.start_time)))
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self.limit / abs(self.rate)
+
+
+@dataclass(frozen=True)
+class Sine:
+    """amplitude*sin(2 pi f (t - start_time)) for `cycles` periods from start_time, else 0.
+
+    cycles is a whole number of half periods (so the command ends at 0) or inf (continuous).
+    """
+    amplitude: float
+    frequency: float
+    start_time: float
+    cycles: float = 1.0
+
+    def __call__(self, t: float) -> float:
+        tau = t - self.start_time
+        if tau < 0.0 or tau >= self.cycles / self.frequency:
+            return 0.0
+        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * tau)
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self.cycles / self.frequency
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Linear chirp from start_frequency to end_frequency over sweep_time, from start_time.
+
+    Phase phi(tau) = 2 pi (f0 tau + (f1 - f0) tau^2 / (2 T)). The chirp runs on past T to its
+    next zero crossing (phi a multiple of pi), so the command ends at 0 without a jump.
+    """
+    amplitude: float
+    start_frequency: float
+    end_frequency: float
+    sweep_time: float
+    start_time: float
+
+    def _cycles(self, tau: float) -> float:
+        """phi(tau) / (2 pi)."""
+        return (self.start_frequency * tau
+                + (self.end_frequency - self.start_frequency) * tau * tau / (2 * self.sweep_time))
+
+    @property
+    def _end(self) -> float:
+        """tau of the first zero crossing at or after sweep_time."""
+        half_cycles = math.ceil(2.0 * self._cycles(self.sweep_time) - 1e-9)
+        # smallest positive root of a tau^2 + b tau + c = 0, in the form that also holds at a = 0
+        a = (self.end_frequency - self.start_frequency) / (2 * self.sweep_time)
+        b, c = self.start_frequency, -half_cycles / 2.0
+        return -2.0 * c / (b + math.sqrt(b * b - 4.0 * a * c))
+
+    def __call__(self, t: float) -> float:
+        tau = t - self.start_time
+        if tau < 0.0 or tau >= self._end:
+            return 0.0
+        return self.amplitude * math.sin(2.0 * math.pi * self._cycles(tau))
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self._end
+
+
+Profile = Callable[[float], float]
+
+
+@dataclass(frozen=True)
+class Command:
+    """What to send at one instant: speed (m/s) and the steering command in its mode."""
+    speed: float
+    mode: str
+    value: float     # rad (angle mode) or N m (torque mode)
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """A named steering profile in one mode, driven at a constant speed for `duration` s."""
+    name: str
+    mode: str
+    profile: Profile
+    speed: float
+    duration: float
+    release_time: float = math.inf
+
+    def command(self, t: float) -> Command:
+        if t >= self.release_time:
+            return Command(self.speed, TORQUE, 0.0)
+        return Command(self.speed, self.mode, self.profile(t))
+
+    @property
+    def constant_after(self) -> float:
+        """Time from which the command no longer changes (the release is its last change)."""
+        if math.isfinite(self.release_time):
+            return self.release_time
+        return self.profile.constant_after
+
+
+@dataclass(frozen=True)
+class Option:
+    """A manoeuvre option. unit 'command' means rad (angle mode) or N m (torque mode)."""
+    name: str
+    unit: str
+    doc: str
+    default: object = None     # a value, or a dict {mode: value} for mode-dependent ones
+    required: bool = False
+    positive: bool = False     # must be > 0
+    allow_inf: bool = False
+
+    def default_for(self, mode: str):
+        return self.default[mode] if isinstance(self.default, dict) else self.default
+
+    def unit_for(self, mode: str) -> str:
+        return self.unit.replace('command', COMMAND_UNITS[mode])
+
+
+COMMON_OPTIONS = (
+    Option('mode', '-', 'angle: steering-wheel angle commands; torque: driver torque commands',
+           ANGLE),
+    Option('speed', 'm/s', 'speed the manoeuvre is driven at (speed_cmd)', required=True),
+    Option('duration', 's', 'manoeuvre length from the start of the profile; default: until the '
+           f'command is constant, plus {SETTLE_TIME:g} s', positive=True),
+    Option('release_time', 's', 'from this time on: torque mode, 0 N m (free control); '
+           'inf = never', math.inf, allow_inf=True),
+)
+START_TIME = Option('start_time', 's', 'time of the profile start', 1.0)
+AMPLITUDE = Option('amplitude', 'command', 'amplitude (the steady value for step and hold)',
+                   required=True)
+STEP_RATE = Option('rate', 'command/s', 'ramp rate of the step (angle: 500 deg/s, torque: '
+                   '100 N m/s)', {ANGLE: math.radians(500.0), TORQUE: 100.0}, positive=True)
+
+
+@dataclass(frozen=True)
+class ManeuverType:
+    """A named manoeuvre: its options and how they make a profile."""
+    name: str
+    standard: str
+    doc: str
+    options: tuple
+    make_profile: Callable[[Mapping[str, float]], Profile]
+    modes: tuple = MODES
+    release_time: float = math.inf         # default of the common option release_time
+
+    @property
+    def all_options(self) -> tuple:
+        return COMMON_OPTIONS + self.options
+
+    def build(self, given: Mapping[str, object]) -> Maneuver:
+        """Check the given options (SI units; None or missing = default) -> Maneuver."""
+        unknown = set(given) - {o.name for o in self.all_options}
+        if unknown:
+            raise ManeuverError(f"{self.name}: unknown option '{sorted(unknown)[0]}'")
+        mode = given.get('mode') or self.modes[0]
+        if mode not in self.modes:
+            raise ManeuverError(f"{self.name}: option 'mode' = {mode!r} is not one of "
+                                f"{', '.join(self.modes)}")
+        values = {'release_time': self.release_time}
+        for option in self.all_options[1:]:
+            value = given.get(option.name)
+            if value is None:
+                value = values.get(option.name, option.default_for(mode))
+            if value is None and option.required:
+                raise ManeuverError(f"{self.name}: option '{option.name}' "
+                                    f"[{option.unit_for(mode)}] is required")
+            if value is not None:
+                values[option.name] = _check(self.name, option, value, mode)
+        maneuver = Maneuver(self.name, mode, self.make_profile(values), values['speed'],
+                            math.inf, values['release_time'])
+        duration = values.get('duration')
+        if duration is None:
+            end = maneuver.constant_after
+            duration = end + SETTLE_TIME if math.isfinite(end) else OPEN_ENDED_DURATION
+        return dataclasses.replace(maneuver, duration=duration)
+
+
+def _check(maneuver: str, option: Option, value, mode: str) -> float:
+    where = f"{maneuver}: option '{option.name}'"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ManeuverError(f'{where} must be a number [{option.unit_for(mode)}], got {value!r}')
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not option.allow_inf):
+        raise ManeuverError(f'{where} must be finite, got {value!r}')
+    if option.positive and value <= 0.0:
+        raise ManeuverError(f'{where} = {value:g} {option.unit_for(mode)} must be > 0')
+    if option.name in ('speed', 'start_time', 'release_time') and value < 0.0:
+        raise ManeuverError(f'{where} = {value:g} {option.unit_for(mode)} must be >= 0')
+    return value
+
+
+def _step(o):
+    rate = math.copysign(o['rate'], o['amplitude'])
+    return Ramp(o['start_time'], rate, abs(o['amplitude']))
+
+
+def _ramp(o):
+    if o['rate'] == 0.0:
+        raise ManeuverError("ramp_steer: option 'rate' must not be 0")
+    return Ramp(o['start_time'], o['rate'], o['limit'])
+
+
+def _sine(o):
+    if math.isfinite(o['cycles']) and (2 * o['cycles']) % 1.0 != 0.0:
+        raise ManeuverError(f"sine_steer: option 'cycles' = {o['cycles']:g} must be a whole "
+                            'number of half periods (0.5, 1, 1.5, ...) or inf')
+    return Sine(o['amplitude'], o['frequency'], o['start_time'], o['cycles'])
+
+
+def _sweep(o):
+    return Sweep(o['amplitude'], o['start_frequency'], o['end_frequency'], o['sweep_time'],
+                 o['start_time'])
+
+
+MANEUVERS: dict[str, ManeuverType] = {m.name: m for m in (
+    ManeuverType(
+        'step_steer', 'ISO 7401 step input',
+        'fast ramp from 0 to the steady value `amplitude` at `rate`, starting at `start_time`',
+        (AMPLITUDE, STEP_RATE, START_TIME), _step),
+    ManeuverType(
+        'ramp_steer', 'ISO 4138 (steady-state circular driving, slowly increasing steer)',
+        'from `start_time` the command grows at `rate` (signed) up to +-`limit`',
+        (Option('rate', 'command/s', 'ramp rate, signed (left positive)', required=True),
+         START_TIME,
+         Option('limit', 'command', 'largest |command|; inf = no limit', math.inf,
+                positive=True, allow_inf=True)),
+        _ramp),
+    ManeuverType(
+        'sine_steer', 'ISO 7401 sinusoidal input (one period) and continuous sine',
+        '`amplitude` sin(2 pi `frequency` t) for `cycles` periods from `start_time`',
+        (AMPLITUDE, Option('frequency', 'Hz', 'sine frequency', 0.5, positive=True),
+         Option('cycles', '-', 'number of periods, a multiple of 0.5, or inf (continuous)', 1.0,
+                positive=True, allow_inf=True), START_TIME), _sine),
+    ManeuverType(
+        'sweep_steer', 'ISO 7401 frequency response (swept sine)',
+        'linear chirp of `amplitude` from `start_frequency` to `end_frequency` over `sweep_time`, '
+        'ending at its next zero crossing',
+        (AMPLITUDE,
+         Option('start_frequency', 'Hz', 'frequency at the sweep start', 0.1, positive=True),
+         Option('end_frequency', 'Hz', 'frequency at sweep_time', 4.0, positive=True),
+         Option('sweep_time', 's', 'sweep length', 20.0, positive=True), START_TIME), _sweep),
+    ManeuverType(
+        'hold', 'constant command (e.g. for ISO 4138 constant steering-wheel angle)',
+        'the command `amplitude` from t = 0', (AMPLITUDE,), lambda o: Hold(o['amplitude'])),
+    ManeuverType(
+        'release', 'free control (Fig. 5.17: the wheel let go after steady cornering)',
+        'step steer to `amplitude`, then from `release_time` torque mode with 0 N m',
+        (AMPLITUDE, STEP_RATE, START_TIME), _step, modes=(ANGLE,), release_time=4.0),
+)}
+
+
+def build(name: str, options: Mapping[str, object]) -> Maneuver:
+    """The manoeuvre `name` with the given options (SI units)."""
+    if name not in MANEUVERS:
+        raise ManeuverError(f"unknown manoeuvre '{name}' (one of {', '.join(MANEUVERS)})")
+    return MANEUVERS[name].build(options)
+
+
+class Runner:
+    """Plays a Maneuver in the simulator's time.
+
+    Call ``command(now, speed)`` at every publish tick with the simulation time (s) and the
+    car's speed (m/s). Until the speed is within SPEED_TOLERANCE of the manoeuvre speed the
+    profile is held at t = 0; it then starts, and ``command`` returns None once t > duration.
+    """
+
+    def __init__(self, maneuver: Maneuver):
+        self.maneuver = maneuver
+        self.start: Optional[float] = None
+
+    def command(self, now: float, speed: float) -> Optional[Command]:
+        if self.start is None:
+            if abs(speed - self.maneuver.speed) > SPEED_TOLERANCE:
+                return self.maneuver.command(0.0)
+            self.start = now
+        t = now - self.start
+        if t > self.maneuver.duration + 1e-9:
+            return None
+        return self.maneuver.command(t)
