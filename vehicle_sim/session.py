@@ -1,0 +1,508 @@
+"""Session: one simulated car with the command / step / publish bookkeeping (no ROS imports).
+
+The node (`vehicle_sim.node`) and offline runs (`vehicle_sim_maneuver --offline`) drive the same
+`Session`; the only thing a driver decides is *up to which step* to run (wall-clock pacing in the
+node, as fast as possible offline). Everything else lives here, per docs/design.md:
+
+At every step boundary k (t_k = k*h), in this order:
+  1. apply the events queued for k, in arrival order: commands (latest wins), parameter changes,
+     resets; then the command timeout. If the inputs u_k differ from u_{k-1} (or k is the first
+     boundary, or a reset happened), emit an *applied inputs* record [k, u_0 .. u_{NU-1}];
+  2. if k % decimation == 0 (decimation = physics_rate_hz / publish_rate_hz): publish
+     outputs(x_k, u_k) stamped t_k (and /clock when publish_clock);
+  3. x_{k+1} = step(x_k, u_k, P, h).
+Between boundaries with nothing to do the physics runs in one numba `model.run` call.
+
+Commands. `submit(name, value, at_step=None)` validates at once (NaN, inf and out-of-range values
+are rejected with a one-line reason, counted, and never reach the state) and queues the command
+for the boundary `max(at_step, next unprocessed boundary)`. The node passes the boundary that the
+arrival wall time maps to, so a command is applied at the first step boundary after it arrived.
+`submit` and `set_params` and `request_reset` are thread-safe; `run_to` is called by one thread.
+
+Step index and reset. k counts from 0 at start and keeps counting across a reset (the state goes
+back to x_0 and the inputs to their initial values, but simulation time, /clock and the bag's log
+times stay monotonic); the reset is recorded as metadata `vehicle_sim.reset` with its step.
+
+Command timeout (simulation time, so it replays exactly): once a steering command (angle or
+torque) has been applied, if no new one is applied for `command_timeout` seconds, `hold` keeps the
+last one (and only flags it), `release` switches to torque mode with 0 N m (free control). The speed,
+rear-steer and disturbance commands always hold. Before the first steering command the wheel is
+held at 0 rad (angle mode).
+
+Optional collaborators, all duck-typed, so this module stays ROS-free:
+  codec     builds and serialises messages (vehicle_sim.messages.Codec): outputs(stamp_ns, y, u,
+            params) -> [(name, msg)], applied_inputs(k, u), clock(stamp_ns), command(name, value),
+            diagnostics(stamp_ns, status_name, level, message, values), serialize(msg) -> bytes.
+  publish   callable(name, msg_or_cdr_bytes): the node's publishers (name is a key of TOPICS).
+            When a recorder is attached, the CDR bytes are serialised once and published as is.
+  recorder  write(topic, type_name, cdr_bytes, log_time_ns), write_metadata(name, dict[str,str]);
+            an exception or a non-empty `.error` stops recording, never the simulation.
+  on_frame  callable(k, stamp_ns, y, u) at every publish boundary (numeric outputs, no ROS).
+
+Recorded, per docs/design.md: every applied input message on its topic at the t_k of the boundary
+that applied it; `applied_inputs` at every change; every published output (not /clock) at its
+stamp; /diagnostics; metadata `vehicle_sim` at start, `vehicle_sim.params_change` and
+`vehicle_sim.reset` mid-run. Topic names in the bag are the resolved (absolute) names given in
+`topic_names` (default '/' + the relative name, e.g. '/yaw_rate').
+"""
+from __future__ import annotations
+
+import json
+import math
+import threading
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import yaml
+
+from . import __version__, model
+from .params import SCHEMA, ParameterError, Params, from_flat
+
+# name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
+COMMAND_TOPICS = {
+    'steering_wheel_angle_cmd': ('steering_wheel_angle_cmd', 'std_msgs/msg/Float64'),
+    'steering_wheel_torque_cmd': ('steering_wheel_torque_cmd', 'std_msgs/msg/Float64'),
+    'speed_cmd': ('speed_cmd', 'std_msgs/msg/Float64'),
+    'rear_steer_angle_cmd': ('rear_steer_angle_cmd', 'std_msgs/msg/Float64'),
+    'disturbance': ('disturbance', 'geometry_msgs/msg/Wrench'),
+}
+FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
+                 'lateral_acceleration')
+OUTPUT_TOPICS = {
+    **{name: (name, 'std_msgs/msg/Float64') for name in FLOAT_OUTPUTS},
+    'odom': ('odom', 'nav_msgs/msg/Odometry'),
+    'imu': ('imu', 'sensor_msgs/msg/Imu'),
+    'joint_states': ('steering/joint_states', 'sensor_msgs/msg/JointState'),
+    'applied_inputs': ('applied_inputs', 'std_msgs/msg/Float64MultiArray'),
+    'clock': ('/clock', 'rosgraph_msgs/msg/Clock'),
+    'diagnostics': ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
+}
+TOPICS = {**COMMAND_TOPICS, **OUTPUT_TOPICS}
+
+# Input limits that have no parameter (the steering ones are steering.max_wheel_angle/torque).
+MAX_SPEED = 100.0             # m/s, speed_cmd in [0, MAX_SPEED]
+MAX_REAR_STEER = 0.2          # rad, |rear_steer_angle_cmd|
+MAX_SIDE_FORCE = 50000.0      # N, |disturbance.force.y|
+MAX_YAW_MOMENT = 100000.0     # N m, |disturbance.torque.z|
+
+# Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
+STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
+                'bag_split_size', 'bag_split_duration', 'bag_chunk_duration')
+
+LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
+
+
+def decimation_of(params: Params) -> int:
+    """Physics steps per publish period; raises ParameterError unless it is a whole number."""
+    ratio = params.simulation.physics_rate_hz / params.node.publish_rate_hz
+    d = round(ratio)
+    if d < 1 or abs(ratio - d) > 1e-9 * ratio:
+        raise ParameterError(f"parameter 'publish_rate_hz' = {params.node.publish_rate_hz:g} Hz "
+                             'must divide simulation.physics_rate_hz = '
+                             f'{params.simulation.physics_rate_hz:g} Hz')
+    return d
+
+
+def step_ns_of(params: Params) -> int:
+    """The physics step in whole nanoseconds; raises ParameterError otherwise."""
+    rate = params.simulation.physics_rate_hz
+    h_ns = round(1e9 / rate)
+    if abs(h_ns * rate - 1e9) > 1e-6:
+        raise ParameterError(f"parameter 'simulation.physics_rate_hz' = {rate:g} Hz must divide "
+                             '1e9 (the step must be a whole number of nanoseconds)')
+    return h_ns
+
+
+def params_yaml(params: Params, node_name: str = 'vehicle_sim') -> str:
+    """The full parameter set as a ROS 2 params file (nested keys)."""
+    tree: dict[str, Any] = {}
+    for name, value in params.to_flat().items():
+        *groups, leaf = name.split('.')
+        node = tree
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = [float(v) for v in value] if isinstance(value, (list, tuple)) else value
+    return yaml.safe_dump({node_name: {'ros__parameters': tree}}, sort_keys=False)
+
+
+def _finite(name: str, value: Any) -> str | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f'{name}: {value!r} is not a number'
+    if not math.isfinite(value):
+        return f'{name}: {value!r} is not a finite number'
+    return None
+
+
+class Session:
+    """One car: a model.Simulator plus command, step, publish and record bookkeeping."""
+
+    def __init__(self, params: Params, *, codec: Any = None, recorder: Any = None,
+                 publish: Callable[[str, Any], None] | None = None,
+                 on_frame: Callable[[int, int, np.ndarray, np.ndarray], None] | None = None,
+                 topic_names: Mapping[str, str] | None = None, status_name: str = 'vehicle_sim'):
+        self.h_ns = step_ns_of(params)
+        self.decimation = decimation_of(params)
+        self.sim = model.Simulator(params)
+        self.codec, self.recorder, self.publish, self.on_frame = codec, recorder, publish, on_frame
+        self.topic_names = {k: (v[0] if v[0].startswith('/') else '/' + v[0])
+                            for k, v in TOPICS.items()}
+        self.topic_names.update(topic_names or {})
+        self.status_name = status_name
+        self.k = 0                      # index of the current state x_k
+        self._boundary_pending = True   # boundary k's apply/publish not yet done
+        self._lock = threading.Lock()
+        self._events: list[tuple] = []  # (kind, at_step, payload), arrival order
+        self._latest_params = params    # params after every accepted change (for validation)
+        self._y = np.zeros(model.NY)
+        self._u_prev: np.ndarray | None = None
+        self._force_inputs_record = True
+        self._last_steer_k: int | None = None
+        self.timed_out = False
+        # counters, shown in diagnostics
+        self.rejected: dict[str, int] = {name: 0 for name in COMMAND_TOPICS}
+        self.last_rejection = ''
+        self.commands_applied = 0
+        self.publishes = 0
+        self.timeouts = 0
+        self.resets = 0
+        self.param_changes = 0
+        self.recorder_error = ''
+        self.status = 0
+        self._rejected_since_diag = 0
+        self._timeout_steps = 0
+        self._update_timeout()
+        self._record_metadata('vehicle_sim', {
+            'model_version': __version__,
+            'physics_rate_hz': repr(params.simulation.physics_rate_hz),
+            'params_yaml': params_yaml(params),
+            'initial_state': json.dumps([float(v) for v in self.sim.x]),
+            'start_step': '0'})
+
+    # ----- read-only views -----
+    @property
+    def params(self) -> Params:
+        return self.sim.params
+
+    @property
+    def time_ns(self) -> int:
+        return self.k * self.h_ns
+
+    @property
+    def time(self) -> float:
+        return self.k * self.h_ns * 1e-9
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.sim.u
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.sim.x
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """Outputs of the last publish boundary (model.OUTPUT_NAMES order)."""
+        return self._y
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def next_publish_step(self) -> int:
+        """The next publish boundary that run_to has not processed yet."""
+        d = self.decimation
+        k = self.k if self._boundary_pending else self.k + 1
+        return -(-k // d) * d
+
+    # ----- inputs from other threads -----
+    def check_command(self, name: str, value: Any) -> str | None:
+        """None if the command is acceptable, else a one-line reason."""
+        p = self._latest_params
+        if name not in COMMAND_TOPICS:
+            return f'unknown command {name!r}'
+        if name == 'disturbance':
+            try:
+                fy, mz = value
+            except (TypeError, ValueError):
+                return f'disturbance: {value!r} is not (force_y, torque_z)'
+            reason = _finite('disturbance force.y', fy) or _finite('disturbance torque.z', mz)
+            if reason:
+                return reason
+            if abs(fy) > MAX_SIDE_FORCE:
+                return f'disturbance: force.y = {fy:g} N is outside [-{MAX_SIDE_FORCE:g}, ' \
+                       f'{MAX_SIDE_FORCE:g}] N'
+            if abs(mz) > MAX_YAW_MOMENT:
+                return f'disturbance: torque.z = {mz:g} N m is outside [-{MAX_YAW_MOMENT:g}, ' \
+                       f'{MAX_YAW_MOMENT:g}] N m'
+            return None
+        reason = _finite(name, value)
+        if reason:
+            return reason
+        if name == 'steering_wheel_angle_cmd':
+            lim, unit, why = p.steering.max_wheel_angle, 'rad', ' (steering.max_wheel_angle)'
+        elif name == 'steering_wheel_torque_cmd':
+            lim, unit, why = p.steering.max_wheel_torque, 'N m', ' (steering.max_wheel_torque)'
+        elif name == 'rear_steer_angle_cmd':
+            lim, unit, why = MAX_REAR_STEER, 'rad', ''
+        else:
+            if not 0.0 <= value <= MAX_SPEED:
+                return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
+            return None
+        if abs(value) > lim:
+            return f'{name}: {value:g} {unit} is outside [-{lim:g}, {lim:g}] {unit}{why}'
+        return None
+
+    def submit(self, name: str, value: Any, msg: Any = None, at_step: int | None = None
+               ) -> str | None:
+        """Queue a command for the boundary max(at_step, next one); returns a rejection reason.
+
+        name: a key of COMMAND_TOPICS; value: a float, or (force_y, torque_z) for 'disturbance';
+        msg: the message as received (recorded as is when a recorder is attached)."""
+        reason = self.check_command(name, value)
+        with self._lock:
+            if reason is not None:
+                if name in self.rejected:
+                    self.rejected[name] += 1
+                self._rejected_since_diag += 1
+                self.last_rejection = reason
+                return reason
+            self._events.append(('cmd', at_step, (name, value, msg)))
+        return None
+
+    def set_params(self, changes: Mapping[str, Any], at_step: int | None = None) -> str | None:
+        """Validate dotted-name changes now; queue them for the next boundary. Returns a reason."""
+        with self._lock:
+            for name in changes:
+                if name in STARTUP_ONLY:
+                    return f"parameter '{name}' can only be set at startup"
+            merged = self._latest_params.to_flat()
+            merged.update(changes)
+            try:
+                new = from_flat(merged, source='parameter change')
+                decimation_of(new)
+            except ParameterError as exc:
+                return str(exc)
+            self._latest_params = new
+            self._events.append(('params', at_step, new))
+        return None
+
+    def request_reset(self, at_step: int | None = None) -> None:
+        """Start the run over at the next boundary (state x_0, initial inputs)."""
+        with self._lock:
+            self._events.append(('reset', at_step, None))
+
+    # ----- the step loop (one thread) -----
+    def run_to(self, k_end: int) -> int:
+        """Process every boundary up to and including k_end; the state ends at x_{k_end}.
+
+        Returns the number of publish boundaries processed."""
+        frames = 0
+        while True:
+            if self._boundary_pending:
+                frames += self._boundary()
+                self._boundary_pending = False
+            if self.k >= k_end:
+                return frames
+            target = min(k_end, (self.k // self.decimation + 1) * self.decimation)
+            with self._lock:
+                if self._events:
+                    at = self._events[0][1]
+                    target = min(target, self.k + 1 if at is None else max(at, self.k + 1))
+            if self._timeout_pending():
+                target = min(target, max(self._last_steer_k + self._timeout_steps, self.k + 1))
+            n = target - self.k
+            self.sim.advance(n)
+            self.k = target
+            self.sim.step_index = target
+            self._boundary_pending = True
+
+    def run_steps(self, n: int) -> int:
+        """Run n more steps (processing the boundary they end on)."""
+        return self.run_to(self.k + n)
+
+    def _timeout_pending(self) -> bool:
+        return (self._timeout_steps > 0 and self._last_steer_k is not None
+                and not self.timed_out)
+
+    def _update_timeout(self) -> None:
+        t = self.params.node.command_timeout
+        self._timeout_steps = 0 if t <= 0 else max(1, math.ceil(t * 1e9 / self.h_ns - 1e-9))
+
+    def _boundary(self) -> int:
+        k, t_ns = self.k, self.k * self.h_ns
+        with self._lock:
+            n = 0
+            for n, (_, at, _) in enumerate(self._events):
+                if at is not None and at > k:
+                    break
+            else:
+                n = len(self._events)
+            due, self._events = self._events[:n], self._events[n:]
+        for kind, _, payload in due:
+            if kind == 'cmd':
+                self._apply_command(k, t_ns, *payload)
+            elif kind == 'params':
+                self._apply_params(k, payload)
+            else:
+                self._apply_reset(k)
+        if self._timeout_pending() and k - self._last_steer_k >= self._timeout_steps:
+            self.timed_out = True
+            self.timeouts += 1
+            if self.params.node.timeout_action == 'release':
+                self.sim.u[model.U_MODE] = model.MODE_TORQUE
+                self.sim.u[model.U_SW_TORQUE] = 0.0
+        u = self.sim.u
+        if self._force_inputs_record or self._u_prev is None or not np.array_equal(u, self._u_prev):
+            self._force_inputs_record = False
+            self._u_prev = u.copy()
+            self._emit_message('applied_inputs', t_ns,
+                               lambda c: c.applied_inputs(k, u))
+        if k % self.decimation:
+            return 0
+        model.outputs(self.sim.x, u, self.sim.P, self._y)
+        self.status = int(self._y[model.Y_STATUS])
+        self.publishes += 1
+        if self.on_frame is not None:
+            self.on_frame(k, t_ns, self._y, u)
+        if self.codec is not None and (self.publish is not None or self._recording()):
+            for name, msg in self.codec.outputs(t_ns, self._y, u, self.params):
+                self._emit(name, msg, t_ns)
+            if self.params.node.publish_clock and self.publish is not None:
+                self.publish('clock', self.codec.clock(t_ns))
+        return 1
+
+    def _apply_command(self, k: int, t_ns: int, name: str, value: Any, msg: Any) -> None:
+        u = self.sim.u
+        if name == 'steering_wheel_angle_cmd':
+            u[model.U_MODE], u[model.U_SW_ANGLE] = model.MODE_ANGLE, value
+        elif name == 'steering_wheel_torque_cmd':
+            u[model.U_MODE], u[model.U_SW_TORQUE] = model.MODE_TORQUE, value
+        elif name == 'speed_cmd':
+            u[model.U_SPEED] = value
+        elif name == 'rear_steer_angle_cmd':
+            u[model.U_REAR_STEER] = value
+        else:
+            u[model.U_FY_AERO], u[model.U_MZ_AERO] = value
+        if name in ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd'):
+            self._last_steer_k = k
+            self.timed_out = False
+        self.commands_applied += 1
+        if self._recording():
+            if msg is None and self.codec is not None:
+                msg = self.codec.command(name, value)
+            if msg is not None:
+                self._write(name, self.codec.serialize(msg) if self.codec else msg, t_ns)
+
+    def _apply_params(self, k: int, new: Params) -> None:
+        self.sim.set_params(new)
+        self.decimation = decimation_of(new)
+        self._update_timeout()
+        self.param_changes += 1
+        self._record_metadata('vehicle_sim.params_change',
+                              {'step': str(k), 'params_yaml': params_yaml(new)})
+
+    def _apply_reset(self, k: int) -> None:
+        self.sim.reset()
+        self.sim.step_index = k
+        self._last_steer_k = None
+        self.timed_out = False
+        self._force_inputs_record = True
+        self.resets += 1
+        self._record_metadata('vehicle_sim.reset', {
+            'step': str(k), 'initial_state': json.dumps([float(v) for v in self.sim.x])})
+
+    # ----- publishing and recording -----
+    def _recording(self) -> bool:
+        if self.recorder is None:
+            return False
+        error = getattr(self.recorder, 'error', None)
+        if error:
+            self._recorder_failed(error)
+            return False
+        return True
+
+    def _recorder_failed(self, error: Any) -> None:
+        self.recorder_error = str(error).splitlines()[0] if str(error) else repr(error)
+        self.recorder = None
+
+    def _write(self, name: str, cdr: bytes, t_ns: int) -> None:
+        try:
+            self.recorder.write(self.topic_names[name], TOPICS[name][1], cdr, t_ns)
+        except Exception as exc:  # noqa: BLE001 - a recorder failure must not stop the car
+            self._recorder_failed(exc)
+
+    def _record_metadata(self, name: str, data: dict[str, str]) -> None:
+        if self._recording():
+            try:
+                self.recorder.write_metadata(name, data)
+            except Exception as exc:  # noqa: BLE001
+                self._recorder_failed(exc)
+
+    def _emit(self, name: str, msg: Any, t_ns: int) -> None:
+        if self._recording():
+            cdr = self.codec.serialize(msg)
+            self._write(name, cdr, t_ns)
+            if self.publish is not None:
+                self.publish(name, cdr)
+        elif self.publish is not None:
+            self.publish(name, msg)
+
+    def _emit_message(self, name: str, t_ns: int, build: Callable[[Any], Any]) -> None:
+        if self.codec is not None and (self.publish is not None or self._recording()):
+            self._emit(name, build(self.codec), t_ns)
+
+    def diagnostics(self, extra: Mapping[str, Any] | None = None,
+                    warnings: list[str] | tuple = ()) -> tuple[int, str, list[tuple[str, str]]]:
+        """(level, message, [(key, value)]) of the session state, plus the driver's extras."""
+        level, notes = LEVEL_OK, list(warnings)
+        if notes:
+            level = LEVEL_WARN
+        with self._lock:
+            fresh_rejections, self._rejected_since_diag = self._rejected_since_diag, 0
+        if fresh_rejections:
+            level = max(level, LEVEL_WARN)
+            notes.append(f'{fresh_rejections} input(s) rejected: {self.last_rejection}')
+        for bit, text in model.STATUS_NAMES.items():
+            if self.status & bit and bit != model.STATUS_LOW_SPEED:
+                bad = bit in (model.STATUS_DIVERGED, model.STATUS_ABOVE_CRITICAL_SPEED)
+                level = max(level, LEVEL_ERROR if bad else LEVEL_WARN)
+                notes.append(text)
+        if self.timed_out and self.params.node.timeout_action == 'release':
+            notes.append('steering command timed out: wheel released')
+        if self.recorder_error:
+            level = LEVEL_ERROR
+            notes.append('recording stopped: ' + self.recorder_error)
+        u = self.sim.u
+        values = [
+            ('sim_time_s', f'{self.time:.6f}'), ('step', str(self.k)),
+            ('physics_rate_hz', f'{self.params.simulation.physics_rate_hz:g}'),
+            ('publish_rate_hz', f'{self.params.node.publish_rate_hz:g}'),
+            ('publishes', str(self.publishes)),
+            ('mode', 'torque' if u[model.U_MODE] == model.MODE_TORQUE else 'angle'),
+            ('commands_applied', str(self.commands_applied)),
+            ('rejected_inputs', str(self.rejected_total)),
+            *[(f'rejected.{name}', str(n)) for name, n in self.rejected.items()],
+            ('last_rejection', self.last_rejection),
+            ('command_timed_out', str(self.timed_out).lower()),
+            ('command_timeouts', str(self.timeouts)),
+            ('status', str(self.status)),
+            ('status_text', ', '.join(t for b, t in model.STATUS_NAMES.items()
+                                      if self.status & b) or 'ok'),
+            ('param_changes', str(self.param_changes)), ('resets', str(self.resets)),
+            ('recording', str(self.recorder is not None).lower()),
+            ('recorder_error', self.recorder_error),
+        ]
+        values += [(key, str(value)) for key, value in (extra or {}).items()]
+        return level, '; '.join(notes) if notes else 'ok', values
+
+    def publish_diagnostics(self, extra: Mapping[str, Any] | None = None,
+                            warnings: list[str] | tuple = ()) -> None:
+        """Publish (and record) one /diagnostics message stamped with the current sim time."""
+        level, message, values = self.diagnostics(extra, warnings)
+        if self.codec is not None:
+            self._emit_message('diagnostics', self.time_ns, lambda c: c.diagnostics(
+                self.time_ns, self.status_name, level, message, values))
+
+    def close(self) -> None:
+        """Detach the recorder (the owner closes it)."""
+        self.recorder = None
