@@ -207,7 +207,7 @@ def _assist_torque(MT, v, P):
     return MA
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _forces(x, u, P):
     """Algebraic quantities of the current state.
 
@@ -306,6 +306,13 @@ def _presliding_update(z, displacement, z_pre):
 @numba.njit(cache=True)
 def derivatives(x, u, P, dx):
     """dx/dt for state x under inputs u; fills dx and returns the longitudinal acceleration."""
+    course = x[X_YAW] + x[X_SIDESLIP]
+    return _derivatives(x, u, P, dx, course, math.cos(course), math.sin(course))
+
+
+@numba.njit(cache=True, inline='always')
+def _derivatives(x, u, P, dx, course0, cos0, sin0):
+    """derivatives(), with cos and sin of the course angle known at a nearby course0."""
     m, Iz, lF, lR = P[P_MASS], P[P_YAW_INERTIA], P[P_LF], P[P_LR]
     level = P[P_LEVEL]
     d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
@@ -331,9 +338,18 @@ def derivatives(x, u, P, dx):
         beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) / KINEMATIC_TIME_CONSTANT
         yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) / \
             KINEMATIC_TIME_CONSTANT
-    course = x[X_YAW] + beta
-    dx[X_POS_X] = v * math.cos(course)
-    dx[X_POS_Y] = v * math.sin(course)
+    # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
+    # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
+    delta = x[X_YAW] + beta - course0
+    if abs(delta) < 0.01:
+        d2 = delta * delta
+        cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 / 720.0))
+        sin_d = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0)))
+    else:
+        cos_d = math.cos(delta)
+        sin_d = math.sin(delta)
+    dx[X_POS_X] = v * (cos0 * cos_d - sin0 * sin_d)
+    dx[X_POS_Y] = v * (sin0 * cos_d + cos0 * sin_d)
     dx[X_YAW] = yaw_rate
     dx[X_SPEED] = a_t
     dx[X_SIDESLIP] = beta_dot
@@ -380,6 +396,13 @@ def derivatives(x, u, P, dx):
 @numba.njit(cache=True)
 def step(x, u, P, h):
     """Advance state x in place by one step h under inputs u held constant (RK4)."""
+    scratch = np.empty((5, x.shape[0]))
+    _step(x, u, P, h, scratch)
+
+
+@numba.njit(cache=True)
+def _step(x, u, P, h, scratch):
+    """step() with caller-owned scratch space (5, NX), so loops over steps do not allocate."""
     if x[X_DIVERGED] != 0.0:
         return
     angle_mode = u[U_MODE] == MODE_ANGLE
@@ -389,21 +412,19 @@ def step(x, u, P, h):
     sw_angle0, rack_angle0 = x[X_SW_ANGLE], x[X_RACK_ANGLE]
     z_column0, z_rack0 = x[X_Z_COLUMN], x[X_Z_RACK]
     n = x.shape[0]
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
-    derivatives(x, u, P, k1)
+    k1, k2, k3, k4, xt = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    course0 = x[X_YAW] + x[X_SIDESLIP]
+    cos0, sin0 = math.cos(course0), math.sin(course0)
+    _derivatives(x, u, P, k1, course0, cos0, sin0)
     for i in range(n):
         xt[i] = x[i] + 0.5 * h * k1[i]
-    derivatives(xt, u, P, k2)
+    _derivatives(xt, u, P, k2, course0, cos0, sin0)
     for i in range(n):
         xt[i] = x[i] + 0.5 * h * k2[i]
-    derivatives(xt, u, P, k3)
+    _derivatives(xt, u, P, k3, course0, cos0, sin0)
     for i in range(n):
         xt[i] = x[i] + h * k3[i]
-    derivatives(xt, u, P, k4)
+    _derivatives(xt, u, P, k4, course0, cos0, sin0)
     for i in range(n):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     if angle_mode:
@@ -441,9 +462,10 @@ def run(x, U, P, h, n_steps, Y, decimation):
     """
     rows = 0
     y = np.empty(NY)
+    scratch = np.empty((5, x.shape[0]))
     for k in range(n_steps):
         u = U[k] if U.shape[0] > 1 else U[0]
-        step(x, u, P, h)
+        _step(x, u, P, h, scratch)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             outputs(x, u, P, y)
             Y[rows, :] = y
@@ -458,8 +480,9 @@ def run_batch(X, U, P, h, n_steps):
         x = X[j]
         u = U[j]
         p = P[j]
+        scratch = np.empty((5, x.shape[0]))
         for _ in range(n_steps):
-            step(x, u, p, h)
+            _step(x, u, p, h, scratch)
 
 
 @numba.njit(cache=True)
