@@ -1,0 +1,6 @@
+geometry_msgs/Point32[] points
+================================================================================
+MSG: geometry_msgs/Point32
+float32 x
+float32 y
+float32 z

@@ -1,0 +1,22 @@
+std_msgs/Header header
+geometry_msgs/PolygonInstance polygon
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+================================================================================
+MSG: geometry_msgs/PolygonInstance
+geometry_msgs/Polygon polygon
+int64 id
+================================================================================
+MSG: geometry_msgs/Polygon
+geometry_msgs/Point32[] points
+================================================================================
+MSG: geometry_msgs/Point32
+float32 x
+float32 y
+float32 z

@@ -1,0 +1,134 @@
+string server_id
+uint64 seq_num
+visualization_msgs/InteractiveMarker[] markers
+================================================================================
+MSG: visualization_msgs/InteractiveMarker
+std_msgs/Header header
+geometry_msgs/Pose pose
+string name
+string description
+float32 scale
+visualization_msgs/MenuEntry[] menu_entries
+visualization_msgs/InteractiveMarkerControl[] controls
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+================================================================================
+MSG: geometry_msgs/Pose
+geometry_msgs/Point position
+geometry_msgs/Quaternion orientation
+================================================================================
+MSG: geometry_msgs/Point
+float64 x
+float64 y
+float64 z
+================================================================================
+MSG: geometry_msgs/Quaternion
+float64 x
+float64 y
+float64 z
+float64 w
+================================================================================
+MSG: visualization_msgs/MenuEntry
+uint8 FEEDBACK=0
+uint8 ROSRUN=1
+uint8 ROSLAUNCH=2
+uint32 id
+uint32 parent_id
+string title
+string command
+uint8 command_type
+================================================================================
+MSG: visualization_msgs/InteractiveMarkerControl
+uint8 INHERIT=0
+uint8 FIXED=1
+uint8 VIEW_FACING=2
+uint8 NONE=0
+uint8 MENU=1
+uint8 BUTTON=2
+uint8 MOVE_AXIS=3
+uint8 MOVE_PLANE=4
+uint8 ROTATE_AXIS=5
+uint8 MOVE_ROTATE=6
+uint8 MOVE_3D=7
+uint8 ROTATE_3D=8
+uint8 MOVE_ROTATE_3D=9
+string name
+geometry_msgs/Quaternion orientation
+uint8 orientation_mode
+uint8 interaction_mode
+bool always_visible
+visualization_msgs/Marker[] markers
+bool independent_marker_orientation
+string description
+================================================================================
+MSG: visualization_msgs/Marker
+int32 ARROW=0
+int32 CUBE=1
+int32 SPHERE=2
+int32 CYLINDER=3
+int32 LINE_STRIP=4
+int32 LINE_LIST=5
+int32 CUBE_LIST=6
+int32 SPHERE_LIST=7
+int32 POINTS=8
+int32 TEXT_VIEW_FACING=9
+int32 MESH_RESOURCE=10
+int32 TRIANGLE_LIST=11
+int32 ARROW_STRIP=12
+int32 ADD=0
+int32 MODIFY=0
+int32 DELETE=2
+int32 DELETEALL=3
+std_msgs/Header header
+string ns
+int32 id
+int32 type
+int32 action
+geometry_msgs/Pose pose
+geometry_msgs/Vector3 scale
+std_msgs/ColorRGBA color
+builtin_interfaces/Duration lifetime
+bool frame_locked
+geometry_msgs/Point[] points
+std_msgs/ColorRGBA[] colors
+string texture_resource
+sensor_msgs/CompressedImage texture
+visualization_msgs/UVCoordinate[] uv_coordinates
+string text
+string mesh_resource
+visualization_msgs/MeshFile mesh_file
+bool mesh_use_embedded_materials
+================================================================================
+MSG: geometry_msgs/Vector3
+float64 x
+float64 y
+float64 z
+================================================================================
+MSG: std_msgs/ColorRGBA
+float32 r
+float32 g
+float32 b
+float32 a
+================================================================================
+MSG: builtin_interfaces/Duration
+int32 sec
+uint32 nanosec
+================================================================================
+MSG: sensor_msgs/CompressedImage
+std_msgs/Header header
+string format
+uint8[] data
+================================================================================
+MSG: visualization_msgs/UVCoordinate
+float32 u
+float32 v
+================================================================================
+MSG: visualization_msgs/MeshFile
+string filename
+uint8[] data

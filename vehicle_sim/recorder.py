@@ -1,0 +1,610 @@
+"""rosbag2-compatible MCAP bag writer (no rclpy, no rosbag2).
+
+A bag is a directory ``<dir>/`` holding ``metadata.yaml`` (rosbag2 format version 9, as ROS 2
+Jazzy writes it) and one or more MCAP files ``<name>_<i>.mcap`` (``<name>`` = the directory's
+name), each with:
+
+* profile ``ros2``; one schema per message type, encoding ``ros2msg``, holding the full message
+  definition with its dependencies (rosbag2's ``====...\\nMSG: pkg/Name`` concatenation);
+* one channel per topic, message encoding ``cdr``, channel metadata ``offered_qos_profiles``
+  (YAML, as rosbag2 writes it) and ``topic_type_hash`` (RIHS01);
+* messages in zstd-compressed chunks, each followed by its message indexes; a chunk is closed
+  when it reaches ``chunk_size`` bytes or is ``chunk_duration`` wall-clock seconds old, so memory
+  stays bounded and a SIGKILL loses at most the last (open) chunk;
+* Metadata records written with :meth:`Recorder.write_metadata` (outside chunks, immediately on
+  disk), plus rosbag2's own ``rosbag2`` record (key ``serialized_metadata``) at file close;
+* a summary section: schemas, channels, statistics, chunk indexes, metadata indexes, summary
+  offsets; data-section, chunk and summary CRCs.
+
+Failures (unwritable directory, full disk, ...) never raise: :attr:`Recorder.error` becomes a
+one-line message and later calls do nothing, so a simulation can keep running without its bag.
+``vehicle_sim_bag recover`` turns a bag left by a killed writer back into a valid, indexed one.
+
+    rec = Recorder('bags/run1')
+    rec.write('/yaw_rate', 'std_msgs/msg/Float64', cdr_bytes, log_time_ns)
+    rec.write_metadata('vehicle_sim', {'physics_rate_hz': '1000', ...})
+    rec.close()
+"""
+from __future__ import annotations
+
+import os
+import struct
+import time
+import zlib
+from typing import Iterable, Mapping
+
+from . import __version__
+from . import msg_definitions
+
+MAGIC = b'\x89MCAP0\r\n'
+PROFILE = 'ros2'
+LIBRARY = f'vehicle_sim {__version__}'
+
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
+OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
+    0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
+
+INT64_MAX = 2 ** 63 - 1
+# rmw's "infinite" duration as rosbag2 stores it (RMW_DURATION_INFINITE = INT64_MAX ns)
+INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+# What a Jazzy rosbag2 recorder sees for a publisher (endpoint info carries no history/depth).
+DEFAULT_QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+               'durability': 'volatile', 'deadline': INFINITE, 'lifespan': INFINITE,
+               'liveliness': 'automatic', 'liveliness_lease_duration': INFINITE,
+               'avoid_ros_namespace_conventions': False}
+
+_MSG = struct.Struct('<BQHIQQ')          # opcode, length, channel, sequence, log, publish
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
+_REC = struct.Struct('<BQ')
+_IDX = struct.Struct('<QQ')
+
+
+# ---------------------------------------------------------------- MCAP record encoding
+
+def _str(s: str) -> bytes:
+    b = s.encode('utf-8')
+    return _U32.pack(len(b)) + b
+
+
+def _bytes32(b: bytes) -> bytes:
+    return _U32.pack(len(b)) + b
+
+
+def _map(m: Mapping[str, str]) -> bytes:
+    body = b''.join(_str(k) + _str(v) for k, v in m.items())
+    return _U32.pack(len(body)) + body
+
+
+def record(opcode: int, body: bytes) -> bytes:
+    return _REC.pack(opcode, len(body)) + body
+
+
+def header_record(profile: str = PROFILE, library: str = LIBRARY) -> bytes:
+    return record(OP_HEADER, _str(profile) + _str(library))
+
+
+def schema_record(sid: int, name: str, encoding: str, data: bytes) -> bytes:
+    return record(OP_SCHEMA, _U16.pack(sid) + _str(name) + _str(encoding) + _bytes32(data))
+
+
+def channel_record(cid: int, sid: int, topic: str, encoding: str,
+                   metadata: Mapping[str, str]) -> bytes:
+    return record(OP_CHANNEL, _U16.pack(cid) + _U16.pack(sid) + _str(topic) + _str(encoding)
+                  + _map(metadata))
+
+
+def metadata_record(name: str, metadata: Mapping[str, str]) -> bytes:
+    return record(OP_METADATA, _str(name) + _map(metadata))
+
+
+# ---------------------------------------------------------------- rosbag2 YAML (yaml-cpp style)
+
+def _scalar(v) -> str:
+    if v is None:
+        return '~'
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, int):
+        return str(v)
+    s = str(v)
+    plain = (s != '' and s.strip() == s and not s[0] in '-?:,[]{}#&*!|>\'"%@`~'
+             and ': ' not in s and ' #' not in s and '\n' not in s
+             and s.lower() not in ('true', 'false', 'yes', 'no', 'on', 'off', 'null', '~', 'y', 'n')
+             and not _looks_numeric(s))
+    if plain:
+        return s
+    return '"' + s.replace('\\', '\\\\').replace('"', '\\"').replace('\n', '\\n') + '"'
+
+
+def _looks_numeric(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return s.lower() in ('.inf', '-.inf', '.nan')
+
+
+def to_yaml(value, indent: int = 0) -> str:
+    """Block-style YAML the way yaml-cpp (rosbag2) emits it: 2-space maps, '- ' sequences."""
+    return '\n'.join(_yaml_lines(value, indent)) + '\n'
+
+
+def _yaml_lines(value, indent: int) -> list[str]:
+    pad = ' ' * indent
+    lines: list[str] = []
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            if isinstance(v, Mapping) and v:
+                lines.append(f'{pad}{k}:')
+                lines += _yaml_lines(v, indent + 2)
+            elif isinstance(v, (list, tuple)) and v:
+                lines.append(f'{pad}{k}:')
+                lines += _yaml_lines(v, indent + 2)
+            elif isinstance(v, (list, tuple)):
+                lines.append(f'{pad}{k}: []')
+            elif isinstance(v, Mapping):
+                lines.append(f'{pad}{k}: ~')
+            else:
+                lines.append(f'{pad}{k}: {_scalar(v)}')
+    else:
+        for item in value:
+            sub = _yaml_lines(item, indent + 2) if isinstance(item, (Mapping, list, tuple)) \
+                else [' ' * (indent + 2) + _scalar(item)]
+            if not sub:
+                lines.append(f'{pad}- {{}}' if isinstance(item, Mapping) else f'{pad}- []')
+                continue
+            lines.append(pad + '- ' + sub[0][indent + 2:])
+            lines += sub[1:]
+    return lines
+
+
+def qos_yaml(profiles: Iterable[Mapping]) -> str:
+    """The channel's offered_qos_profiles value (YAML::Dump of the profile list)."""
+    profiles = list(profiles)
+    return to_yaml(profiles).rstrip('\n') if profiles else '[]'
+
+
+def bag_metadata(*, topics: list[dict], files: list[dict], ros_distro: str,
+                 custom_data: Mapping[str, str] | None = None,
+                 compression_format: str = '', compression_mode: str = '') -> dict:
+    """The rosbag2 BagMetadata mapping (version 9) from per-topic and per-file figures.
+
+    topics: [{name, type, serialization_format, offered_qos_profiles, type_description_hash,
+    message_count}]; files: [{path, starting_time, duration, message_count}] (ns; a file without
+    messages has starting_time INT64_MAX, as rosbag2 leaves it).
+    """
+    with_msgs = [f for f in files if f['message_count']]
+    start = min((f['starting_time'] for f in with_msgs), default=INT64_MAX)
+    end = max((f['starting_time'] + f['duration'] for f in with_msgs), default=start)
+    return {
+        'version': 9,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': end - start if with_msgs else 0},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(t['message_count'] for t in topics),
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': t['name'], 'type': t['type'],
+                                'serialization_format': t.get('serialization_format', 'cdr'),
+                                'offered_qos_profiles': list(t['offered_qos_profiles']),
+                                'type_description_hash': t.get('type_description_hash', '')},
+             'message_count': t['message_count']} for t in topics],
+        'compression_format': compression_format,
+        'compression_mode': compression_mode,
+        'relative_file_paths': [f['path'] for f in files],
+        'files': [{'path': f['path'],
+                   'starting_time': {'nanoseconds_since_epoch': f['starting_time']},
+                   'duration': {'nanoseconds': f['duration']},
+                   'message_count': f['message_count']} for f in files],
+        'custom_data': dict(custom_data) if custom_data else None,
+        'ros_distro': ros_distro,
+    }
+
+
+def write_metadata_yaml(bag_dir: str, metadata: dict) -> None:
+    """Write <bag_dir>/metadata.yaml atomically."""
+    path = os.path.join(bag_dir, 'metadata.yaml')
+    tmp = path + '.tmp'
+    with open(tmp, 'w', encoding='utf-8') as fh:
+        fh.write(to_yaml({'rosbag2_bagfile_information': metadata}))
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------- the writer
+
+class _Topic:
+    __slots__ = ('id', 'schema_id', 'name', 'type', 'qos', 'qos_yaml', 'hash', 'record', 'count',
+                 'seq')
+
+    def __init__(self, cid, sid, name, type_name, qos, type_hash):
+        self.id, self.schema_id, self.name, self.type = cid, sid, name, type_name
+        self.qos = [dict(q) for q in qos]
+        self.qos_yaml = qos_yaml(self.qos)
+        self.hash = type_hash
+        self.record = channel_record(cid, sid, name, 'cdr', {
+            'offered_qos_profiles': self.qos_yaml, 'topic_type_hash': type_hash})
+        self.count = 0          # messages in the whole bag
+        self.seq = 0
+
+
+class McapFileWriter:
+    """One MCAP file: chunking, indexes, statistics, summary. Raises OSError on I/O failure."""
+
+    def __init__(self, path: str, *, chunk_size: int = 1 << 20, compression: str = 'zstd',
+                 level: int = 3, fsync: bool = True, opener=None):
+        self.path = path
+        self.chunk_size = chunk_size
+        self.compression = compression
+        self.fsync = fsync
+        if compression == 'zstd':
+            import zstandard
+            self._compress = zstandard.ZstdCompressor(level=level).compress
+        elif compression == 'lz4':
+            import lz4.frame
+            self._compress = lz4.frame.compress
+        elif compression == '':
+            self._compress = bytes
+        else:
+            raise ValueError(f'unknown chunk compression {compression!r}')
+        self._fh = (opener or _open_new)(path)
+        self.pos = 0
+        self._crc = 0
+        self.schemas: dict[int, bytes] = {}         # id -> schema record
+        self.channels: dict[int, bytes] = {}        # id -> channel record
+        self.chunk_indexes: list[bytes] = []
+        self.metadata_indexes: list[bytes] = []
+        self.metadata_count = 0
+        self.channel_counts: dict[int, int] = {}
+        self.message_count = 0
+        self.start = INT64_MAX
+        self.end = 0
+        self._new_chunk()
+        self._write(MAGIC + header_record())
+
+    # -- low level
+    def _write(self, blob: bytes) -> None:
+        self._fh.write(blob)
+        self._crc = zlib.crc32(blob, self._crc)
+        self.pos += len(blob)
+
+    def _new_chunk(self) -> None:
+        self.buf = bytearray()
+        self.chunk_start = INT64_MAX
+        self.chunk_end = 0
+        self.chunk_index: dict[int, bytearray] = {}
+        self.chunk_opened = time.monotonic()
+
+    def add_schema(self, sid: int, rec: bytes) -> None:
+        if sid not in self.schemas:
+            self.schemas[sid] = rec
+            self.buf += rec
+
+    def add_channel(self, cid: int, rec: bytes) -> None:
+        if cid not in self.channels:
+            self.channels[cid] = rec
+            self.buf += rec
+
+    def add_message(self, cid: int, seq: int, log_time: int, publish_time: int,
+                    data: bytes) -> None:
+        buf = self.buf
+        idx = self.chunk_index.get(cid)
+        if idx is None:
+            idx = self.chunk_index[cid] = bytearray()
+        idx += _IDX.pack(log_time, len(buf))
+        buf += _MSG.pack(OP_MESSAGE, 22 + len(data), cid, seq, log_time, publish_time)
+        buf += data
+        if log_time < self.chunk_start:
+            self.chunk_start = log_time
+        if log_time > self.chunk_end:
+            self.chunk_end = log_time
+        self.channel_counts[cid] = self.channel_counts.get(cid, 0) + 1
+        self.message_count += 1
+
+    def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
+        rec = metadata_record(name, metadata)
+        offset = self.pos
+        self._write(rec)
+        self.metadata_indexes.append(record(OP_METADATA_INDEX, _U64.pack(offset)
+                                            + _U64.pack(len(rec)) + _str(name)))
+        self.metadata_count += 1
+        self._fh.flush()
+
+    def flush_chunk(self) -> None:
+        """Write the open chunk (if any) and its message indexes, then sync."""
+        if not self.buf:
+            self.chunk_opened = time.monotonic()
+            return
+        data = bytes(self.buf)
+        crc = zlib.crc32(data)
+        compressed = self._compress(data)
+        start = self.chunk_start if self.chunk_index else 0
+        end = self.chunk_end if self.chunk_index else 0
+        body = (struct.pack('<QQQI', start, end, len(data), crc) + _str(self.compression)
+                + _U64.pack(len(compressed)) + compressed)
+        chunk = record(OP_CHUNK, body)
+        chunk_offset = self.pos
+        parts = [chunk]
+        offsets = []
+        at = chunk_offset + len(chunk)
+        for cid in sorted(self.chunk_index):
+            entries = bytes(self.chunk_index[cid])
+            rec = record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries)
+            offsets.append(_U16.pack(cid) + _U64.pack(at))
+            at += len(rec)
+            parts.append(rec)
+        index_length = at - chunk_offset - len(chunk)
+        omap = b''.join(offsets)
+        self.chunk_indexes.append(record(OP_CHUNK_INDEX, struct.pack(
+            '<QQQQ', start, end, chunk_offset, len(chunk)) + _U32.pack(len(omap)) + omap
+            + _U64.pack(index_length) + _str(self.compression)
+            + _U64.pack(len(compressed)) + _U64.pack(len(data))))
+        self._write(b''.join(parts))
+        if self.chunk_index:
+            self.start = min(self.start, start)
+            self.end = max(self.end, end)
+        self._new_chunk()
+        self._fh.flush()
+        if self.fsync:
+            os.fsync(self._fh.fileno())
+
+    def close(self, rosbag2_metadata: str | None = None) -> None:
+        self.flush_chunk()
+        if rosbag2_metadata is not None:
+            self.add_metadata('rosbag2', {'serialized_metadata': rosbag2_metadata})
+        self._write(record(OP_DATA_END, _U32.pack(self._crc)))
+        summary_start = self.pos
+        groups = []
+        out = bytearray()
+
+        def group(opcode, records):
+            if records:
+                groups.append((opcode, summary_start + len(out), sum(len(r) for r in records)))
+                for r in records:
+                    out.extend(r)
+
+        group(OP_SCHEMA, [self.schemas[k] for k in sorted(self.schemas)])
+        group(OP_CHANNEL, [self.channels[k] for k in sorted(self.channels)])
+        counts = b''.join(_U16.pack(k) + _U64.pack(v) for k, v in sorted(self.channel_counts.items()))
+        has = self.message_count > 0
+        stats = record(OP_STATISTICS, struct.pack(
+            '<QHIIIIQQ', self.message_count, len(self.schemas), len(self.channels), 0,
+            self.metadata_count, len(self.chunk_indexes), self.start if has else 0,
+            self.end if has else 0) + _U32.pack(len(counts)) + counts)
+        group(OP_STATISTICS, [stats])
+        group(OP_CHUNK_INDEX, self.chunk_indexes)
+        group(OP_METADATA_INDEX, self.metadata_indexes)
+        summary_offset_start = summary_start + len(out)
+        for opcode, start, length in groups:
+            out.extend(record(OP_SUMMARY_OFFSET, struct.pack('<BQQ', opcode, start, length)))
+        footer_head = _REC.pack(OP_FOOTER, 20) + _U64.pack(summary_start) \
+            + _U64.pack(summary_offset_start)
+        summary_crc = zlib.crc32(footer_head, zlib.crc32(bytes(out)))
+        self._fh.write(bytes(out) + footer_head + _U32.pack(summary_crc) + MAGIC)
+        self._fh.flush()
+        if self.fsync:
+            os.fsync(self._fh.fileno())
+        self._fh.close()
+
+    def abandon(self) -> None:
+        try:
+            self._fh.close()
+        except OSError:
+            pass
+
+
+def _open_new(path: str):
+    return open(path, 'xb', buffering=0)
+
+
+class Recorder:
+    """Write a rosbag2-compatible MCAP bag directory; see the module docstring.
+
+    path: the bag directory (created; it must not hold a bag already). The files are
+    ``<basename(path)>_<i>.mcap``.
+    chunk_duration: wall-clock seconds after which an open chunk is written out (bounds what a
+    SIGKILL or power loss can lose); chunk_size: uncompressed bytes per chunk.
+    split_size: start a new file once the current one holds this many bytes (0: never).
+    split_duration: start a new file when a message's log time is more than this many seconds
+    after the current file's first message (0: never).
+    """
+
+    def __init__(self, path: str, *, chunk_duration: float = 1.0, split_size: int = 0,
+                 split_duration: float = 0.0, chunk_size: int = 1 << 20,
+                 compression: str = 'zstd', compression_level: int = 3, fsync: bool = True,
+                 ros_distro: str | None = None, custom_data: Mapping[str, str] | None = None):
+        self.path = os.path.abspath(path)
+        self.name = os.path.basename(self.path.rstrip(os.sep)) or 'bag'
+        self.chunk_duration = float(chunk_duration)
+        self.split_size = int(split_size)
+        self.split_duration_ns = int(round(float(split_duration) * 1e9))
+        self.chunk_size = int(chunk_size) if not split_size else min(int(chunk_size),
+                                                                     max(1024, int(split_size)))
+        self.compression = compression
+        self.compression_level = compression_level
+        self.fsync = fsync
+        self.ros_distro = ros_distro or os.environ.get('ROS_DISTRO') or 'jazzy'
+        self.custom_data = dict(custom_data or {})
+        self.error: str | None = None
+        self.messages_written = 0
+        self.closed = False
+        self._topics: dict[str, _Topic] = {}
+        self._schemas: dict[str, tuple[int, bytes]] = {}
+        self._files: list[dict] = []          # rosbag2 FileInformation, per file
+        self._sticky: list[tuple[str, dict]] = []   # metadata written before any message
+        self._writer: McapFileWriter | None = None
+        self._file_start = INT64_MAX
+        try:
+            if os.path.isdir(self.path) and any(
+                    f == 'metadata.yaml' or f.endswith('.mcap') for f in os.listdir(self.path)):
+                raise FileExistsError(f'bag directory already holds a bag: {self.path}')
+            os.makedirs(self.path, exist_ok=True)
+            self._open_file()
+        except (OSError, ValueError, ImportError) as exc:
+            self._fail(exc, 'cannot create bag')
+
+    # -- public API
+    @property
+    def files(self) -> list[str]:
+        """Paths of the MCAP files written so far."""
+        return [os.path.join(self.path, f['path']) for f in self._files]
+
+    def add_topic(self, topic: str, type_name: str, *, qos: Iterable[Mapping] | None = None,
+                  type_hash: str | None = None, definition: tuple[str, str] | None = None) -> None:
+        """Declare a topic (optional: write() declares unknown topics with defaults).
+
+        qos: the offered QoS profiles (rosbag2 v9 dicts, see DEFAULT_QOS); type_hash: RIHS01
+        hash (default: the shipped one); definition: (encoding, text) of the schema.
+        """
+        if self.error is not None or self.closed or topic in self._topics:
+            return
+        try:
+            schema = self._schemas.get(type_name)
+            if schema is None:
+                encoding, text = definition or msg_definitions.definition(type_name)
+                sid = len(self._schemas) + 1
+                schema = (sid, schema_record(sid, type_name, encoding, text.encode('utf-8')))
+                self._schemas[type_name] = schema
+            t = _Topic(len(self._topics) + 1, schema[0], topic, type_name,
+                       [DEFAULT_QOS] if qos is None else qos,
+                       msg_definitions.type_hash(type_name) if type_hash is None else type_hash)
+            self._topics[topic] = t
+            if self._writer is not None:
+                self._writer.add_schema(schema[0], schema[1])
+                self._writer.add_channel(t.id, t.record)
+        except (OSError, ValueError) as exc:
+            self._fail(exc, 'cannot add topic')
+
+    def write(self, topic: str, type_name: str, cdr_bytes: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Record one serialized (CDR) message; log_time_ns is the simulation time stamp."""
+        w = self._writer
+        if w is None:
+            return
+        t = self._topics.get(topic)
+        if t is None:
+            self.add_topic(topic, type_name)
+            t = self._topics.get(topic)
+            w = self._writer
+            if t is None or w is None:
+                return
+        try:
+            if self.split_duration_ns and self._file_start != INT64_MAX \
+                    and log_time_ns - self._file_start > self.split_duration_ns:
+                self._split()
+                w = self._writer
+            w.add_message(t.id, t.seq, log_time_ns,
+                          log_time_ns if publish_time_ns is None else publish_time_ns, cdr_bytes)
+            t.seq += 1
+            t.count += 1
+            self.messages_written += 1
+            if log_time_ns < self._file_start:
+                self._file_start = log_time_ns
+            if len(w.buf) >= self.chunk_size or \
+                    time.monotonic() - w.chunk_opened >= self.chunk_duration:
+                self._flush()
+        except (OSError, ValueError) as exc:
+            self._fail(exc, 'cannot write')
+
+    def write_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Write an MCAP Metadata record now (string keys and values)."""
+        if self._writer is None:
+            return
+        data = {str(k): str(v) for k, v in data.items()}
+        try:
+            self._writer.add_metadata(name, data)
+            if self.messages_written == 0:
+                self._sticky.append((name, data))
+        except (OSError, ValueError) as exc:
+            self._fail(exc, 'cannot write metadata')
+
+    def flush(self) -> None:
+        """Write the open chunk now (e.g. from a timer when messages pause)."""
+        if self._writer is not None:
+            try:
+                self._flush()
+            except (OSError, ValueError) as exc:
+                self._fail(exc, 'cannot write')
+
+    def poll(self) -> None:
+        """Write the open chunk if it is older than chunk_duration (cheap; call it anytime)."""
+        w = self._writer
+        if w is not None and w.buf and time.monotonic() - w.chunk_opened >= self.chunk_duration:
+            self.flush()
+
+    def close(self) -> None:
+        """Finalise the current file and write metadata.yaml. Safe to call twice."""
+        if self.closed:
+            return
+        self.closed = True
+        if self._writer is None:
+            return
+        try:
+            self._close_file()
+            write_metadata_yaml(self.path, self.bag_metadata())
+        except (OSError, ValueError) as exc:
+            self._fail(exc, 'cannot finalise bag')
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def bag_metadata(self) -> dict:
+        topics = [{'name': t.name, 'type': t.type, 'serialization_format': 'cdr',
+                   'offered_qos_profiles': t.qos, 'type_description_hash': t.hash,
+                   'message_count': t.count} for t in self._topics.values()]
+        return bag_metadata(topics=topics, files=self._files, ros_distro=self.ros_distro,
+                            custom_data=self.custom_data)
+
+    # -- internals
+    def _flush(self) -> None:
+        w = self._writer
+        w.flush_chunk()
+        if self.split_size and w.pos >= self.split_size:
+            self._split()
+
+    def _open_file(self) -> None:
+        fname = f'{self.name}_{len(self._files)}.mcap'
+        self._writer = McapFileWriter(os.path.join(self.path, fname), chunk_size=self.chunk_size,
+                                      compression=self.compression,
+                                      level=self.compression_level, fsync=self.fsync,
+                                      opener=self._open)
+        self._files.append({'path': fname, 'starting_time': INT64_MAX, 'duration': 0,
+                            'message_count': 0})
+        self._file_start = INT64_MAX
+        for name, data in self._sticky:
+            self._writer.add_metadata(name, data)
+        for t in self._topics.values():
+            sid, rec = self._schemas[t.type]
+            self._writer.add_schema(sid, rec)
+            self._writer.add_channel(t.id, t.record)
+
+    def _close_file(self) -> None:
+        w = self._writer
+        w.flush_chunk()
+        info = self._files[-1]
+        info['message_count'] = w.message_count
+        if w.message_count:
+            info['starting_time'] = w.start
+            info['duration'] = w.end - w.start
+        w.close(to_yaml(self.bag_metadata()))
+        self._writer = None
+
+    def _split(self) -> None:
+        self._close_file()
+        self._open_file()
+
+    @staticmethod
+    def _open(path: str):
+        return _open_new(path)
+
+    def _fail(self, exc: BaseException, what: str) -> None:
+        detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        where = getattr(exc, 'filename', None) or self.path
+        self.error = f'recording stopped: {what} {where}: {detail}'.replace('\n', ' ')
+        if self._writer is not None:
+            self._writer.abandon()
+        self._writer = None
