@@ -21,7 +21,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- mcap (the MCAP writer/reader library) has no rosdep key: pip install mcap -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
