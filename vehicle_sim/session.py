@@ -178,6 +178,16 @@ class Session:
             'initial_state': json.dumps([float(v) for v in self.sim.x]),
             'start_step': '0'})
 
+    def warm_up(self) -> None:
+        """Load/compile the numba kernels on scratch copies (so the first period is not late)."""
+        x, y = self.sim.x.copy(), np.empty(model.NY)
+        model.run(x, self.sim.u.reshape(1, model.NU).copy(), self.sim.P, self.sim.h, 1,
+                  np.empty((0, model.NY)), 1)
+        model.outputs(x, self.sim.u, self.sim.P, y)
+        if self.codec is not None:
+            for _, msg in self.codec.outputs(0, y, self.sim.u, self.params):
+                self.codec.serialize(msg)
+
     # ----- read-only views -----
     @property
     def params(self) -> Params:

@@ -1,0 +1,409 @@
+"""The ROS 2 node `vehicle_sim` (executable `vehicle_sim_node`): a thin shell over Session.
+
+    vehicle_sim_node --ros-args --params-file config/default.yaml [-r __ns:=/car1]
+
+* Every parameter of params.SCHEMA is a ROS parameter (dotted names, lists as double arrays),
+  loaded with --params-file / -p. A missing or invalid one ends the node with a one-line error
+  naming it (exit code 2).
+* Subscriptions (relative names): steering_wheel_angle_cmd, steering_wheel_torque_cmd, speed_cmd,
+  rear_steer_angle_cmd (std_msgs/Float64), disturbance (geometry_msgs/Wrench). Each command is
+  validated at once and applied at the first physics-step boundary after its arrival.
+* Outputs (see vehicle_sim.messages and docs/node.md), /diagnostics at 1 Hz wall clock, /clock
+  when publish_clock, the std_srvs/Trigger service `reset`, `ros2 param set` validated.
+* Pacing: a dedicated thread runs the Session one publish period at a time. With
+  real_time_factor r > 0, publish boundary K is due at wall time T0 + (K - K0) h / r, measured
+  from an absolute anchor (T0, K0) so that no error accumulates; a boundary processed more than
+  one publish period late counts as an overrun and the loop catches up without sleeping; if it
+  falls more than MAX_LAG_S behind, it re-anchors and reports the time lost in diagnostics
+  (`wall_time_lost_s`). With r = 0 it runs as fast as possible (every output still published at
+  publish_rate_hz in simulation time).
+* SIGINT and SIGTERM stop the loop, close the recorder and exit with code 0.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Float64
+from geometry_msgs.msg import Wrench
+from std_srvs.srv import Trigger
+
+from . import params as params_mod
+from .messages import Codec
+from .params import SCHEMA, SPECS, ParameterError
+from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of
+
+NODE_NAME = 'vehicle_sim'
+MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
+DIAGNOSTICS_PERIOD_S = 1.0
+_ROS_OWNED = ('use_sim_time', 'start_type_description_service')
+
+_TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
+          list: Parameter.Type.DOUBLE_ARRAY}
+
+
+def _coerce(spec, value):
+    """ints -> floats for double parameters (params files and `ros2 param set` write 1800)."""
+    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.kind is list and value is not None and not isinstance(value, (str, bytes)) \
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
+
+
+class VehicleSimNode(Node):
+    """rclpy node `vehicle_sim`; call start() after adding it to an executor, stop() to end."""
+
+    def __init__(self, *, params_source: str = 'parameters', **node_kwargs):
+        super().__init__(NODE_NAME, **node_kwargs)
+        self._params_source = params_source
+        self.params = self._declare_parameters()
+        self._recorder = None
+        recorder_error = ''
+        if self.params.node.record:
+            self._recorder, recorder_error = self._open_recorder()
+        qos = QoSProfile(depth=10)
+        self._pubs: dict[str, Any] = {}
+        topic_names = {}
+        for name, (topic, type_name) in OUTPUT_TOPICS.items():
+            if name == 'clock' and not self.params.node.publish_clock:
+                continue
+            self._pubs[name] = self.create_publisher(self._msg_class(type_name), topic, qos)
+            topic_names[name] = self._pubs[name].topic_name
+        self.session = Session(self.params, codec=Codec(), recorder=self._recorder,
+                               publish=self._publish, topic_names=topic_names,
+                               status_name=f'{self.get_fully_qualified_name()}: simulation')
+        self.session.recorder_error = recorder_error
+        self.session.warm_up()
+        self._h = step_ns_of(self.params) * 1e-9
+        self._anchor = (time.monotonic(), 0, self.params.node.real_time_factor)
+        self._subs = []
+        for name, (topic, _) in COMMAND_TOPICS.items():
+            cls = Wrench if name == 'disturbance' else Float64
+            sub = self.create_subscription(cls, topic, self._command_callback(name), qos)
+            topic_names[name] = sub.topic_name
+            self._subs.append(sub)
+        self.session.topic_names.update(topic_names)
+        self.create_service(Trigger, 'reset', self._on_reset)
+        self.add_pre_set_parameters_callback(self._pre_set)
+        self.add_on_set_parameters_callback(self._on_set)
+        # pacing statistics
+        self.overruns = 0
+        self.max_lag = 0.0
+        self.lag = 0.0
+        self.time_lost = 0.0
+        self.publish_walltimes: list[float] | None = None   # set to [] to collect (benchmarks)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    # ----- parameters -----
+    def _declare_parameters(self) -> params_mod.Params:
+        overrides = getattr(self, '_parameter_overrides', {})
+        flat = {}
+        for name in list(overrides):
+            if name in _ROS_OWNED or name.startswith('qos_overrides.'):
+                continue
+            spec = SPECS.get(name)
+            if spec is None:
+                params_mod.check_value(name, None, self._params_source)  # raises: unknown name
+            value = _coerce(spec, overrides[name].value)
+            if spec.kind is list and value is None:
+                value = []
+            params_mod.check_value(name, value, self._params_source)     # raises: bad value
+            overrides[name] = Parameter(name, _TYPES[spec.kind], value)
+        for spec in SCHEMA:
+            descriptor = ParameterDescriptor(description=f'{spec.doc} [{spec.unit}]')
+            if spec.default is None:
+                param = self.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
+            elif spec.kind is list:
+                param = self.declare_parameter(spec.name, _TYPES[list], descriptor)
+                if param.type_ == Parameter.Type.NOT_SET:
+                    self.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
+                                                   list(spec.default))])
+                    param = self.get_parameter(spec.name)
+            else:
+                param = self.declare_parameter(spec.name, spec.default, descriptor)
+            if param.type_ != Parameter.Type.NOT_SET:
+                flat[spec.name] = list(param.value) if spec.kind is list else param.value
+        return params_mod.from_flat(flat, source=self._params_source)
+
+    def _pre_set(self, parameters: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in parameters:
+            spec = SPECS.get(p.name)
+            value = _coerce(spec, p.value) if spec is not None else p.value
+            if spec is not None and value is not p.value:
+                p = Parameter(p.name, _TYPES[spec.kind], value)
+            out.append(p)
+        return out
+
+    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        changes = {}
+        for p in parameters:
+            spec = SPECS.get(p.name)
+            if spec is None:
+                continue
+            value = p.value
+            if spec.kind is list:
+                value = [] if value is None else list(value)
+            changes[p.name] = value
+        if not changes:
+            return SetParametersResult(successful=True)
+        reason = self.session.set_params(changes, at_step=self._step_now())
+        if reason is not None:
+            self.get_logger().warning(f'parameter change rejected: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    # ----- recorder -----
+    def _open_recorder(self):
+        n = self.params.node
+        name = n.bag_name or time.strftime('vehicle_sim_%Y%m%d_%H%M%S')
+        path = os.path.join(n.record_dir, name)
+        try:
+            from .recorder import Recorder
+            rec = Recorder(path, chunk_duration=n.bag_chunk_duration,
+                           split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+        except Exception as exc:  # noqa: BLE001 - keep simulating, report in diagnostics
+            msg = f'cannot record to {path}: {exc}'.splitlines()[0]
+            self.get_logger().error(msg)
+            return None, msg
+        self.get_logger().info(f'recording to {path}')
+        return rec, ''
+
+    # ----- commands, services -----
+    @staticmethod
+    def _msg_class(type_name: str):
+        pkg, _, cls = type_name.split('/')
+        module = __import__(f'{pkg}.msg', fromlist=[cls])
+        return getattr(module, cls)
+
+    def _step_now(self) -> int | None:
+        """The first step boundary at or after now (None when running as fast as possible)."""
+        t0, k0, rtf = self._anchor
+        if rtf <= 0.0:
+            return None
+        return k0 + max(0, math.ceil((time.monotonic() - t0) * rtf / self._h - 1e-9))
+
+    def _command_callback(self, name: str):
+        session, logger = self.session, self.get_logger()
+        if name == 'disturbance':
+            def callback(msg: Wrench):
+                reason = session.submit(name, (msg.force.y, msg.torque.z), msg, self._step_now())
+                if reason is not None:
+                    logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+        else:
+            def callback(msg: Float64):
+                reason = session.submit(name, msg.data, msg, self._step_now())
+                if reason is not None:
+                    logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+        return callback
+
+    def _on_reset(self, request, response):
+        self.session.request_reset(at_step=self._step_now())
+        response.success = True
+        response.message = 'reset at the next step boundary'
+        return response
+
+    def _publish(self, name: str, msg) -> None:
+        pub = self._pubs.get(name)
+        if pub is None:
+            if name != 'clock':
+                return
+            pub = self._pubs['clock'] = self.create_publisher(
+                self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock', QoSProfile(depth=10))
+        pub.publish(msg)
+
+    # ----- pacing loop -----
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run_guarded, name='vehicle_sim_pacing',
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self.session.close()
+        if self._recorder is not None:
+            try:
+                self._recorder.close()
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().error(f'closing the bag failed: {exc}')
+            self._recorder = None
+
+    def _run_guarded(self) -> None:
+        try:
+            self._run()
+        except BaseException as exc:  # noqa: BLE001 - reported by main()
+            if not self._stop.is_set():
+                self.error = exc
+                self.get_logger().fatal(f'simulation loop failed: {exc!r}')
+                self._stop.set()
+
+    def _run(self) -> None:
+        s = self.session
+        t_start = time.monotonic()
+        self._anchor = (t_start, s.next_publish_step(), s.params.node.real_time_factor)
+        next_diag = t_start + DIAGNOSTICS_PERIOD_S
+        diag_wall, diag_step = t_start, s.k
+        while not self._stop.is_set():
+            target = s.next_publish_step()
+            t0, k0, rtf = self._anchor
+            if rtf != s.params.node.real_time_factor:
+                rtf = s.params.node.real_time_factor
+                t0, k0 = time.monotonic(), target
+                self._anchor = (t0, k0, rtf)
+            if rtf > 0.0:
+                period = s.decimation * self._h / rtf
+                due = t0 + (target - k0) * self._h / rtf
+                now = time.monotonic()
+                if now < due:
+                    if due - now > 0.002 and self._stop.wait(due - now - 0.002):
+                        break
+                    remaining = due - time.monotonic()
+                    if remaining > 0:
+                        time.sleep(remaining)
+                    self.lag = 0.0
+                else:
+                    self.lag = now - due
+                    self.max_lag = max(self.max_lag, self.lag)
+                    if self.lag > period:
+                        self.overruns += 1
+                    if self.lag > MAX_LAG_S:
+                        self.time_lost += self.lag
+                        self._anchor = (now, target, rtf)
+            s.run_to(target)
+            now = time.monotonic()
+            if self.publish_walltimes is not None:
+                self.publish_walltimes.append(now)
+            if now >= next_diag:
+                rtf_measured = (s.k - diag_step) * self._h / max(now - diag_wall, 1e-9)
+                diag_wall, diag_step = now, s.k
+                next_diag = now + DIAGNOSTICS_PERIOD_S
+                self._publish_diagnostics(rtf_measured)
+
+    def _publish_diagnostics(self, rtf_measured: float) -> None:
+        s = self.session
+        warnings = []
+        if self._recorder is not None and getattr(self._recorder, 'error', None):
+            s._recording()   # noqa: SLF001 - detaches the failed recorder, sets recorder_error
+        if self.overruns:
+            warnings.append(f'{self.overruns} overrun(s)')
+        extra = {
+            'real_time_factor_target': f'{s.params.node.real_time_factor:g}',
+            'real_time_factor': f'{rtf_measured:.4f}',
+            'overruns': self.overruns,
+            'lag_ms': f'{self.lag * 1e3:.3f}',
+            'max_lag_ms': f'{self.max_lag * 1e3:.3f}',
+            'wall_time_lost_s': f'{self.time_lost:.3f}',
+        }
+        s.publish_diagnostics(extra, warnings)
+
+
+def _arg_values(argv: list[str], flag: str) -> list[str]:
+    """Values following `flag` inside --ros-args sections."""
+    out, in_ros = [], False
+    for i, arg in enumerate(argv):
+        if arg == '--ros-args':
+            in_ros = True
+        elif arg == '--':
+            in_ros = False
+        elif in_ros and arg == flag and i + 1 < len(argv):
+            out.append(argv[i + 1])
+    return out
+
+
+def _precheck(argv: list[str]) -> str:
+    """Read the --params-file files with vehicle_sim's own loader (one-line errors naming the
+    parameter); returns a description of the parameter source."""
+    files = _arg_values(argv, '--params-file')
+    node_name = NODE_NAME
+    for remap in _arg_values(argv, '-r') + _arg_values(argv, '--remap'):
+        if remap.startswith(('__node:=', '__name:=')):
+            node_name = remap.split(':=', 1)[1]
+    for path in files:
+        try:
+            with open(path, encoding='utf-8') as fh:
+                text = fh.read()
+        except OSError as exc:
+            raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
+        flat = params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)
+        for name, value in flat.items():
+            if name in _ROS_OWNED or name.startswith('qos_overrides.'):
+                continue
+            spec = SPECS.get(name)
+            params_mod.check_value(name, _coerce(spec, value) if spec else value, path)
+    given = files + (['-p'] if _arg_values(argv, '-p') or _arg_values(argv, '--param') else [])
+    return ', '.join(given) if given else 'parameters'
+
+
+def _fail(message: str) -> int:
+    print(f'vehicle_sim_node: error: {message}', file=sys.stderr, flush=True)
+    return 2
+
+
+def run(argv: list[str]) -> int:
+    """Run the node until SIGINT/SIGTERM; returns the process exit code."""
+    try:
+        source = _precheck(argv)
+    except ParameterError as exc:
+        return _fail(str(exc))
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 - e.g. an unparsable --ros-args
+        return _fail(' '.join(str(exc).split()))
+    stop = threading.Event()
+
+    def on_signal(signum, frame):
+        stop.set()
+
+    import signal
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    try:
+        try:
+            node = VehicleSimNode(params_source=source)
+        except ParameterError as exc:
+            return _fail(str(exc))
+        except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
+            return _fail(' '.join(str(exc).split()))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.start()
+        node.get_logger().info(
+            f'simulating at {node.params.simulation.physics_rate_hz:g} Hz, publishing at '
+            f'{node.params.node.publish_rate_hz:g} Hz, real_time_factor '
+            f'{node.params.node.real_time_factor:g}')
+        while not stop.is_set() and not node._stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+        return 1 if node.error is not None else 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run(sys.argv if args is None else args))
+
+
+if __name__ == '__main__':
+    main()
