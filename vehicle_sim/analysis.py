@@ -339,7 +339,8 @@ def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> Optional[float]:
 
 def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[float],
                            yaw_rate: Sequence[float], steering_wheel_angle_steady=None,
-                           yaw_rate_steady=None, peak_tolerance: float = 1e-9) -> StepResponse:
+                           yaw_rate_steady=None, peak_tolerance: float = 1e-9,
+                           step_time: Optional[float] = None) -> StepResponse:
     """TA (63.2 %), 90 % time, peak time and overshoot of a step-steer time series.
 
     t ascending (s); both series start from zero (straight running) and settle; their steady
@@ -347,6 +348,9 @@ def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[fl
     samples, the first yaw-rate peak by a parabola through the largest sample and its
     neighbours.  Works for steps of either sign.  A yaw-rate maximum less than peak_tolerance
     (relative) above the steady value does not count as overshoot.
+
+    step_time: treat the input as an ideal step at this instant (all steering-wheel reference
+    instants = step_time) instead of reading the instants off the steering-wheel series.
     """
     t = np.asarray(t, dtype=float)
     sw = np.asarray(steering_wheel_angle, dtype=float)
@@ -358,11 +362,14 @@ def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[fl
     swn = sw / sw_ss
     yn = yaw / yaw_ss
 
+    def sw_crossing(fraction):
+        return _crossing(t, swn, fraction) if step_time is None else float(step_time)
+
     def between(fraction):
-        t_sw, t_yaw = _crossing(t, swn, fraction), _crossing(t, yn, fraction)
+        t_sw, t_yaw = sw_crossing(fraction), _crossing(t, yn, fraction)
         return None if t_sw is None or t_yaw is None else t_yaw - t_sw
 
-    t_ref = _crossing(t, swn, 0.5)
+    t_ref = sw_crossing(0.5)
     peak_time, overshoot = None, 0.0
     # first local maximum that lies above the steady value
     rising = np.diff(yn) > 0.0
@@ -435,11 +442,18 @@ def simulate_step_response(p: Params, speed: float, amplitude: float = 0.01,
 
 
 def step_response(p: Params, speed: float, amplitude: float = 0.01,
-                  duration: Optional[float] = None, rate_hz: Optional[float] = None
-                  ) -> Optional[StepResponse]:
-    """Step-response measures of the simulated ideal steering-wheel angle step (see
-    simulate_step_response and step_response_measures); None if the car is unstable at this
-    speed (at or above its critical speed) or the run diverged."""
+                  duration: Optional[float] = None, rate_hz: Optional[float] = None,
+                  ideal: bool = True) -> Optional[StepResponse]:
+    """Step-response measures of an ideal steering-wheel angle step, from the simulation.
+
+    The model turns the wheel over one step h (simulate_step_response).  To first order in h the
+    response to that ramp is the response to an ideal step at its midpoint h/2, so with
+    ideal=True (default) the times are measured from t = h/2: they are then the ideal step's to
+    O(h²) (about 10 µs at 1 kHz).  With ideal=False the steering-wheel instants are read off the
+    simulated series by the definitions (63.2 % at 0.632 h, 90 % at 0.9 h, 50 % at 0.5 h), which
+    makes TA 0.13 h and the 90 % time 0.4 h shorter.  None if the car is unstable at this speed
+    (at or above its critical speed) or the run diverged.
+    """
     from . import model
 
     if not is_stable(p, speed):
@@ -447,7 +461,8 @@ def step_response(p: Params, speed: float, amplitude: float = 0.01,
     t, sw, yaw, status = simulate_step_response(p, speed, amplitude, duration, rate_hz)
     if status & model.STATUS_DIVERGED:
         return None
-    return step_response_measures(t, sw, yaw)
+    h = t[1] - t[0]
+    return step_response_measures(t, sw, yaw, step_time=0.5 * h if ideal else None)
 
 
 # ----------------------------------------------------------------------------------------------
