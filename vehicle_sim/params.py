@@ -376,6 +376,9 @@ def load(*paths: str) -> Params:
                 text = fh.read()
         except OSError as exc:
             raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
+        except UnicodeDecodeError as exc:
+            raise ParameterError(f'{path}: params file is not UTF-8 text (byte '
+                                 f'{exc.object[exc.start]:#04x} at offset {exc.start})') from None
         flat.update(flat_from_yaml_text(text, source=str(path)))
     return from_flat(flat, source=', '.join(str(p) for p in paths) or 'defaults')
 
