@@ -1,0 +1,161 @@
+"""Test isolation for DDS, plus helpers shared by the node tests.
+
+At import, before anything imports rclpy: every test session gets its own ROS_DOMAIN_ID (random
+1..230 unless already set) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so parallel runs and
+other ROS programs on the machine never see each other's traffic. Subprocesses inherit both.
+"""
+from __future__ import annotations
+
+import os
+import random
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 230)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import math  # noqa: E402
+import pathlib  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+
+import pytest  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config'
+
+
+def steady_state(p, v: float, *, sw_angle: float | None = None, sw_torque: float | None = None):
+    """Closed forms of steady cornering (shared/PHYSICS.md 5.21-5.28, 5.42, 5.45), derived here.
+
+    Returns (yaw_rate, sideslip, steering_wheel_angle, steering_wheel_torque) for either a held
+    steering-wheel angle or a held steering-wheel torque, at speed v.
+    """
+    m, lF, lR = p.vehicle.mass, p.vehicle.cg_to_front_axle, p.vehicle.cg_to_rear_axle
+    l = lF + lR
+    s = p.steering
+    r = s.caster_trail + s.pneumatic_trail
+    CS = 1.0 / (1.0 / s.axle_stiffness + 1.0 / (s.torsion_bar_stiffness * s.ratio ** 2
+                                                * s.assist_ratio))            # 5.27
+    CF = 1.0 / (1.0 / p.tyres.cornering_stiffness_front + r / CS)             # 5.28
+    CR = p.tyres.cornering_stiffness_rear
+    K = m * (CR * lR - CF * lF) / (CF * CR * l * l)                            # 5.42
+    gain = v / (s.ratio * l * (1.0 + K * v * v))                               # 5.45
+    # steady state: FYF lF = FYR lR (5.13), FYF + FYR = m v yaw_rate (5.12, 5.16)
+    # so FYF = m v yaw_rate lR / l; MS = r FYF (5.21); MH = MS / (iS AS) (5.22)
+    torque_per_yaw_rate = r * m * v * lR / (l * s.ratio * s.assist_ratio)
+    if sw_angle is not None:
+        yaw_rate = gain * sw_angle
+    else:
+        yaw_rate = sw_torque / torque_per_yaw_rate
+    # rear slip (5.9, 5.4): FYR = CR (-beta + lR yaw_rate / v) = m v yaw_rate lF / l
+    beta = lR * yaw_rate / v - m * v * yaw_rate * lF / (l * CR)
+    return yaw_rate, beta, yaw_rate / gain, yaw_rate * torque_per_yaw_rate
+
+
+def close(actual: float, expected: float, rel: float = 0.005) -> bool:
+    return math.isfinite(actual) and abs(actual - expected) <= rel * abs(expected)
+
+
+def wait_for(predicate, timeout: float, interval: float = 0.01):
+    """Poll predicate() until it is truthy (returned) or timeout seconds pass (AssertionError)."""
+    end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > end:
+            raise AssertionError(f'timed out after {timeout:g} s waiting for {predicate}')
+        time.sleep(interval)
+
+
+class Probe:
+    """A test node: keeps the last message (and a count) of each subscribed topic, and publishes.
+
+    Spun by `RosRunner` in a background thread; read its fields from the test thread."""
+
+    def __init__(self, node, topics: dict[str, type], depth: int = 1):
+        from rclpy.qos import QoSProfile
+        self.node = node
+        self.last: dict[str, object] = {}
+        self.count: dict[str, int] = {t: 0 for t in topics}
+        self.history: dict[str, list] = {t: [] for t in topics}
+        self.keep_history: set[str] = set()
+        self._pubs = {}
+        for topic, cls in topics.items():
+            node.create_subscription(cls, topic, self._callback(topic),
+                                     QoSProfile(depth=100 if depth is None else depth))
+
+    def _callback(self, topic):
+        def callback(msg):
+            self.last[topic] = msg
+            self.count[topic] += 1
+            if topic in self.keep_history:
+                self.history[topic].append(msg)
+        return callback
+
+    def publish(self, topic: str, msg) -> None:
+        pub = self._pubs.get(topic)
+        if pub is None:
+            from rclpy.qos import QoSProfile
+            pub = self._pubs[topic] = self.node.create_publisher(type(msg), topic,
+                                                                 QoSProfile(depth=10))
+        pub.publish(msg)
+
+    def connected(self, topic: str) -> bool:
+        pub = self._pubs.get(topic)
+        return pub is not None and pub.get_subscription_count() > 0
+
+
+class RosRunner:
+    """An rclpy context and a MultiThreadedExecutor spinning in a thread."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.nodes = []
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, Exception):  # noqa: BLE001 - context shut down
+            pass
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def probe(self, name: str, topics: dict[str, type], depth: int = 1) -> Probe:
+        import rclpy
+        node = rclpy.create_node(name, context=self.context)
+        self.add(node)
+        return Probe(node, topics, depth)
+
+    def remove(self, node):
+        self.executor.remove_node(node)
+        self.nodes.remove(node)
+        node.destroy_node()
+
+    def shutdown(self):
+        for node in list(self.nodes):
+            try:
+                self.remove(node)
+            except Exception:  # noqa: BLE001
+                pass
+        self.context.try_shutdown()
+        self._thread.join(timeout=5)
+
+
+@pytest.fixture(scope='module')
+def ros():
+    runner = RosRunner()
+    yield runner
+    runner.shutdown()
