@@ -1,0 +1,365 @@
+"""Offline check of a vehicle_sim bag: re-simulate from the bag alone and compare every output.
+
+What the bag provides (docs/design.md, "What a bag holds"):
+
+* metadata record ``vehicle_sim``: ``params_yaml``, ``initial_state`` (JSON list), ``start_step``,
+  ``physics_rate_hz``; records ``vehicle_sim.params_change`` (``step``, ``params_yaml``) and
+  ``vehicle_sim.reset`` (``step``, ``initial_state``) for changes mid-run;
+* topic ``applied_inputs`` (Float64MultiArray [k, u_0 .. u_{NU-1}]) at every change of u.
+
+At each boundary k, as the Session does: a reset sets x_k = x_0, a parameter change sets P, an
+applied-inputs record sets u_k; the outputs at k are outputs(x_k, u_k, P); then x_{k+1} =
+step(x_k, u_k, P, h). Between changes the physics runs in one ``model.run`` call per span (with
+its output decimation when the recorded stamps are evenly spaced), so a 10-minute bag takes a
+fraction of a second to re-simulate.
+
+Compared signals (every one the bag has): the Float64 output topics named after
+``model.OUTPUT_NAMES`` (yaw_rate, sideslip_angle, steering_wheel_torque, steering_wheel_angle,
+lateral_acceleration, ...), and the numeric fields of odom (nav_msgs/Odometry), imu
+(sensor_msgs/Imu) and steering/joint_states (sensor_msgs/JointState) as vehicle_sim.messages
+fills them, plus their header stamps against the log times.
+
+Tolerance: a signal passes when max|recorded - re-simulated| <= RTOL * max|recorded| (RTOL = 1e-9,
+i.e. relative to the signal's peak, so zero crossings do not blow up the ratio); a signal that
+is zero throughout must match exactly. The re-simulation runs the same compiled kernels on the
+same inputs, so a consistent bag normally matches bit for bit (error 0).
+"""
+from __future__ import annotations
+
+import json
+import math
+import posixpath
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import model
+from .bag_reader import BagError, BagReader, Table
+from .params import ParameterError, Params, flat_from_yaml_text, from_flat
+
+RTOL = 1e-9
+APPLIED_INPUTS = 'applied_inputs'
+
+
+@dataclass
+class Signal:
+    name: str
+    times: np.ndarray          # ns
+    recorded: np.ndarray
+    simulated: np.ndarray
+    max_error: float = 0.0
+    peak: float = 0.0
+    relative: float = 0.0
+    ok: bool = True
+
+
+@dataclass
+class CheckResult:
+    signals: list = field(default_factory=list)
+    ok: bool = True
+    steps: int = 0
+    input_changes: int = 0
+    notes: list = field(default_factory=list)
+
+
+@dataclass
+class Run:
+    params: Params
+    x0: np.ndarray
+    start_step: int
+    h: float
+    h_ns: int
+    events: dict                 # step -> {'u': array, 'P': Params, 'x0': array}
+    last_input_step: int
+
+
+def _params(text: str, where: str) -> Params:
+    try:
+        return from_flat(flat_from_yaml_text(text, source=where), source=where)
+    except ParameterError as exc:
+        raise BagError(f'{where}: {exc}') from None
+
+
+def _state(text: str, where: str) -> np.ndarray:
+    try:
+        x = np.array(json.loads(text), dtype=float)
+    except (ValueError, TypeError):
+        raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
+    if x.shape != (model.NX,):
+        raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
+                       'states (bag from another model version?)')
+    return x
+
+
+def load_run(bag: BagReader, inputs: Table | None) -> Run:
+    """Parameters, initial state and the per-step changes, from the bag's records."""
+    heads = bag.metadata_named('vehicle_sim')
+    if not heads:
+        raise BagError(f'{bag.path}: not a vehicle_sim bag (no "vehicle_sim" metadata record)')
+    head = heads[0]
+    for key in ('params_yaml', 'initial_state'):
+        if key not in head:
+            raise BagError(f'{bag.path}: "vehicle_sim" metadata record has no {key!r}')
+    params = _params(head['params_yaml'], 'vehicle_sim.params_yaml')
+    x0 = _state(head['initial_state'], 'vehicle_sim.initial_state')
+    rate = params.simulation.physics_rate_hz
+    if 'physics_rate_hz' in head:
+        try:
+            rate = float(head['physics_rate_hz'])
+        except ValueError:
+            raise BagError(f'{bag.path}: physics_rate_hz {head["physics_rate_hz"]!r} is not a '
+                           'number') from None
+    h = 1.0 / rate
+    h_ns = round(1e9 / rate)
+    try:
+        start = int(head.get('start_step', '0'))
+    except ValueError:
+        raise BagError(f'{bag.path}: start_step {head["start_step"]!r} is not an integer') \
+            from None
+    events: dict[int, dict] = {}
+
+    def at(k: int) -> dict:
+        return events.setdefault(k, {})
+
+    for rec in bag.metadata_named('vehicle_sim.params_change'):
+        try:
+            k = int(rec['step'])
+        except (KeyError, ValueError):
+            raise BagError(f'{bag.path}: vehicle_sim.params_change record without a step') \
+                from None
+        at(k)['P'] = _params(rec.get('params_yaml', ''), f'params_change at step {k}')
+    for rec in bag.metadata_named('vehicle_sim.reset'):
+        try:
+            k = int(rec['step'])
+        except (KeyError, ValueError):
+            raise BagError(f'{bag.path}: vehicle_sim.reset record without a step') from None
+        at(k)['x0'] = _state(rec.get('initial_state', ''), f'reset at step {k}')
+    last = start
+    if inputs is not None and len(inputs.times):
+        cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
+        if any(c is None for c in cols):
+            raise BagError(f'{bag.path}: {APPLIED_INPUTS} messages do not hold [k, u_0 .. '
+                           f'u_{model.NU - 1}]')
+        ks = cols[0]
+        kk = np.rint(ks).astype(np.int64)
+        if (kk != ks).any():
+            raise BagError(f'{bag.path}: {APPLIED_INPUTS} step index is not an integer')
+        if (kk * h_ns != inputs.times).any():
+            bad = int(np.argmax(kk * h_ns != inputs.times))
+            raise BagError(f'{bag.path}: {APPLIED_INPUTS} record for step {kk[bad]} is logged at '
+                           f'{inputs.times[bad]} ns, not at t_k = {kk[bad] * h_ns} ns')
+        U = np.stack(cols[1:], axis=1)
+        for k, u in zip(kk.tolist(), U):
+            at(k)['u'] = u.copy()
+        last = int(kk.max())
+    return Run(params, x0, start, h, h_ns, events, last)
+
+
+def resimulate(run: Run, steps: np.ndarray) -> np.ndarray:
+    """Outputs (len(steps), NY) at the given sorted, unique boundary steps."""
+    Y = np.empty((len(steps), model.NY))
+    x = run.x0.copy()
+    P = model.pack(run.params)
+    u = model.inputs(speed=x[model.X_SPEED])
+    h = run.h
+    y = np.empty(model.NY)
+    none = np.empty((0, model.NY))
+    k = run.start_step
+    if len(steps) and steps[0] < k:
+        raise BagError(f'output recorded at step {int(steps[0])}, before the start step {k}')
+    change_steps = sorted(s for s in run.events if s >= k)
+    end = int(steps[-1]) if len(steps) else k
+    bounds = [s for s in change_steps if k < s <= end] + [end + 1]
+    i = 0                          # next row of Y / steps
+    n_steps = len(steps)
+    U1 = u.reshape(1, model.NU)
+    for b in bounds:
+        # apply the events at boundary k (if any), then run the span [k, b)
+        ev = run.events.get(k)
+        if ev:
+            if 'x0' in ev:
+                x[:] = ev['x0']
+                u = model.inputs(speed=x[model.X_SPEED])
+            if 'P' in ev:
+                P = model.pack(ev['P'])
+            if 'u' in ev:
+                u = np.array(ev['u'], dtype=float)
+            U1 = u.reshape(1, model.NU)
+        j = i
+        while j < n_steps and steps[j] < b:
+            j += 1
+        want = steps[i:j]
+        if len(want):
+            if want[0] > k:
+                model.run(x, U1, P, h, int(want[0] - k), none, 1)
+                k = int(want[0])
+            model.outputs(x, u, P, y)
+            Y[i] = y
+            rest = want[1:]
+            if len(rest):
+                gaps = np.diff(want)
+                g = int(gaps[0])
+                if (gaps == g).all():
+                    rows = Y[i + 1:j]
+                    model.run(x, U1, P, h, int(rest[-1] - k), rows, g)
+                    k = int(rest[-1])
+                else:
+                    for r, s in enumerate(rest.tolist(), start=i + 1):
+                        model.run(x, U1, P, h, s - k, none, 1)
+                        k = s
+                        model.outputs(x, u, P, y)
+                        Y[r] = y
+            i = j
+        if b <= end:
+            if b > k:
+                model.run(x, U1, P, h, b - k, none, 1)
+            k = b
+    return Y
+
+
+# ---------------------------------------------------------------- signal map
+
+def _expected(type_name: str, field_name: str, Y: np.ndarray):
+    """The model-side value of one message field (vehicle_sim.messages), or None if unknown."""
+    yaw = Y[:, model.Y_YAW]
+    v, beta = Y[:, model.Y_SPEED], Y[:, model.Y_SIDESLIP]
+    if type_name == 'nav_msgs/msg/Odometry':
+        return {
+            'pose.pose.position.x': lambda: Y[:, model.Y_POS_X],
+            'pose.pose.position.y': lambda: Y[:, model.Y_POS_Y],
+            'pose.pose.orientation.z': lambda: np.sin(0.5 * yaw),
+            'pose.pose.orientation.w': lambda: np.cos(0.5 * yaw),
+            'twist.twist.linear.x': lambda: v * np.cos(beta),
+            'twist.twist.linear.y': lambda: v * np.sin(beta),
+            'twist.twist.angular.z': lambda: Y[:, model.Y_YAW_RATE],
+        }.get(field_name)
+    if type_name == 'sensor_msgs/msg/Imu':
+        a_t, a_y = Y[:, model.Y_LON_ACC], Y[:, model.Y_LAT_ACC]
+        return {
+            'orientation.z': lambda: np.sin(0.5 * yaw),
+            'orientation.w': lambda: np.cos(0.5 * yaw),
+            'angular_velocity.z': lambda: Y[:, model.Y_YAW_RATE],
+            'linear_acceleration.x': lambda: a_t - (a_y - a_t * beta) * beta,
+            'linear_acceleration.y': lambda: a_y,
+        }.get(field_name)
+    if type_name == 'sensor_msgs/msg/JointState':
+        return {
+            'position[0]': lambda: Y[:, model.Y_SW_ANGLE],
+            'position[1]': lambda: Y[:, model.Y_RW_ANGLE],
+            'velocity[0]': lambda: Y[:, model.Y_SW_RATE],
+            'velocity[1]': lambda: Y[:, model.Y_RW_RATE],
+            'effort[0]': lambda: Y[:, model.Y_SW_TORQUE],
+            'effort[1]': lambda: Y[:, model.Y_ALIGNING_TORQUE],
+        }.get(field_name)
+    return None
+
+
+STRUCTURED = ('nav_msgs/msg/Odometry', 'sensor_msgs/msg/Imu', 'sensor_msgs/msg/JointState')
+
+
+def output_topics(bag: BagReader) -> list[str]:
+    """The bag's topics that check compares."""
+    out = []
+    for name, t in bag.topics.items():
+        base = posixpath.basename(name)
+        if t.type == 'std_msgs/msg/Float64' and base in model.OUTPUT_NAMES:
+            out.append(name)
+        elif t.type in STRUCTURED:
+            out.append(name)
+    return out
+
+
+def _compare(name, times, rec, sim, rtol) -> Signal:
+    rec = np.asarray(rec, dtype=float)
+    sim = np.asarray(sim, dtype=float)
+    both_nan = np.isnan(rec) & np.isnan(sim)
+    diff = np.where(both_nan, 0.0, np.abs(rec - sim))
+    diff = np.where(np.isnan(diff), np.inf, diff)
+    err = float(diff.max()) if len(diff) else 0.0
+    finite = rec[np.isfinite(rec)]
+    peak = float(np.abs(finite).max()) if len(finite) else 0.0
+    rel = err / peak if peak > 0 else (0.0 if err == 0 else math.inf)
+    return Signal(name, times, rec, sim, err, peak, rel, rel <= rtol)
+
+
+def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
+    """Re-simulate and compare; see the module docstring."""
+    topics = output_topics(bag)
+    if not bag.metadata_named('vehicle_sim'):
+        raise BagError(f'{bag.path}: not a vehicle_sim bag (no "vehicle_sim" metadata record)')
+    inputs_topic = next((t for t in bag.topics if posixpath.basename(t) == APPLIED_INPUTS), None)
+    if inputs_topic is None:
+        raise BagError(f'{bag.path}: no {APPLIED_INPUTS} topic: cannot re-simulate')
+    want = topics + [inputs_topic]
+    tables = bag.tables(want, **({'progress': progress} if progress else {}))
+    run = load_run(bag, tables[inputs_topic])
+    result = CheckResult(input_changes=len(tables[inputs_topic].times))
+    if not topics:
+        result.notes.append('no output topics to compare')
+    all_t = [tables[t].times for t in topics if len(tables[t].times)]
+    if not all_t:
+        result.ok = False
+        result.notes.append('no recorded output samples')
+        return result
+    times = np.unique(np.concatenate(all_t))
+    if (times % run.h_ns).any():
+        bad = int(times[np.argmax(times % run.h_ns != 0)])
+        raise BagError(f'{bag.path}: output logged at {bad} ns, not on the {run.h_ns} ns step grid')
+    steps = times // run.h_ns
+    Y = resimulate(run, steps)
+    result.steps = int(steps[-1] - run.start_step)
+    for topic in topics:
+        tab = tables[topic]
+        if not len(tab.times):
+            continue
+        rows = np.searchsorted(times, tab.times)
+        Yt = Y[rows]
+        if tab.type == 'std_msgs/msg/Float64':
+            idx = model.OUTPUT_NAMES.index(posixpath.basename(topic))
+            result.signals.append(_compare(topic, tab.times, tab.columns['data'], Yt[:, idx],
+                                           rtol))
+            continue
+        sec, nsec = tab.columns.get('header.stamp.sec'), tab.columns.get('header.stamp.nanosec')
+        if sec is not None and nsec is not None:
+            stamp = sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
+            result.signals.append(_compare(f'{topic} header.stamp', tab.times,
+                                           stamp.astype(float), tab.times.astype(float), 0.0))
+        for fname, col in tab.columns.items():
+            fn = _expected(tab.type, fname, Yt)
+            if fn is None or col.dtype.kind not in 'fiu':
+                continue
+            result.signals.append(_compare(f'{topic} {fname}', tab.times, col, fn(), rtol))
+    result.ok = all(s.ok for s in result.signals) and bool(result.signals)
+    return result
+
+
+def plot(result: CheckResult, path: str, title: str = '') -> None:
+    """Recorded (solid) and re-simulated (dashed) signals, one panel each."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    sigs = [s for s in result.signals if 'header.stamp' not in s.name]
+    n = max(1, len(sigs))
+    cols = 2 if n > 4 else 1
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(7 * cols, 2.2 * rows), squeeze=False,
+                             sharex=True)
+    for ax, s in zip(axes.flat, sigs):
+        t = s.times * 1e-9
+        ax.plot(t, s.recorded, lw=1.8, label='recorded')
+        ax.plot(t, s.simulated, '--', lw=1.0, label='re-simulated')
+        ax.set_title(f'{s.name}  (max error {s.max_error:.3g}, rel {s.relative:.2g})'
+                     + ('' if s.ok else '  MISMATCH'), fontsize=8,
+                     color='black' if s.ok else 'red')
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(sigs):]:
+        ax.axis('off')
+    for ax in axes[-1]:
+        ax.set_xlabel('simulation time [s]', fontsize=8)
+    if sigs:
+        axes.flat[0].legend(fontsize=7)
+    fig.suptitle(title or 'vehicle_sim_bag check', fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,684 @@
+"""Read rosbag2 MCAP bags (directories or single .mcap files) without ROS; recover killed ones.
+
+`BagReader(path)` reads the summary of each file (schemas, channels, statistics, chunk and
+metadata indexes) and gives:
+
+* `topics` (name -> TopicInfo: type, count, QoS, hash, definition), `metadata` records,
+  `start_ns`/`end_ns`/`message_count`;
+* `messages(topics)`: every message in log-time order (per chunk), for play and export;
+* `tables(topics)`: per topic, log times and numpy columns of every primitive field, pulled out of
+  the decompressed chunks with the message indexes and one fancy-indexing step per chunk (no
+  per-message Python), which is what makes `check` fast.
+
+Every problem (missing path, not an MCAP, truncated, corrupt chunk, bad CRC, ...) raises
+`BagError` with a one-line message.
+
+`scan(path)` reads a file front to back as far as it is intact (for `recover`).
+"""
+from __future__ import annotations
+
+import glob
+import os
+import re
+import struct
+import zlib
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from .bag_cdr import CdrError, Schema as CdrSchema, columns
+from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
+                       OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
+                       OP_SCHEMA, OP_STATISTICS, OP_SUMMARY_OFFSET)
+
+_REC = struct.Struct('<BQ')
+_MSGH = struct.Struct('<HIQQ')
+_FOOTER_LEN = 1 + 8 + 20 + 8
+
+
+class BagError(Exception):
+    """A bag cannot be read; str() is a one-line message for the user."""
+
+
+@dataclass
+class SchemaInfo:
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass
+class ChannelInfo:
+    id: int
+    schema_id: int
+    topic: str
+    encoding: str
+    metadata: dict
+
+
+@dataclass
+class ChunkIndex:
+    start: int
+    end: int
+    offset: int
+    length: int
+    index_offsets: dict
+    index_length: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    count: int = 0
+    offered_qos_profiles: str = ''
+    type_hash: str = ''
+    definition: str = ''
+    encoding: str = 'cdr'
+
+
+@dataclass
+class Message:
+    topic: str
+    type: str
+    log_time: int
+    publish_time: int
+    data: bytes
+
+
+@dataclass
+class Table:
+    """A topic's messages as columns: times (int64 ns) and field name -> array."""
+    topic: str
+    type: str
+    times: np.ndarray
+    columns: dict = field(default_factory=dict)
+
+
+def _string(buf, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from('<I', buf, pos)
+    pos += 4
+    if pos + n > len(buf):
+        raise ValueError('string runs past its record')
+    return bytes(buf[pos:pos + n]).decode('utf-8'), pos + n
+
+
+def _strmap(buf, pos: int) -> tuple[dict, int]:
+    (n,) = struct.unpack_from('<I', buf, pos)
+    pos += 4
+    end = pos + n
+    out = {}
+    while pos < end:
+        k, pos = _string(buf, pos)
+        v, pos = _string(buf, pos)
+        out[k] = v
+    return out, end
+
+
+def parse_schema(body) -> SchemaInfo:
+    (sid,) = struct.unpack_from('<H', body, 0)
+    name, pos = _string(body, 2)
+    enc, pos = _string(body, pos)
+    (n,) = struct.unpack_from('<I', body, pos)
+    return SchemaInfo(sid, name, enc, bytes(body[pos + 4:pos + 4 + n]))
+
+
+def parse_channel(body) -> ChannelInfo:
+    cid, sid = struct.unpack_from('<HH', body, 0)
+    topic, pos = _string(body, 4)
+    enc, pos = _string(body, pos)
+    meta, pos = _strmap(body, pos)
+    return ChannelInfo(cid, sid, topic, enc, meta)
+
+
+def parse_metadata(body) -> tuple[str, dict]:
+    name, pos = _string(body, 0)
+    meta, _ = _strmap(body, pos)
+    return name, meta
+
+
+def iter_records(buf, pos: int = 0, end: int | None = None) -> Iterator[tuple[int, int, int]]:
+    """(opcode, body start, body end) of consecutive records in buf[pos:end]."""
+    end = len(buf) if end is None else end
+    while pos < end:
+        if pos + 9 > end:
+            raise ValueError('record header cut short')
+        op, n = _REC.unpack_from(buf, pos)
+        body = pos + 9
+        if body + n > end:
+            raise ValueError(f'record 0x{op:02x} at {pos} runs past the end')
+        yield op, body, body + n
+        pos = body + n
+
+
+def decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == '':
+        return bytes(data)
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.decompress(data)
+    raise ValueError(f'unsupported chunk compression {compression!r}')
+
+
+def parse_chunk(body) -> tuple[int, int, int, int, str, memoryview]:
+    start, end, usize, crc = struct.unpack_from('<QQQI', body, 0)
+    comp, pos = _string(body, 28)
+    (n,) = struct.unpack_from('<Q', body, pos)
+    return start, end, usize, crc, comp, memoryview(body)[pos + 8:pos + 8 + n]
+
+
+def chunk_records(compression: str, payload, usize: int, crc: int) -> bytes:
+    data = decompress(compression, payload, usize)
+    if len(data) != usize:
+        raise ValueError('chunk size does not match its header')
+    if crc and zlib.crc32(data) != crc:
+        raise ValueError('chunk CRC mismatch')
+    return data
+
+
+class McapFile:
+    """One finalised MCAP file, opened through its summary section."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self.schemas: dict[int, SchemaInfo] = {}
+        self.channels: dict[int, ChannelInfo] = {}
+        self.chunks: list[ChunkIndex] = []
+        self.metadata_index: list[tuple[int, int, str]] = []
+        self.statistics: dict = {}
+        try:
+            self._fh = open(path, 'rb')
+        except OSError as exc:
+            raise BagError(f'{path}: cannot open: {exc.strerror}') from None
+        try:
+            self._open()
+        except BagError:
+            self._fh.close()
+            raise
+        except (ValueError, struct.error, UnicodeDecodeError) as exc:
+            self._fh.close()
+            raise BagError(f'{path}: corrupt MCAP file ({exc})') from None
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def _read(self, offset: int, n: int) -> bytes:
+        self._fh.seek(offset)
+        data = self._fh.read(n)
+        if len(data) != n:
+            raise ValueError(f'file ends inside a record at offset {offset}')
+        return data
+
+    def _open(self) -> None:
+        size = os.fstat(self._fh.fileno()).st_size
+        head = self._fh.read(8)
+        if head != MAGIC:
+            raise BagError(f'{self.path}: not an MCAP file' if size else f'{self.path}: empty file')
+        op, n = _REC.unpack(self._read(8, 9))
+        if op != OP_HEADER:
+            raise ValueError('no header record')
+        body = self._read(17, n)
+        self.profile, pos = _string(body, 0)
+        self.library, _ = _string(body, pos)
+        truncated = BagError(f'{self.path}: truncated or not finalised (was the recorder '
+                             'killed?); run: vehicle_sim_bag recover ' + self.path)
+        if size < 17 + n + _FOOTER_LEN:
+            raise truncated
+        tail = self._read(size - _FOOTER_LEN, _FOOTER_LEN)
+        if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
+            raise truncated
+        summary_start, summary_offset_start, summary_crc = struct.unpack_from('<QQI', tail, 9)
+        footer_pos = size - _FOOTER_LEN
+        if summary_start == 0:
+            raise BagError(f'{self.path}: MCAP file without a summary section (not indexed); '
+                           'run: vehicle_sim_bag recover ' + self.path)
+        if not 17 + n <= summary_start <= footer_pos:
+            raise ValueError('summary offset outside the file')
+        summary = self._read(summary_start, footer_pos - summary_start)
+        if summary_crc and zlib.crc32(tail[:25], zlib.crc32(summary)) != summary_crc:
+            raise ValueError('summary CRC mismatch')
+        self.data_end = summary_start
+        for op, a, b in iter_records(summary):
+            body = memoryview(summary)[a:b]
+            if op == OP_SCHEMA:
+                s = parse_schema(body)
+                self.schemas[s.id] = s
+            elif op == OP_CHANNEL:
+                c = parse_channel(body)
+                self.channels[c.id] = c
+            elif op == OP_CHUNK_INDEX:
+                start, end, off, length = struct.unpack_from('<QQQQ', body, 0)
+                (mlen,) = struct.unpack_from('<I', body, 32)
+                offs = dict(struct.iter_unpack('<HQ', body[36:36 + mlen]))
+                pos = 36 + mlen
+                (ilen,) = struct.unpack_from('<Q', body, pos)
+                comp, pos = _string(body, pos + 8)
+                csize, usize = struct.unpack_from('<QQ', body, pos)
+                self.chunks.append(ChunkIndex(start, end, off, length, offs, ilen, comp, csize,
+                                              usize))
+            elif op == OP_METADATA_INDEX:
+                off, length = struct.unpack_from('<QQ', body, 0)
+                name, _ = _string(body, 16)
+                self.metadata_index.append((off, length, name))
+            elif op == OP_STATISTICS:
+                vals = struct.unpack_from('<QHIIIIQQ', body, 0)
+                (mlen,) = struct.unpack_from('<I', body, 42)
+                counts = dict(struct.iter_unpack('<HQ', body[46:46 + mlen]))
+                self.statistics = dict(zip(
+                    ('message_count', 'schema_count', 'channel_count', 'attachment_count',
+                     'metadata_count', 'chunk_count', 'message_start_time', 'message_end_time'),
+                    vals), channel_message_counts=counts)
+        self.chunks.sort(key=lambda c: (c.start, c.offset))
+        if not self.statistics:
+            raise BagError(f'{self.path}: MCAP summary has no statistics record')
+        for c in self.chunks:
+            if c.offset + c.length > summary_start:
+                raise ValueError('chunk index points past the data section')
+
+    def metadata(self) -> list[tuple[str, dict]]:
+        out = []
+        for off, length, _ in sorted(self.metadata_index):
+            rec = self._read(off, length)
+            if rec[0] != OP_METADATA:
+                raise ValueError(f'metadata index points to record 0x{rec[0]:02x}')
+            out.append(parse_metadata(memoryview(rec)[9:]))
+        return out
+
+    def chunk_data(self, c: ChunkIndex) -> bytes:
+        rec = self._read(c.offset, c.length)
+        if rec[0] != OP_CHUNK:
+            raise ValueError(f'chunk index points to record 0x{rec[0]:02x}')
+        _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[9:])
+        return chunk_records(comp, payload, usize, crc)
+
+    def message_index(self, c: ChunkIndex) -> dict[int, np.ndarray]:
+        """channel id -> (n, 2) uint64 array of (log_time, offset in the chunk records)."""
+        if not c.index_offsets:
+            return {}
+        base = c.offset + c.length
+        blob = self._read(base, c.index_length)
+        out = {}
+        for cid, off in c.index_offsets.items():
+            pos = off - base
+            op, n = _REC.unpack_from(blob, pos)
+            if op != OP_MESSAGE_INDEX:
+                raise ValueError('message index offset does not point to a message index')
+            (rid,) = struct.unpack_from('<H', blob, pos + 9)
+            (alen,) = struct.unpack_from('<I', blob, pos + 11)
+            if rid != cid or alen % 16:
+                raise ValueError('malformed message index')
+            out[cid] = np.frombuffer(blob, dtype='<u8', count=alen // 8,
+                                     offset=pos + 15).reshape(-1, 2)
+        return out
+
+
+def _progress_noop(done: int) -> None:
+    pass
+
+
+class BagReader:
+    """A rosbag2 bag directory (metadata.yaml + .mcap files) or a single .mcap file."""
+
+    def __init__(self, path: str):
+        self.path = path
+        if not os.path.exists(path):
+            raise BagError(f'{path}: no such file or directory')
+        self.metadata_yaml: dict | None = None
+        if os.path.isdir(path):
+            paths = self._dir_files(path)
+        else:
+            paths = [path]
+        self.files: list[McapFile] = []
+        try:
+            for p in paths:
+                self.files.append(McapFile(p))
+        except BagError:
+            self.close()
+            raise
+        for f in self.files:
+            if f.profile != 'ros2':
+                self.close()
+                raise BagError(f'{f.path}: MCAP profile is {f.profile!r}, not a ROS 2 bag')
+        self._collect()
+
+    def _dir_files(self, path: str) -> list[str]:
+        meta = os.path.join(path, 'metadata.yaml')
+        if os.path.exists(meta):
+            import yaml
+            try:
+                with open(meta, encoding='utf-8') as fh:
+                    doc = yaml.safe_load(fh)
+                info = doc['rosbag2_bagfile_information']
+                rel = list(info['relative_file_paths'])
+            except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+                raise BagError(f'{meta}: not a rosbag2 metadata file ({type(exc).__name__})') \
+                    from None
+            if info.get('storage_identifier') != 'mcap':
+                raise BagError(f'{path}: storage {info.get("storage_identifier")!r} is not '
+                               'supported (only mcap)')
+            self.metadata_yaml = info
+            files = [os.path.join(path, r) for r in rel]
+            missing = [f for f in files if not os.path.exists(f)]
+            if missing:
+                raise BagError(f'{path}: bag file missing: {os.path.basename(missing[0])}')
+            return files
+        files = sorted(glob.glob(os.path.join(path, '*.mcap')), key=_split_index)
+        if not files:
+            raise BagError(f'{path}: not a bag (no metadata.yaml and no .mcap file)')
+        return files
+
+    def close(self) -> None:
+        for f in self.files:
+            f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _collect(self) -> None:
+        self.topics: dict[str, TopicInfo] = {}
+        self.message_count = 0
+        start, end = None, None
+        self._schema_cache: dict[tuple[str, bytes], CdrSchema] = {}
+        for f in self.files:
+            st = f.statistics
+            counts = st['channel_message_counts']
+            for cid, ch in f.channels.items():
+                sch = f.schemas.get(ch.schema_id)
+                t = self.topics.get(ch.topic)
+                if t is None:
+                    t = self.topics[ch.topic] = TopicInfo(
+                        ch.topic, sch.name if sch else '', 0,
+                        ch.metadata.get('offered_qos_profiles', ''),
+                        ch.metadata.get('topic_type_hash', ''),
+                        sch.data.decode('utf-8', 'replace') if sch else '', ch.encoding)
+                t.count += counts.get(cid, 0)
+            if st['message_count']:
+                self.message_count += st['message_count']
+                a, b = st['message_start_time'], st['message_end_time']
+                start = a if start is None else min(start, a)
+                end = b if end is None else max(end, b)
+        self.start_ns = start or 0
+        self.end_ns = end or 0
+        try:
+            records = []
+            for f in self.files:
+                for rec in f.metadata():
+                    if rec not in records:
+                        records.append(rec)
+        except (ValueError, struct.error, UnicodeDecodeError) as exc:
+            raise BagError(f'{self.path}: corrupt metadata record ({exc})') from None
+        self.metadata = records
+
+    @property
+    def duration_ns(self) -> int:
+        return self.end_ns - self.start_ns if self.message_count else 0
+
+    @property
+    def size(self) -> int:
+        return sum(os.path.getsize(f.path) for f in self.files)
+
+    def metadata_named(self, name: str) -> list[dict]:
+        return [m for n, m in self.metadata if n == name]
+
+    def schema(self, topic: str) -> CdrSchema:
+        t = self.topics[topic]
+        key = (t.type, t.definition)
+        s = self._schema_cache.get(key)
+        if s is None:
+            try:
+                s = CdrSchema(t.type, t.definition)
+            except CdrError as exc:
+                raise BagError(f'{self.path}: topic {topic}: cannot use its schema ({exc})') \
+                    from None
+            self._schema_cache[key] = s
+        return s
+
+    def _chunks(self) -> Iterator[tuple[McapFile, ChunkIndex]]:
+        for f in self.files:
+            for c in f.chunks:
+                yield f, c
+
+    def _total_bytes(self) -> int:
+        return sum(c.compressed_size for _, c in self._chunks()) or 1
+
+    def messages(self, topics: Iterable[str] | None = None,
+                 progress: Callable[[int], None] = _progress_noop) -> Iterator[Message]:
+        """Messages of the given topics (all by default), in log-time order within each chunk."""
+        wanted = None if topics is None else set(topics)
+        done = 0
+        for f, c in self._chunks():
+            cids = {cid: ch for cid, ch in f.channels.items()
+                    if wanted is None or ch.topic in wanted}
+            if c.index_offsets and not (set(c.index_offsets) & set(cids)):
+                done += c.compressed_size
+                progress(done)
+                continue
+            try:
+                data = f.chunk_data(c)
+                batch = []
+                for op, a, b in iter_records(data):
+                    if op != OP_MESSAGE:
+                        continue
+                    cid, _, log, pub = _MSGH.unpack_from(data, a)
+                    ch = cids.get(cid)
+                    if ch is not None:
+                        batch.append((log, len(batch), ch, pub, a + 22, b))
+            except (ValueError, struct.error) as exc:
+                raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} ({exc})') from None
+            batch.sort(key=lambda m: (m[0], m[1]))
+            for log, _, ch, pub, a, b in batch:
+                sch = f.schemas.get(ch.schema_id)
+                yield Message(ch.topic, sch.name if sch else '', log, pub, data[a:b])
+            done += c.compressed_size
+            progress(done)
+
+    def tables(self, topics: Iterable[str],
+               progress: Callable[[int], None] = _progress_noop) -> dict[str, Table]:
+        """Per topic: log times and every primitive field as a numpy column (sorted by time).
+
+        Uses the message indexes and numpy gathers: per chunk one decompression and a few
+        vectorised steps, whatever the message count."""
+        wanted = [t for t in topics if t in self.topics]
+        rows: dict[str, list] = {t: [] for t in wanted}
+        times: dict[str, list] = {t: [] for t in wanted}
+        done = 0
+        for f, c in self._chunks():
+            cids = {cid: ch.topic for cid, ch in f.channels.items() if ch.topic in rows}
+            if not c.index_offsets or set(c.index_offsets) & set(cids):
+                try:
+                    self._chunk_rows(f, c, cids, rows, times)
+                except (ValueError, struct.error) as exc:
+                    raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} ({exc})') \
+                        from None
+            done += c.compressed_size
+            progress(done)
+        out = {}
+        for t in wanted:
+            ts = np.concatenate(times[t]) if times[t] else np.zeros(0, np.int64)
+            out[t] = self._table(t, ts.astype(np.int64), rows[t])
+        return out
+
+    def _chunk_rows(self, f: McapFile, c: ChunkIndex, cids: dict, rows: dict, times: dict):
+        data = f.chunk_data(c)
+        u8 = np.frombuffer(data, np.uint8)
+        index = f.message_index(c) if c.index_offsets else None
+        if index is None:
+            per: dict[int, list] = {}
+            for op, a, b in iter_records(data):
+                if op == OP_MESSAGE:
+                    cid, _, log, _ = _MSGH.unpack_from(data, a)
+                    if cid in cids:
+                        per.setdefault(cid, []).append((log, a - 9))
+            index = {cid: np.array(v, dtype=np.uint64).reshape(-1, 2) for cid, v in per.items()}
+        for cid, topic in cids.items():
+            idx = index.get(cid)
+            if idx is None or not len(idx):
+                continue
+            offs = idx[:, 1].astype(np.int64)
+            if offs.max() + 31 > len(data) or (u8[offs] != OP_MESSAGE).any():
+                raise ValueError('message index does not match the chunk')
+            lens = u8[(offs + 1)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1) - 22
+            if (offs + 31 + lens > len(data)).any():
+                raise ValueError('message runs past the end of its chunk')
+            chan = u8[(offs + 9)[:, None] + np.arange(2)].copy().view('<u2').reshape(-1)
+            if (chan != cid).any():
+                raise ValueError('message index points to another channel')
+            log = u8[(offs + 15)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1)
+            times[topic].append(log)
+            if (lens == lens[0]).all():
+                rows[topic].append(u8[(offs + 31)[:, None] + np.arange(int(lens[0]))])
+            else:
+                rows[topic].append([data[o + 31:o + 31 + n] for o, n in zip(offs, lens)])
+
+    def _table(self, topic: str, ts: np.ndarray, parts: list) -> Table:
+        t = self.topics[topic]
+        order = np.argsort(ts, kind='stable')
+        table = Table(topic, t.type, ts[order])
+        if not len(ts):
+            return table
+        schema = self.schema(topic)
+        arrays = [p for p in parts if isinstance(p, np.ndarray)]
+        uniform = len(arrays) == len(parts) and len({a.shape[1] for a in arrays}) == 1
+        cols = None
+        if uniform:
+            try:
+                cols = columns(schema, np.concatenate(arrays))
+            except CdrError:
+                cols = None
+        if cols is None:  # messages differ in layout: decode one by one
+            from .bag_cdr import flatten
+            msgs = []
+            for p in parts:
+                if isinstance(p, np.ndarray):
+                    msgs += [r.tobytes() for r in p]
+                else:
+                    msgs += p
+            flat = []
+            try:
+                for m in msgs:
+                    flat.append(flatten(schema.decode(m)))
+            except (CdrError, struct.error) as exc:
+                raise BagError(f'{self.path}: topic {topic}: message does not match its '
+                               f'schema ({exc})') from None
+            names: dict[str, None] = {}
+            for d in flat:
+                names.update(dict.fromkeys(d))
+            cols = {}
+            for n in names:
+                vals = [d.get(n) for d in flat]
+                if all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None
+                       for v in vals):
+                    cols[n] = np.array([np.nan if v is None else v for v in vals], dtype=float)
+                else:
+                    cols[n] = np.array(['' if v is None else v for v in vals], dtype=object)
+        table.columns = {k: v[order] for k, v in cols.items()}
+        return table
+
+
+def _split_index(path: str) -> tuple:
+    m = re.search(r'_(\d+)\.mcap$', path)
+    return (int(m.group(1)) if m else -1, path)
+
+
+# ---------------------------------------------------------------- recovery scan
+
+@dataclass
+class ScanResult:
+    """What an interrupted file holds up to its first damaged or missing record."""
+    schemas: dict = field(default_factory=dict)      # id -> SchemaInfo
+    channels: dict = field(default_factory=dict)     # id -> ChannelInfo
+    metadata: list = field(default_factory=list)     # [(name, dict)]
+    chunks: int = 0
+    messages: int = 0
+    complete: bool = False                           # reached DataEnd/summary intact
+    stopped_at: int = 0
+    reason: str = ''
+    library: str = ''
+    profile: str = ''
+
+
+def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
+         progress: Callable[[int], None] = _progress_noop) -> ScanResult:
+    """Read path front to back; on_message(channel_id, sequence, log, publish, data) for every
+    message in every intact chunk (or outside chunks). Stops quietly at the first record that
+    is cut short or damaged; raises BagError if the file is not an MCAP at all."""
+    res = ScanResult()
+    try:
+        fh = open(path, 'rb')
+    except OSError as exc:
+        raise BagError(f'{path}: cannot open: {exc.strerror}') from None
+    with fh:
+        size = os.fstat(fh.fileno()).st_size
+        if fh.read(8) != MAGIC:
+            raise BagError(f'{path}: not an MCAP file')
+        pos = 8
+        while True:
+            head = fh.read(9)
+            if len(head) < 9:
+                res.reason = 'file ends' if not head else 'record header cut short'
+                break
+            op, n = _REC.unpack(head)
+            body = fh.read(n) if pos + 9 + n <= size else b''
+            if len(body) != n:
+                res.reason = f'record 0x{op:02x} at offset {pos} cut short'
+                break
+            try:
+                if op == OP_HEADER:
+                    res.profile, p = _string(body, 0)
+                    res.library, _ = _string(body, p)
+                elif op == OP_SCHEMA:
+                    s = parse_schema(body)
+                    res.schemas[s.id] = s
+                elif op == OP_CHANNEL:
+                    c = parse_channel(body)
+                    res.channels[c.id] = c
+                elif op == OP_METADATA:
+                    res.metadata.append(parse_metadata(body))
+                elif op == OP_MESSAGE:
+                    cid, seq, log, pub = _MSGH.unpack_from(body, 0)
+                    on_message(cid, seq, log, pub, bytes(body[22:]))
+                    res.messages += 1
+                elif op == OP_CHUNK:
+                    _, _, usize, crc, comp, payload = parse_chunk(body)
+                    data = chunk_records(comp, payload, usize, crc)
+                    inner = []
+                    for iop, a, b in iter_records(data):
+                        inner.append((iop, a, b))
+                    for iop, a, b in inner:
+                        rb = memoryview(data)[a:b]
+                        if iop == OP_SCHEMA:
+                            s = parse_schema(rb)
+                            res.schemas[s.id] = s
+                        elif iop == OP_CHANNEL:
+                            c = parse_channel(rb)
+                            res.channels[c.id] = c
+                        elif iop == OP_MESSAGE:
+                            cid, seq, log, pub = _MSGH.unpack_from(data, a)
+                            on_message(cid, seq, log, pub, data[a + 22:b])
+                            res.messages += 1
+                    res.chunks += 1
+                elif op in (OP_DATA_END, OP_FOOTER):
+                    res.complete = True
+                    res.stopped_at = pos
+                    break
+            except (ValueError, struct.error, UnicodeDecodeError) as exc:
+                res.reason = f'record 0x{op:02x} at offset {pos} damaged ({exc})'
+                break
+            except Exception as exc:  # noqa: BLE001 - zstd errors and the like
+                res.reason = f'record 0x{op:02x} at offset {pos} damaged ({exc})'
+                break
+            pos += 9 + n
+            progress(pos)
+        res.stopped_at = res.stopped_at or pos
+    return res
