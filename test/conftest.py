@@ -72,7 +72,7 @@ class Probe:
 
     Spun by `RosRunner` in a background thread; read its fields from the test thread."""
 
-    def __init__(self, node, topics: dict[str, type], depth: int = 1):
+    def __init__(self, node, topics: dict[str, type], depth: int = 1, deep=('applied_inputs',)):
         from rclpy.qos import QoSProfile
         self.node = node
         self.last: dict[str, object] = {}
@@ -82,7 +82,7 @@ class Probe:
         self._pubs = {}
         for topic, cls in topics.items():
             node.create_subscription(cls, topic, self._callback(topic),
-                                     QoSProfile(depth=100 if depth is None else depth))
+                                     QoSProfile(depth=1000 if topic in deep else depth))
 
     def _callback(self, topic):
         def callback(msg):

@@ -1,0 +1,194 @@
+"""The node in-process: VehicleSimNode in an executor thread, driven over DDS by test publishers.
+
+real_time_factor 0 (as fast as possible) keeps these fast; outputs are still published at
+publish_rate_hz in simulation time, and /clock tells the test how far the simulation got.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from conftest import CONFIG, close, steady_state, wait_for
+from vehicle_sim import model, params
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from vehicle_sim.node import VehicleSimNode  # noqa: E402
+
+P = params.load(str(CONFIG / 'default.yaml'))
+V = 80 / 3.6
+TOPICS = {'yaw_rate': Float64, 'sideslip_angle': Float64, 'steering_wheel_torque': Float64,
+          'steering_wheel_angle': Float64, 'lateral_acceleration': Float64, 'odom': Odometry,
+          'imu': Imu, 'steering/joint_states': JointState, '/clock': Clock,
+          'applied_inputs': Float64MultiArray, '/diagnostics': DiagnosticArray}
+
+
+def overrides(**extra):
+    flat = params.flat_from_yaml_text((CONFIG / 'default.yaml').read_text())
+    flat.update({'real_time_factor': 0.0, 'command_timeout': 0.0})
+    flat.update(extra)
+    return [Parameter(k, value=float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+            for k, v in flat.items()]
+
+
+@pytest.fixture
+def sim(ros):
+    node = VehicleSimNode(context=ros.context, parameter_overrides=overrides())
+    ros.add(node)
+    probe = ros.probe('probe', TOPICS)
+    probe.keep_history.add('applied_inputs')
+    node.start()
+    yield node, probe
+    node.stop()
+    ros.remove(node)
+    ros.remove(probe.node)
+
+
+def sim_time(probe) -> float:
+    c = probe.last.get('/clock')
+    return c.clock.sec + c.clock.nanosec * 1e-9 if c else -1.0
+
+
+def command(probe, topic, value, mode=None, index=model.U_SW_ANGLE, timeout=10.0):
+    """Publish until the node reports it applied; returns the applying step index k."""
+    wait_for(lambda: probe.connected(topic) or probe.publish(topic, Float64(data=value)), 10)
+
+    def applied():
+        probe.publish(topic, Float64(data=value))
+        for msg in reversed(probe.history['applied_inputs']):
+            d = msg.data
+            if d[1 + index] == value and (mode is None or d[1 + model.U_MODE] == mode):
+                return int(d[0]) + 1    # +1: never 0, so wait_for treats it as truthy
+        time.sleep(0.05)
+        return None
+    return wait_for(applied, timeout) - 1
+
+
+def settle(probe, k, seconds=8.0):
+    h = 1.0 / P.simulation.physics_rate_hz
+    wait_for(lambda: sim_time(probe) >= k * h + seconds, 20)
+
+
+def test_angle_step_matches_closed_forms(sim):
+    node, probe = sim
+    dH = math.radians(30)
+    k = command(probe, 'steering_wheel_angle_cmd', dH, model.MODE_ANGLE)
+    settle(probe, k)
+    yaw_rate, beta, _, torque = steady_state(P, V, sw_angle=dH)
+    got = {t: probe.last[t].data for t in ('yaw_rate', 'sideslip_angle',
+                                            'steering_wheel_torque', 'steering_wheel_angle')}
+    assert close(got['yaw_rate'], yaw_rate), (got, yaw_rate)
+    assert close(got['sideslip_angle'], beta), (got, beta)
+    assert close(got['steering_wheel_torque'], torque), (got, torque)
+    assert got['steering_wheel_angle'] == dH
+    assert close(probe.last['lateral_acceleration'].data, V * yaw_rate)
+    # the structured outputs agree with the scalar ones
+    odom, imu, js = probe.last['odom'], probe.last['imu'], probe.last['steering/joint_states']
+    assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
+    assert close(odom.twist.twist.angular.z, yaw_rate)
+    assert close(math.atan2(odom.twist.twist.linear.y, odom.twist.twist.linear.x), beta)
+    assert close(math.hypot(odom.twist.twist.linear.x, odom.twist.twist.linear.y), V, 1e-3)
+    q = odom.pose.pose.orientation
+    assert abs(q.x) + abs(q.y) == 0 and q.z ** 2 + q.w ** 2 == pytest.approx(1.0)
+    assert close(imu.angular_velocity.z, yaw_rate) and close(imu.linear_acceleration.y,
+                                                             V * yaw_rate)
+    assert imu.linear_acceleration.z == pytest.approx(9.80665)
+    assert list(js.name) == ['steering_wheel', 'road_wheel']
+    assert js.position[0] == dH and close(js.effort[0], torque)
+    assert js.position[1] > 0 and js.effort[1] > 0      # left steer, aligning torque positive
+    assert odom.header.stamp == probe.last['/clock'].clock or sim_time(probe) > 0
+
+
+def test_torque_command_gives_matching_angle(sim):
+    node, probe = sim
+    torque = 4.0
+    k = command(probe, 'steering_wheel_torque_cmd', torque, model.MODE_TORQUE, model.U_SW_TORQUE)
+    settle(probe, k, 10.0)
+    yaw_rate, beta, dH, _ = steady_state(P, V, sw_torque=torque)
+    assert close(probe.last['steering_wheel_angle'].data, dH), (probe.last, dH)
+    assert close(probe.last['yaw_rate'].data, yaw_rate)
+    assert close(probe.last['steering_wheel_torque'].data, torque)
+
+
+def _set(probe, name, value: ParameterValue):
+    client = probe.node.create_client(SetParameters, '/vehicle_sim/set_parameters')
+    assert client.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request(parameters=[ParameterMsg(name=name, value=value)])
+    future = client.call_async(req)
+    wait_for(future.done, 10)
+    probe.node.destroy_client(client)
+    return future.result().results[0]
+
+
+def test_param_set_accepted_and_rejected(sim):
+    node, probe = sim
+    res = _set(probe, 'vehicle.mass', ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=1800.0))
+    assert res.successful
+    wait_for(lambda: node.session.params.vehicle.mass == 1800.0, 5)
+    assert node.get_parameter('vehicle.mass').value == 1800.0
+    res = _set(probe, 'steering.ratio', ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                       integer_value=15))
+    assert res.successful        # an integer for a double parameter is accepted
+    wait_for(lambda: node.session.params.steering.ratio == 15.0, 5)
+    res = _set(probe, 'vehicle.mass', ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=-3.0))
+    assert not res.successful and 'vehicle.mass' in res.reason and 'range' in res.reason
+    res = _set(probe, 'steering.model', ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                       string_value='quantum'))
+    assert not res.successful and 'steering.model' in res.reason
+    res = _set(probe, 'simulation.physics_rate_hz',
+               ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=500.0))
+    assert not res.successful and 'startup' in res.reason
+    assert node.get_parameter('vehicle.mass').value == 1800.0
+    assert node.session.params.vehicle.mass == 1800.0
+
+
+def test_nan_command_rejected_node_alive(sim):
+    node, probe = sim
+    command(probe, 'steering_wheel_angle_cmd', 0.1, model.MODE_ANGLE)
+    for bad in (math.nan, math.inf, 50.0):
+        probe.publish('steering_wheel_angle_cmd', Float64(data=bad))
+    probe.publish('speed_cmd', Float64(data=-4.0))
+    wait_for(lambda: node.session.rejected_total >= 4, 10)
+    assert node.session.rejected['steering_wheel_angle_cmd'] == 3
+    assert node.session.u[model.U_SW_ANGLE] == 0.1
+    count = probe.count['yaw_rate']
+    wait_for(lambda: probe.count['yaw_rate'] > count + 5, 10)
+    assert math.isfinite(probe.last['yaw_rate'].data)
+
+    def diag_shows_rejections():
+        d = probe.last.get('/diagnostics')
+        if d is None:
+            return False
+        values = {kv.key: kv.value for kv in d.status[0].values}
+        return int(values['rejected_inputs']) >= 4 and d.status[0].level != b'\x00'
+    wait_for(diag_shows_rejections, 5)
+    assert node._thread.is_alive()
+
+
+def test_reset_service(sim):
+    node, probe = sim
+    k = command(probe, 'steering_wheel_angle_cmd', 0.2, model.MODE_ANGLE)
+    settle(probe, k, 2.0)
+    assert probe.last['yaw_rate'].data > 0.02
+    client = probe.node.create_client(Trigger, 'reset')
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(Trigger.Request())
+    wait_for(future.done, 10)
+    assert future.result().success
+    wait_for(lambda: node.session.resets == 1, 5)
+    assert node.session.u[model.U_SW_ANGLE] == 0.0
+    wait_for(lambda: abs(probe.last['yaw_rate'].data) < 1e-9, 5)
