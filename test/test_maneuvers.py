@@ -146,11 +146,38 @@ def test_runner_waits_for_the_speed_then_plays_in_sim_time():
     m = build('step_steer', {'speed': 25.0, 'amplitude': 0.1, 'rate': 1.0, 'start_time': 0.0,
                              'duration': 1.0})
     runner = Runner(m)
+    wheel = (0.0, 0.0)
     # speed not reached: the profile is held at t = 0 (here 0 rad), speed_cmd already 25 m/s
-    assert runner.command(10.0, 22.0) == maneuvers.Command(25.0, ANGLE, 0.0)
-    assert runner.command(10.5, 24.98) == maneuvers.Command(25.0, ANGLE, 0.0)
+    assert runner.command(10.0, 22.0, wheel) == maneuvers.Command(25.0, ANGLE, 0.0)
+    assert runner.command(10.5, 24.98, wheel) == maneuvers.Command(25.0, ANGLE, 0.0)
     # within SPEED_TOLERANCE (0.01 m/s): the profile starts at this time, 11 s
-    assert runner.command(11.0, 24.995).value == 0.0
-    assert runner.command(11.05, 25.0).value == pytest.approx(0.05, abs=TOL)
-    assert runner.command(12.0, 25.0).value == pytest.approx(0.1, abs=TOL)   # t = duration
-    assert runner.command(12.01, 25.0) is None
+    assert runner.command(11.0, 24.995, wheel).value == 0.0
+    assert runner.command(11.05, 25.0, wheel).value == pytest.approx(0.05, abs=TOL)
+    # the ramp ends at t = 0.1 s; the simulator shows the final 0.1 rad only at t = 0.3 s
+    assert runner.command(11.2, 25.0, (0.09, 1.0)).value == pytest.approx(0.1, abs=TOL)
+    assert runner.command(11.3, 25.0, (0.1, 1.0)).value == pytest.approx(0.1, abs=TOL)
+    # the 0.9 s steady tail counts from 11.3 s: still holding at t = duration + 0.1 s
+    assert runner.command(12.1, 25.0, (0.1, 1.0)) == maneuvers.Command(25.0, ANGLE, 0.1)
+    assert runner.command(12.2, 25.0, (0.1, 1.0)) is None
+
+
+def test_runner_watches_the_torque_in_torque_mode():
+    m = build('release', {'speed': 25.0, 'amplitude': 0.1, 'start_time': 0.0, 'release_time': 0.5,
+                          'duration': 1.0})
+    runner = Runner(m)
+    runner.command(0.0, 25.0, (0.0, 0.0))
+    # before the release a zero torque does not count as the final command (torque mode, 0 N m)
+    assert runner.command(0.4, 25.0, (0.1, 0.0)).mode == ANGLE
+    assert runner.command(0.6, 25.0, (0.1, 2.0)) == maneuvers.Command(25.0, TORQUE, 0.0)
+    assert runner.command(0.7, 25.0, (0.1, 0.0)).mode == TORQUE      # applied at 0.7 s
+    assert runner.command(1.1, 25.0, (0.05, 0.0)) is not None          # tail 0.5 s from 0.7
+    assert runner.command(1.2, 25.0, (0.04, 0.0)) is None
+
+
+def test_runner_ends_at_duration_when_the_command_never_settles():
+    m = build('sine_steer', {'speed': 25.0, 'amplitude': 0.1, 'cycles': math.inf,
+                             'duration': 2.0})
+    runner = Runner(m)
+    runner.command(0.0, 25.0, (None, None))
+    assert runner.command(2.0, 25.0, (None, None)) is not None
+    assert runner.command(2.01, 25.0, (None, None)) is None

@@ -324,21 +324,37 @@ def build(name: str, options: Mapping[str, object]) -> Maneuver:
 class Runner:
     """Plays a Maneuver in the simulator's time.
 
-    Call ``command(now, speed)`` at every publish tick with the simulation time (s) and the
-    car's speed (m/s). Until the speed is within SPEED_TOLERANCE of the manoeuvre speed the
-    profile is held at t = 0; it then starts, and ``command`` returns None once t > duration.
+    Call ``command(now, speed, steering_wheel)`` at every publish tick with the simulation time
+    (s), the car's speed (m/s) and the simulator's latest (steering-wheel angle rad, torque N m).
+    Until the speed is within SPEED_TOLERANCE of the manoeuvre speed the profile is held at
+    t = 0; then it plays. The steady tail after the last change (duration - constant_after) is
+    counted from when the simulator's outputs show the final command (a live simulator applies
+    commands a little late); after it ``command`` returns None.
     """
 
     def __init__(self, maneuver: Maneuver):
         self.maneuver = maneuver
         self.start: Optional[float] = None
+        self.applied: Optional[float] = None   # time the final command was seen applied
 
-    def command(self, now: float, speed: float) -> Optional[Command]:
+    def command(self, now: float, speed: float,
+                steering_wheel: tuple[Optional[float], Optional[float]]) -> Optional[Command]:
+        m = self.maneuver
         if self.start is None:
-            if abs(speed - self.maneuver.speed) > SPEED_TOLERANCE:
-                return self.maneuver.command(0.0)
+            if abs(speed - m.speed) > SPEED_TOLERANCE:
+                return m.command(0.0)
             self.start = now
         t = now - self.start
-        if t > self.maneuver.duration + 1e-9:
+        if self.applied is None and t >= m.constant_after and self._shows_final(steering_wheel):
+            self.applied = now
+        if t <= m.duration + 1e-9:
+            return m.command(t)
+        tail = m.duration - m.constant_after
+        if tail <= 0.0 or (self.applied is not None and now - self.applied >= tail - 1e-9):
             return None
-        return self.maneuver.command(t)
+        return m.command(m.duration)
+
+    def _shows_final(self, steering_wheel) -> bool:
+        final = self.maneuver.command(self.maneuver.duration)
+        value = steering_wheel[0 if final.mode == ANGLE else 1]
+        return value is not None and abs(value - final.value) <= 1e-9 * max(1.0, abs(final.value))

@@ -1,0 +1,392 @@
+"""vehicle_sim_maneuver: drive the simulator through a named manoeuvre (vehicle_sim/maneuvers.py).
+
+Live (default): publishes std_msgs/msg/Float64 on the relative topics speed_cmd and
+steering_wheel_angle_cmd or steering_wheel_torque_cmd (SI units) at --publish-rate-hz. It waits
+until the simulator is up (its odom is arriving and it subscribes to the command topics), then
+times the profile in simulation time when /clock is published (so real_time_factor 0 works) and
+in wall-clock time otherwise. The profile starts once the car has reached the manoeuvre speed.
+Exits 0 when the manoeuvre is done, printing the final outputs (beside the closed forms when
+--params names the simulator's params file).
+
+Offline (--offline --params FILE -o BAG): the same manoeuvre, commands and rate, run in-process
+through vehicle_sim.session.Session as fast as possible, recorded by vehicle_sim.recorder.Recorder
+into the bag format the node writes. No DDS.
+
+Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Optional, Sequence
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from . import analysis, maneuvers, model
+from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
+from .messages import Codec
+from .params import ParameterError, Params, load
+from .recorder import Recorder
+from .session import Session
+
+PROG = 'vehicle_sim_maneuver'
+PUBLISH_RATE_HZ = 100.0      # commands per second (simulation time when /clock is there)
+WAIT_TIMEOUT = 30.0          # s (wall clock) for the simulator to appear or to go on publishing
+DISCOVERY_GRACE = 0.5        # s (wall clock) between seeing the simulator and starting
+STEADY_MARGIN = 1.0          # s: final values count as steady this long after the last change
+STEERING_TOPIC = {ANGLE: 'steering_wheel_angle_cmd', TORQUE: 'steering_wheel_torque_cmd'}
+# human-facing variants of SI options: (suffix, factor to SI, unit label); angle mode only for deg
+HUMAN_UNITS = {'command': ('-deg', math.pi / 180.0, 'deg'),
+               'command/s': ('-deg-s', math.pi / 180.0, 'deg/s'),
+               'm/s': ('-kmh', 1.0 / 3.6, 'km/h')}
+SUMMARY_SIGNALS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle')
+
+
+class UsageError(Exception):
+    """Bad options: one line, exit 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _flag(name: str) -> str:
+    return '--' + name.replace('_', '-')
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description='Drive vehicle_sim through a manoeuvre (SI units; '
+                     '-deg and -kmh variants for people). Topics are relative: use '
+                     '--ros-args -r __ns:=/car1 for a namespaced car.')
+    sub = parser.add_subparsers(dest='maneuver', metavar='MANEUVER', required=True,
+                                parser_class=_Parser)
+    for mtype in maneuvers.MANEUVERS.values():
+        p = sub.add_parser(mtype.name, help=f'{mtype.standard}: {mtype.doc}',
+                           description=f'{mtype.standard}: {mtype.doc}.')
+        for option in mtype.all_options:
+            if option.name == 'mode':
+                p.add_argument('--mode', choices=mtype.modes, default=mtype.modes[0],
+                               help=option.doc + f' (default {mtype.modes[0]})')
+                continue
+            group = p.add_mutually_exclusive_group()
+            unit = option.unit.replace('command', 'rad or N m')
+            default = option.default_for(ANGLE)
+            if option.name == 'release_time':
+                default = mtype.release_time
+            shown = '' if default is None or isinstance(option.default, dict) \
+                else f' (default {default:g})'
+            group.add_argument(_flag(option.name), type=float, metavar=unit.replace(' ', '_'),
+                               help=f'{option.doc} [{unit}]' + shown)
+            if option.unit in HUMAN_UNITS:
+                suffix, _, label = HUMAN_UNITS[option.unit]
+                group.add_argument(_flag(option.name) + suffix, type=float, metavar=label,
+                                   dest=option.name + suffix.replace('-', '_'),
+                                   help=f'the same in {label}')
+        p.add_argument('--publish-rate-hz', type=float, default=PUBLISH_RATE_HZ,
+                       help=f'command rate, Hz (default {PUBLISH_RATE_HZ:g})')
+        p.add_argument('--wait-timeout', type=float, default=WAIT_TIMEOUT,
+                       help=f'wall-clock seconds to wait for the simulator (default '
+                            f'{WAIT_TIMEOUT:g})')
+        p.add_argument('--params', metavar='FILE', action='append',
+                       help="the simulator's params file(s): closed forms in the summary; "
+                            'required with --offline')
+        p.add_argument('--offline', action='store_true',
+                       help='run in-process without ROS as fast as possible, into a bag')
+        p.add_argument('-o', '--output', metavar='BAG', help='bag directory (with --offline)')
+    return parser
+
+
+def parse(argv: Sequence[str]) -> tuple[Maneuver, argparse.Namespace]:
+    """Options (without ROS arguments) -> the manoeuvre and the run options; UsageError if bad."""
+    args = _parser().parse_args(list(argv))
+    mtype = maneuvers.MANEUVERS[args.maneuver]
+    given = {'mode': args.mode}
+    for option in mtype.all_options[1:]:
+        value = getattr(args, option.name)
+        if option.unit in HUMAN_UNITS:
+            suffix, factor, label = HUMAN_UNITS[option.unit]
+            human = getattr(args, option.name + suffix.replace('-', '_'))
+            if human is not None:
+                if label.startswith('deg') and args.mode != ANGLE:
+                    raise UsageError(f'{_flag(option.name)}{suffix} is for angle mode; in torque '
+                                     f'mode give {_flag(option.name)} in N m')
+                value = human * factor
+        given[option.name] = value
+    try:
+        maneuver = mtype.build(given)
+    except ManeuverError as exc:
+        raise UsageError(str(exc)) from None
+    if not (math.isfinite(args.publish_rate_hz) and args.publish_rate_hz > 0):
+        raise UsageError(f'--publish-rate-hz = {args.publish_rate_hz:g} must be > 0')
+    if not (math.isfinite(args.wait_timeout) and args.wait_timeout > 0):
+        raise UsageError(f'--wait-timeout = {args.wait_timeout:g} must be > 0')
+    if args.offline and not (args.params and args.output):
+        raise UsageError('--offline needs --params FILE and -o BAG')
+    if args.output and not args.offline:
+        raise UsageError('-o BAG is for --offline runs (the node records live runs itself)')
+    return maneuver, args
+
+
+def commands(command: Command) -> list[tuple[str, float]]:
+    """The (topic, value) pairs to send for one command: the speed first."""
+    return [('speed_cmd', command.speed), (STEERING_TOPIC[command.mode], command.value)]
+
+
+def closed_form(params: Params, speed: float, command: Command) -> Optional[dict]:
+    """Steady yaw rate, sideslip, steering-wheel torque and angle for a constant command.
+
+    The closed forms of the analytic steering level (vehicle_sim.analysis: 5.45, sideslip gain,
+    5.51); None where the car has no stable steady state.
+    """
+    gain = analysis.yaw_gain(params, speed)
+    if gain is None:
+        return None
+    torque_gain = analysis.steering_torque_gain(params, speed)
+    if command.mode == ANGLE:
+        angle = command.value
+    else:
+        angle = command.value / torque_gain
+    return {'yaw_rate': gain * angle,
+            'sideslip_angle': analysis.sideslip_gain(params, speed) * angle,
+            'steering_wheel_torque': torque_gain * angle,
+            'steering_wheel_angle': angle}
+
+
+def summary(maneuver: Maneuver, final: dict, params: Optional[Params]) -> str:
+    """Final simulated values beside the steady-state closed forms, as printable lines."""
+    command = maneuver.command(maneuver.duration)
+    unit = maneuvers.COMMAND_UNITS[command.mode]
+    lines = [f'{maneuver.name} at {maneuver.speed:.4g} m/s ({maneuver.speed * 3.6:.4g} km/h), '
+             f'final command: {command.mode} {command.value:.6g} {unit}']
+    steady = maneuver.constant_after + STEADY_MARGIN <= maneuver.duration
+    expected = closed_form(params, maneuver.speed, command) if params and steady else None
+    if params is None:
+        note = 'closed forms need --params FILE'
+    elif not steady:
+        note = 'the command was still changing: final values are not steady, no closed forms'
+    elif expected is None:
+        note = 'no stable steady state at this speed: no closed forms'
+    else:
+        note = 'closed forms: analytic steering level (5.45, 5.51, sideslip gain; ' \
+               'vehicle_sim.analysis)'
+    lines.append(f"{'signal':<30}{'simulated':>14}{'closed form':>14}{'deviation':>11}")
+    for name in SUMMARY_SIGNALS:
+        label = f'{name} [{model.OUTPUT_UNITS[model.OUTPUT_NAMES.index(name)]}]'
+        row = f'{label:<30}{final[name]:>14.6g}'
+        if expected is not None:
+            ref = expected[name]
+            dev = f'{100 * (final[name] - ref) / abs(ref):+.3f} %' if ref != 0.0 else ''
+            row += f'{ref:>14.6g}{dev:>11}'
+        lines.append(row)
+    lines.append(note)
+    return '\n'.join(lines)
+
+
+# ----- offline -----------------------------------------------------------------------------
+
+def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float) -> dict:
+    """Run the manoeuvre through a Session into a bag; returns the final outputs by name.
+
+    Commands go in at every 1/rate_hz of simulation time, applied at that step boundary;
+    /diagnostics are recorded once per simulated second.
+    """
+    rate = params.simulation.physics_rate_hz
+    steps = round(rate / rate_hz)
+    if steps < 1 or abs(steps * rate_hz - rate) > 1e-9 * rate:
+        raise UsageError(f'--publish-rate-hz = {rate_hz:g} must divide '
+                         f'simulation.physics_rate_hz = {rate:g}')
+    n = params.node
+    recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
+                        split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+    if recorder.error:
+        raise UsageError(recorder.error)
+    try:
+        session = Session(params, codec=Codec(), recorder=recorder)
+        runner = Runner(maneuver)
+        diagnostics_steps = round(rate)
+        k = 0
+        y = session.outputs
+        while (command := runner.command(
+                k * session.h_ns * 1e-9, float(session.x[model.X_SPEED]),
+                (y[model.Y_SW_ANGLE], y[model.Y_SW_TORQUE]))) is not None:
+            for name, value in commands(command):
+                reason = session.submit(name, value, at_step=k)
+                if reason is not None:
+                    raise UsageError(f'command rejected by the simulator: {reason}')
+            session.run_to(k)
+            if k % diagnostics_steps == 0:
+                session.publish_diagnostics()
+            k += steps
+        final = dict(zip(model.OUTPUT_NAMES, session.outputs))
+        session.close()
+    finally:
+        recorder.close()
+    if session.recorder_error or recorder.error:
+        raise OSError(f'recording to {bag} failed: {session.recorder_error or recorder.error}')
+    return final
+
+
+# ----- live --------------------------------------------------------------------------------
+
+def run_live(maneuver: Maneuver, rate_hz: float, wait_timeout: float, argv: Sequence[str]) -> dict:
+    """Publish the manoeuvre to a running simulator; returns its final outputs by name."""
+    rclpy.init(args=list(argv))
+    try:
+        node = ManeuverPublisher(maneuver, rate_hz, wait_timeout)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while node.result is None:
+            executor.spin_once(timeout_sec=0.1)
+            node.check_timeout()
+        executor.shutdown()
+        node.destroy_node()
+        if isinstance(node.result, Exception):
+            raise node.result
+        return node.result
+    finally:
+        rclpy.try_shutdown()
+
+
+class ManeuverPublisher(Node):
+    """Publishes a manoeuvre's commands once the simulator is up, timed by its /clock if any."""
+
+    def __init__(self, maneuver: Maneuver, rate_hz: float, wait_timeout: float):
+        super().__init__('vehicle_sim_maneuver')
+        self.runner = Runner(maneuver)
+        self.period = 1.0 / rate_hz
+        self.wait_timeout = wait_timeout
+        self.result = None          # final outputs (dict) or an Exception: the spin loop ends
+        self.speed = None           # m/s, from odom
+        self.final = {}             # latest SUMMARY_SIGNALS values
+        self.sim_time = None        # s, from /clock
+        self.ready_since = None     # wall time at which the simulator was seen up
+        self.clock_source = None    # 'sim' or 'wall' once the profile has started
+        self.wall_start = 0.0
+        self.next_tick = None
+        self.ended = None           # wall time at which the profile's duration was over
+        self.last_heard = time.monotonic()
+        self.pubs = {name: self.create_publisher(Float64, name, 10)
+                     for name in ('speed_cmd', *STEERING_TOPIC.values())}
+        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
+        self.create_subscription(Clock, '/clock', self._on_clock, 10)
+        for name in SUMMARY_SIGNALS:
+            self.create_subscription(Float64, name,
+                                     lambda msg, name=name: self.final.__setitem__(name, msg.data),
+                                     10)
+        self.create_timer(self.period, self._on_wall_timer)
+        self.create_timer(0.02, self._poll_ready)
+
+    def _on_odom(self, msg):
+        twist = msg.twist.twist.linear
+        self.speed = math.hypot(twist.x, twist.y)
+        self.last_heard = time.monotonic()
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        if self.clock_source == 'sim':
+            self._tick(self.sim_time)
+
+    def _on_wall_timer(self):
+        if self.clock_source == 'wall':
+            self._tick(time.monotonic() - self.wall_start)
+
+    def _poll_ready(self):
+        """Up = odom arrives and every command topic has a subscriber. Then, for DISCOVERY_GRACE,
+        send the profile's t = 0 command (so the simulator's side of discovery completes before
+        anything that matters is sent), and time the profile by /clock if it has appeared."""
+        if self.clock_source is not None:
+            return
+        if self.ready_since is None:
+            if self.speed is not None and all(p.get_subscription_count() > 0
+                                              for p in self.pubs.values()):
+                self.ready_since = time.monotonic()
+            return
+        if time.monotonic() - self.ready_since < DISCOVERY_GRACE:
+            self._publish(self.runner.maneuver.command(0.0))
+        elif self.sim_time is not None:
+            self.clock_source = 'sim'
+            self.get_logger().info('simulator up: timing the manoeuvre in simulation time '
+                                   '(/clock)')
+        else:
+            self.clock_source = 'wall'
+            self.wall_start = time.monotonic()
+            self.get_logger().info('simulator up, no /clock: timing the manoeuvre in wall-clock '
+                                   'time')
+            self._tick(0.0)
+
+    def _publish(self, command: Command):
+        for name, value in commands(command):
+            self.pubs[name].publish(Float64(data=float(value)))
+
+    def _tick(self, now: float):
+        """Publish the command for time `now` if a publish period has passed."""
+        if self.next_tick is not None and now < self.next_tick:
+            return
+        self.next_tick = now + self.period
+        if self.ended is None and self.runner.start is not None \
+                and now - self.runner.start > self.runner.maneuver.duration:
+            self.ended = time.monotonic()
+        command = self.runner.command(now, self.speed, (self.final.get('steering_wheel_angle'),
+                                                         self.final.get('steering_wheel_torque')))
+        if command is None:
+            missing = [n for n in SUMMARY_SIGNALS if n not in self.final]
+            self.result = RuntimeError(f'no {missing[0]} received from the simulator') \
+                if missing else dict(self.final)
+            return
+        self._publish(command)
+
+    def check_timeout(self):
+        if self.result is not None:
+            return
+        now = time.monotonic()
+        if now - self.last_heard > self.wait_timeout:
+            what = 'no simulator seen' if self.speed is None else \
+                'the simulator stopped publishing'
+            odom = self.resolve_topic_name('odom')
+            self.result = TimeoutError(f'{what} ({odom}) for {self.wait_timeout:g} s')
+        elif self.ended is not None and now - self.ended > self.wait_timeout:
+            self.result = TimeoutError('the simulator did not show the final command within '
+                                       f'{self.wait_timeout:g} s')
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        maneuver, args = parse(remove_ros_args(argv)[1:])
+        params = _load(args.params) if args.params else None
+        if args.offline:
+            final = run_offline(maneuver, params, args.output, args.publish_rate_hz)
+            print(f'offline run written to {args.output}')
+        else:
+            final = run_live(maneuver, args.publish_rate_hz, args.wait_timeout, argv)
+    except UsageError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    except (OSError, RuntimeError, TimeoutError) as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f'{PROG}: interrupted before the manoeuvre ended', file=sys.stderr)
+        return 130
+    print(summary(maneuver, final, params))
+    return 0
+
+
+def _load(paths: Sequence[str]) -> Params:
+    try:
+        return load(*paths)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+
+
+if __name__ == '__main__':
+    sys.exit(main())
