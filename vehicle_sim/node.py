@@ -66,9 +66,10 @@ def _coerce(spec, value):
 class VehicleSimNode(Node):
     """rclpy node `vehicle_sim`; call start() after adding it to an executor, stop() to end."""
 
-    def __init__(self, *, params_source: str = 'parameters', **node_kwargs):
+    def __init__(self, *, params_source: str = 'parameters', file_values=None, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         self._params_source = params_source
+        self._file_values = dict(file_values or {})
         self.params = self._declare_parameters()
         self._recorder = None
         recorder_error = ''
@@ -113,6 +114,12 @@ class VehicleSimNode(Node):
     def _declare_parameters(self) -> params_mod.Params:
         overrides = getattr(self, '_parameter_overrides', {})
         flat = {}
+        # values from the params files that rcl did not match (a bare `vehicle_sim:` section
+        # under a namespace): rcl's own overrides (-p, matched files) take precedence
+        for name, value in self._file_values.items():
+            if name not in overrides and name in SPECS:
+                spec = SPECS[name]
+                overrides[name] = Parameter(name, _TYPES[spec.kind], _coerce(spec, value))
         for name in list(overrides):
             if name in _ROS_OWNED or name.startswith('qos_overrides.'):
                 continue
@@ -327,28 +334,49 @@ def _arg_values(argv: list[str], flag: str) -> list[str]:
     return out
 
 
-def _precheck(argv: list[str]) -> str:
+def _sections_for(doc: Any, namespace: str, node_name: str) -> dict:
+    """The params-file sections that apply to this node: its fully qualified name, '/**',
+    '/**/<name>', and (unlike rcl, which matches it only in the root namespace) the bare node
+    name, so one file serves every `-r __ns:=/carN`. Sections for other namespaces are ignored."""
+    fqn = (namespace.rstrip('/') + '/' + node_name).lstrip('/')
+    out = {}
+    for section, body in (doc.items() if isinstance(doc, dict) else ()):
+        name = str(section).lstrip('/')
+        if name in (fqn, node_name, '**', '**/' + node_name):
+            out[section] = body
+    return out
+
+
+def _precheck(argv: list[str]) -> tuple[str, dict]:
     """Read the --params-file files with vehicle_sim's own loader (one-line errors naming the
-    parameter); returns a description of the parameter source."""
+    parameter). Returns (a description of the parameter source, the files' flat values)."""
+    import yaml
     files = _arg_values(argv, '--params-file')
-    node_name = NODE_NAME
+    node_name, namespace = NODE_NAME, '/'
     for remap in _arg_values(argv, '-r') + _arg_values(argv, '--remap'):
         if remap.startswith(('__node:=', '__name:=')):
             node_name = remap.split(':=', 1)[1]
+        elif remap.startswith('__ns:='):
+            namespace = remap.split(':=', 1)[1]
+    merged: dict[str, Any] = {}
     for path in files:
         try:
             with open(path, encoding='utf-8') as fh:
                 text = fh.read()
         except OSError as exc:
             raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
-        flat = params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)
+        params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)  # syntax, layout
+        mine = _sections_for(yaml.safe_load(text), namespace, node_name)
+        flat = params_mod.flat_from_yaml_text(yaml.safe_dump(mine), source=path,
+                                              node_name=node_name) if mine else {}
         for name, value in flat.items():
             if name in _ROS_OWNED or name.startswith('qos_overrides.'):
                 continue
             spec = SPECS.get(name)
             params_mod.check_value(name, _coerce(spec, value) if spec else value, path)
+            merged[name] = value
     given = files + (['-p'] if _arg_values(argv, '-p') or _arg_values(argv, '--param') else [])
-    return ', '.join(given) if given else 'parameters'
+    return (', '.join(given) if given else 'parameters'), merged
 
 
 def _fail(message: str) -> int:
@@ -359,7 +387,7 @@ def _fail(message: str) -> int:
 def run(argv: list[str]) -> int:
     """Run the node until SIGINT/SIGTERM; returns the process exit code."""
     try:
-        source = _precheck(argv)
+        source, file_values = _precheck(argv)
     except ParameterError as exc:
         return _fail(str(exc))
     try:
@@ -377,7 +405,7 @@ def run(argv: list[str]) -> int:
     node = None
     try:
         try:
-            node = VehicleSimNode(params_source=source)
+            node = VehicleSimNode(params_source=source, file_values=file_values)
         except ParameterError as exc:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
