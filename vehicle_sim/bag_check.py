@@ -360,6 +360,6 @@ def plot(result: CheckResult, path: str, title: str = '') -> None:
     if sigs:
         axes.flat[0].legend(fontsize=7)
     fig.suptitle(title or 'vehicle_sim_bag check', fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / (2.2 * rows)))
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -157,14 +157,20 @@ def iter_records(buf, pos: int = 0, end: int | None = None) -> Iterator[tuple[in
 
 
 def decompress(compression: str, data: bytes, size: int) -> bytes:
+    """Chunk records; ValueError for an unknown compression or a damaged payload."""
     if compression == '':
         return bytes(data)
-    if compression == 'zstd':
-        import zstandard
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(data)
+    try:
+        if compression == 'zstd':
+            import zstandard
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        if compression == 'lz4':
+            import lz4.frame
+            return lz4.frame.decompress(data)
+    except ImportError as exc:
+        raise ValueError(f'{compression} decompression needs {exc.name}') from None
+    except Exception as exc:  # noqa: BLE001 - zstd/lz4 raise their own error types
+        raise ValueError(f'{compression} payload damaged: {exc}') from None
     raise ValueError(f'unsupported chunk compression {compression!r}')
 
 
@@ -609,11 +615,13 @@ class ScanResult:
 
 
 def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
-         progress: Callable[[int], None] = _progress_noop) -> ScanResult:
+         progress: Callable[[int], None] = _progress_noop,
+         result: ScanResult | None = None) -> ScanResult:
     """Read path front to back; on_message(channel_id, sequence, log, publish, data) for every
     message in every intact chunk (or outside chunks). Stops quietly at the first record that
-    is cut short or damaged; raises BagError if the file is not an MCAP at all."""
-    res = ScanResult()
+    is cut short or damaged; raises BagError if the file is not an MCAP at all. The schemas and
+    channels seen so far are in `result` (pass one to read them from on_message)."""
+    res = ScanResult() if result is None else result
     try:
         fh = open(path, 'rb')
     except OSError as exc:
