@@ -192,3 +192,41 @@ def test_reset_service(sim):
     wait_for(lambda: node.session.resets == 1, 5)
     assert node.session.u[model.U_SW_ANGLE] == 0.0
     wait_for(lambda: abs(probe.last['yaw_rate'].data) < 1e-9, 5)
+
+
+def test_recording_to_a_bag(ros, tmp_path):
+    pytest.importorskip('vehicle_sim.recorder')
+    from mcap.reader import make_reader
+    node = VehicleSimNode(context=ros.context, parameter_overrides=overrides(
+        record=True, record_dir=str(tmp_path), bag_name='run1'))
+    ros.add(node)
+    probe = ros.probe('probe_rec', {'/clock': Clock, 'applied_inputs': Float64MultiArray})
+    probe.keep_history.add('applied_inputs')
+    node.start()
+    try:
+        k = command(probe, 'steering_wheel_angle_cmd', 0.1, model.MODE_ANGLE)
+        settle(probe, k, 1.0)
+        res = _set(probe, 'vehicle.mass', ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                         double_value=1750.0))
+        assert res.successful
+        wait_for(lambda: node.session.param_changes == 1, 5)
+    finally:
+        node.stop()
+        ros.remove(node)
+        ros.remove(probe.node)
+    assert node.session.recorder_error == ''
+    files = sorted((tmp_path / 'run1').glob('*.mcap'))
+    assert files and (tmp_path / 'run1' / 'metadata.yaml').exists()
+    topics, metadata, applied = {}, [], []
+    with open(files[0], 'rb') as fh:
+        reader = make_reader(fh)
+        for schema, channel, message in reader.iter_messages():
+            topics[channel.topic] = topics.get(channel.topic, 0) + 1
+            if channel.topic == '/steering_wheel_angle_cmd':
+                applied.append(message.log_time)
+        metadata = [m.name for m in reader.iter_metadata()]
+    for topic in ('/yaw_rate', '/odom', '/imu', '/steering/joint_states', '/applied_inputs',
+                  '/steering_wheel_angle_cmd', '/diagnostics'):
+        assert topic in topics, topics
+    assert metadata[0] == 'vehicle_sim' and 'vehicle_sim.params_change' in metadata
+    assert k * 1_000_000 in applied

@@ -298,10 +298,16 @@ class VehicleSimNode(Node):
             if self.publish_walltimes is not None:
                 self.publish_walltimes.append(now)
             if now >= next_diag:
+                poll = getattr(s.recorder, 'poll', None)
+                if poll is not None:
+                    poll()      # write a chunk that waited bag_chunk_duration
                 rtf_measured = (s.k - diag_step) * self._h / max(now - diag_wall, 1e-9)
                 diag_wall, diag_step = now, s.k
                 next_diag = now + DIAGNOSTICS_PERIOD_S
                 self._publish_diagnostics(rtf_measured)
+        # a last status at the end of the run (also into the bag)
+        now = time.monotonic()
+        self._publish_diagnostics((s.k - diag_step) * self._h / max(now - diag_wall, 1e-9))
 
     def _publish_diagnostics(self, rtf_measured: float) -> None:
         s = self.session
