@@ -1,0 +1,178 @@
+"""vehicle_sim_bag check: re-simulation from the bag alone, pass on consistent bags, fail on
+tampered ones, clean errors on bags it cannot check."""
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from helpers_bag import (F64, cdr_float64, default_params, params_yaml, simulated_bag)
+from vehicle_sim import model
+from vehicle_sim.bag_check import RTOL, check
+from vehicle_sim.bag_cli import main
+from vehicle_sim.bag_reader import BagError, BagReader
+from vehicle_sim.recorder import Recorder
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, '-m', 'vehicle_sim.bag_cli', *map(str, args)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+
+
+def test_check_passes_on_a_bag_built_from_the_simulator(tmp_path, capsys):
+    simulated_bag(str(tmp_path / 'ok'), seconds=3.0)
+    assert main(['check', str(tmp_path / 'ok')]) == 0
+    out = capsys.readouterr().out
+    for name in ('/yaw_rate', '/sideslip_angle', '/steering_wheel_torque',
+                 '/steering_wheel_angle', '/lateral_acceleration'):
+        line = next(ln for ln in out.splitlines() if ln.startswith(name + ' '))
+        assert line.split()[1] == '301' and line.split()[2] == '0' and line.endswith('ok')
+    assert 'identical: 5/5 signals' in out
+
+
+def test_check_fails_on_a_tampered_sample(tmp_path, capsys):
+    def tamper(name, k, v):
+        return v * (1 + 1e-7) if name == 'yaw_rate' and k == 1500 else v
+    simulated_bag(str(tmp_path / 'bad'), seconds=3.0, tamper=tamper)
+    assert main(['check', str(tmp_path / 'bad')]) == 1
+    out = capsys.readouterr().out
+    yaw = next(ln for ln in out.splitlines() if ln.startswith('/yaw_rate '))
+    assert yaw.endswith('MISMATCH')
+    assert next(ln for ln in out.splitlines() if ln.startswith('/sideslip_angle ')).endswith('ok')
+    assert 'MISMATCH: 4/5 signals' in out
+    # a looser, documented tolerance accepts it
+    assert main(['check', str(tmp_path / 'bad'), '--rtol', '1e-6']) == 0
+
+
+def test_check_fails_when_the_recorded_parameters_are_not_the_ones_simulated(tmp_path):
+    simulated_bag(str(tmp_path / 'p'), seconds=2.0)
+    # same outputs, but claim a heavier car in the metadata
+    from vehicle_sim.bag_reader import BagReader
+    with BagReader(str(tmp_path / 'p')) as bag:
+        tabs = bag.tables(list(bag.topics))
+        head = dict(bag.metadata_named('vehicle_sim')[0])
+    head['params_yaml'] = params_yaml(default_params(**{'vehicle.mass': 1750.0}))
+    rec = Recorder(str(tmp_path / 'p2'))
+    rec.write_metadata('vehicle_sim', head)
+    from helpers_bag import cdr_float64_array
+    for topic, tab in tabs.items():
+        for i, t in enumerate(tab.times.tolist()):
+            if tab.type == F64:
+                rec.write(topic, F64, cdr_float64(float(tab.columns['data'][i])), t)
+            else:
+                rec.write(topic, tab.type, cdr_float64_array(
+                    [tab.columns[f'data[{j}]'][i] for j in range(1 + model.NU)]), t)
+    rec.close()
+    with BagReader(str(tmp_path / 'p2')) as bag:
+        result = check(bag)
+    assert not result.ok
+    assert {s.name for s in result.signals if not s.ok} >= {'/yaw_rate', '/sideslip_angle'}
+
+
+def test_check_handles_irregular_output_stamps(tmp_path):
+    """Outputs at uneven steps (e.g. a publish rate change) are re-simulated step by step."""
+    p = default_params()
+    sim = model.Simulator(p)
+    rec = Recorder(str(tmp_path / 'irr'))
+    rec.write_metadata('vehicle_sim', {'params_yaml': params_yaml(p),
+                                       'initial_state': json.dumps(sim.x.tolist()),
+                                       'start_step': '0', 'physics_rate_hz': '1000.0'})
+    from helpers_bag import cdr_float64_array
+    sim.set_inputs(steering_wheel_angle=0.3, speed=20.0)
+    rec.write('/applied_inputs', 'std_msgs/msg/Float64MultiArray',
+              cdr_float64_array([0, *sim.u]), 0)
+    k = 0
+    for nxt in (0, 3, 7, 20, 21, 50, 130, 131, 132, 400):
+        sim.advance(nxt - k)
+        k = nxt
+        rec.write('/yaw_rate', F64, cdr_float64(sim.output('yaw_rate')), k * 1_000_000)
+    rec.close()
+    with BagReader(str(tmp_path / 'irr')) as bag:
+        result = check(bag)
+    assert result.ok and result.signals[0].max_error == 0.0
+
+
+def test_check_of_a_session_run_with_parameter_change_and_reset(tmp_path):
+    pytest.importorskip('rclpy')
+    from vehicle_sim.messages import Codec
+    from vehicle_sim.session import Session
+    rec = Recorder(str(tmp_path / 's'))
+    s = Session(default_params(), codec=Codec(), recorder=rec)
+    s.submit('speed_cmd', 22.0, at_step=0)
+    s.submit('steering_wheel_angle_cmd', 0.5, at_step=500)
+    s.run_to(1500)
+    assert s.set_params({'vehicle.mass': 1900.0, 'publish_rate_hz': 50.0}) is None
+    s.run_to(2500)
+    s.submit('steering_wheel_torque_cmd', 0.0)
+    s.run_to(3000)
+    s.request_reset()
+    s.run_to(3300)
+    s.submit('steering_wheel_angle_cmd', -0.2)
+    s.submit('disturbance', (500.0, 100.0))
+    s.run_to(4000)
+    rec.close()
+    with BagReader(str(tmp_path / 's')) as bag:
+        assert len(bag.metadata_named('vehicle_sim.params_change')) == 1
+        assert len(bag.metadata_named('vehicle_sim.reset')) == 1
+        result = check(bag)
+    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
+    names = {x.name for x in result.signals}
+    assert {'/yaw_rate', '/odom pose.pose.position.x', '/imu linear_acceleration.y',
+            '/steering/joint_states effort[1]', '/odom header.stamp'} <= names
+    assert all(x.max_error == 0.0 for x in result.signals)
+
+
+def test_check_of_an_offline_manoeuvre_run(tmp_path):
+    """The manoeuvre engineer's offline runner writes bags that check re-simulates exactly."""
+    pytest.importorskip('rclpy')
+    r = subprocess.run([sys.executable, '-m', 'vehicle_sim.maneuver', 'step_steer',
+                        '--amplitude-deg', '30', '--speed-kmh', '80', '--duration', '3',
+                        '--offline', '--params', str(ROOT / 'config' / 'default.yaml'),
+                        '-o', str(tmp_path / 'off')],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    if r.returncode != 0 and 'unrecognized arguments' in r.stderr:
+        pytest.skip(f'offline runner options differ: {r.stderr.strip()[-200:]}')
+    assert r.returncode == 0, r.stderr
+    c = run_cli('check', tmp_path / 'off')
+    assert c.returncode == 0, c.stdout + c.stderr
+    assert 'identical' in c.stdout
+
+
+def test_check_plot(tmp_path):
+    pytest.importorskip('matplotlib')
+    simulated_bag(str(tmp_path / 'pl'), seconds=1.0)
+    assert main(['check', str(tmp_path / 'pl'), '--plot', str(tmp_path / 'o.png')]) == 0
+    assert (tmp_path / 'o.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_check_refuses_bags_it_cannot_resimulate(tmp_path):
+    # not a vehicle_sim bag
+    rec = Recorder(str(tmp_path / 'plain'))
+    rec.write('/yaw_rate', F64, cdr_float64(1.0), 0)
+    rec.close()
+    r = run_cli('check', tmp_path / 'plain')
+    assert r.returncode == 2 and 'not a vehicle_sim bag' in r.stderr
+    assert 'Traceback' not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    # no command stream
+    simulated_bag(str(tmp_path / 'noin'), seconds=0.5, write_inputs=False)
+    r = run_cli('check', tmp_path / 'noin')
+    assert r.returncode == 2 and 'applied_inputs' in r.stderr
+    assert 'Traceback' not in r.stderr
+
+
+def test_check_is_fast_on_a_long_bag(tmp_path):
+    """A 2-minute 100 Hz bag (the benchmark does 10 minutes)."""
+    simulated_bag(str(tmp_path / 'long'), seconds=120.0)
+    t0 = time.perf_counter()
+    with BagReader(str(tmp_path / 'long')) as bag:
+        result = check(bag)
+    assert result.ok
+    assert time.perf_counter() - t0 < 5.0
+    assert RTOL == 1e-9
