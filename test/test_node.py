@@ -230,3 +230,32 @@ def test_recording_to_a_bag(ros, tmp_path):
         assert topic in topics, topics
     assert metadata[0] == 'vehicle_sim' and 'vehicle_sim.params_change' in metadata
     assert k * 1_000_000 in applied
+
+
+def test_cdr_codec_equals_message_codec():
+    """The node's fast CDR templates decode to exactly what the message builders make."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message, serialize_message
+    from vehicle_sim import messages
+    from vehicle_sim.session import TOPICS, Session
+    rng = np.random.default_rng(3)
+    slow, fast = messages.Codec(), messages.CdrCodec()
+    s = Session(P)
+    s.submit('steering_wheel_angle_cmd', 0.4)
+    s.run_to(3000)
+    for trial in range(3):
+        y = s.outputs.copy() if trial == 0 else rng.normal(size=model.NY)
+        u = s.u.copy() if trial == 0 else rng.normal(size=model.NU)
+        t_ns = 1_234_567_890_123 + trial
+        p = P if trial < 2 else P.replace(frame_id='map', child_frame_id='car')
+        pairs = zip(slow.outputs(t_ns, y, u, p), fast.outputs(t_ns, y, u, p))
+        for (name_a, msg), (name_b, data) in pairs:
+            assert name_a == name_b and isinstance(data, bytes)
+            assert deserialize_message(data, type(msg)) == msg, name_a   # (padding may differ)
+            assert len(data) == len(serialize_message(msg))
+        k = 987654 + trial
+        ref = slow.applied_inputs(k, u)
+        assert deserialize_message(fast.applied_inputs(k, u), type(ref)) == ref
+        ref = slow.clock(t_ns)
+        assert deserialize_message(fast.clock(t_ns), type(ref)) == ref
+        assert TOPICS['odom'][1] == 'nav_msgs/msg/Odometry'

@@ -28,6 +28,7 @@ acceleration are positive in a left turn. SI units everywhere.
 from __future__ import annotations
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -183,3 +184,138 @@ class Codec:
     @staticmethod
     def serialize(msg) -> bytes:
         return serialize_message(msg)
+
+
+# ----- fast path: CDR templates patched in place -----
+_D = struct.Struct('<d')
+_STAMP = struct.Struct('<iI')
+
+
+def _sentinels(n: int) -> list[float]:
+    """n distinct finite doubles whose 8-byte patterns do not occur by chance."""
+    return [_D.unpack(bytes([0x5A, 0xA5, 0x3C, 0xC3, i, 0x99, 0x55, 0x41]))[0] for i in range(n)]
+
+
+class _Template:
+    """A message serialised once with sentinel values; encode() patches the varying fields.
+
+    The offsets are found by searching the real serialiser's output for the sentinels, so the
+    layout (alignment, string lengths) is exactly rclpy's."""
+
+    def __init__(self, msg, doubles, stamp_obj=None):
+        sentinels = _sentinels(len(doubles))
+        for (obj, attr), value in zip(doubles, sentinels):
+            setattr(obj, attr, value)
+        if stamp_obj is not None:
+            stamp_obj.sec, stamp_obj.nanosec = 0x3A5AA5C3, 0x0C3AA55A
+        data = serialize_message(msg)
+        self.offsets = [self._find(data, _D.pack(v)) for v in sentinels]
+        self.stamp_offset = None if stamp_obj is None else \
+            self._find(data, _STAMP.pack(0x3A5AA5C3, 0x0C3AA55A))
+        self.buf = bytearray(data)
+        for off in self.offsets:
+            _D.pack_into(self.buf, off, 0.0)
+        if self.stamp_offset is not None:
+            _STAMP.pack_into(self.buf, self.stamp_offset, 0, 0)
+
+    @staticmethod
+    def _find(data: bytes, pattern: bytes) -> int:
+        off = data.find(pattern)
+        if off < 0 or data.find(pattern, off + 1) >= 0:
+            raise RuntimeError('CDR template: sentinel not found exactly once')
+        return off
+
+    def encode(self, values, t_ns: int | None = None) -> bytes:
+        buf, pack = self.buf, _D.pack_into
+        for off, v in zip(self.offsets, values):
+            pack(buf, off, v)
+        if t_ns is not None:
+            _STAMP.pack_into(buf, self.stamp_offset, *divmod(int(t_ns), 1_000_000_000))
+        return bytes(buf)
+
+
+class CdrCodec(Codec):
+    """Like Codec, but outputs are CDR bytes (publishable as is, recordable without serialising):
+    a few struct.pack_into calls per message instead of building and converting message objects.
+    Decoded, they equal what Codec builds (test_node checks it)."""
+
+    def __init__(self, frame_id: str | None = None, child_frame_id: str | None = None):
+        super().__init__(frame_id, child_frame_id)
+        self._frames = None
+        f = Float64()
+        self._float = _Template(f, [(f, 'data')])
+        # sequences: set to lists of sentinels and located in the serialised bytes
+        j = JointState(name=JOINT_NAMES)
+        sent = _sentinels(6)
+        j.position, j.velocity, j.effort = sent[0:2], sent[2:4], sent[4:6]
+        self._joints_t = self._seq_template(j, sent, j.header.stamp)
+        a = applied_inputs(0, [0.0] * model.NU)
+        a.data = _sentinels(1 + model.NU)
+        self._applied_t = self._seq_template(a, list(a.data), None)
+        c = Clock()
+        self._clock_t = _Template(c, [], c.clock)
+
+    @staticmethod
+    def _seq_template(msg, sentinels, stamp_obj) -> _Template:
+        t = _Template.__new__(_Template)
+        if stamp_obj is not None:
+            stamp_obj.sec, stamp_obj.nanosec = 0x3A5AA5C3, 0x0C3AA55A
+        data = serialize_message(msg)
+        t.offsets = [_Template._find(data, _D.pack(v)) for v in sentinels]
+        t.stamp_offset = None if stamp_obj is None else \
+            _Template._find(data, _STAMP.pack(0x3A5AA5C3, 0x0C3AA55A))
+        t.buf = bytearray(data)
+        return t
+
+    def _frame_templates(self, frame: str, child: str):
+        o = Odometry()
+        o.header.frame_id, o.child_frame_id = frame, child
+        pose, tw = o.pose.pose, o.twist.twist
+        odom = _Template(o, [(pose.position, 'x'), (pose.position, 'y'),
+                             (pose.orientation, 'z'), (pose.orientation, 'w'),
+                             (tw.linear, 'x'), (tw.linear, 'y'), (tw.angular, 'z')],
+                         o.header.stamp)
+        i = Imu()
+        i.header.frame_id = child
+        i.linear_acceleration.z = GRAVITY
+        imu_t = _Template(i, [(i.orientation, 'z'), (i.orientation, 'w'),
+                              (i.angular_velocity, 'z'), (i.linear_acceleration, 'x'),
+                              (i.linear_acceleration, 'y')], i.header.stamp)
+        return (frame, child), odom, imu_t
+
+    def outputs(self, t_ns: int, y, u, params):
+        frame = self.frame_id or params.node.frame_id
+        child = self.child_frame_id or params.node.child_frame_id
+        if self._frames is None or self._frames[0] != (frame, child):
+            self._frames = self._frame_templates(frame, child)
+        _, odom_t, imu_t = self._frames
+        yl = y.tolist()
+        fl = self._float.encode
+        yaw, v, beta, r = (yl[model.Y_YAW], yl[model.Y_SPEED], yl[model.Y_SIDESLIP],
+                           yl[model.Y_YAW_RATE])
+        qz, qw = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+        a_t, a_y = yl[model.Y_LON_ACC], yl[model.Y_LAT_ACC]
+        a_r = a_y - a_t * beta
+        return [
+            ('yaw_rate', fl((r,))),
+            ('sideslip_angle', fl((beta,))),
+            ('steering_wheel_torque', fl((yl[model.Y_SW_TORQUE],))),
+            ('steering_wheel_angle', fl((yl[model.Y_SW_ANGLE],))),
+            ('lateral_acceleration', fl((a_y,))),
+            ('odom', odom_t.encode((yl[model.Y_POS_X], yl[model.Y_POS_Y], qz, qw,
+                                    v * math.cos(beta), v * math.sin(beta), r), t_ns)),
+            ('imu', imu_t.encode((qz, qw, r, a_t - a_r * beta, a_y), t_ns)),
+            ('joint_states', self._joints_t.encode(
+                (yl[model.Y_SW_ANGLE], yl[model.Y_RW_ANGLE], yl[model.Y_SW_RATE],
+                 yl[model.Y_RW_RATE], yl[model.Y_SW_TORQUE], yl[model.Y_ALIGNING_TORQUE]), t_ns)),
+        ]
+
+    def applied_inputs(self, k: int, u):
+        return self._applied_t.encode([float(k)] + u.tolist())
+
+    def clock(self, t_ns: int):
+        return self._clock_t.encode((), t_ns)
+
+    @staticmethod
+    def serialize(msg) -> bytes:
+        return msg if isinstance(msg, bytes) else serialize_message(msg)

@@ -40,7 +40,7 @@ from geometry_msgs.msg import Wrench
 from std_srvs.srv import Trigger
 
 from . import params as params_mod
-from .messages import Codec
+from .messages import CdrCodec
 from .params import SCHEMA, SPECS, ParameterError
 from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of
 
@@ -83,7 +83,7 @@ class VehicleSimNode(Node):
                 continue
             self._pubs[name] = self.create_publisher(self._msg_class(type_name), topic, qos)
             topic_names[name] = self._pubs[name].topic_name
-        self.session = Session(self.params, codec=Codec(), recorder=self._recorder,
+        self.session = Session(self.params, codec=CdrCodec(), recorder=self._recorder,
                                publish=self._publish, topic_names=topic_names,
                                status_name=f'{self.get_fully_qualified_name()}: simulation')
         self.session.recorder_error = recorder_error
