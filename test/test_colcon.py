@@ -1,0 +1,117 @@
+"""The package builds with colcon (from PyPI) and installs what `ros2 run` needs; the installed node runs.
+
+The sources are copied to a temp directory first, so build/, install/ and log/ never land in the
+repository. The expected executables are read from setup.py's console_scripts (with ast, not by
+running it) and the expected config files from config/.
+"""
+import ast
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from conftest import RosRunner, wait_for
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+COLCON = pathlib.Path(sys.executable).parent / 'colcon'
+NOT_SOURCES = ('.git', '.venv', 'build', 'install', 'log', 'bags', '__pycache__', '*.egg-info',
+               '.pytest_cache', '.hypothesis')
+
+
+def console_scripts() -> dict[str, str]:
+    """name -> 'module:function' from setup.py's entry_points."""
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    return dict(line.replace(' ', '').split('=')
+                                for line in ast.literal_eval(value))
+    raise AssertionError('setup.py has no console_scripts')
+
+
+@pytest.fixture(scope='module')
+def install(tmp_path_factory):
+    """colcon build of a copy of the sources; returns the install base."""
+    work = tmp_path_factory.mktemp('colcon')
+    src = work / 'src' / 'vehicle_sim'
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*NOT_SOURCES))
+    result = subprocess.run(
+        [str(COLCON), '--log-base', str(work / 'log'), 'build', '--base-paths', str(work / 'src'),
+         '--build-base', str(work / 'build'), '--install-base', str(work / 'install')],
+        cwd=work, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    # Seed the installed package with the source tree's numba cache. numba keys a cache entry
+    # by the source file's mtime and size, which the install preserves, so the node starts in
+    # seconds instead of compiling its kernels (30-40 s on a busy 2-core machine; a user pays
+    # that once, at the first run after installing). Stale entries are simply recompiled.
+    installed = work / 'install/vehicle_sim/lib' / f'python{sys.version_info[0]}.' \
+        f'{sys.version_info[1]}' / 'site-packages/vehicle_sim/__pycache__'
+    installed.mkdir(exist_ok=True)
+    for cached in (ROOT / 'vehicle_sim/__pycache__').glob('*.nb[ci]'):
+        shutil.copy2(cached, installed)
+    return work / 'install'
+
+
+def sourced_env(install: pathlib.Path) -> dict[str, str]:
+    """The environment after `. install/local_setup.sh`, as a colcon user gets it."""
+    out = subprocess.run(['bash', '-c', f'. "{install}/local_setup.sh" && env -0'],
+                         capture_output=True, check=True).stdout.decode()
+    return dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
+
+
+def test_install_tree_has_what_ros2_run_needs(install):
+    prefix = install / 'vehicle_sim'
+    for name in console_scripts():
+        exe = prefix / 'lib' / 'vehicle_sim' / name
+        assert exe.is_file() and os.access(exe, os.X_OK), exe
+    assert (prefix / 'share/ament_index/resource_index/packages/vehicle_sim').is_file()
+    assert (prefix / 'share/vehicle_sim/package.xml').read_text() == \
+        (ROOT / 'package.xml').read_text()
+    configs = sorted(p.name for p in (ROOT / 'config').glob('*.yaml'))
+    assert configs and sorted(p.name for p in (prefix / 'share/vehicle_sim/config').glob(
+        '*.yaml')) == configs
+
+
+def test_sourced_environment_finds_the_installed_package(install):
+    env = sourced_env(install)
+    prefix = str(install / 'vehicle_sim')
+    assert prefix in env['AMENT_PREFIX_PATH'].split(os.pathsep)
+    where = subprocess.run([sys.executable, '-c', 'import vehicle_sim; print(vehicle_sim.__file__)'],
+                           env=env, cwd=install, capture_output=True, text=True,
+                           check=True).stdout
+    assert where.startswith(prefix), where
+    result = subprocess.run([str(install / 'vehicle_sim/lib/vehicle_sim/vehicle_sim_maneuver'),
+                             'step_steer', '--help'], env=env, cwd=install, capture_output=True,
+                            text=True)
+    assert result.returncode == 0 and '--amplitude-deg' in result.stdout, result.stderr
+
+
+def test_installed_node_publishes(install):
+    from std_msgs.msg import Float64
+
+    env = sourced_env(install)
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        env[key] = os.environ[key]          # conftest's isolation, for the node too
+    share = install / 'vehicle_sim/share/vehicle_sim'
+    node = subprocess.Popen(
+        [str(install / 'vehicle_sim/lib/vehicle_sim/vehicle_sim_node'), '--ros-args',
+         '--params-file', str(share / 'config/default.yaml'), '-p', 'real_time_factor:=0.0'],
+        env=env, cwd=install, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ros = RosRunner()
+    try:
+        probe = ros.probe('colcon_probe', {'yaw_rate': Float64, 'steering_wheel_angle': Float64})
+        wait_for(lambda: probe.count['yaw_rate'] >= 10 and probe.count['steering_wheel_angle'],
+                 timeout=30)
+    finally:
+        ros.shutdown()
+        node.terminate()          # SIGTERM: a clean shutdown
+        try:
+            rc = node.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            raise
+    assert rc == 0, node.stdout.read()
