@@ -65,7 +65,8 @@ def main() -> int:
     try:
         maneuver = subprocess.run(
             [str(BIN / 'vehicle_sim_maneuver'), 'step_steer', '--speed-kmh', str(SPEED_KMH),
-             '--amplitude-deg', str(AMPLITUDE_DEG)], env=env, cwd=ROOT, timeout=120)
+             '--amplitude-deg', str(AMPLITUDE_DEG), '--params', args.params],
+            env=env, cwd=ROOT, timeout=120)
     finally:
         node.send_signal(signal.SIGINT)
         try:
@@ -98,8 +99,8 @@ def main() -> int:
         ('steering-wheel torque', 'N m', steady('steering_wheel_torque'),
          analysis.steering_torque_gain(p, v) * delta_h),
     ]
-    print(f'\nsteady state after the step ({p.steering.model} steering model), recorded vs '
-          'closed form (5.45, 5.21/5.22, 5.51):')
+    print(f'\nread back from the bag: steady state after the step ({p.steering.model} steering '
+          'model) vs closed form (5.45, 5.21/5.22, 5.51):')
     print(f'  {"signal":24s} {"unit":6s} {"recorded":>12s} {"closed form":>12s} {"error":>9s}')
     for name, unit, rec, ref in rows:
         print(f'  {name:24s} {unit:6s} {rec:12.6f} {ref:12.6f} {100 * (rec - ref) / ref:8.4f} %')
@@ -111,7 +112,8 @@ def main() -> int:
                                                [angle_at[t_yaw[i]] for i in common],
                                                [yaw[i] for i in common])
     ideal = analysis.step_response(p, v)
-    print('\nyaw-rate step response: recorded (this run) vs ideal step of the analytic level')
+    print('\nyaw-rate step response [s]: this run (its steering ramp and level) vs an ideal step '
+          'at the analytic level')
     for key in ('response_time_63', 'response_time_90', 'peak_time', 'overshoot'):
         rec, ref = getattr(measured, key), getattr(ideal, key)
         fmt = (lambda x: 'n/a' if x is None else f'{x:.4f}')
