@@ -4,6 +4,7 @@ The profiles are closed-form arithmetic, so the expected values below are worked
 and compared to 1e-12 (a few ulps of the numbers involved).
 """
 import math
+import pathlib
 
 import pytest
 
@@ -181,3 +182,11 @@ def test_runner_ends_at_duration_when_the_command_never_settles():
     runner.command(0.0, 25.0, (None, None))
     assert runner.command(2.0, 25.0, (None, None)) is not None
     assert runner.command(2.01, 25.0, (None, None)) is None
+
+
+def test_docs_cover_every_manoeuvre_and_option():
+    text = (pathlib.Path(__file__).resolve().parents[1] / 'docs' / 'maneuvers.md').read_text()
+    for mtype in maneuvers.MANEUVERS.values():
+        assert f'| `{mtype.name}` |' in text
+        for option in mtype.all_options:
+            assert '`--' + option.name.replace('_', '-') + '`' in text, option.name

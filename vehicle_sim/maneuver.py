@@ -91,9 +91,9 @@ def _parser() -> argparse.ArgumentParser:
                 group.add_argument(_flag(option.name) + suffix, type=float, metavar=label,
                                    dest=option.name + suffix.replace('-', '_'),
                                    help=f'the same in {label}')
-        p.add_argument('--publish-rate-hz', type=float, default=PUBLISH_RATE_HZ,
+        p.add_argument('--publish-rate-hz', type=float, default=PUBLISH_RATE_HZ, metavar='Hz',
                        help=f'command rate, Hz (default {PUBLISH_RATE_HZ:g})')
-        p.add_argument('--wait-timeout', type=float, default=WAIT_TIMEOUT,
+        p.add_argument('--wait-timeout', type=float, default=WAIT_TIMEOUT, metavar='s',
                        help=f'wall-clock seconds to wait for the simulator (default '
                             f'{WAIT_TIMEOUT:g})')
         p.add_argument('--params', metavar='FILE', action='append',
