@@ -95,6 +95,12 @@ def cmd_info(args) -> int:
         print(f'duration:  {d:.3f} s  (log time {bag.start_ns * 1e-9:.3f} .. '
               f'{bag.end_ns * 1e-9:.3f} s)')
         print(f'messages:  {bag.message_count}')
+        if args.verify:
+            prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'verify',
+                            args.progress)
+            n = bag.verify(prog)
+            prog.finish()
+            print(f'integrity: ok ({n} chunks decompressed, CRCs checked)')
         print('topics:')
         w = max([len(t) for t in bag.topics] + [10])
         wt = max([len(t.type) for t in bag.topics.values()] + [10])
@@ -545,6 +551,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser('info', help='topics, counts, duration and a parameter summary')
     sp.add_argument('bag')
+    sp.add_argument('--no-verify', dest='verify', action='store_false',
+                    help='read only the summary (skip decompressing every chunk)')
+    progress_opts(sp)
     sp.set_defaults(func=cmd_info)
 
     sp = sub.add_parser('play', help='republish the messages in time (rclpy)')

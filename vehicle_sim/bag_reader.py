@@ -458,6 +458,24 @@ class BagReader:
     def _total_bytes(self) -> int:
         return sum(c.compressed_size for _, c in self._chunks()) or 1
 
+    def verify(self, progress: Callable[[int], None] = _progress_noop) -> int:
+        """Decompress and CRC-check every chunk and its message indexes; returns the chunk
+        count. Raises BagError on the first damaged one."""
+        done = n = 0
+        for f, c in self._chunks():
+            try:
+                data = f.chunk_data(c)
+                index = f.message_index(c)
+                for cid, idx in index.items():
+                    if len(idx) and int(idx[:, 1].max()) >= len(data):
+                        raise ValueError('message index points past the chunk')
+            except (ValueError, struct.error) as exc:
+                raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} ({exc})') from None
+            n += 1
+            done += c.compressed_size
+            progress(done)
+        return n
+
     def messages(self, topics: Iterable[str] | None = None,
                  progress: Callable[[int], None] = _progress_noop) -> Iterator[Message]:
         """Messages of the given topics (all by default), in log-time order within each chunk."""
