@@ -32,7 +32,7 @@ from std_msgs.msg import Float64
 
 from . import analysis, maneuvers, model
 from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
-from .messages import Codec
+from .messages import CdrCodec
 from .params import ParameterError, Params, load
 from .recorder import Recorder
 from .session import Session
@@ -79,9 +79,7 @@ def _parser() -> argparse.ArgumentParser:
                 continue
             group = p.add_mutually_exclusive_group()
             unit = option.unit.replace('command', 'rad or N m')
-            default = option.default_for(ANGLE)
-            if option.name == 'release_time':
-                default = mtype.release_time
+            default = mtype.default(option, ANGLE)
             shown = '' if default is None or isinstance(option.default, dict) \
                 else f' (default {default:g})'
             group.add_argument(_flag(option.name), type=float, metavar=unit.replace(' ', '_'),
@@ -118,7 +116,8 @@ def parse(argv: Sequence[str]) -> tuple[Maneuver, argparse.Namespace]:
             if human is not None:
                 if label.startswith('deg') and args.mode != ANGLE:
                     raise UsageError(f'{_flag(option.name)}{suffix} is for angle mode; in torque '
-                                     f'mode give {_flag(option.name)} in N m')
+                                     f'mode give {_flag(option.name)} in '
+                                     f'{option.unit_for(TORQUE)}')
                 value = human * factor
         given[option.name] = value
     try:
@@ -210,7 +209,7 @@ def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float) ->
     if recorder.error:
         raise UsageError(recorder.error)
     try:
-        session = Session(params, codec=Codec(), recorder=recorder)
+        session = Session(params, codec=CdrCodec(), recorder=recorder)
         runner = Runner(maneuver)
         diagnostics_steps = round(rate)
         k = 0

@@ -212,6 +212,10 @@ class ManeuverType:
     def all_options(self) -> tuple:
         return COMMON_OPTIONS + self.options
 
+    def default(self, option: Option, mode: str):
+        """The option's default for this manoeuvre in this mode (None: required or computed)."""
+        return self.release_time if option.name == 'release_time' else option.default_for(mode)
+
     def build(self, given: Mapping[str, object]) -> Maneuver:
         """Check the given options (SI units; None or missing = default) -> Maneuver."""
         unknown = set(given) - {o.name for o in self.all_options}
@@ -221,11 +225,11 @@ class ManeuverType:
         if mode not in self.modes:
             raise ManeuverError(f"{self.name}: option 'mode' = {mode!r} is not one of "
                                 f"{', '.join(self.modes)}")
-        values = {'release_time': self.release_time}
+        values = {}
         for option in self.all_options[1:]:
             value = given.get(option.name)
             if value is None:
-                value = values.get(option.name, option.default_for(mode))
+                value = self.default(option, mode)
             if value is None and option.required:
                 raise ManeuverError(f"{self.name}: option '{option.name}' "
                                     f"[{option.unit_for(mode)}] is required")
