@@ -1,0 +1,132 @@
+"""Vectorised batch (issue 2, "Model"): model.run_batch of N different parameter sets and inputs
+equals N single runs bit for bit, whatever else is in the batch (a diverging car included)."""
+import os
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import helpers_model as H  # noqa: E402
+
+from vehicle_sim import model as M  # noqa: E402
+
+H_STEP = 1e-3
+BOOST = {'steering.boost_torque': [0.0, 1.0, 3.0, 6.0],
+         'steering.boost_assist': [0.0, 0.5, 4.0, 15.0],
+         'steering.boost_speed': [0.0, 20.0, 40.0],
+         'steering.boost_speed_factor': [2.0, 1.0, 0.6]}
+
+
+def variants():
+    """(params, x0, u) for a spread of cars: every level, tyre lag, assist, a boost curve over
+    torque and speed, the Table 5.3-like variations of mass, inertia, stiffness, ratio, and an
+    oversteering car above its critical speed (it diverges within the run)."""
+    base = H.load('complex.yaml')
+    sets = H.parameter_sets()
+    out = []
+    specs = [
+        (base, {}),
+        (base, {'steering.model': 'simple'}),
+        (base, {'steering.model': 'analytic'}),
+        (base, {'tyres.relaxation_length': 0.3}),
+        (base, {'steering.model': 'simple', 'tyres.relaxation_length': 0.05}),
+        (base, {'steering.assist_ratio': 2.0}),
+        (base, BOOST),
+        (base, {'vehicle.mass': 1400.0, 'vehicle.yaw_inertia': 2000.0}),
+        (base, {'tyres.cornering_stiffness_front': 150000.0, 'steering.ratio': 13.0}),
+        (base, {'steering.model': 'simple', 'steering.rack_damping': 300.0,
+                'steering.wheel_inertia': 0.03}),
+        (sets['neutral'], {}),
+        (sets['oversteer'], {}),
+    ]
+    speeds = [22.2, 30.0, 10.0, 15.0, 40.0, 1.5, 8.0, 0.0, 55.0, 25.0, 20.0, 80.0]
+    for k, ((p, over), v) in enumerate(zip(specs, speeds)):
+        q = p.replace(**over) if over else p
+        mode = M.MODE_TORQUE if k % 3 == 1 else M.MODE_ANGLE
+        u = M.inputs(mode, steering_wheel_angle=0.02 * (1 + k % 4) * (-1) ** k,
+                     steering_wheel_torque=1.5 * (-1) ** k, speed=v + (k % 5 - 2),
+                     rear_steer_angle=0.001 * (k % 2), side_force=200.0 * (k % 3 - 1),
+                     yaw_moment=-150.0 * (k % 2))
+        out.append((q, M.initial_state(q, v), u))
+    return out
+
+
+def _batch(items, n_steps):
+    X = np.array([x for _, x, _ in items])
+    U = np.array([u for _, _, u in items])
+    P = np.array([M.pack(p) for p, _, _ in items])
+    M.run_batch(X, U, P, H_STEP, n_steps)
+    return X
+
+
+def _single(p, x0, u, n_steps):
+    x = x0.copy()
+    M.run(x, u.reshape(1, M.NU), M.pack(p), H_STEP, n_steps, np.zeros((0, M.NY)), 1)
+    return x
+
+
+def test_batch_equals_single_runs_bit_for_bit():
+    items = variants()
+    n = 3000
+    X = _batch(items, n)
+    for j, (p, x0, u) in enumerate(items):
+        x = _single(p, x0, u, n)
+        np.testing.assert_array_equal(X[j], x, err_msg=f'vehicle {j}')
+        # the same through the Simulator object the node uses
+        sim = M.Simulator(p)
+        sim.x = x0.copy()
+        sim.u = u.copy()
+        sim.advance(n)
+        np.testing.assert_array_equal(sim.x, x, err_msg=f'vehicle {j} (Simulator)')
+    # the batch is not trivial: the oversteering car diverged, the others did not
+    assert X[-1, M.X_DIVERGED] == 1.0
+    assert np.all(X[:-1, M.X_DIVERGED] == 0.0)
+    assert len({X[j, M.X_YAW_RATE] for j in range(len(items))}) == len(items)
+
+
+def test_batch_in_chunks_equals_one_batch():
+    items = variants()
+    X1 = _batch(items, 1500)
+    X = np.array([x for _, x, _ in items])
+    U = np.array([u for _, _, u in items])
+    P = np.array([M.pack(p) for p, _, _ in items])
+    for chunk in (1, 499, 1000):
+        M.run_batch(X, U, P, H_STEP, chunk)
+    np.testing.assert_array_equal(X, X1)
+
+
+@pytest.mark.parametrize('n_vehicles', [1, 257])
+def test_large_batch_of_random_cars_equals_single_runs(n_vehicles):
+    """Many vehicles (more than threads, an odd count): each row equals its own single run."""
+    rng = np.random.default_rng(12345)
+    base = H.load('complex.yaml')
+    items = []
+    for k in range(n_vehicles):
+        level = ('analytic', 'simple', 'complex')[k % 3]
+        p = base.replace(**{'steering.model': level,
+                            'vehicle.mass': float(rng.uniform(1000, 2500)),
+                            'vehicle.yaw_inertia': float(rng.uniform(1500, 4000)),
+                            'tyres.cornering_stiffness_rear': float(rng.uniform(1.5e5, 3e5)),
+                            'steering.assist_ratio': float(rng.uniform(1, 3))})
+        v = float(rng.uniform(0, 50))
+        u = M.inputs(M.MODE_ANGLE if k % 2 else M.MODE_TORQUE,
+                     steering_wheel_angle=float(rng.uniform(-0.5, 0.5)),
+                     steering_wheel_torque=float(rng.uniform(-3, 3)), speed=v)
+        items.append((p, M.initial_state(p, v), u))
+    n = 500
+    X = _batch(items, n)
+    for j in range(0, n_vehicles, max(1, n_vehicles // 40)):      # ~40 spot checks
+        p, x0, u = items[j]
+        np.testing.assert_array_equal(X[j], _single(p, x0, u, n), err_msg=f'vehicle {j}')
+
+
+def test_batch_outputs_equal_single_outputs():
+    """Outputs computed from the batch's final states equal those of the single runs."""
+    items = variants()
+    X = _batch(items, 800)
+    for j, (p, x0, u) in enumerate(items):
+        y_b, y_s = np.zeros(M.NY), np.zeros(M.NY)
+        M.outputs(X[j], u, M.pack(p), y_b)
+        M.outputs(_single(p, x0, u, 800), u, M.pack(p), y_s)
+        np.testing.assert_array_equal(y_b, y_s)
