@@ -47,6 +47,8 @@ from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
 DIAGNOSTICS_PERIOD_S = 1.0
+JITTER_BIN_S = 1e-5
+JITTER_BINS = 2000
 _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
@@ -106,6 +108,8 @@ class VehicleSimNode(Node):
         self.lag = 0.0
         self.time_lost = 0.0
         self.publish_walltimes: list[float] | None = None   # set to [] to collect (benchmarks)
+        # |publish interval - publish period| histogram, 10 us bins, last bin = 20 ms or more
+        self.jitter_hist = [0] * (JITTER_BINS + 1)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -267,6 +271,7 @@ class VehicleSimNode(Node):
         self._anchor = (t_start, s.next_publish_step(), s.params.node.real_time_factor)
         next_diag = t_start + DIAGNOSTICS_PERIOD_S
         diag_wall, diag_step = t_start, s.k
+        last_publish = None
         while not self._stop.is_set():
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
@@ -297,6 +302,10 @@ class VehicleSimNode(Node):
             now = time.monotonic()
             if self.publish_walltimes is not None:
                 self.publish_walltimes.append(now)
+            if rtf > 0.0 and last_publish is not None:
+                dev = abs(now - last_publish - period)
+                self.jitter_hist[min(int(dev / JITTER_BIN_S), JITTER_BINS)] += 1
+            last_publish = now if rtf > 0.0 else None
             if now >= next_diag:
                 poll = getattr(s.recorder, 'poll', None)
                 if poll is not None:
@@ -309,6 +318,18 @@ class VehicleSimNode(Node):
         now = time.monotonic()
         self._publish_diagnostics((s.k - diag_step) * self._h / max(now - diag_wall, 1e-9))
 
+    def jitter_percentile(self, q: float) -> float:
+        """Percentile q of |publish interval - period| since start, seconds (bin upper edge)."""
+        total = sum(self.jitter_hist)
+        if total == 0:
+            return 0.0
+        need, seen = q / 100.0 * total, 0
+        for i, n in enumerate(self.jitter_hist):
+            seen += n
+            if n and seen >= need - 1e-9:
+                return (i + 1) * JITTER_BIN_S
+        return (JITTER_BINS + 1) * JITTER_BIN_S
+
     def _publish_diagnostics(self, rtf_measured: float) -> None:
         s = self.session
         warnings = []
@@ -317,6 +338,8 @@ class VehicleSimNode(Node):
         if self.overruns:
             warnings.append(f'{self.overruns} overrun(s)')
         extra = {
+            'publish_jitter_p99_ms': f'{self.jitter_percentile(99) * 1e3:.3f}',
+            'publish_jitter_max_ms': f'{self.jitter_percentile(100) * 1e3:.3f}',
             'real_time_factor_target': f'{s.params.node.real_time_factor:g}',
             'real_time_factor': f'{rtf_measured:.4f}',
             'overruns': self.overruns,

@@ -1,0 +1,277 @@
+#!/usr/bin/env python3
+"""Benchmark of vehicle_sim_node at physics 1 kHz / publish 100 Hz (issue 3, Performance).
+
+    .venv/bin/python bench/node.py                 # 60 s real-time run, recording on, + 10 s free run
+    .venv/bin/python bench/node.py --duration 10   # a quick check
+
+Runs the installed `vehicle_sim_node` as a subprocess (its own ROS_DOMAIN_ID, localhost only) and
+measures from a separate process, over DDS, as a client would:
+
+* real-time factor: simulation time advanced (/clock stamps) over wall time between the first
+  and the last /clock received (target 1.0, limit +-0.1 %);
+* publish-period jitter: |interval between consecutive /clock arrivals - 10 ms|, p99 (limit 1 ms);
+  measured at the receiver, so it includes DDS delivery and the receiver's own scheduling; and
+  the node's own figure (its publish instants, diagnostics key publish_jitter_p99_ms);
+* command latency: a steering_wheel_angle_cmd with a fresh value is published every ~50 ms at a
+  random phase; latency = first steering_wheel_angle output carrying that value minus the
+  publish time; p50 (limit one publish period + 1 ms = 11 ms);
+* node CPU: utime + stime of the node process from /proc/<pid>/stat over the run, in % of one
+  core (limit 15 %, with recording on);
+* free-running (real_time_factor 0): simulation seconds per wall second from the node's 1 Hz
+  diagnostics (limit >= 50), and that every 10 ms output period of simulation time was published
+  (the node's `publishes` counter against its simulation time). Only /diagnostics is subscribed
+  there: a Python receiver of every output at 100x real time would compete for the 2 cores.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 230)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+PERIOD = 0.01
+CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+def exe() -> str:
+    here = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
+    return str(here) if here.exists() else (shutil.which('vehicle_sim_node') or str(here))
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f'/proc/{pid}/stat') as fh:
+        fields = fh.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime, stime
+
+
+class Listener:
+    def __init__(self, context, fast_topics: bool = True):
+        self.node = rclpy.create_node('vehicle_sim_bench', context=context)
+        qos = QoSProfile(depth=1000)
+        self.clock: list[tuple[float, int]] = []
+        self.angle: list[tuple[float, float]] = []
+        self.diag = None
+        self.lock = threading.Lock()
+        if fast_topics:
+            self.node.create_subscription(Clock, '/clock', self._on_clock, qos)
+            self.node.create_subscription(Float64, 'steering_wheel_angle', self._on_angle, qos)
+        self.diags: list[tuple[float, dict]] = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        self.pub = self.node.create_publisher(Float64, 'steering_wheel_angle_cmd', 10)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _on_clock(self, msg):
+        now = time.monotonic()
+        with self.lock:
+            self.clock.append((now, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec))
+
+    def _on_angle(self, msg):
+        now = time.monotonic()
+        with self.lock:
+            self.angle.append((now, msg.data))
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            if status.name.endswith(': simulation'):
+                self.diag = {kv.key: kv.value for kv in status.values}
+                self.diags.append((time.monotonic(), self.diag))
+
+    def reset(self):
+        with self.lock:
+            self.clock.clear()
+            self.angle.clear()
+
+    def close(self):
+        self.running = False
+        self.thread.join()
+        self.node.destroy_node()
+
+
+def start_node(*args: str) -> subprocess.Popen:
+    cmd = [exe(), '--ros-args', '--params-file', str(ROOT / 'config' / 'default.yaml'),
+           '-p', 'command_timeout:=0.0', '-p', 'publish_clock:=true', *args]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def wait_clock(listener: Listener, proc: subprocess.Popen, timeout=30.0, diag=False):
+    end = time.monotonic() + timeout
+    while (not listener.diags if diag else not listener.clock) \
+            or listener.pub.get_subscription_count() == 0:
+        if proc.poll() is not None:
+            raise SystemExit(f'node exited: {proc.stderr.read()}')
+        if time.monotonic() > end:
+            raise SystemExit('no /clock from the node')
+        time.sleep(0.05)
+
+
+def stop_node(proc: subprocess.Popen) -> int:
+    proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
+def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str) -> dict:
+    args = ['-p', 'real_time_factor:=1.0']
+    if record:
+        args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', 'bag_name:=bench']
+    proc = start_node(*args)
+    try:
+        wait_clock(listener, proc)
+        time.sleep(1.0)                       # let discovery and start-up settle
+        listener.reset()
+        cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
+        sent: list[tuple[float, float]] = []
+        rng = random.Random(1)
+        i = 0
+        end = wall0 + duration
+        while time.monotonic() < end:
+            i += 1
+            value = 0.001 * (i % 400 + 1) * (1 if i % 2 else -1)
+            listener.pub.publish(Float64(data=value))
+            sent.append((time.monotonic(), value))
+            time.sleep(0.05 + rng.uniform(0.0, PERIOD))
+        time.sleep(0.1)
+        cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
+        diag = listener.diag or {}
+    finally:
+        code = stop_node(proc)
+    with listener.lock:
+        clock = np.array(listener.clock, dtype=float)
+        angle = list(listener.angle)
+    wall, sim = clock[:, 0], clock[:, 1] * 1e-9
+    rtf = (sim[-1] - sim[0]) / (wall[-1] - wall[0])
+    intervals = np.diff(wall)
+    jitter = np.abs(intervals - PERIOD)
+    latencies = []
+    j = 0
+    for t_sent, value in sent:
+        while j < len(angle) and angle[j][0] < t_sent:
+            j += 1
+        for t_out, data in angle[j:j + 100]:
+            if data == value:
+                latencies.append(t_out - t_sent)
+                break
+    lat = np.array(latencies)
+    return {
+        'duration_s': wall[-1] - wall[0], 'clock_msgs': len(clock),
+        'rtf': rtf, 'rtf_error_pct': (rtf - 1.0) * 100,
+        'jitter_p50_ms': np.percentile(jitter, 50) * 1e3,
+        'jitter_p99_ms': np.percentile(jitter, 99) * 1e3, 'jitter_max_ms': jitter.max() * 1e3,
+        'latency_p50_ms': np.percentile(lat, 50) * 1e3 if len(lat) else float('nan'),
+        'latency_p99_ms': np.percentile(lat, 99) * 1e3 if len(lat) else float('nan'),
+        'latency_n': f'{len(lat)}/{len(sent)}',
+        'cpu_pct': (cpu1 - cpu0) / (wall1 - wall0) * 100,
+        'node_jitter_p99_ms': diag.get('publish_jitter_p99_ms', '?'),
+        'node_jitter_max_ms': diag.get('publish_jitter_max_ms', '?'),
+        'node_overruns': diag.get('overruns', '?'), 'node_max_lag_ms': diag.get('max_lag_ms', '?'),
+        'recording': diag.get('recording', '?'), 'recorder_error': diag.get('recorder_error', ''),
+        'exit_code': code,
+    }
+
+
+def free_run(context, duration: float) -> dict:
+    """Only /diagnostics (1 Hz wall) is subscribed: a receiver of every output at 50x real time
+    would compete with the node for the CPU and lag behind it."""
+    listener = Listener(context, fast_topics=False)
+    proc = start_node('-p', 'real_time_factor:=0.0')
+    try:
+        wait_clock(listener, proc, diag=True)
+        listener.diags.clear()
+        time.sleep(duration)
+        deadline = time.monotonic() + 3
+        while len(listener.diags) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        diags = list(listener.diags)
+    finally:
+        code = stop_node(proc)
+        listener.close()
+    (w0, d0), (w1, d1) = diags[0], diags[-1]
+    sim0, sim1 = float(d0['sim_time_s']), float(d1['sim_time_s'])
+    publishes = int(d1['publishes'])
+    return {
+        'speed_x_real_time': (sim1 - sim0) / (w1 - w0),
+        'publishes': publishes, 'expected_publishes': int(round(sim1 * 100)) + 1,
+        'exit_code': code,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--duration', type=float, default=60.0, help='real-time run, wall seconds')
+    ap.add_argument('--free-duration', type=float, default=10.0,
+                    help='free-running (real_time_factor 0) run, wall seconds')
+    ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
+    args = ap.parse_args()
+    from rclpy.context import Context
+    context = Context()
+    rclpy.init(context=context)
+    listener = Listener(context)
+    bag_dir = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
+    try:
+        print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
+        print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
+              f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+        rt = realtime_run(listener, args.duration, not args.no_record, bag_dir)
+        listener.close()
+        fr = free_run(context, args.free_duration)
+    finally:
+        context.try_shutdown()
+        shutil.rmtree(bag_dir, ignore_errors=True)
+    ok = lambda cond: 'ok' if cond else 'FAIL'   # noqa: E731
+    print(f"real time, physics 1 kHz / publish 100 Hz, recording "
+          f"{'off' if args.no_record else 'on'} ({rt['recording']}), {rt['duration_s']:.1f} s:")
+    print(f"  real-time factor         {rt['rtf']:.6f}  ({rt['rtf_error_pct']:+.4f} %)   "
+          f"limit +-0.1 %   {ok(abs(rt['rtf_error_pct']) <= 0.1)}")
+    print(f"  publish jitter p99       {rt['jitter_p99_ms']:.3f} ms (p50 {rt['jitter_p50_ms']:.3f},"
+          f" max {rt['jitter_max_ms']:.3f}), /clock arrivals at this receiver   limit 1 ms   "
+          f"{ok(rt['jitter_p99_ms'] <= 1.0)}")
+    print(f"  node-side jitter p99     {rt['node_jitter_p99_ms']} ms (max {rt['node_jitter_max_ms']}),"
+          f" the node's own publish instants (diagnostics)   limit 1 ms   "
+          f"{ok(float(rt['node_jitter_p99_ms']) <= 1.0)}")
+    print(f"  command latency p50      {rt['latency_p50_ms']:.3f} ms (p99 "
+          f"{rt['latency_p99_ms']:.3f}, n {rt['latency_n']})   limit 11 ms   "
+          f"{ok(rt['latency_p50_ms'] <= 11.0)}")
+    print(f"  node CPU                 {rt['cpu_pct']:.2f} % of one core   limit 15 %   "
+          f"{ok(rt['cpu_pct'] <= 15.0)}")
+    print(f"  node overruns {rt['node_overruns']}, max lag {rt['node_max_lag_ms']} ms, "
+          f"recorder error '{rt['recorder_error']}', exit code {rt['exit_code']}")
+    print(f"free running (real_time_factor 0), {args.free_duration:g} s:")
+    print(f"  speed                    {fr['speed_x_real_time']:.1f} x real time   limit >= 50x   "
+          f"{ok(fr['speed_x_real_time'] >= 50)}")
+    print(f"  outputs published        {fr['publishes']} of {fr['expected_publishes']} 10 ms "
+          f"periods of simulation time   {ok(fr['publishes'] == fr['expected_publishes'])}")
+    print(f"  exit code {fr['exit_code']}")
+
+
+if __name__ == '__main__':
+    main()
