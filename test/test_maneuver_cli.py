@@ -68,6 +68,9 @@ def run_main(argv, capsys):
      '/nonexistent.yaml: cannot read params file'),
     (['hold', '--speed', '20', '--amplitude', '0.1', '--publish-rate-hz', '0'],
      '--publish-rate-hz = 0 must be > 0'),
+    (['hold', '--speed-kmh', '400', '--amplitude', '0.1'],
+     "option 'speed' = 111.111 m/s is above the simulator's 100 m/s"),
+    (['hold', '--speed', '20', '--amplitude', '0.1', '-o', 'bag'], '-o BAG is for --offline'),
 ])
 def test_bad_options_give_one_line_and_exit_2(argv, words, capsys):
     rc, out, err = run_main(argv, capsys)
@@ -133,6 +136,16 @@ def test_offline_release_switches_to_free_control(tmp_path, capsys):
     # free control: the driver torque output is 0 from the release on
     wheel_torque = [(t, m.data) for t, m in topics['/steering_wheel_torque'] if t >= 2e9]
     assert wheel_torque and all(v == 0.0 for _, v in wheel_torque)
+
+
+def test_offline_at_standstill_prints_no_closed_forms(tmp_path, capsys):
+    # below vehicle.kinematic_speed the simulator blends in the kinematic model: the linear
+    # closed forms (and their 1/v terms) do not apply
+    rc, out, _ = run_main(['hold', '--speed', '0', '--amplitude', '0.1', '--duration', '0.5',
+                           '--offline', '--params', DEFAULT, '-o', str(tmp_path / 'b')], capsys)
+    assert rc == 0
+    header = next(line for line in out.splitlines() if line.startswith('signal'))
+    assert 'no closed forms' in out and header.split() == ['signal', 'simulated']
 
 
 def test_offline_refuses_an_existing_bag(tmp_path, capsys):

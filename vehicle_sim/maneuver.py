@@ -35,7 +35,7 @@ from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
 from .messages import CdrCodec
 from .params import ParameterError, Params, load
 from .recorder import Recorder
-from .session import Session
+from .session import MAX_SPEED, Session
 
 PROG = 'vehicle_sim_maneuver'
 PUBLISH_RATE_HZ = 100.0      # commands per second (simulation time when /clock is there)
@@ -128,6 +128,9 @@ def parse(argv: Sequence[str]) -> tuple[Maneuver, argparse.Namespace]:
         raise UsageError(f'--publish-rate-hz = {args.publish_rate_hz:g} must be > 0')
     if not (math.isfinite(args.wait_timeout) and args.wait_timeout > 0):
         raise UsageError(f'--wait-timeout = {args.wait_timeout:g} must be > 0')
+    if maneuver.speed > MAX_SPEED:
+        raise UsageError(f'{maneuver.name}: option \'speed\' = {maneuver.speed:g} m/s is above the '
+                         f'simulator\'s {MAX_SPEED:g} m/s')
     if args.offline and not (args.params and args.output):
         raise UsageError('--offline needs --params FILE and -o BAG')
     if args.output and not args.offline:
@@ -144,10 +147,11 @@ def closed_form(params: Params, speed: float, command: Command) -> Optional[dict
     """Steady yaw rate, sideslip, steering-wheel torque and angle for a constant command.
 
     The closed forms of the analytic steering level (vehicle_sim.analysis: 5.45, sideslip gain,
-    5.51); None where the car has no stable steady state.
+    5.51); None where the car has no stable steady state, and at or below
+    vehicle.kinematic_speed, where the simulator blends in the kinematic model.
     """
     gain = analysis.yaw_gain(params, speed)
-    if gain is None:
+    if gain is None or speed <= params.vehicle.kinematic_speed:
         return None
     torque_gain = analysis.steering_torque_gain(params, speed)
     if command.mode == ANGLE:
@@ -173,11 +177,13 @@ def summary(maneuver: Maneuver, final: dict, params: Optional[Params]) -> str:
     elif not steady:
         note = 'the command was still changing: final values are not steady, no closed forms'
     elif expected is None:
-        note = 'no stable steady state at this speed: no closed forms'
+        note = 'no stable linear steady state at this speed (above the critical speed, or ' \
+               'at or below vehicle.kinematic_speed): no closed forms'
     else:
         note = 'closed forms: analytic steering level (5.45, 5.51, sideslip gain; ' \
                'vehicle_sim.analysis)'
-    lines.append(f"{'signal':<30}{'simulated':>14}{'closed form':>14}{'deviation':>11}")
+    header = f"{'signal':<30}{'simulated':>14}"
+    lines.append(header if expected is None else f"{header}{'closed form':>14}{'deviation':>11}")
     for name in SUMMARY_SIGNALS:
         label = f'{name} [{model.OUTPUT_UNITS[model.OUTPUT_NAMES.index(name)]}]'
         row = f'{label:<30}{final[name]:>14.6g}'
