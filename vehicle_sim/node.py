@@ -104,6 +104,7 @@ class VehicleSimNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         # pacing statistics
         self.overruns = 0
+        self._overruns_reported = 0
         self.max_lag = 0.0
         self.lag = 0.0
         self.time_lost = 0.0
@@ -335,8 +336,10 @@ class VehicleSimNode(Node):
         warnings = []
         if self._recorder is not None and getattr(self._recorder, 'error', None):
             s._recording()   # noqa: SLF001 - detaches the failed recorder, sets recorder_error
-        if self.overruns:
-            warnings.append(f'{self.overruns} overrun(s)')
+        fresh = self.overruns - self._overruns_reported
+        self._overruns_reported = self.overruns
+        if fresh:
+            warnings.append(f'{fresh} overrun(s) since the last status')
         extra = {
             'publish_jitter_p99_ms': f'{self.jitter_percentile(99) * 1e3:.3f}',
             'publish_jitter_max_ms': f'{self.jitter_percentile(100) * 1e3:.3f}',
