@@ -1,4 +1,4 @@
-"""The package builds with colcon (from PyPI) and installs what `ros2 run` needs; the installed node runs.
+"""colcon (from PyPI) builds the package, installing what `ros2 run` needs; the installed node runs.
 
 The sources are copied to a temp directory first, so build/, install/ and log/ never land in the
 repository. The expected executables are read from setup.py's console_scripts (with ast, not by
@@ -80,7 +80,8 @@ def test_sourced_environment_finds_the_installed_package(install):
     env = sourced_env(install)
     prefix = str(install / 'vehicle_sim')
     assert prefix in env['AMENT_PREFIX_PATH'].split(os.pathsep)
-    where = subprocess.run([sys.executable, '-c', 'import vehicle_sim; print(vehicle_sim.__file__)'],
+    where = subprocess.run([sys.executable, '-c',
+                            'import vehicle_sim; print(vehicle_sim.__file__)'],
                            env=env, cwd=install, capture_output=True, text=True,
                            check=True).stdout
     assert where.startswith(prefix), where
