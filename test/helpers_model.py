@@ -33,9 +33,18 @@ VEHICLE_STATES = (M.X_SIDESLIP, M.X_YAW_RATE)
 WHEEL_HELD_STATES = (M.X_SIDESLIP, M.X_YAW_RATE, M.X_RACK_ANGLE, M.X_RACK_RATE)
 
 
-def dynamic_states(mode: float) -> tuple:
-    """The lateral states that evolve freely in the given input mode (simple/complex level)."""
-    return WHEEL_HELD_STATES if mode == M.MODE_ANGLE else LATERAL_STATES
+def dynamic_states(mode: float, level: str = 'simple', lag: bool = False) -> tuple:
+    """The lateral states that evolve freely in the given input mode and steering level (with
+    tyre lag the two axle-force states join them)."""
+    if level == 'analytic':
+        states = VEHICLE_STATES
+    else:
+        states = WHEEL_HELD_STATES if mode == M.MODE_ANGLE else LATERAL_STATES
+    if not lag:
+        return states
+    if level == 'analytic' and mode == M.MODE_TORQUE:
+        return states + (M.X_FY_REAR,)      # the front force is fixed by the driver torque
+    return states + (M.X_FY_FRONT, M.X_FY_REAR)
 
 
 def load(name: str, **flat) -> params.Params:

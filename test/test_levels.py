@@ -15,6 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import helpers_model as H  # noqa: E402
@@ -29,11 +31,18 @@ FRICTIONLESS = {
     'complex_no_friction': ('complex.yaml', NO_FRICTION),
     'power_assist_no_friction': ('power_assist.yaml', NO_FRICTION),
 }
+# the same and the analytic level with first-order tyre lag: lag changes no steady state
+LAG = {'tyres.relaxation_length': 0.3}
+WITH_LAG = dict(FRICTIONLESS, **{
+    'analytic_lag': ('analytic.yaml', LAG),
+    'simple_lag': ('default.yaml', LAG),
+    'complex_no_friction_lag': ('complex.yaml', dict(NO_FRICTION, **LAG)),
+})
 REL = 1e-6
 
 
 def _params(key):
-    name, over = FRICTIONLESS[key]
+    name, over = WITH_LAG[key]
     return H.load(name, **over)
 
 
@@ -41,7 +50,7 @@ def _params(key):
 # Steady states without friction = closed forms of the analytic level
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize('kmh', [20, 80, 140, 200])
-@pytest.mark.parametrize('key', sorted(FRICTIONLESS))
+@pytest.mark.parametrize('key', sorted(WITH_LAG))
 @pytest.mark.parametrize('mode', ['angle', 'torque'])
 def test_frictionless_levels_have_the_analytic_steady_state(key, kmh, mode):
     p = _params(key)
@@ -55,12 +64,15 @@ def test_frictionless_levels_have_the_analytic_steady_state(key, kmh, mode):
     sim = H.simulator(p, v, **inputs)
     # run time from the slowest eigenvalue of the model's own linearisation (6 lateral states;
     # only the run length is taken from the model, never an expected value)
-    J = H.jacobian(sim.P, M.initial_state(p, v), sim.u, H.dynamic_states(sim.u[M.U_MODE]))
+    states = H.dynamic_states(sim.u[M.U_MODE], p.steering.model,
+                              p.tyres.relaxation_length > 0)
+    J = H.jacobian(sim.P, M.initial_state(p, v), sim.u, states)
     sim.advance(H.settle_steps(H.slowest_rate(np.linalg.eigvals(J)), sim.h))
     y = H.outputs_dict(sim.outputs())
     dx = np.zeros(M.NX)
     M.derivatives(sim.x, sim.u, sim.P, dx)
-    assert np.all(np.abs(dx[list(H.LATERAL_STATES)]) < 1e-9), dx   # at rest: an equilibrium
+    # at rest: an equilibrium
+    assert np.all(np.abs(dx[list(states)]) < 1e-9 * np.maximum(1.0, np.abs(sim.x[list(states)])))
     scale = {'sideslip_angle': car.lR * abs(expected['yaw_rate']) / v}
     for k in ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
               'steering_wheel_torque', 'road_wheel_angle', 'aligning_torque'):
@@ -301,3 +313,219 @@ def test_power_assist_halves_the_steering_wheel_torque_at_4_m_s2():
     assert ratio == pytest.approx(expected_a / expected_c, rel=0.02), (ratio, expected_a / expected_c)
     assert MH_c == pytest.approx(expected_c, rel=0.02)
     assert MH_a == pytest.approx(expected_a, rel=0.02)
+
+
+# --------------------------------------------------------------------------------------------
+# The steering equations themselves (Fig. 5.3 chain), at random states
+# --------------------------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(level=st.sampled_from(['simple', 'complex']), assist=st.sampled_from([1.0, 2.0]),
+       torque_mode=st.booleans(), v=st.floats(3.0, 80.0), beta=st.floats(-0.05, 0.05),
+       yaw_rate=st.floats(-0.3, 0.3), dH=st.floats(-1.0, 1.0), dH_rate=st.floats(-5.0, 5.0),
+       rack=st.floats(-0.06, 0.06), rack_rate=st.floats(-0.5, 0.5), zc=st.floats(-1.0, 1.0),
+       zr=st.floats(-1.0, 1.0), MH=st.floats(-20.0, 20.0), rear=st.floats(-0.01, 0.01))
+def test_steering_equations(level, assist, torque_mode, v, beta, yaw_rate, dH, dH_rate, rack,
+                            rack_rate, zc, zr, MH, rear):
+    """model.derivatives and the torque output of the simple/complex level against the chain
+    steering wheel -[CT]- pinion iS d* -(rack, assist)- d* -[CR]- d (massless road wheel):
+      FYF = CaF (d - beta - lF psi'/v)                         5.4, 5.8
+      CR (d* - d) = MS = r FYF   => d = (CR d* + r CaF ak) / (CR + r CaF), ak = beta + lF psi'/v
+      MT = CT (dH - iS d*)                                     5.23
+      rack   JR d*'' = iS (MT + MA) - MS - dR d*' - F_R,   MA = (AS - 1) MT     5.22
+      wheel  JH dH'' = MH - MT - dH_damp dH' - F_H          (torque mode)
+      driver torque in angle mode  MH = MT + dH_damp dH' + F_H
+      friction F = s0 z + s1 z',  z' = w - |w| z / z_pre,  s0 = Fc / z_pre, s1 = 2 zeta sqrt(s0 J)
+    """
+    p = H.load('complex.yaml', **{'steering.model': level, 'steering.assist_ratio': assist})
+    car, s = H.Car.of(p), p.steering
+    x = M.initial_state(p, v)
+    zH, zR = zc * s.column_presliding_angle, zr * s.rack_presliding_angle
+    for i, val in ((M.X_SIDESLIP, beta), (M.X_YAW_RATE, yaw_rate), (M.X_SW_ANGLE, dH),
+                   (M.X_SW_RATE, dH_rate), (M.X_RACK_ANGLE, rack), (M.X_RACK_RATE, rack_rate),
+                   (M.X_Z_COLUMN, zH), (M.X_Z_RACK, zR)):
+        x[i] = val
+    u = M.inputs(M.MODE_TORQUE if torque_mode else M.MODE_ANGLE, steering_wheel_angle=dH,
+                 steering_wheel_torque=MH, speed=v, rear_steer_angle=rear)
+    P = M.pack(p)
+    dx, y = np.zeros(M.NX), np.zeros(M.NY)
+    M.derivatives(x, u, P, dx)
+    M.outputs(x, u, P, y)
+    ak = beta + car.lF * yaw_rate / v
+    d = (car.CRaxle * rack + car.r * car.CF * ak) / (car.CRaxle + car.r * car.CF)
+    FYF = car.CF * (d - ak)
+    FYR = car.CR * (rear - beta + car.lR * yaw_rate / v)
+    MS = car.r * FYF
+    MT = car.CT * (dH - car.iS * rack)
+    MA = (assist - 1.0) * MT
+
+    def friction(z, w, Fc, z_pre, J):
+        if level != 'complex':
+            return 0.0, 0.0
+        s0 = Fc / z_pre
+        z_dot = w - abs(w) * z / z_pre
+        return s0 * z + 2 * s.presliding_damping_ratio * math.sqrt(s0 * J) * z_dot, z_dot
+
+    F_H, zH_dot = friction(zH, dH_rate, s.column_friction, s.column_presliding_angle,
+                           s.wheel_inertia)
+    F_R, zR_dot = friction(zR, rack_rate, s.rack_friction, s.rack_presliding_angle,
+                           s.rack_inertia)
+    rack_acc = (car.iS * (MT + MA) - MS - s.rack_damping * rack_rate - F_R) / s.rack_inertia
+    if torque_mode:
+        wheel_acc = (MH - MT - s.wheel_damping * dH_rate - F_H) / s.wheel_inertia
+        MH_out = MH
+    else:
+        wheel_acc = 0.0              # angle mode: the rate is prescribed within the step
+        MH_out = MT + s.wheel_damping * dH_rate + F_H
+
+    def close(a, b, scale):
+        return abs(a - b) <= 1e-9 * scale
+
+    assert close(y[M.Y_RW_ANGLE], d, abs(rack) + abs(ak))
+    assert close(y[M.Y_FY_FRONT], FYF, car.CF * (abs(d) + abs(ak)))
+    assert close(y[M.Y_ALIGNING_TORQUE], MS, car.r * car.CF * (abs(d) + abs(ak)))
+    assert close(y[M.Y_TORSION_BAR_TORQUE], MT, car.CT * (abs(dH) + car.iS * abs(rack)))
+    assert close(y[M.Y_SW_TORQUE], MH_out, abs(MH_out) + abs(MT) + 100.0)
+    assert dx[M.X_SW_ANGLE] == dH_rate
+    assert dx[M.X_RACK_ANGLE] == rack_rate
+    rack_scale = (car.iS * assist * abs(MT) + abs(MS) + s.rack_damping * abs(rack_rate)
+                  + abs(F_R)) / s.rack_inertia + 1.0
+    assert close(dx[M.X_RACK_RATE], rack_acc, rack_scale), (dx[M.X_RACK_RATE], rack_acc)
+    wheel_scale = (abs(MH) + abs(MT) + s.wheel_damping * abs(dH_rate) + abs(F_H)) \
+        / s.wheel_inertia + 1.0
+    assert close(dx[M.X_SW_RATE], wheel_acc, wheel_scale), (dx[M.X_SW_RATE], wheel_acc)
+    if level == 'complex':
+        assert close(dx[M.X_Z_COLUMN], zH_dot, 2 * abs(dH_rate) + 1e-12)
+        assert close(dx[M.X_Z_RACK], zR_dot, 2 * abs(rack_rate) + 1e-12)
+    # and the vehicle sees this front force (5.12, 5.13)
+    beta_dot = (FYF + FYR) / (car.m * v) - yaw_rate
+    assert close(dx[M.X_SIDESLIP], beta_dot, (abs(FYF) + abs(FYR)) / (car.m * v) + 1.0)
+    assert close(dx[M.X_YAW_RATE], (FYF * car.lF - FYR * car.lR) / car.Iz,
+                 (abs(FYF) * car.lF + abs(FYR) * car.lR) / car.Iz + 1.0)
+
+
+@pytest.mark.parametrize('start', [-1.0, 0.0, 0.6, 1.0])
+@pytest.mark.parametrize('move', [-0.01, -1e-4, 1e-4, 0.003])
+def test_presliding_deflection_follows_the_displacement_exactly(start, move):
+    """The friction element is rate-independent (Dahl/LuGre without Stribeck): for a monotonic
+    displacement dtheta, dz/dtheta = 1 - sign(dtheta) z / z_pre, so after one angle-mode step
+        z1 = z_s + (z0 - z_s) exp(-|dtheta| / z_pre),  z_s = sign(dtheta) z_pre."""
+    p = H.load('complex.yaml')
+    s = p.steering
+    sim = H.simulator(p, 20.0, mode=M.MODE_ANGLE, steering_wheel_angle=0.1)
+    sim.x[M.X_SW_ANGLE] = 0.1
+    sim.x[M.X_Z_COLUMN] = start * s.column_presliding_angle
+    rack0, zr0 = sim.x[M.X_RACK_ANGLE], sim.x[M.X_Z_RACK]
+    sim.set_inputs(steering_wheel_angle=0.1 + move)
+    sim.advance(1)
+    zp = s.column_presliding_angle
+    z_s = math.copysign(zp, move)
+    expected = z_s + (start * zp - z_s) * math.exp(-abs(move) / zp)
+    assert sim.x[M.X_Z_COLUMN] == pytest.approx(expected, rel=1e-12, abs=1e-18)
+    # the rack's deflection follows the rack's own displacement in that step the same way
+    drack = sim.x[M.X_RACK_ANGLE] - rack0
+    zpr = s.rack_presliding_angle
+    if drack != 0.0:
+        z_sr = math.copysign(zpr, drack)
+        assert sim.x[M.X_Z_RACK] == pytest.approx(
+            z_sr + (zr0 - z_sr) * math.exp(-abs(drack) / zpr), rel=1e-12, abs=1e-18)
+
+
+@pytest.mark.parametrize('MH', [0.1, 0.2, -0.25])
+def test_friction_sticks_below_breakaway_without_creep_or_chatter(MH):
+    """A driver torque below the column friction (0.3 N m) at straight running: the wheel moves
+    only by its pre-sliding deflection and torsion-bar twist, then stands still: no creep (a
+    pure viscous or regularised model would drift) and no chatter (a sign() element would
+    flip)."""
+    p = H.load('complex.yaml')
+    sim = H.simulator(p, V_RAMP, mode=M.MODE_TORQUE, steering_wheel_torque=MH)
+    sim.advance(2000)                 # 2 s: the yaw and steering transients have decayed
+    a1 = sim.x[M.X_SW_ANGLE]
+    rates = []
+    for _ in range(80):               # then 8 s more
+        sim.advance(100)
+        rates.append(sim.x[M.X_SW_RATE])
+    a2 = sim.x[M.X_SW_ANGLE]
+    s = p.steering
+    # pre-sliding: z = z_pre ln(Fc / (Fc - |F|)) at most, plus the twist |MH| / CT
+    bound = s.column_presliding_angle * math.log(s.column_friction
+                                                 / (s.column_friction - abs(MH))) \
+        + abs(MH) / s.torsion_bar_stiffness + 1e-6
+    assert abs(a2) <= bound, (a2, bound)
+    assert math.copysign(1.0, a2) == math.copysign(1.0, MH)
+    assert abs(a2 - a1) < 1e-9 * abs(a2)
+    assert np.max(np.abs(rates)) < 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# Power-assist boost curve over torsion-bar torque and speed (complex level)
+# --------------------------------------------------------------------------------------------
+BOOST = {'steering.boost_torque': [0.0, 1.0, 3.0, 6.0],
+         'steering.boost_assist': [0.0, 0.5, 4.0, 15.0],
+         'steering.boost_speed': [0.0, 20.0, 40.0],
+         'steering.boost_speed_factor': [2.0, 1.0, 0.6]}
+
+
+def _boost(MT, v):
+    """Assist torque at the pinion: piecewise linear in |MT|, odd, continued with the last slope
+    beyond the table, times the factor interpolated over speed (constant beyond the ends)."""
+    xs, ys = BOOST['steering.boost_torque'], BOOST['steering.boost_assist']
+    a = abs(MT)
+    if a > xs[-1]:
+        ma = ys[-1] + (ys[-1] - ys[-2]) / (xs[-1] - xs[-2]) * (a - xs[-1])
+    else:
+        ma = float(np.interp(a, xs, ys))
+    f = float(np.interp(v, BOOST['steering.boost_speed'], BOOST['steering.boost_speed_factor']))
+    return math.copysign(ma * f, MT)
+
+
+@pytest.mark.parametrize('MH', [0.5, 2.0, -2.0, 8.0])
+@pytest.mark.parametrize('v', [10.0, 30.0, 50.0])
+def test_boost_curve_steady_state(MH, v):
+    """Torque mode, complex level without friction, steady: the wheel is at rest so MT = MH;
+    the rack carries iS (MT + MA(MT, v)) = MS (5.22 with the boost curve as the assist), and the
+    vehicle follows from FYF = MS / r as in the closed forms; dH from 5.23/5.24 and 5.8."""
+    p = H.load('complex.yaml', **NO_FRICTION, **BOOST)
+    car = H.Car.of(p)
+    sim = H.simulator(p, v, mode=M.MODE_TORQUE, steering_wheel_torque=MH)
+    sim.advance(60000)
+    y = H.outputs_dict(sim.outputs())
+    MA = _boost(MH, v)
+    MS = car.iS * (MH + MA)
+    FYF = MS / car.r
+    ay = FYF * car.l / (car.m * car.lR)
+    yaw_rate = ay / v
+    beta = car.lR * yaw_rate / v - car.m * ay * car.lF / car.l / car.CR
+    d = beta + car.lF * yaw_rate / v + FYF / car.CF
+    dH = car.iS * (d + MS / car.CRaxle) + MH / car.CT
+    assert y['assist_torque'] == pytest.approx(MA, rel=1e-6)
+    assert y['torsion_bar_torque'] == pytest.approx(MH, rel=1e-6)
+    assert y['aligning_torque'] == pytest.approx(MS, rel=1e-6)
+    assert y['yaw_rate'] == pytest.approx(yaw_rate, rel=1e-6)
+    assert y['steering_wheel_angle'] == pytest.approx(dH, rel=1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# Known limitation: the angle-mode torque leaves out the steering wheel's inertia
+# --------------------------------------------------------------------------------------------
+@pytest.mark.xfail(strict=True, reason='angle mode: the output torque MH = MT + dH w + F_H '
+                   'omits JH dH\'\' (the wheel moves at constant rate within a step), so the '
+                   'torque that holds an angle trajectory does not reproduce it in torque mode; '
+                   'reported to the lead (design choice, not fixed here)')
+def test_angle_mode_torque_reproduces_the_angle_in_torque_mode():
+    """A 2 Hz, 0.1 rad sine steer in angle mode at 80 km/h; the recorded steering-wheel torque,
+    replayed in torque mode (one step later: the output of step k is the input of step k+1),
+    must give back the angle within 2 % of its amplitude. With JH dH'' added to the recorded
+    torque the replay error is ~0.7 %; without it ~17 % (JH w^2 A = 0.71 N m of 4.7 N m)."""
+    p = H.load('default.yaml')
+    P = M.pack(p)
+    n, A, f = 3000, 0.1, 2.0
+    t = (np.arange(n) + 1) * 1e-3
+    U = np.tile(M.inputs(M.MODE_ANGLE, 0.0, 0.0, V_RAMP), (n, 1))
+    U[:, M.U_SW_ANGLE] = A * np.sin(2 * np.pi * f * t)
+    Y = H.run_outputs(P, M.initial_state(p, V_RAMP), U)
+    Ut = U.copy()
+    Ut[:, M.U_MODE] = M.MODE_TORQUE
+    Ut[:, M.U_SW_TORQUE] = np.r_[Y[0, M.Y_SW_TORQUE], Y[:-1, M.Y_SW_TORQUE]]
+    Yt = H.run_outputs(P, M.initial_state(p, V_RAMP), Ut)
+    err = np.max(np.abs(Yt[1000:, M.Y_SW_ANGLE] - U[1000:, M.U_SW_ANGLE]))
+    assert err < 0.02 * A, err

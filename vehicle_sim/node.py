@@ -426,6 +426,8 @@ def run(argv: list[str]) -> int:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - e.g. an unparsable --ros-args
         return _fail(' '.join(str(exc).split()))
+    # the pacing thread should get the GIL back quickly when a callback holds it
+    sys.setswitchinterval(0.0005)
     stop = threading.Event()
 
     def on_signal(signum, frame):

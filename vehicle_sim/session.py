@@ -56,7 +56,7 @@ import numpy as np
 import yaml
 
 from . import __version__, model
-from .params import SCHEMA, ParameterError, Params, from_flat
+from .params import ParameterError, Params, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
 COMMAND_TOPICS = {
