@@ -521,6 +521,9 @@ def outputs(x, u, P, y):
         else:
             rw_rate = (CR * x[X_RACK_RATE] + r * CF * alpha_kin_rate) / (CR + r * CF)
     y[Y_RW_RATE] = rw_rate
+    if P[P_LEVEL] == 0.0 and u[U_MODE] == MODE_TORQUE:
+        # quasi-static wheel: dH = iS d + MS iS / CS (5.26) with MS fixed by the held torque
+        y[Y_SW_RATE] = iS * rw_rate
     y[Y_ALIGNING_TORQUE] = MS
     y[Y_TORSION_BAR_TORQUE] = MT
     y[Y_ASSIST_TORQUE] = MA
