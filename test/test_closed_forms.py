@@ -239,3 +239,106 @@ def test_rk4_transient_is_exact_to_fourth_order():
     assert e4 < 1e-7                       # at the default 1 kHz
     # global error O(h^4): halving h divides it by 2^4 = 16 (12..20 allows the O(h^5) remainder)
     assert 12 < e1 / e2 < 20 and 12 < e2 / e4 < 20, (e1, e2, e4)
+
+
+# --------------------------------------------------------------------------------------------
+# Longitudinal motion (5.11) and the low-speed kinematic model
+# --------------------------------------------------------------------------------------------
+def test_speed_follows_the_command_through_the_limited_drive_force():
+    """5.11 with the net force per mass a_t = clip((v_cmd - v)/tau, -a_max, a_max): from 10 to
+    30 m/s with tau = 2 s, a_max = 4 m/s^2 the car accelerates at a_max until v_cmd - v =
+    tau a_max (22 m/s, at t1 = 3 s), then v = v_cmd - tau a_max exp(-(t - t1)/tau). RK4 across
+    the kink of the clip is first order there, so 1e-6 m/s (not rounding) is the tolerance."""
+    p = SETS['table52']
+    tau, a_max = p.vehicle.speed_time_constant, p.vehicle.max_longitudinal_acceleration
+    assert (tau, a_max) == (2.0, 4.0)
+    sim = H.simulator(p, 10.0, mode=M.MODE_ANGLE)
+    sim.set_inputs(speed=30.0)
+    t1 = (30.0 - tau * a_max - 10.0) / a_max
+    for t in (1.0, 2.5, 4.0, 8.0):
+        sim.advance(int(round(t * 1000)) - sim.step_index)
+        v_exact = 10.0 + a_max * t if t <= t1 else 30.0 - tau * a_max * math.exp(-(t - t1) / tau)
+        assert abs(sim.output('speed') - v_exact) < 1e-6, (t, sim.output('speed'), v_exact)
+    # braking below zero stops at standstill and stays there, lateral outputs finite
+    sim.set_inputs(speed=-10.0, steering_wheel_angle=0.3)
+    sim.advance(20000)
+    y = sim.outputs()
+    assert sim.output('speed') == 0.0 and np.all(np.isfinite(y))
+
+
+@pytest.mark.parametrize('v', [0.0, 0.3, 0.5, 0.9])
+@pytest.mark.parametrize('level', ['analytic', 'simple', 'complex'])
+def test_kinematic_model_below_the_blend(v, level):
+    """Below v_kin/2 the lateral motion is the kinematic single-track model: zero slip at both
+    axles in 5.8/5.9 gives psi' = v (d - dR) / l and beta = (lR d + lF dR) / l, with d the
+    model's own road-wheel angle (whatever the compliance makes of it)."""
+    p = SETS['table52'].replace(**{'steering.model': level})
+    assert v < 0.5 * p.vehicle.kinematic_speed
+    car = H.Car.of(p)
+    sim = H.simulator(p, v, mode=M.MODE_ANGLE, steering_wheel_angle=0.3, rear_steer_angle=0.004)
+    sim.advance(5000)                        # kinematic time constant 0.05 s: e^-100
+    y = H.outputs_dict(sim.outputs())
+    d, dR = y['road_wheel_angle'], 0.004
+    assert y['yaw_rate'] == pytest.approx(v * (d - dR) / car.l, rel=1e-9, abs=1e-15)
+    assert y['sideslip_angle'] == pytest.approx((car.lR * d + car.lF * dR) / car.l, rel=1e-9)
+    assert int(y['status']) & M.STATUS_LOW_SPEED
+
+
+def test_steady_state_is_continuous_across_the_low_speed_blend():
+    """From standstill through v_kin/2 and v_kin to 4 m/s the steady curvature psi'/v and the
+    road-wheel angle of a held steering-wheel angle change smoothly: no jump between neighbours
+    0.02 m/s apart larger than 2 % (the largest slope is at standstill, ~0.6 %/0.02 m/s)."""
+    p = SETS['table52']
+    speeds = np.arange(0.02, 4.0, 0.02)
+    curv, d = [], []
+    for v in speeds:
+        sim = H.simulator(p, float(v), mode=M.MODE_ANGLE, steering_wheel_angle=0.3)
+        sim.advance(4000)
+        curv.append(sim.output('yaw_rate') / v)
+        d.append(sim.output('road_wheel_angle'))
+    for series in (np.array(curv), np.array(d)):
+        jumps = np.abs(np.diff(series)) / np.abs(series[1:])
+        assert jumps.max() < 0.02, (speeds[int(np.argmax(jumps))], jumps.max())
+    # and at 4 m/s it is the dynamic closed form (5.45) to 1e-3 (still settling slightly)
+    assert curv[-1] == pytest.approx(H.Car.of(p).yaw_gain(speeds[-1]) * 0.3 / speeds[-1],
+                                     rel=1e-3)
+
+
+# --------------------------------------------------------------------------------------------
+# Tyre lag
+# --------------------------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(level=st.sampled_from(['analytic', 'simple']), sigma=st.floats(0.05, 2.0),
+       v=st.floats(3.0, 90.0), beta=st.floats(-0.05, 0.05), yaw_rate=st.floats(-0.3, 0.3),
+       dH=st.floats(-0.5, 0.5), rack=st.floats(-0.03, 0.03), FYF=st.floats(-5000, 5000),
+       FYR=st.floats(-5000, 5000))
+def test_tyre_lag_equations(level, sigma, v, beta, yaw_rate, dH, rack, FYF, FYR):
+    """First-order tyre lag (relaxation length sigma) on both axles: dF/dt = v/sigma (Ca a - F)
+    with the slip angles of 5.8/5.9; with the lag the front force is a state, so the road-wheel
+    angle follows from the compliance: 5.26 (analytic level, dH/iS - r FYF/CS) or 5.24 (rack
+    level, d* - r FYF/CR)."""
+    p = SETS['table52'].replace(**{'steering.model': level, 'tyres.relaxation_length': sigma})
+    car = H.Car.of(p)
+    x = M.initial_state(p, v)
+    x[M.X_SIDESLIP], x[M.X_YAW_RATE], x[M.X_SW_ANGLE] = beta, yaw_rate, dH
+    x[M.X_RACK_ANGLE], x[M.X_FY_FRONT], x[M.X_FY_REAR] = rack, FYF, FYR
+    u = M.inputs(M.MODE_ANGLE, steering_wheel_angle=dH, speed=v)
+    dx, y = np.zeros(M.NX), np.zeros(M.NY)
+    M.derivatives(x, u, M.pack(p), dx)
+    M.outputs(x, u, M.pack(p), y)
+    if level == 'analytic':
+        d = dH / car.iS - car.r * FYF / car.CS
+    else:
+        d = rack - car.r * FYF / car.CRaxle
+    aF = d - beta - car.lF * yaw_rate / v
+    aR = -beta + car.lR * yaw_rate / v
+    k = v / sigma
+    assert y[M.Y_RW_ANGLE] == pytest.approx(d, rel=1e-9, abs=1e-12)
+    assert y[M.Y_FY_FRONT] == FYF and y[M.Y_FY_REAR] == FYR
+    scale = k * (car.CF * (abs(d) + abs(beta) + car.lF * abs(yaw_rate) / v) + abs(FYF))
+    assert abs(dx[M.X_FY_FRONT] - k * (car.CF * aF - FYF)) <= 1e-9 * scale
+    scale = k * (car.CR * (abs(beta) + car.lR * abs(yaw_rate) / v) + abs(FYR))
+    assert abs(dx[M.X_FY_REAR] - k * (car.CR * aR - FYR)) <= 1e-9 * scale
+    # the lagged forces drive the vehicle (5.12, 5.13)
+    assert dx[M.X_YAW_RATE] == pytest.approx((FYF * car.lF - FYR * car.lR) / car.Iz, rel=1e-9,
+                                             abs=1e-9)

@@ -256,3 +256,57 @@ def test_oversteer_below_critical_speed_is_stable_and_not_flagged(level):
     assert not int(y['status']) & (M.STATUS_DIVERGED | M.STATUS_ABOVE_CRITICAL_SPEED)
     if level != 'complex':       # friction shifts the steady state; the others are the closed form
         assert H.rel_close(y['yaw_rate'], car.steady_angle(v, 0.005)['yaw_rate'], 1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# Known limitation: torque mode near the low-speed blend has no equilibrium
+# --------------------------------------------------------------------------------------------
+@pytest.mark.xfail(strict=True, reason='low-speed blend, torque mode: at v = v_kin/2 the '
+                   'kinematic steady state has zero front slip (ak = d exactly), so no steering '
+                   'angle balances a driver torque and the wheel turns on without limit; near it '
+                   '(0.9..1.5 m/s) 1 N m turns the wheel by 0.5..16 rad. Design problem of the '
+                   'low-speed treatment, reported to the lead, not fixed here')
+@pytest.mark.parametrize('level', ['analytic', 'simple'])
+def test_small_torque_gives_a_steady_angle_at_every_low_speed(level):
+    """'Standstill and near-zero speed give finite, sensible results': a held driver torque of
+    1 N m at constant speed settles to a steady steering-wheel angle (20 s and 40 s agree within
+    1 %) at every speed from standstill to 3 m/s, without diverging."""
+    p = BASE.replace(**{'steering.model': level})
+    for v in (0.0, 0.5, 0.9, 1.0, 1.1, 1.5, 2.0, 3.0):
+        sim = H.simulator(p, v, mode=M.MODE_TORQUE, steering_wheel_torque=1.0)
+        sim.advance(20000)
+        a20 = sim.output('steering_wheel_angle')
+        sim.advance(20000)
+        a40 = sim.output('steering_wheel_angle')
+        assert not int(sim.output('status')) & M.STATUS_DIVERGED, v
+        assert abs(a40 - a20) <= 0.01 * abs(a40), (v, a20, a40)
+
+
+# --------------------------------------------------------------------------------------------
+# Rate outputs are the time derivatives of the angle outputs
+# --------------------------------------------------------------------------------------------
+RATE_PAIRS = [('steering_wheel_angle', 'steering_wheel_rate'),
+              ('road_wheel_angle', 'road_wheel_rate'), ('yaw', 'yaw_rate'),
+              ('yaw_rate', 'yaw_acceleration'), ('speed', 'longitudinal_acceleration')]
+
+
+@pytest.mark.parametrize('level', ['analytic', 'simple', 'complex'])
+@pytest.mark.parametrize('sigma', [0.0, 0.3])
+@pytest.mark.parametrize('mode', [M.MODE_ANGLE, M.MODE_TORQUE], ids=['angle', 'torque'])
+@pytest.mark.parametrize('v0, v_cmd', [(22.2, 22.2), (10.0, 20.0), (1.5, 1.5)])
+def test_rate_outputs_are_derivatives_of_the_angle_outputs(level, sigma, mode, v0, v_cmd):
+    """After a step of the steering input (then held), each rate output equals the central
+    difference (y[k+1] - y[k-1]) / 2h of its angle output. The difference quotient's own error
+    is (h w)^2 / 6 for a mode of frequency w: the fastest, the steering modes at ~50 rad/s, give
+    4e-4, so 2e-3 of the signal's peak is the tolerance (a missing or wrong rate is O(1))."""
+    p = BASE.replace(**{'steering.model': level, 'tyres.relaxation_length': sigma})
+    n = 2000
+    U = np.tile(M.inputs(mode, 0.05, 2.0, v_cmd), (n, 1))
+    Y = H.run_outputs(p, M.initial_state(p, v0), U)
+    for angle, rate in RATE_PAIRS:
+        ia, ir = M.OUTPUT_NAMES.index(angle), M.OUTPUT_NAMES.index(rate)
+        fd = (Y[2:, ia] - Y[:-2, ia]) / 2e-3
+        r = Y[1:-1, ir]
+        fd, r = fd[100:], r[100:]                  # skip the step's first 0.1 s
+        peak = max(np.abs(r).max(), np.abs(fd).max())
+        assert np.abs(fd - r).max() <= 2e-3 * peak + 1e-12, (rate, np.abs(fd - r).max(), peak)
