@@ -441,6 +441,10 @@ def _step(x, u, P, h, scratch):
         if not angle_mode:
             x[X_SW_ANGLE] = P[P_RATIO] * d + MS * P[P_RATIO] / P[P_CS]      # 5.26
             x[X_SW_RATE] = 0.0
+            if P[P_SIGMA] > 0.0:
+                # the torque fixes the front force (5.21, 5.22): keep the lag state on it, so a
+                # switch to angle mode starts from the force the car actually has
+                x[X_FY_FRONT] = FYF
     ok = (abs(x[X_SIDESLIP]) <= DIVERGED_SIDESLIP and abs(x[X_YAW_RATE]) <= DIVERGED_YAW_RATE
           and abs(x[X_SW_ANGLE]) <= DIVERGED_SW_ANGLE and abs(x[X_RACK_ANGLE]) <= 1.0)
     for i in range(n):
