@@ -310,7 +310,8 @@ def test_power_assist_halves_the_steering_wheel_torque_at_4_m_s2():
     expected_a = (MS + s.rack_friction) / (car_a.iS * car_a.AS) + s.column_friction
     assert car_a.AS == 2.0
     # within 2 %: the ramp's dynamic lag adds ~1 % to the torques
-    assert ratio == pytest.approx(expected_a / expected_c, rel=0.02), (ratio, expected_a / expected_c)
+    assert ratio == pytest.approx(expected_a / expected_c, rel=0.02), \
+        (ratio, expected_a / expected_c)
     assert MH_c == pytest.approx(expected_c, rel=0.02)
     assert MH_a == pytest.approx(expected_a, rel=0.02)
 

@@ -289,7 +289,8 @@ _yaml_values = st.recursive(
     max_leaves=6)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(key=st.sampled_from([s.name for s in params.SCHEMA] + ['vehicle', 'x.y', 'steering.z']),
        value=_yaml_values)
 def test_any_value_gives_a_parameter_error_or_loads(tmp_path, key, value):
@@ -306,7 +307,8 @@ def test_any_value_gives_a_parameter_error_or_loads(tmp_path, key, value):
         assert '\n' not in str(exc)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.binary(max_size=200))
 def test_arbitrary_bytes_give_a_parameter_error(tmp_path, data):
     path = _write(tmp_path, data)

@@ -220,21 +220,22 @@ OVERSTEER = H.parameter_sets()['oversteer']          # v_crit ~ 229 km/h (helper
 
 @settings(**SETTINGS)
 @given(level=levels, factor=st.floats(1.1, 1.5), dH=st.floats(1e-4, 0.01),
-       sign=st.sampled_from([-1.0, 1.0]), fy=st.floats(-100.0, 100.0))
-def test_oversteer_above_critical_speed_reports_divergence(level, factor, dH, sign, fy):
+       sign=st.sampled_from([-1.0, 1.0]), lag=st.sampled_from([0.0, 0.3]))
+def test_oversteer_above_critical_speed_reports_divergence(level, factor, dH, sign, lag):
     """Above v_crit (5.42: 1 + K v^2 < 0) the fixed-control car is unstable; it must end as
     status 'diverged' (and 'above critical speed'), never NaN/inf. The run time comes from the
     unstable eigenvalue of the 2x2 system (helpers_model.Car.matrix): growth from the input's
     steady-state scale to the divergence limits (|beta| 0.7 rad, |psi'| 5 rad/s) needs
-    ln(1e6)/lambda at most; twice that is given."""
-    p = OVERSTEER.replace(**{'steering.model': level})
+    ln(1e6)/lambda at most; twice that is given (tyre lag shifts lambda only slightly).
+    One input only, so no combination of inputs can cancel the unstable mode's excitation."""
+    p = OVERSTEER.replace(**{'steering.model': level, 'tyres.relaxation_length': lag})
     car = H.Car.of(p)
     v = min(factor * car.critical_speed, 100.0)
     assert 1.0 + car.K * v * v < 0.0
     lam = float(np.max(np.linalg.eigvals(car.matrix(v)).real))
     assert lam > 0.0
     n = int(math.ceil(2.0 * math.log(1e6) / lam / 1e-3))
-    U = np.tile(M.inputs(M.MODE_ANGLE, sign * dH, 0.0, v, 0.0, fy, 0.0), (1, 1))
+    U = M.inputs(M.MODE_ANGLE, sign * dH, 0.0, v).reshape(1, M.NU)
     x = M.initial_state(p, v)
     Y = np.zeros((max(n // 100, 1), M.NY))
     M.run(x, U, M.pack(p), 1e-3, n, Y, 100)
@@ -310,3 +311,39 @@ def test_rate_outputs_are_derivatives_of_the_angle_outputs(level, sigma, mode, v
         fd, r = fd[100:], r[100:]                  # skip the step's first 0.1 s
         peak = max(np.abs(r).max(), np.abs(fd).max())
         assert np.abs(fd - r).max() <= 2e-3 * peak + 1e-12, (rate, np.abs(fd - r).max(), peak)
+
+
+# --------------------------------------------------------------------------------------------
+# Switching the input mode at a steady state with the value that holds it changes nothing
+# --------------------------------------------------------------------------------------------
+SWITCH_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
+                  'steering_wheel_torque', 'road_wheel_angle', 'lateral_force_front',
+                  'lateral_force_rear', 'aligning_torque')
+
+
+@pytest.mark.parametrize('level', ['analytic', 'simple', 'complex'])
+@pytest.mark.parametrize('sigma', [0.0, 0.3])
+@pytest.mark.parametrize('first', ['angle', 'torque'])
+def test_mode_switch_at_a_steady_state_is_seamless(level, sigma, first):
+    """Steady cornering in one mode, then the other mode with the value that holds the same
+    state (the current steering-wheel angle, or the current steering-wheel torque): the state
+    is an equilibrium of both, so the outputs must not move (1e-6 of their value) one step and
+    one second after the switch."""
+    p = BASE.replace(**{'steering.model': level, 'tyres.relaxation_length': sigma})
+    v = 80 * H.KMH
+    if first == 'angle':
+        sim = H.simulator(p, v, mode=M.MODE_ANGLE, steering_wheel_angle=0.05)
+    else:
+        sim = H.simulator(p, v, mode=M.MODE_TORQUE, steering_wheel_torque=2.0)
+    sim.advance(10000)
+    before = H.outputs_dict(sim.outputs())
+    if first == 'angle':
+        sim.set_inputs(mode=M.MODE_TORQUE, steering_wheel_torque=before['steering_wheel_torque'])
+    else:
+        sim.set_inputs(mode=M.MODE_ANGLE, steering_wheel_angle=before['steering_wheel_angle'])
+    for steps in (1, 999):
+        sim.advance(steps)
+        after = H.outputs_dict(sim.outputs())
+        for k in SWITCH_OUTPUTS:
+            assert after[k] == pytest.approx(before[k], rel=1e-6, abs=1e-12), \
+                (k, steps, before[k], after[k])
