@@ -390,6 +390,15 @@ def _play(rclpy, bag, topics, classes, remap, args, stop) -> int:
         from rosgraph_msgs.msg import Clock
         clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
         clock_msg = Clock()
+    if args.wait_for_subscribers is not None:
+        end_wait = time.monotonic() + args.wait_for_subscribers
+        while not stop.flag and time.monotonic() < end_wait and \
+                not all(p.get_subscription_count() > 0 for p in pubs.values()):
+            rclpy.spin_once(node, timeout_sec=0.02)
+        lonely = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+        if lonely:
+            print(f'play: no subscriber on {", ".join(remap.get(t, t) for t in lonely)} '
+                  f'after {args.wait_for_subscribers:g} s; playing anyway', file=sys.stderr)
     # let subscribers discover the publishers before the first message
     end_wait = time.monotonic() + args.delay
     while time.monotonic() < end_wait and not stop.flag:
@@ -422,6 +431,13 @@ def _play(rclpy, bag, topics, classes, remap, args, stop) -> int:
             published += 1
         if not args.loop:
             break
+    # reliable subscribers may still be catching up: wait for their acks before leaving
+    from rclpy.duration import Duration
+    for pub in pubs.values():
+        try:
+            pub.wait_for_all_acked(Duration(seconds=3.0))
+        except Exception:  # noqa: BLE001 - best effort (best-effort QoS, older rmw)
+            pass
     print(f'published {published} messages', file=sys.stderr)
     node.destroy_node()
     return EXIT_OK
@@ -566,7 +582,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument('--remap', nargs='+', metavar='FROM:=TO', default=[],
                     help='publish topic FROM as TO')
     sp.add_argument('--delay', type=float, default=0.5,
-                    help='seconds to wait for subscribers before the first message (0.5)')
+                    help='seconds to wait before the first message, for discovery (0.5)')
+    sp.add_argument('--wait-for-subscribers', type=float, nargs='?', const=10.0, default=None,
+                    metavar='TIMEOUT', help='first wait until every topic has a subscriber '
+                    '(at most TIMEOUT s, default 10)')
     sp.set_defaults(func=cmd_play)
 
     sp = sub.add_parser('check', help='re-simulate from the bag and compare every output')
