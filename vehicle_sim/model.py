@@ -303,9 +303,23 @@ def _presliding_update(z, displacement, z_pre):
     return z_slide + (z - z_slide) * math.exp(-abs(displacement) / z_pre)
 
 
+@numba.njit(cache=True, inline='always')
+def _check_vectors(x, u, P):
+    """numba does no bounds checking: a short array would be read or written past its end."""
+    if x.shape[0] != NX:
+        raise ValueError('model: state vector must have NX entries')
+    if u.shape[0] != NU:
+        raise ValueError('model: input vector must have NU entries')
+    if P.shape[0] != NP:
+        raise ValueError('model: parameter vector must have NP entries (see pack())')
+
+
 @numba.njit(cache=True)
 def derivatives(x, u, P, dx):
     """dx/dt for state x under inputs u; fills dx and returns the longitudinal acceleration."""
+    _check_vectors(x, u, P)
+    if dx.shape[0] != NX:
+        raise ValueError('model: derivative vector must have NX entries')
     course = x[X_YAW] + x[X_SIDESLIP]
     return _derivatives(x, u, P, dx, course, math.cos(course), math.sin(course))
 
@@ -396,6 +410,7 @@ def _derivatives(x, u, P, dx, course0, cos0, sin0):
 @numba.njit(cache=True)
 def step(x, u, P, h):
     """Advance state x in place by one step h under inputs u held constant (RK4)."""
+    _check_vectors(x, u, P)
     scratch = np.empty((5, x.shape[0]))
     _step(x, u, P, h, scratch)
 
@@ -464,6 +479,11 @@ def run(x, U, P, h, n_steps, Y, decimation):
     Writes outputs after every `decimation`-th step into Y (rows as needed; pass an empty
     (0, NY) array to skip outputs). Returns the number of rows written.
     """
+    if U.shape[0] == 0 or (U.shape[0] != 1 and U.shape[0] < n_steps):
+        raise ValueError('model.run: U needs one row per step (or a single row)')
+    _check_vectors(x, U[0], P)
+    if Y.shape[0] > 0 and (Y.shape[1] != NY or decimation < 1):
+        raise ValueError('model.run: Y must be (rows, NY) and decimation >= 1')
     rows = 0
     y = np.empty(NY)
     scratch = np.empty((5, x.shape[0]))
@@ -480,6 +500,9 @@ def run(x, U, P, h, n_steps, Y, decimation):
 @numba.njit(cache=True, parallel=True)
 def run_batch(X, U, P, h, n_steps):
     """Advance N vehicles X (N, NX) in place by n_steps, inputs U (N, NU), parameters P (N, NP)."""
+    if X.shape[1] != NX or U.shape[1] != NU or P.shape[1] != NP or U.shape[0] != X.shape[0] \
+            or P.shape[0] != X.shape[0]:
+        raise ValueError('model.run_batch: X, U, P must be (N, NX), (N, NU), (N, NP)')
     for j in numba.prange(X.shape[0]):
         x = X[j]
         u = U[j]
@@ -492,6 +515,9 @@ def run_batch(X, U, P, h, n_steps):
 @numba.njit(cache=True)
 def outputs(x, u, P, y):
     """Fill y (NY) with the outputs of state x under inputs u (see OUTPUT_NAMES, SI units)."""
+    if y.shape[0] != NY:
+        raise ValueError('model.outputs: output vector must have NY entries')
+    _check_vectors(x, u, P)
     d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
     dx = np.empty(x.shape[0])
     a_t = derivatives(x, u, P, dx)
