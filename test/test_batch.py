@@ -130,3 +130,65 @@ def test_batch_outputs_equal_single_outputs():
         M.outputs(X[j], u, M.pack(p), y_b)
         M.outputs(_single(p, x0, u, 800), u, M.pack(p), y_s)
         np.testing.assert_array_equal(y_b, y_s)
+
+
+# --------------------------------------------------------------------------------------------
+# The kernels check their array shapes (numba does no bounds checking: a short array would be
+# read or written past its end silently)
+# --------------------------------------------------------------------------------------------
+def _arrays():
+    p = H.load('default.yaml')
+    return M.initial_state(p), M.inputs(speed=20.0), M.pack(p)
+
+
+def test_run_rejects_an_input_stream_shorter_than_the_run():
+    x, u, P = _arrays()
+    U = np.tile(u, (10, 1))
+    with pytest.raises((ValueError, IndexError)):
+        M.run(x, U, P, H_STEP, 20, np.zeros((0, M.NY)), 1)
+
+
+@pytest.mark.parametrize('what', ['x', 'U', 'P', 'Y', 'decimation'])
+def test_run_rejects_wrong_shapes(what):
+    x, u, P = _arrays()
+    U, Y, dec = u.reshape(1, M.NU), np.zeros((2, M.NY)), 1
+    if what == 'x':
+        x = x[:5].copy()
+    elif what == 'U':
+        U = np.zeros((1, M.NU - 2))
+    elif what == 'P':
+        P = P[:10].copy()
+    elif what == 'Y':
+        Y = np.zeros((2, 3))
+    else:
+        dec = 0
+    with pytest.raises((ValueError, IndexError, ZeroDivisionError)):
+        M.run(x, U, P, H_STEP, 2, Y, dec)
+
+
+@pytest.mark.parametrize('what', ['X', 'U', 'P', 'rows'])
+def test_run_batch_rejects_wrong_shapes(what):
+    x, u, P = _arrays()
+    X, U, PP = np.tile(x, (3, 1)), np.tile(u, (3, 1)), np.tile(P, (3, 1))
+    if what == 'X':
+        X = X[:, :5].copy()
+    elif what == 'U':
+        U = U[:, :3].copy()
+    elif what == 'P':
+        PP = PP[:, :10].copy()
+    else:
+        U = U[:2].copy()                      # fewer input rows than vehicles
+    with pytest.raises((ValueError, IndexError)):
+        M.run_batch(X, U, PP, H_STEP, 2)
+
+
+@pytest.mark.parametrize('kernel', ['step', 'outputs', 'derivatives'])
+def test_single_kernels_reject_short_arrays(kernel):
+    x, u, P = _arrays()
+    with pytest.raises((ValueError, IndexError)):
+        if kernel == 'step':
+            M.step(x[:5].copy(), u, P, H_STEP)
+        elif kernel == 'outputs':
+            M.outputs(x, u, P, np.zeros(3))
+        else:
+            M.derivatives(x, u[:3].copy(), P, np.zeros(M.NX))
