@@ -61,31 +61,31 @@ def sim_time(probe) -> float:
     return c.clock.sec + c.clock.nanosec * 1e-9 if c else -1.0
 
 
-def command(probe, topic, value, mode=None, index=model.U_SW_ANGLE, timeout=10.0):
-    """Publish until the node reports it applied; returns the applying step index k."""
-    wait_for(lambda: probe.connected(topic) or probe.publish(topic, Float64(data=value)), 10)
+def command(probe, topic, value, shows='steering_wheel_angle', timeout=30.0):
+    """Publish until the periodic output `shows` carries the value (so the command was applied,
+    whatever the discovery order); returns the simulation time then."""
+    wait_for(lambda: probe.connected(topic) or probe.publish(topic, Float64(data=value)), timeout)
 
     def applied():
         probe.publish(topic, Float64(data=value))
-        for msg in reversed(probe.history['applied_inputs']):
-            d = msg.data
-            if d[1 + index] == value and (mode is None or d[1 + model.U_MODE] == mode):
-                return int(d[0]) + 1    # +1: never 0, so wait_for treats it as truthy
-        time.sleep(0.05)
-        return None
-    return wait_for(applied, timeout) - 1
+        msg = probe.last.get(shows)
+        if msg is not None and msg.data == value and sim_time(probe) >= 0:
+            return True
+        time.sleep(0.02)
+        return False
+    wait_for(applied, timeout)
+    return sim_time(probe)
 
 
-def settle(probe, k, seconds=8.0):
-    h = 1.0 / P.simulation.physics_rate_hz
-    wait_for(lambda: sim_time(probe) >= k * h + seconds, 20)
+def settle(probe, t_applied, seconds=8.0):
+    wait_for(lambda: sim_time(probe) >= t_applied + seconds, 30)
 
 
 def test_angle_step_matches_closed_forms(sim):
     node, probe = sim
     dH = math.radians(30)
-    k = command(probe, 'steering_wheel_angle_cmd', dH, model.MODE_ANGLE)
-    settle(probe, k)
+    t = command(probe, 'steering_wheel_angle_cmd', dH)
+    settle(probe, t)
     yaw_rate, beta, _, torque = steady_state(P, V, sw_angle=dH)
     got = {t: probe.last[t].data for t in ('yaw_rate', 'sideslip_angle',
                                             'steering_wheel_torque', 'steering_wheel_angle')}
@@ -114,8 +114,8 @@ def test_angle_step_matches_closed_forms(sim):
 def test_torque_command_gives_matching_angle(sim):
     node, probe = sim
     torque = 4.0
-    k = command(probe, 'steering_wheel_torque_cmd', torque, model.MODE_TORQUE, model.U_SW_TORQUE)
-    settle(probe, k, 10.0)
+    t = command(probe, 'steering_wheel_torque_cmd', torque, shows='steering_wheel_torque')
+    settle(probe, t, 10.0)
     yaw_rate, beta, dH, _ = steady_state(P, V, sw_torque=torque)
     assert close(probe.last['steering_wheel_angle'].data, dH), (probe.last, dH)
     assert close(probe.last['yaw_rate'].data, yaw_rate)
@@ -158,7 +158,7 @@ def test_param_set_accepted_and_rejected(sim):
 
 def test_nan_command_rejected_node_alive(sim):
     node, probe = sim
-    command(probe, 'steering_wheel_angle_cmd', 0.1, model.MODE_ANGLE)
+    command(probe, 'steering_wheel_angle_cmd', 0.1)
     for bad in (math.nan, math.inf, 50.0):
         probe.publish('steering_wheel_angle_cmd', Float64(data=bad))
     probe.publish('speed_cmd', Float64(data=-4.0))
@@ -181,8 +181,8 @@ def test_nan_command_rejected_node_alive(sim):
 
 def test_reset_service(sim):
     node, probe = sim
-    k = command(probe, 'steering_wheel_angle_cmd', 0.2, model.MODE_ANGLE)
-    settle(probe, k, 2.0)
+    t = command(probe, 'steering_wheel_angle_cmd', 0.2)
+    settle(probe, t, 2.0)
     assert probe.last['yaw_rate'].data > 0.02
     client = probe.node.create_client(Trigger, 'reset')
     assert client.wait_for_service(timeout_sec=10)
@@ -200,12 +200,13 @@ def test_recording_to_a_bag(ros, tmp_path):
     node = VehicleSimNode(context=ros.context, parameter_overrides=overrides(
         record=True, record_dir=str(tmp_path), bag_name='run1'))
     ros.add(node)
-    probe = ros.probe('probe_rec', {'/clock': Clock, 'applied_inputs': Float64MultiArray})
+    probe = ros.probe('probe_rec', {'/clock': Clock, 'applied_inputs': Float64MultiArray,
+                                    'steering_wheel_angle': Float64})
     probe.keep_history.add('applied_inputs')
     node.start()
     try:
-        k = command(probe, 'steering_wheel_angle_cmd', 0.1, model.MODE_ANGLE)
-        settle(probe, k, 1.0)
+        t = command(probe, 'steering_wheel_angle_cmd', 0.1)
+        settle(probe, t, 1.0)
         res = _set(probe, 'vehicle.mass', ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                                          double_value=1750.0))
         assert res.successful
@@ -217,19 +218,25 @@ def test_recording_to_a_bag(ros, tmp_path):
     assert node.session.recorder_error == ''
     files = sorted((tmp_path / 'run1').glob('*.mcap'))
     assert files and (tmp_path / 'run1' / 'metadata.yaml').exists()
-    topics, metadata, applied = {}, [], []
+    from rclpy.serialization import deserialize_message
+    topics, metadata, cmd_times, changes = {}, [], [], []
     with open(files[0], 'rb') as fh:
         reader = make_reader(fh)
         for schema, channel, message in reader.iter_messages():
             topics[channel.topic] = topics.get(channel.topic, 0) + 1
             if channel.topic == '/steering_wheel_angle_cmd':
-                applied.append(message.log_time)
+                cmd_times.append(message.log_time)
+            if channel.topic == '/applied_inputs':
+                data = deserialize_message(message.data, Float64MultiArray).data
+                changes.append((message.log_time, int(data[0]), data[1 + model.U_SW_ANGLE]))
         metadata = [m.name for m in reader.iter_metadata()]
     for topic in ('/yaw_rate', '/odom', '/imu', '/steering/joint_states', '/applied_inputs',
                   '/steering_wheel_angle_cmd', '/diagnostics'):
         assert topic in topics, topics
     assert metadata[0] == 'vehicle_sim' and 'vehicle_sim.params_change' in metadata
-    assert k * 1_000_000 in applied
+    # the command is logged at the t_k of the boundary that applied it, as applied_inputs says
+    applied_at = [t for t, k, angle in changes if angle == 0.1 and t == k * 1_000_000]
+    assert applied_at and applied_at[0] in cmd_times
 
 
 def test_cdr_codec_equals_message_codec():

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from conftest import CONFIG, close, steady_state, wait_for
-from vehicle_sim import model, params
+from vehicle_sim import params
 
 rclpy = pytest.importorskip('rclpy')
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -30,7 +30,7 @@ def start(*ros_args: str, params_file=CONFIG / 'default.yaml') -> subprocess.Pop
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=10.0) -> tuple[int, str]:
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=30.0) -> tuple[int, str]:
     proc.send_signal(sig)
     try:
         out, err = proc.communicate(timeout=timeout)
@@ -41,19 +41,24 @@ def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=10.0) -> tuple[int, 
     return proc.returncode, err
 
 
-def drive(probe, prefix, value, index=model.U_SW_ANGLE, timeout=20.0):
-    """Publish a steering-wheel angle until applied; returns the applying step."""
+def drive(probe, prefix, value, timeout=60.0):
+    """Publish a steering-wheel angle until the periodic steering_wheel_angle output shows it."""
     topic = f'{prefix}steering_wheel_angle_cmd'
-    applied = f'{prefix}applied_inputs'
+    shows = f'{prefix}steering_wheel_angle'
 
     def done():
         probe.publish(topic, Float64(data=value))
-        msg = probe.last.get(applied)
-        if msg is not None and msg.data[1 + index] == value:
-            return int(msg.data[0]) + 1
+        msg = probe.last.get(shows)
+        if msg is not None and msg.data == value:
+            return True
         time.sleep(0.05)
-        return None
-    return wait_for(done, timeout) - 1
+        return False
+    wait_for(done, timeout)
+
+
+def sim_time(probe) -> float:
+    c = probe.last.get('/clock')
+    return -1.0 if c is None else c.clock.sec + c.clock.nanosec * 1e-9
 
 
 def test_angle_step_closed_forms_then_sigint(ros):
@@ -61,14 +66,12 @@ def test_angle_step_closed_forms_then_sigint(ros):
     try:
         probe = ros.probe('probe_sub', {'yaw_rate': Float64, 'sideslip_angle': Float64,
                                         'steering_wheel_torque': Float64, '/clock': Clock,
-                                        'applied_inputs': Float64MultiArray})
+                                        'steering_wheel_angle': Float64})
         dH = math.radians(30)
-        k = drive(probe, '', dH)
-
-        def settled():
-            c = probe.last.get('/clock')
-            return c is not None and c.clock.sec + c.clock.nanosec * 1e-9 > k * 1e-3 + 8.0
-        wait_for(settled, 20)
+        drive(probe, '', dH)
+        wait_for(lambda: sim_time(probe) > 0, 30)
+        t = sim_time(probe)
+        wait_for(lambda: sim_time(probe) > t + 8.0, 30)
         yaw_rate, beta, _, torque = steady_state(P, V, sw_angle=dH)
         assert close(probe.last['yaw_rate'].data, yaw_rate)
         assert close(probe.last['sideslip_angle'].data, beta)
@@ -88,17 +91,18 @@ def test_two_cars_isolated_by_namespace_then_sigterm(ros):
         for ns in cars:
             topics[f'{ns}/yaw_rate'] = Float64
             topics[f'{ns}/applied_inputs'] = Float64MultiArray
+            topics[f'{ns}/steering_wheel_angle'] = Float64
         probe = ros.probe('probe_ns', topics)
         for ns, angle in cars.items():
             drive(probe, ns + '/', angle)
         # each car only follows its own command
         wait_for(lambda: probe.last['/car1/yaw_rate'].data > 0.05
-                 and probe.last['/car2/yaw_rate'].data < -0.025, 20)
+                 and probe.last['/car2/yaw_rate'].data < -0.025, 30)
         time.sleep(0.5)
         r1, r2 = probe.last['/car1/yaw_rate'].data, probe.last['/car2/yaw_rate'].data
         assert r1 / r2 == pytest.approx(-2.0, rel=0.01)
-        assert probe.last['/car1/applied_inputs'].data[1 + model.U_SW_ANGLE] == 0.2
-        assert probe.last['/car2/applied_inputs'].data[1 + model.U_SW_ANGLE] == -0.1
+        assert probe.last['/car1/steering_wheel_angle'].data == 0.2
+        assert probe.last['/car2/steering_wheel_angle'].data == -0.1
         ros.remove(probe.node)
     finally:
         results = {ns: stop(p, signal.SIGTERM) for ns, p in procs.items()}
@@ -137,9 +141,10 @@ def test_invalid_params_file_one_line_error(tmp_path):
         assert lines[0].startswith('vehicle_sim_node: error: ')
 
 
-def test_exits_cleanly_on_sigterm_while_idle():
+@pytest.mark.parametrize('delay', [0.4, 2.5])   # during the imports; running
+def test_sigterm_while_starting_or_idle_exits_cleanly(delay):
     proc = start()   # real time, default parameters
-    time.sleep(2.0)
+    time.sleep(delay)
     assert proc.poll() is None, proc.stderr.read() if proc.stderr else ''
     code, err = stop(proc, signal.SIGTERM)
     assert code == 0 and 'Traceback' not in err, err

@@ -28,21 +28,32 @@ import threading
 import time
 from typing import Any
 
-import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import Float64
-from geometry_msgs.msg import Wrench
-from std_srvs.srv import Trigger
+# Started as the executable: catch SIGINT/SIGTERM from the first instant, so a signal during the
+# (seconds long) imports below still ends in a clean exit 0 instead of the default action.
+_EARLY_SIGNALS: list[int] = []
+if os.path.basename(sys.argv[0] if sys.argv else '') == 'vehicle_sim_node':
+    import signal as _signal
 
-from . import params as params_mod
-from .messages import CdrCodec
-from .params import SCHEMA, SPECS, ParameterError
-from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of
+    def _early(signum, frame):
+        _EARLY_SIGNALS.append(signum)
+    _signal.signal(_signal.SIGINT, _early)
+    _signal.signal(_signal.SIGTERM, _early)
+
+import rclpy  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from geometry_msgs.msg import Wrench  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from . import params as params_mod  # noqa: E402
+from .messages import CdrCodec  # noqa: E402
+from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
+from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of  # noqa: E402
 
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -299,6 +310,8 @@ class VehicleSimNode(Node):
                     if self.lag > MAX_LAG_S:
                         self.time_lost += self.lag
                         self._anchor = (now, target, rtf)
+            else:
+                time.sleep(0)     # as fast as possible, but let the executor thread have the GIL
             s.run_to(target)
             now = time.monotonic()
             if self.publish_walltimes is not None:
@@ -433,6 +446,9 @@ def run(argv: list[str]) -> int:
     def on_signal(signum, frame):
         stop.set()
 
+    if _EARLY_SIGNALS:
+        return 0
+
     import signal
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -464,7 +480,12 @@ def run(argv: list[str]) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run(sys.argv if args is None else args))
+    code = run(sys.argv if args is None else args)
+    # Everything is closed (bag, node, context): skip the interpreter's slow teardown of numba,
+    # llvmlite and the DDS libraries (seconds), so a stop request is answered promptly.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == '__main__':
