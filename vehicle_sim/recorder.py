@@ -31,6 +31,7 @@ import os
 import struct
 import time
 import zlib
+from time import monotonic as _monotonic
 from typing import Iterable, Mapping
 
 from . import __version__
@@ -215,8 +216,7 @@ def write_metadata_yaml(bag_dir: str, metadata: dict) -> None:
 # ---------------------------------------------------------------- the writer
 
 class _Topic:
-    __slots__ = ('id', 'schema_id', 'name', 'type', 'qos', 'qos_yaml', 'hash', 'record', 'count',
-                 'seq')
+    __slots__ = ('id', 'schema_id', 'name', 'type', 'qos', 'qos_yaml', 'hash', 'record', 'count')
 
     def __init__(self, cid, sid, name, type_name, qos, type_hash):
         self.id, self.schema_id, self.name, self.type = cid, sid, name, type_name
@@ -225,8 +225,7 @@ class _Topic:
         self.hash = type_hash
         self.record = channel_record(cid, sid, name, 'cdr', {
             'offered_qos_profiles': self.qos_yaml, 'topic_type_hash': type_hash})
-        self.count = 0          # messages in the whole bag
-        self.seq = 0
+        self.count = 0          # messages in closed files (see Recorder.bag_metadata)
 
 
 class McapFileWriter:
@@ -299,8 +298,6 @@ class McapFileWriter:
             self.chunk_start = log_time
         if log_time > self.chunk_end:
             self.chunk_end = log_time
-        self.channel_counts[cid] = self.channel_counts.get(cid, 0) + 1
-        self.message_count += 1
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         rec = metadata_record(name, metadata)
@@ -335,6 +332,10 @@ class McapFileWriter:
             at += len(rec)
             parts.append(rec)
         index_length = at - chunk_offset - len(chunk)
+        for cid, entries in self.chunk_index.items():
+            n = len(entries) // 16
+            self.channel_counts[cid] = self.channel_counts.get(cid, 0) + n
+            self.message_count += n
         omap = b''.join(offsets)
         self.chunk_indexes.append(record(OP_CHUNK_INDEX, struct.pack(
             '<QQQQ', start, end, chunk_offset, len(chunk)) + _U32.pack(len(omap)) + omap
@@ -430,6 +431,7 @@ class Recorder:
         self.messages_written = 0
         self.closed = False
         self._topics: dict[str, _Topic] = {}
+        self._cids: dict[str, int] = {}
         self._schemas: dict[str, tuple[int, bytes]] = {}
         self._files: list[dict] = []          # rosbag2 FileInformation, per file
         self._sticky: list[tuple[str, dict]] = []   # metadata written before any message
@@ -470,6 +472,7 @@ class Recorder:
                        [DEFAULT_QOS] if qos is None else qos,
                        msg_definitions.type_hash(type_name) if type_hash is None else type_hash)
             self._topics[topic] = t
+            self._cids[topic] = t.id
             if self._writer is not None:
                 self._writer.add_schema(schema[0], schema[1])
                 self._writer.add_channel(t.id, t.record)
@@ -482,27 +485,37 @@ class Recorder:
         w = self._writer
         if w is None:
             return
-        t = self._topics.get(topic)
-        if t is None:
+        cid = self._cids.get(topic)
+        if cid is None:
             self.add_topic(topic, type_name)
-            t = self._topics.get(topic)
+            cid = self._cids.get(topic)
             w = self._writer
-            if t is None or w is None:
+            if cid is None or w is None:
                 return
         try:
-            if self.split_duration_ns and self._file_start != INT64_MAX \
-                    and log_time_ns - self._file_start > self.split_duration_ns:
-                self._split()
-                w = self._writer
-            w.add_message(t.id, t.seq, log_time_ns,
-                          log_time_ns if publish_time_ns is None else publish_time_ns, cdr_bytes)
-            t.seq += 1
-            t.count += 1
+            if self.split_duration_ns:
+                if self._file_start == INT64_MAX:
+                    self._file_start = log_time_ns
+                elif log_time_ns - self._file_start > self.split_duration_ns:
+                    self._split()
+                    w = self._writer
+                    self._file_start = log_time_ns
+            # McapFileWriter.add_message, inlined: this is the hot path
+            buf = w.buf
+            idx = w.chunk_index.get(cid)
+            if idx is None:
+                idx = w.chunk_index[cid] = bytearray()
+            idx += _IDX.pack(log_time_ns, len(buf))
+            buf += _MSG.pack(OP_MESSAGE, 22 + len(cdr_bytes), cid, 0, log_time_ns,
+                             log_time_ns if publish_time_ns is None else publish_time_ns)
+            buf += cdr_bytes
+            if log_time_ns < w.chunk_start:
+                w.chunk_start = log_time_ns
+            if log_time_ns > w.chunk_end:
+                w.chunk_end = log_time_ns
             self.messages_written += 1
-            if log_time_ns < self._file_start:
-                self._file_start = log_time_ns
-            if len(w.buf) >= self.chunk_size or \
-                    time.monotonic() - w.chunk_opened >= self.chunk_duration:
+            if len(buf) >= self.chunk_size or \
+                    _monotonic() - w.chunk_opened >= self.chunk_duration:
                 self._flush()
         except (OSError, ValueError) as exc:
             self._fail(exc, 'cannot write')
@@ -553,9 +566,11 @@ class Recorder:
         self.close()
 
     def bag_metadata(self) -> dict:
+        live = self._writer.channel_counts if self._writer is not None else {}
         topics = [{'name': t.name, 'type': t.type, 'serialization_format': 'cdr',
                    'offered_qos_profiles': t.qos, 'type_description_hash': t.hash,
-                   'message_count': t.count} for t in self._topics.values()]
+                   'message_count': t.count + live.get(t.id, 0)}
+                  for t in self._topics.values()]
         return bag_metadata(topics=topics, files=self._files, ros_distro=self.ros_distro,
                             custom_data=self.custom_data)
 
@@ -591,6 +606,8 @@ class Recorder:
             info['starting_time'] = w.start
             info['duration'] = w.end - w.start
         w.close(to_yaml(self.bag_metadata()))
+        for t in self._topics.values():
+            t.count += w.channel_counts.get(t.id, 0)
         self._writer = None
 
     def _split(self) -> None:
