@@ -100,7 +100,7 @@ def cmd_info(args) -> int:
                             args.progress)
             n = bag.verify(prog)
             prog.finish()
-            print(f'integrity: ok ({n} chunks decompressed, CRCs checked)')
+            print(f'integrity: ok ({n} chunk{"s" * (n != 1)} decompressed, CRCs checked)')
         print('topics:')
         w = max([len(t) for t in bag.topics] + [10])
         wt = max([len(t.type) for t in bag.topics.values()] + [10])

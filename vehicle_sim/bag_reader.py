@@ -193,8 +193,9 @@ def chunk_records(compression: str, payload, usize: int, crc: int) -> bytes:
 class McapFile:
     """One finalised MCAP file, opened through its summary section."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, bag_path: str | None = None):
         self.path = path
+        self._hint = bag_path or path
         self.schemas: dict[int, SchemaInfo] = {}
         self.channels: dict[int, ChannelInfo] = {}
         self.chunks: list[ChunkIndex] = []
@@ -235,7 +236,7 @@ class McapFile:
         self.profile, pos = _string(body, 0)
         self.library, _ = _string(body, pos)
         truncated = BagError(f'{self.path}: truncated or not finalised (was the recorder '
-                             'killed?); run: vehicle_sim_bag recover ' + self.path)
+                             'killed?); run: vehicle_sim_bag recover ' + self._hint)
         if size < 17 + n + _FOOTER_LEN:
             raise truncated
         tail = self._read(size - _FOOTER_LEN, _FOOTER_LEN)
@@ -245,7 +246,7 @@ class McapFile:
         footer_pos = size - _FOOTER_LEN
         if summary_start == 0:
             raise BagError(f'{self.path}: MCAP file without a summary section (not indexed); '
-                           'run: vehicle_sim_bag recover ' + self.path)
+                           'run: vehicle_sim_bag recover ' + self._hint)
         if not 17 + n <= summary_start <= footer_pos:
             raise ValueError('summary offset outside the file')
         summary = self._read(summary_start, footer_pos - summary_start)
@@ -345,7 +346,7 @@ class BagReader:
         self.files: list[McapFile] = []
         try:
             for p in paths:
-                self.files.append(McapFile(p))
+                self.files.append(McapFile(p, path))
         except BagError:
             self.close()
             raise
@@ -652,7 +653,7 @@ def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
         while True:
             head = fh.read(9)
             if len(head) < 9:
-                res.reason = 'file ends' if not head else 'record header cut short'
+                res.reason = 'file ends' if not head else f'record header at offset {pos} cut short'
                 break
             op, n = _REC.unpack(head)
             body = fh.read(n) if pos + 9 + n <= size else b''
