@@ -23,3 +23,33 @@ def test_reference_bag_checks(name):
     r = subprocess.run(cmd + ['check', str(bag)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'identical: 26/26 signals' in r.stdout
+
+
+@pytest.mark.parametrize('name', BAGS)
+def test_reference_bag_reads_with_rosbags_and_mcap_ros2(name):
+    """Real offline runs (the manoeuvre runner's Recorder use) decode with both ecosystems."""
+    pytest.importorskip('rosbags')
+    pytest.importorskip('mcap_ros2')
+    import yaml
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    bag = ROOT / 'bags' / name
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for path in (bag, bag / f'{name}_0.mcap'):
+        seen: dict[str, int] = {}
+        with AnyReader([path], default_typestore=store) as reader:
+            for conn, _, raw in reader.messages():
+                reader.deserialize(raw, conn.msgtype)
+                seen[conn.topic] = seen.get(conn.topic, 0) + 1
+        assert seen == counts
+    seen = {}
+    with open(bag / f'{name}_0.mcap', 'rb') as fh:
+        for _, channel, _, _ in make_reader(fh, decoder_factories=[DecoderFactory()],
+                                            validate_crcs=True).iter_decoded_messages():
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+    assert seen == counts
