@@ -80,8 +80,8 @@ MODE_TORQUE = 1.0
 (P_MASS, P_YAW_INERTIA, P_LF, P_LR, P_V_KIN, P_TAU_V, P_A_MAX, P_CF, P_CR_TYRE, P_SIGMA,
  P_LEVEL, P_RATIO, P_CT, P_CR_AXLE, P_AS, P_TRAIL, P_JH, P_DH, P_JR, P_DR,
  P_FC_COLUMN, P_Z_COLUMN, P_FC_RACK, P_Z_RACK, P_SIGMA1_COLUMN, P_SIGMA1_RACK,
- P_CS, P_N_BOOST, P_N_BOOST_SPEED) = range(29)
-P_BOOST_TORQUE = 29
+ P_CS, P_N_BOOST, P_N_BOOST_SPEED, P_SW_LOCK, P_K_STOP, P_C_STOP) = range(32)
+P_BOOST_TORQUE = 32
 P_BOOST_ASSIST = P_BOOST_TORQUE + MAX_CURVE_POINTS
 P_BOOST_SPEED = P_BOOST_ASSIST + MAX_CURVE_POINTS
 P_BOOST_FACTOR = P_BOOST_SPEED + MAX_CURVE_POINTS
@@ -116,6 +116,8 @@ DIVERGED_SIDESLIP = 0.7           # rad: |beta| beyond this ends the run as dive
 DIVERGED_YAW_RATE = 5.0           # rad/s
 DIVERGED_SW_ANGLE = 50.0          # rad
 KINEMATIC_TIME_CONSTANT = 0.05    # s, how fast beta and yaw rate follow the kinematic model
+END_STOP_FREQUENCY = 25.0         # Hz, rack on its end stop (steering lock)
+RATE_DIFFERENCE_STEP = 1e-6       # s, for the rates of algebraic angles in outputs()
 
 
 def effective_steering_stiffness(p: Params) -> float:
@@ -149,6 +151,12 @@ def pack(p: Params) -> np.ndarray:
     P[P_SIGMA1_RACK] = 2.0 * s.presliding_damping_ratio * math.sqrt(
         s.rack_friction / s.rack_presliding_angle * s.rack_inertia)
     P[P_CS] = effective_steering_stiffness(p)
+    # steering lock: an end stop of the rack at steering.max_wheel_angle / iS, as a stiff spring
+    # whose mode (25 Hz on JR, damping 0.7) stays well inside RK4's stability region at 1 kHz
+    P[P_SW_LOCK] = s.max_wheel_angle
+    omega_stop = 2.0 * math.pi * END_STOP_FREQUENCY
+    P[P_K_STOP] = s.rack_inertia * omega_stop ** 2
+    P[P_C_STOP] = 2.0 * 0.7 * s.rack_inertia * omega_stop
     P[P_N_BOOST] = len(s.boost_torque)
     P[P_BOOST_TORQUE:P_BOOST_TORQUE + len(s.boost_torque)] = s.boost_torque
     P[P_BOOST_ASSIST:P_BOOST_ASSIST + len(s.boost_assist)] = s.boost_assist
@@ -211,14 +219,22 @@ def _assist_torque(MT, v, P):
 def _forces(x, u, P):
     """Algebraic quantities of the current state.
 
-    Returns (d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn):
+    Returns (d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw):
     road-wheel angle d, axle lateral forces, aligning torque MS, torsion-bar torque MT, assist
-    torque MA, driver torque MH, the speed used in the 1/v terms, and the dynamic-model weight.
+    torque MA, driver torque MH, the speed used in the 1/v terms, the dynamic-model weight, and
+    the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
+
+    Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
+    centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
+    the equations of motion; above vehicle.kinematic_speed (w_dyn = 1) they are 5.4 exactly. So
+    the aligning torque fades out towards standstill, as MS = FYF r does in a real car (the
+    static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
     m, lF, lR = P[P_MASS], P[P_LF], P[P_LR]
     iS, r, CS = P[P_RATIO], P[P_TRAIL], P[P_CS]
     CF, CRt = P[P_CF], P[P_CR_TYRE]
     level = P[P_LEVEL]
+    lock = P[P_SW_LOCK]
     v = x[X_SPEED]
     half = 0.5 * P[P_V_KIN]
     v_d = v if v > half else half
@@ -226,27 +242,50 @@ def _forces(x, u, P):
     w_dyn = 0.0 if w_dyn < 0.0 else (1.0 if w_dyn > 1.0 else w_dyn)
     beta, yaw_rate = x[X_SIDESLIP], x[X_YAW_RATE]
     alpha_kin_f = beta + lF * yaw_rate / v_d            # part of 5.8 that is not steer angle
+    turn_force = m * v * yaw_rate                       # kinematic motion: m ar = m v dpsi/dt
+    FYF_kin = turn_force * lR / (lF + lR)
+    FYR_kin = turn_force * lF / (lF + lR)
     lag = P[P_SIGMA] > 0.0
     torque_mode = u[U_MODE] == MODE_TORQUE
     MH = 0.0
+    sw = x[X_SW_ANGLE]
     if level == 0.0:
         AS = P[P_AS]
+        at_lock = False
         if torque_mode:
             MH = u[U_SW_TORQUE]
             MS = iS * AS * MH                            # 5.22
             FYF = MS / r                                 # 5.21
-            d = alpha_kin_f + FYF / CF                   # 5.4, 5.8
+            # the tyre (5.4, 5.8, blended) gives the road-wheel angle for this force
+            if w_dyn > 0.0:
+                d = alpha_kin_f + (FYF - (1.0 - w_dyn) * FYF_kin) / (w_dyn * CF)
+                sw = iS * d + MS * iS / CS               # 5.26
+                at_lock = abs(sw) > lock
+            else:
+                at_lock = FYF != FYF_kin                 # nothing but the lock holds the wheel
+                d = sw / iS - r * FYF / CS
+            if at_lock:
+                # towards the side the free angle lies on, or (no tyre stiffness left) the side
+                # the driver's torque pushes to against the kinematic force
+                sw = math.copysign(lock, sw if w_dyn > 0.0 else FYF - FYF_kin)
         else:
+            sw = min(max(sw, -lock), lock)
+        if at_lock or not torque_mode:
+            # the steering-wheel angle is given (or held by the lock): 5.26 with the tyre force
             if lag:
                 FYF = x[X_FY_FRONT]
-                d = x[X_SW_ANGLE] / iS - r * FYF / CS    # 5.26
             else:
-                Ceff = 1.0 / (1.0 / CF + r / CS)         # 5.28
-                FYF = Ceff * (x[X_SW_ANGLE] / iS - alpha_kin_f)
-                d = alpha_kin_f + FYF / CF
+                # FYF = w CF (d - alpha_kin) + (1 - w) FYF_kin with d = sw/iS - r FYF/CS (5.26);
+                # for w = 1 this is FYF = CaF,eff (sw/iS - alpha_kin) with 5.28
+                FYF = (w_dyn * CF * (sw / iS - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin) / \
+                    (1.0 + w_dyn * CF * r / CS)
+            d = sw / iS - r * FYF / CS                   # 5.26
             MS = FYF * r                                 # 5.21
-            MH = MS / (iS * AS)                          # 5.22
-        MT = MS / (iS * AS)
+        if torque_mode:
+            MT = MH                                      # the lock takes what MS does not
+        else:
+            MT = MS / (iS * AS)                          # 5.22
+            MH = MT
         MA = (AS - 1.0) * MT
     else:
         CR = P[P_CR_AXLE]
@@ -255,11 +294,13 @@ def _forces(x, u, P):
             FYF = x[X_FY_FRONT]
             d = rack - r * FYF / CR                      # 5.24 with MS = r FYF
         else:
-            # massless road wheel: CR (d* - d) = r CF (d - alpha_kin)   (5.24, 5.21, 5.4)
-            d = (CR * rack + r * CF * alpha_kin_f) / (CR + r * CF)
-            FYF = CF * (d - alpha_kin_f)
+            # massless road wheel: CR (d* - d) = r FYF (5.24, 5.21) with the tyre force
+            # FYF = w CF (d - alpha_kin) + (1 - w) FYF_kin (5.4, 5.8, blended)
+            d = (CR * rack + r * (w_dyn * CF * alpha_kin_f - (1.0 - w_dyn) * FYF_kin)) / \
+                (CR + r * w_dyn * CF)
+            FYF = w_dyn * CF * (d - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin
         MS = FYF * r
-        MT = P[P_CT] * (x[X_SW_ANGLE] - iS * rack)       # 5.23
+        MT = P[P_CT] * (sw - iS * rack)                  # 5.23
         MA = _assist_torque(MT, v, P)
         if torque_mode:
             MH = u[U_SW_TORQUE]
@@ -272,8 +313,9 @@ def _forces(x, u, P):
     if lag:
         FYR = x[X_FY_REAR]
     else:
-        FYR = CRt * (u[U_REAR_STEER] - beta + lR * yaw_rate / v_d)   # 5.4, 5.9
-    return d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn
+        FYR = w_dyn * CRt * (u[U_REAR_STEER] - beta + lR * yaw_rate / v_d) + \
+            (1.0 - w_dyn) * FYR_kin                      # 5.4, 5.9 (blended)
+    return d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw
 
 
 @numba.njit(cache=True, inline='always')
@@ -329,7 +371,7 @@ def _derivatives(x, u, P, dx, course0, cos0, sin0):
     """derivatives(), with cos and sin of the course angle known at a nearby course0."""
     m, Iz, lF, lR = P[P_MASS], P[P_YAW_INERTIA], P[P_LF], P[P_LR]
     level = P[P_LEVEL]
-    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
+    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
     v = x[X_SPEED]
     beta, yaw_rate = x[X_SIDESLIP], x[X_YAW_RATE]
     # longitudinal (5.11): net force per mass follows the speed command
@@ -368,15 +410,17 @@ def _derivatives(x, u, P, dx, course0, cos0, sin0):
     dx[X_SPEED] = a_t
     dx[X_SIDESLIP] = beta_dot
     dx[X_YAW_RATE] = yaw_acc
-    # tyre lag: dF/dt = v / sigma (C alpha - F)
+    # tyre lag: dF/dt = v / sigma (C alpha - F), C alpha blended with the kinematic forces
     if P[P_SIGMA] > 0.0:
         k = v / P[P_SIGMA]
         alpha_f = d - beta - lF * yaw_rate / v_d                       # 5.8
         alpha_r = u[U_REAR_STEER] - beta + lR * yaw_rate / v_d         # 5.9
-        dx[X_FY_FRONT] = k * (P[P_CF] * alpha_f - FYF)
-        dx[X_FY_REAR] = k * (P[P_CR_TYRE] * alpha_r - FYR)
-        if level == 0.0 and u[U_MODE] == MODE_TORQUE:
-            dx[X_FY_FRONT] = 0.0
+        turn_force = P[P_MASS] * v * yaw_rate / (lF + lR)
+        dx[X_FY_FRONT] = k * (w_dyn * P[P_CF] * alpha_f + (1.0 - w_dyn) * turn_force * lR - FYF)
+        dx[X_FY_REAR] = k * (w_dyn * P[P_CR_TYRE] * alpha_r + (1.0 - w_dyn) * turn_force * lF
+                             - FYR)
+        if level == 0.0 and u[U_MODE] == MODE_TORQUE and abs(sw) < P[P_SW_LOCK]:
+            dx[X_FY_FRONT] = 0.0                 # the held torque fixes FYF (5.21, 5.22)
     else:
         dx[X_FY_FRONT] = 0.0
         dx[X_FY_REAR] = 0.0
@@ -402,8 +446,14 @@ def _derivatives(x, u, P, dx, course0, cos0, sin0):
             dx[X_Z_RACK] = _friction_rate(x[X_Z_RACK], rack_rate, P[P_Z_RACK])
         if u[U_MODE] == MODE_TORQUE:
             dx[X_SW_RATE] = (MH - MT - P[P_DH] * sw_rate - F_column) / P[P_JH]
+        # steering lock: the rack's end stop at +-max_wheel_angle / iS (damped while pressing in)
+        rack_lock = P[P_SW_LOCK] / iS
+        excess = x[X_RACK_ANGLE] - min(max(x[X_RACK_ANGLE], -rack_lock), rack_lock)
+        F_stop = P[P_K_STOP] * excess
+        if excess * rack_rate > 0.0:
+            F_stop += P[P_C_STOP] * rack_rate
         dx[X_RACK_ANGLE] = rack_rate
-        dx[X_RACK_RATE] = (iS * (MT + MA) - MS - P[P_DR] * rack_rate - F_rack) / P[P_JR]
+        dx[X_RACK_RATE] = (iS * (MT + MA) - MS - P[P_DR] * rack_rate - F_rack - F_stop) / P[P_JR]
     return a_t
 
 
@@ -451,12 +501,12 @@ def _step(x, u, P, h, scratch):
         x[X_Z_RACK] = _presliding_update(z_rack0, x[X_RACK_ANGLE] - rack_angle0, P[P_Z_RACK])
     if P[P_LEVEL] == 0.0:
         # quasi-static steering: keep the algebraic angles in the state for outputs and restarts
-        d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
+        d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
         x[X_RACK_ANGLE] = d + MS / P[P_CR_AXLE]
         if not angle_mode:
-            x[X_SW_ANGLE] = P[P_RATIO] * d + MS * P[P_RATIO] / P[P_CS]      # 5.26
-            x[X_SW_RATE] = 0.0
-            if P[P_SIGMA] > 0.0:
+            x[X_SW_ANGLE] = sw                                               # 5.26
+            x[X_SW_RATE] = 0.0                   # quasi-static; outputs() differentiates 5.26
+            if P[P_SIGMA] > 0.0 and abs(sw) < P[P_SW_LOCK]:
                 # the torque fixes the front force (5.21, 5.22): keep the lag state on it, so a
                 # switch to angle mode starts from the force the car actually has
                 x[X_FY_FRONT] = FYF
@@ -518,7 +568,7 @@ def outputs(x, u, P, y):
     if y.shape[0] != NY:
         raise ValueError('model.outputs: output vector must have NY entries')
     _check_vectors(x, u, P)
-    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn = _forces(x, u, P)
+    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
     dx = np.empty(x.shape[0])
     a_t = derivatives(x, u, P, dx)
     v = x[X_SPEED]
@@ -531,29 +581,17 @@ def outputs(x, u, P, y):
     y[Y_SW_RATE] = x[X_SW_RATE]
     y[Y_SW_TORQUE] = MH
     y[Y_RW_ANGLE] = d
-    # road-wheel rate: time derivative of the algebraic relation that gives d
-    alpha_kin_rate = dx[X_SIDESLIP] + lF * dx[X_YAW_RATE] / v_d
-    if v > 0.5 * P[P_V_KIN]:
-        alpha_kin_rate -= lF * yaw_rate * a_t / (v_d * v_d)
-    r, CF, iS = P[P_TRAIL], P[P_CF], P[P_RATIO]
-    if P[P_LEVEL] == 0.0:
-        if u[U_MODE] == MODE_TORQUE:
-            rw_rate = alpha_kin_rate
-        elif P[P_SIGMA] > 0.0:
-            rw_rate = x[X_SW_RATE] / iS - r * dx[X_FY_FRONT] / P[P_CS]
-        else:
-            Ceff = 1.0 / (1.0 / CF + r / P[P_CS])
-            rw_rate = x[X_SW_RATE] / iS - r * Ceff * (x[X_SW_RATE] / iS - alpha_kin_rate) / P[P_CS]
-    else:
-        CR = P[P_CR_AXLE]
-        if P[P_SIGMA] > 0.0:
-            rw_rate = x[X_RACK_RATE] - r * dx[X_FY_FRONT] / CR
-        else:
-            rw_rate = (CR * x[X_RACK_RATE] + r * CF * alpha_kin_rate) / (CR + r * CF)
-    y[Y_RW_RATE] = rw_rate
+    # road-wheel rate (and at the analytic level in torque mode the steering-wheel rate): the
+    # algebraic angles differentiated along the motion, a central difference over +-1 us (exact
+    # to rounding where the relations are linear)
+    xp = x + RATE_DIFFERENCE_STEP * dx
+    xm = x - RATE_DIFFERENCE_STEP * dx
+    fp = _forces(xp, u, P)
+    fm = _forces(xm, u, P)
+    y[Y_RW_RATE] = (fp[0] - fm[0]) / (2.0 * RATE_DIFFERENCE_STEP)
     if P[P_LEVEL] == 0.0 and u[U_MODE] == MODE_TORQUE:
-        # quasi-static wheel: dH = iS d + MS iS / CS (5.26) with MS fixed by the held torque
-        y[Y_SW_RATE] = iS * rw_rate
+        y[Y_SW_ANGLE] = sw
+        y[Y_SW_RATE] = (fp[9] - fm[9]) / (2.0 * RATE_DIFFERENCE_STEP)
     y[Y_ALIGNING_TORQUE] = MS
     y[Y_TORSION_BAR_TORQUE] = MT
     y[Y_ASSIST_TORQUE] = MA
@@ -568,8 +606,8 @@ def outputs(x, u, P, y):
     y[Y_YAW] = x[X_YAW]
     y[Y_YAW_ACC] = dx[X_YAW_RATE]
     status = 0
-    m, CRt = P[P_MASS], P[P_CR_TYRE]
-    Cfe = 1.0 / (1.0 / CF + r / P[P_CS])
+    m, CRt, CF = P[P_MASS], P[P_CR_TYRE], P[P_CF]
+    Cfe = 1.0 / (1.0 / CF + P[P_TRAIL] / P[P_CS])                     # 5.28
     l = lF + lR
     K = m * (CRt * lR - Cfe * lF) / (Cfe * CRt * l * l)                # 5.42
     if K < 0.0 and v * v * (-K) >= 1.0:

@@ -134,8 +134,9 @@ SCHEMA: tuple[Spec, ...] = (
          'boost speed points (ascending); empty = no speed dependence'),
     Spec('steering.boost_speed_factor', list, [], '-', 'f_i', 'complex',
          'factor on the assist torque at each boost_speed'),
-    _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'input limit',
-       'largest accepted steering-wheel angle command (about 1.4 turns)', 0.0, INF, True),
+    _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'steering lock',
+       'steering lock: the rack end stop, as a steering-wheel angle (9 rad = 1.43 turns, a '
+       'road-wheel angle of dH_max/iS); larger angle commands are rejected', 0.0, INF, True),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
        'largest accepted steering-wheel torque command', 0.0, INF, True),
     # --- simulation ---
