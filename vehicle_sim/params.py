@@ -302,6 +302,58 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
         raise ParameterError(f"{source}: parameter 'steering.boost_speed_factor' must be >= 0")
 
 
+RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 real, 2.83 imaginary)
+END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model.py)
+
+
+def _check_integrator_stability(flat: Mapping[str, Any], source: str) -> None:
+    """Reject parameter sets whose fastest mode the fixed-step RK4 cannot integrate.
+
+    |lambda| of each degree of freedom is bounded by (damping / inertia) + sqrt(stiffness /
+    inertia), with every stiffness and damping acting on it (torsion bar, axle, assist, friction
+    pre-sliding, end stop; for the vehicle the tyres at the lowest dynamic speed v_kin/2).
+    """
+    h = 1.0 / flat['simulation.physics_rate_hz']
+    if None in (flat.get('vehicle.mass'), flat.get('steering.ratio')):
+        return
+    m, Iz = flat['vehicle.mass'], flat['vehicle.yaw_inertia']
+    lF, lR = flat['vehicle.cg_to_front_axle'], flat['vehicle.cg_to_rear_axle']
+    CF, CR = flat['tyres.cornering_stiffness_front'], flat['tyres.cornering_stiffness_rear']
+    v = 0.5 * flat['vehicle.kinematic_speed']
+    modes = [('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v))]
+    if flat['steering.model'] != 'analytic':
+        iS, AS = flat['steering.ratio'], flat['steering.assist_ratio']
+        boost_t, boost_a = flat['steering.boost_torque'], flat['steering.boost_assist']
+        slopes = [(a1 - a0) / (t1 - t0) for t0, t1, a0, a1 in
+                  zip(boost_t, boost_t[1:], boost_a, boost_a[1:])]
+        gain = max([AS] + [1.0 + g * max(flat['steering.boost_speed_factor'] or (1.0,))
+                           for g in slopes])
+        friction = flat['steering.model'] == 'complex'
+        zeta = flat['steering.presliding_damping_ratio']
+        JH, JR = flat['steering.wheel_inertia'], flat['steering.rack_inertia']
+        s0H = flat['steering.column_friction'] / flat['steering.column_presliding_angle'] \
+            if friction else 0.0
+        s0R = flat['steering.rack_friction'] / flat['steering.rack_presliding_angle'] \
+            if friction else 0.0
+        CT = flat['steering.torsion_bar_stiffness']
+        column = (flat['steering.wheel_damping'] + 2.0 * zeta * math.sqrt(s0H * JH)) / JH + \
+            math.sqrt((CT + s0H) / JH)
+        rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
+        rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
+            1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
+        modes += [('steering.wheel_inertia', column), ('steering.rack_inertia', rack)]
+    sigma = flat['tyres.relaxation_length']
+    if sigma > 0.0:
+        modes.append(('tyres.relaxation_length', 100.0 / sigma))   # v/sigma at 100 m/s
+    for name, lam in modes:
+        if h * lam > RK4_STABLE_STEP:
+            raise ParameterError(
+                f"{source}: parameter '{name}' = {flat[name]:g} {SPECS[name].unit} makes a mode "
+                f"too fast for simulation.physics_rate_hz = {1.0 / h:g} Hz (h*|lambda| = "
+                f'{h * lam:.2f} > {RK4_STABLE_STEP}, RK4 may be unstable): change it or raise '
+                'simulation.physics_rate_hz')
+
+
 def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
     """Build Params from dotted names; missing names take their defaults."""
     values = {s.name: (list(s.default) if s.kind is list else s.default) for s in SCHEMA}
@@ -312,6 +364,7 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
             raise ParameterError(f"{source}: required parameter '{name}' is missing")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     _check_relations(values, source)
+    _check_integrator_stability(values, source)
     groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS}
     node = {}
     for name, value in values.items():
