@@ -176,3 +176,12 @@ def test_check_is_fast_on_a_long_bag(tmp_path):
     assert result.ok
     assert time.perf_counter() - t0 < 5.0
     assert RTOL == 1e-9
+
+
+def test_check_of_a_split_bag(tmp_path):
+    simulated_bag(str(tmp_path / 'split'), seconds=3.0, split_duration=0.7)
+    with BagReader(str(tmp_path / 'split')) as bag:
+        assert len(bag.files) >= 4
+        result = check(bag)
+    assert result.ok and all(s.max_error == 0.0 for s in result.signals)
+    assert len(result.signals[0].times) == 301

@@ -248,6 +248,8 @@ class McapFileWriter:
         else:
             raise ValueError(f'unknown chunk compression {compression!r}')
         self._fh = (opener or _open_new)(path)
+        if fsync:
+            _fsync_dir(os.path.dirname(path) or '.')
         self.pos = 0
         self._crc = 0
         self.schemas: dict[int, bytes] = {}         # id -> schema record
@@ -397,6 +399,20 @@ class McapFileWriter:
 
 def _open_new(path: str):
     return open(path, 'xb', buffering=0)
+
+
+def _fsync_dir(path: str) -> None:
+    """Make a new directory entry durable (power loss); best effort."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 class Recorder:
