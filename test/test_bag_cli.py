@@ -284,3 +284,16 @@ def test_commands_played_into_a_fresh_simulator_reproduce_the_outputs(tmp_path, 
     assert y_live == pytest.approx(y_off, rel=1e-6)
     c = run_cli('check', tmp_path / 'live')
     assert c.returncode == 0, c.stdout + c.stderr
+
+
+def test_export_of_messages_whose_layout_varies(tmp_path):
+    """/diagnostics messages differ in size (their strings): decoded one by one."""
+    ref = ROOT / 'bags' / 'ref_free_control_release'
+    r = run_cli('export', ref, '--csv', tmp_path / 'x')
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / 'x' / 'diagnostics.csv', newline='') as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and rows[0]['status[0].name'] == 'vehicle_sim'
+    assert rows[0]['header.stamp.sec'] == '0'
+    with BagReader(str(ref)) as b:
+        assert len(rows) == b.topics['/diagnostics'].count

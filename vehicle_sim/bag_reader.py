@@ -523,7 +523,7 @@ class BagReader:
             if not c.index_offsets or set(c.index_offsets) & set(cids):
                 try:
                     self._chunk_rows(f, c, cids, rows, times)
-                except (ValueError, struct.error) as exc:
+                except (ValueError, IndexError, OverflowError, struct.error) as exc:
                     raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} ({exc})') \
                         from None
             done += c.compressed_size
@@ -553,7 +553,10 @@ class BagReader:
             offs = idx[:, 1].astype(np.int64)
             if offs.max() + 31 > len(data) or (u8[offs] != OP_MESSAGE).any():
                 raise ValueError('message index does not match the chunk')
-            lens = u8[(offs + 1)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1) - 22
+            lens = u8[(offs + 1)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1) \
+                .astype(np.int64) - 22
+            if (lens < 0).any():
+                raise ValueError('message record shorter than its header')
             if (offs + 31 + lens > len(data)).any():
                 raise ValueError('message runs past the end of its chunk')
             chan = u8[(offs + 9)[:, None] + np.arange(2)].copy().view('<u2').reshape(-1)
@@ -564,7 +567,8 @@ class BagReader:
             if (lens == lens[0]).all():
                 rows[topic].append(u8[(offs + 31)[:, None] + np.arange(int(lens[0]))])
             else:
-                rows[topic].append([data[o + 31:o + 31 + n] for o, n in zip(offs, lens)])
+                rows[topic].append([data[o + 31:o + 31 + n]
+                                    for o, n in zip(offs.tolist(), lens.tolist())])
 
     def _table(self, topic: str, ts: np.ndarray, parts: list) -> Table:
         t = self.topics[topic]
@@ -602,8 +606,11 @@ class BagReader:
             cols = {}
             for n in names:
                 vals = [d.get(n) for d in flat]
-                if all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None
-                       for v in vals):
+                if all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+                    cols[n] = np.array(vals, dtype=np.int64 if min(vals) < 2**63 and
+                                       max(vals) < 2**63 else np.uint64)
+                elif all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None
+                         for v in vals):
                     cols[n] = np.array([np.nan if v is None else v for v in vals], dtype=float)
                 else:
                     cols[n] = np.array(['' if v is None else v for v in vals], dtype=object)
