@@ -43,6 +43,9 @@ import math
 
 import numba
 import numpy as np
+from numba.core import types as _nbtypes
+from numba.extending import intrinsic as _intrinsic
+from numba.np.arrayobj import populate_array as _populate_array
 
 from .params import MAX_CURVE_POINTS, Params
 
@@ -182,6 +185,25 @@ def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
                                                             steering_wheel_torque, speed)
     u[U_REAR_STEER], u[U_FY_AERO], u[U_MZ_AERO] = rear_steer_angle, side_force, yaw_moment
     return u
+
+
+@_intrinsic
+def _unowned(typingctx, arr):
+    """A view of arr without its owner reference (meminfo NULL), so that handing it from kernel
+    to kernel costs no atomic reference-count updates (numba increfs/decrefs every array at
+    every call and inlined call: two locked instructions each, most of a step's time otherwise).
+    Performance only; the caller keeps the owning array alive while the view is in use."""
+    if not isinstance(arr, _nbtypes.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        src = context.make_array(sig.args[0])(context, builder, value=args[0])
+        dst = context.make_array(sig.return_type)(context, builder)
+        _populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                        itemsize=src.itemsize, meminfo=None)
+        return dst._getvalue()
+
+    return arr(arr), codegen
 
 
 @numba.njit(cache=True, inline='always')
@@ -535,8 +557,12 @@ def run(x, U, P, h, n_steps, Y, decimation):
     if Y.shape[0] > 0 and (Y.shape[1] != NY or decimation < 1):
         raise ValueError('model.run: Y must be (rows, NY) and decimation >= 1')
     rows = 0
-    y = np.empty(NY)
-    scratch = np.empty((5, x.shape[0]))
+    y_owner = np.empty(NY)
+    scratch_owner = np.empty((5, x.shape[0]))
+    # unowned views in the loop (see _unowned); the arguments are owned by the caller, the two
+    # buffers are kept alive by their use after the loop
+    x, U, P, Y = _unowned(x), _unowned(U), _unowned(P), _unowned(Y)
+    y, scratch = _unowned(y_owner), _unowned(scratch_owner)
     for k in range(n_steps):
         u = U[k] if U.shape[0] > 1 else U[0]
         _step(x, u, P, h, scratch)
@@ -544,6 +570,7 @@ def run(x, U, P, h, n_steps, Y, decimation):
             outputs(x, u, P, y)
             Y[rows, :] = y
             rows += 1
+    y_owner[0] = scratch_owner[0, 0]
     return rows
 
 
@@ -553,13 +580,16 @@ def run_batch(X, U, P, h, n_steps):
     if X.shape[1] != NX or U.shape[1] != NU or P.shape[1] != NP or U.shape[0] != X.shape[0] \
             or P.shape[0] != X.shape[0]:
         raise ValueError('model.run_batch: X, U, P must be (N, NX), (N, NU), (N, NP)')
+    X, U, P = _unowned(X), _unowned(U), _unowned(P)        # see _unowned; caller owns them
     for j in numba.prange(X.shape[0]):
         x = X[j]
         u = U[j]
         p = P[j]
-        scratch = np.empty((5, x.shape[0]))
+        scratch_owner = np.empty((5, x.shape[0]))
+        scratch = _unowned(scratch_owner)
         for _ in range(n_steps):
             _step(x, u, p, h, scratch)
+        scratch_owner[0, 0] = 0.0                           # keeps the buffer alive to here
 
 
 @numba.njit(cache=True)
