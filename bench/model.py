@@ -1,0 +1,166 @@
+#!/usr/bin/env python3
+"""Benchmark of the vehicle_sim model kernels (issue 2, Performance).
+
+    .venv/bin/python bench/model.py [--config config/complex.yaml] [--seconds 10]
+                                    [--batch 10000] [--batch-steps 200] [--repeats 5]
+
+1. One vehicle, complex steering level, 1 kHz, constant inputs (steering-wheel angle held at
+   2 deg after a step, 80 km/h): microseconds per step amortised and the real-time factor,
+   a) through model.run over --seconds of simulated time (one numba call),
+   b) through Simulator.advance, the path the node uses: advance(10) per call (the default
+      1 kHz physics / 100 Hz publish: one call per publish period) and advance(1) per call
+      (the worst case: a Python call per physics step).
+   Targets: >= 500x real time, <= 2 us per step.
+2. A batch of --batch vehicles through model.run_batch (numba prange over the vehicles, both
+   cores): vehicle-steps per second. Target: >= 20 million.
+
+Numba compiles (or loads its cache) before any timing; every figure is the best of --repeats
+runs (the machine is shared, the minimum is the least disturbed).  No asserts: this prints.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from vehicle_sim import model, params  # noqa: E402
+
+TARGET_RT = 500.0
+TARGET_US = 2.0
+TARGET_BATCH = 20e6
+
+
+CPU = {'cpu': 0.0}
+
+
+def best(fn, repeats):
+    """(best, median) wall time; CPU['cpu'] gets the best process CPU time (all threads)."""
+    times, cpus = [], []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    CPU['cpu'] = min(cpus)
+    return min(times), sorted(times)[len(times) // 2]
+
+
+def single(p, seconds, repeats):
+    h = 1.0 / p.simulation.physics_rate_hz
+    n = int(round(seconds / h))
+    P = model.pack(p)
+    U = model.inputs(mode=model.MODE_ANGLE, steering_wheel_angle=math.radians(2.0),
+                     speed=p.simulation.initial_speed).reshape(1, model.NU)
+    no_rows = np.empty((0, model.NY))
+    model.run(model.initial_state(p), U, P, h, 10, no_rows, 1)         # compile / load cache
+    x = model.initial_state(p)
+
+    def go():
+        x[:] = model.initial_state(p)
+        model.run(x, U, P, h, n, no_rows, 1)
+
+    t_min, t_med = best(go, repeats)
+    return n, h, t_min, t_med, CPU['cpu'], x
+
+
+def simulator(p, seconds, repeats, per_call):
+    sim = model.Simulator(p)
+    h = sim.h
+    n = int(round(seconds / h)) // per_call * per_call
+    sim.set_inputs(mode=model.MODE_ANGLE, steering_wheel_angle=math.radians(2.0))
+    sim.advance(per_call)                                             # compile / load cache
+    calls = n // per_call
+
+    def go():
+        sim.reset()
+        sim.set_inputs(mode=model.MODE_ANGLE, steering_wheel_angle=math.radians(2.0))
+        advance = sim.advance
+        for _ in range(calls):
+            advance(per_call)
+
+    t_min, t_med = best(go, repeats)
+    return n, h, t_min, t_med, CPU['cpu'], sim.x
+
+
+def batch(p, n_vehicles, n_steps, repeats):
+    h = 1.0 / p.simulation.physics_rate_hz
+    P1 = model.pack(p)
+    x1 = model.initial_state(p)
+    rng = np.random.default_rng(1)
+    X = np.tile(x1, (n_vehicles, 1))
+    U = np.tile(model.inputs(mode=model.MODE_ANGLE, speed=x1[model.X_SPEED]), (n_vehicles, 1))
+    U[:, model.U_SW_ANGLE] = rng.uniform(-0.1, 0.1, n_vehicles)        # different cars' inputs
+    P = np.tile(P1, (n_vehicles, 1))
+    X0 = X.copy()
+    model.run_batch(X.copy(), U, P, h, 2)                             # compile / load cache
+
+    def go():
+        X[:] = X0
+        model.run_batch(X, U, P, h, n_steps)
+
+    t_min, t_med = best(go, repeats)
+    return n_vehicles * n_steps, t_min, t_med, CPU['cpu'], X
+
+
+def verdict(ok):
+    return 'meets target' if ok else 'MISSES target'
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--config', default=os.path.join(ROOT, 'config', 'complex.yaml'))
+    ap.add_argument('--seconds', type=float, default=10.0, help='simulated time per run, s')
+    ap.add_argument('--batch', type=int, default=10000, help='vehicles in the batch')
+    ap.add_argument('--batch-steps', type=int, default=200, help='steps per batch run')
+    ap.add_argument('--repeats', type=int, default=5)
+    a = ap.parse_args(argv)
+    p = params.load(a.config)
+    print(f'vehicle_sim model benchmark: {os.path.relpath(a.config, ROOT)} '
+          f'(steering.model {p.steering.model}), {p.simulation.physics_rate_hz:g} Hz, '
+          f'{a.seconds:g} s simulated per run, best of {a.repeats}')
+    print(f'  python {platform.python_version()}, numpy {np.__version__}, '
+          f'numba {model.numba.__version__}, {os.cpu_count()} CPUs, '
+          f'numba threads {model.numba.get_num_threads()}')
+    rows = []
+    n, h, t_min, t_med, cpu, x = single(p, a.seconds, a.repeats)
+    rows.append(('model.run (one call)', n, h, t_min, t_med, cpu, x))
+    for per_call in (10, 1):
+        n, h, t_min, t_med, cpu, x = simulator(p, a.seconds, a.repeats, per_call)
+        rows.append((f'Simulator.advance({per_call}) x {n // per_call}', n, h, t_min, t_med, cpu,
+                     x))
+    print()
+    print(f"  {'one vehicle':34s} {'us/step':>9s} {'(median)':>9s} {'(CPU)':>8s} "
+          f"{'x real time':>12s}")
+    for name, n, h, t_min, t_med, cpu, x in rows:
+        us = t_min / n * 1e6
+        rt = n * h / t_min
+        ok = rt >= TARGET_RT and us <= TARGET_US
+        bad = '' if x[model.X_DIVERGED] == 0.0 else '  (diverged!)'
+        print(f'  {name:34s} {us:9.3f} {t_med / n * 1e6:9.3f} {cpu / n * 1e6:8.3f} {rt:12.0f}   '
+              f'{verdict(ok)} (>= {TARGET_RT:g}x, <= {TARGET_US:g} us){bad}')
+    steps, t_min, t_med, cpu, X = batch(p, a.batch, a.batch_steps, a.repeats)
+    rate = steps / t_min
+    print()
+    print(f'  batch: {a.batch} vehicles x {a.batch_steps} steps through model.run_batch')
+    print(f'  {rate / 1e6:9.2f} million vehicle-steps/s (median {steps / t_med / 1e6:.2f}), '
+          f'{t_min / steps * 1e9:.1f} ns per vehicle-step   '
+          f'{verdict(rate >= TARGET_BATCH)} (>= {TARGET_BATCH / 1e6:g} million)')
+    ncpu = os.cpu_count() or 1
+    print(f'  CPU time {cpu / steps * 1e9:.0f} ns per vehicle-step (all threads): '
+          f'{steps / cpu * ncpu / 1e6:.2f} million/s if all {ncpu} cores were free')
+    if np.any(X[:, model.X_DIVERGED] != 0.0):
+        print('  (some batch vehicles diverged!)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
