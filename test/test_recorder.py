@@ -437,3 +437,29 @@ def test_session_run_round_trips_through_both_readers(tmp_path):
     dec = [(t, d.data) for topic, t, d, _, _ in _read_mcap_ros2(tmp_path / 's' / 's_0.mcap')
            if topic == '/yaw_rate']
     assert sorted(dec) == frames
+
+
+def test_recover_skips_a_damaged_chunk_and_keeps_the_rest(tmp_path):
+    from vehicle_sim.bag_reader import McapFile
+    from vehicle_sim.bag_recover import recover
+    _write_float_bag(tmp_path / 'd', n=3000, chunk_size=4096)
+    path = tmp_path / 'd' / 'd_0.mcap'
+    f = McapFile(str(path))
+    chunks = f.chunks
+    f.close()
+    victim = chunks[len(chunks) // 2]
+    data = bytearray(path.read_bytes())
+    mid = victim.offset + victim.length // 2
+    data[mid:mid + 8] = b'\xff' * 8                 # payload damaged, framing intact
+    path.write_bytes(bytes(data))
+    with pytest.raises(BagError, match='corrupt chunk'):
+        with BagReader(str(tmp_path / 'd')) as r:
+            r.verify()
+    rep = recover(str(tmp_path / 'd'))
+    assert rep.files[0].rewritten and 'skipped 1 damaged chunk' in rep.files[0].reason
+    with BagReader(str(tmp_path / 'd')) as r:
+        r.verify()
+        vals = r.tables(['/a'])['/a'].columns['data']
+    lost = 3000 - len(vals)
+    assert 0 < lost < 400                          # one chunk's worth, the rest kept
+    assert vals[-1] == 2999 * 0.25

@@ -271,7 +271,7 @@ def cmd_recover(args) -> int:
         name = os.path.basename(f.path)
         if f.rewritten:
             span = f' up to t = {f.end * 1e-9:.3f} s' if f.messages else ''
-            why = f'; dropped the rest: {f.reason}' if f.reason and f.reason != 'complete' else ''
+            why = f'; {f.reason}' if f.reason else ''
             print(f'{name}: rewritten: {f.messages} messages in {f.chunks} chunks{span}{why}')
         else:
             print(f'{name}: already complete ({f.messages} messages), kept')

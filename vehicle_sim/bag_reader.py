@@ -638,6 +638,7 @@ class ScanResult:
     reason: str = ''
     library: str = ''
     profile: str = ''
+    damaged: list = field(default_factory=list)      # offsets of chunks skipped as damaged
 
 
 def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
@@ -684,24 +685,34 @@ def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
                     on_message(cid, seq, log, pub, bytes(body[22:]))
                     res.messages += 1
                 elif op == OP_CHUNK:
-                    _, _, usize, crc, comp, payload = parse_chunk(body)
-                    data = chunk_records(comp, payload, usize, crc)
-                    inner = []
-                    for iop, a, b in iter_records(data):
-                        inner.append((iop, a, b))
-                    for iop, a, b in inner:
-                        rb = memoryview(data)[a:b]
-                        if iop == OP_SCHEMA:
-                            s = parse_schema(rb)
-                            res.schemas[s.id] = s
-                        elif iop == OP_CHANNEL:
-                            c = parse_channel(rb)
-                            res.channels[c.id] = c
-                        elif iop == OP_MESSAGE:
-                            cid, seq, log, pub = _MSGH.unpack_from(data, a)
-                            on_message(cid, seq, log, pub, data[a + 22:b])
-                            res.messages += 1
-                    res.chunks += 1
+                    # a chunk whose payload is damaged (but whose record is whole) is skipped:
+                    # the records after it are still framed correctly
+                    try:
+                        _, _, usize, crc, comp, payload = parse_chunk(body)
+                        data = chunk_records(comp, payload, usize, crc)
+                        inner = []
+                        for iop, a, b in iter_records(data):
+                            rb = memoryview(data)[a:b]
+                            if iop == OP_SCHEMA:
+                                inner.append((iop, parse_schema(rb)))
+                            elif iop == OP_CHANNEL:
+                                inner.append((iop, parse_channel(rb)))
+                            elif iop == OP_MESSAGE:
+                                inner.append((iop, (*_MSGH.unpack_from(data, a),
+                                                    data[a + 22:b])))
+                    except (ValueError, struct.error, UnicodeDecodeError):
+                        res.damaged.append(pos)
+                        inner = None
+                    if inner is not None:
+                        for iop, item in inner:
+                            if iop == OP_SCHEMA:
+                                res.schemas[item.id] = item
+                            elif iop == OP_CHANNEL:
+                                res.channels[item.id] = item
+                            else:
+                                on_message(*item)
+                                res.messages += 1
+                        res.chunks += 1
                 elif op in (OP_DATA_END, OP_FOOTER):
                     res.complete = True
                     res.stopped_at = pos

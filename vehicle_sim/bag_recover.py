@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import glob
 import os
+import struct
 from dataclasses import dataclass, field
 
 import yaml
@@ -87,6 +88,14 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
     for fpath in bag_files(path):
         try:
             f = McapFile(fpath)
+            for c in f.chunks:          # a finalised file may still hold a damaged chunk
+                try:
+                    f.chunk_data(c)
+                    f.message_index(c)
+                except (ValueError, struct.error):
+                    f.close()
+                    f = None
+                    break
         except BagError:
             f = None
         if f is not None:
@@ -173,7 +182,13 @@ def _rewrite(fpath: str, files_info: list, topics: _Topics, distro: str, progres
     finally:
         os.close(fd)
     os.replace(tmp, fpath)
-    rep = FileReport(fpath, True, w.message_count, len(w.chunk_indexes),
-                     res.reason or ('complete' if res.complete else ''),
+    parts = []
+    if res.damaged:
+        parts.append(f'skipped {len(res.damaged)} damaged chunk(s) at offset '
+                     f'{", ".join(map(str, res.damaged[:5]))}')
+    if not res.complete and res.reason:
+        parts.append(f'dropped the rest: {res.reason}')
+    reason = '; '.join(parts)
+    rep = FileReport(fpath, True, w.message_count, len(w.chunk_indexes), reason,
                      info['starting_time'], info['starting_time'] + info['duration'])
     return rep, info, per_topic
