@@ -297,3 +297,29 @@ def test_export_of_messages_whose_layout_varies(tmp_path):
     assert rows[0]['header.stamp.sec'] == '0'
     with BagReader(str(ref)) as b:
         assert len(rows) == b.topics['/diagnostics'].count
+
+
+def test_randomly_damaged_files_give_a_result_or_a_one_line_error(bag, tmp_path, capsys):
+    import random
+    path, _ = bag
+    src = (path / 'run_0.mcap').read_bytes()
+    rng = random.Random(1234)
+    for i in range(60):
+        b = bytearray(src)
+        kind = i % 3
+        if kind == 0:
+            for _ in range(rng.randint(1, 8)):
+                b[rng.randrange(len(b))] = rng.randrange(256)
+        elif kind == 1:
+            b = b[:rng.randrange(len(b))]
+        else:
+            p = rng.randrange(len(b))
+            b[p:p + 32] = bytes(rng.randrange(256) for _ in range(32))
+        f = tmp_path / f'f{i}.mcap'
+        f.write_bytes(bytes(b))
+        for cmd in (['info', f], ['check', f], ['recover', f], ['check', f]):
+            code = main([str(a) for a in cmd])
+            err = capsys.readouterr().err
+            assert code in (0, 1, 2), (cmd, code)
+            if code == 2:
+                assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err
