@@ -294,13 +294,9 @@ def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
     tables = bag.tables(want, **({'progress': progress} if progress else {}))
     run = load_run(bag, tables[inputs_topic])
     result = CheckResult(input_changes=len(tables[inputs_topic].times))
-    if not topics:
-        result.notes.append('no output topics to compare')
     all_t = [tables[t].times for t in topics if len(tables[t].times)]
     if not all_t:
-        result.ok = False
-        result.notes.append('no recorded output samples')
-        return result
+        raise BagError(f'{bag.path}: no recorded outputs to compare')
     times = np.unique(np.concatenate(all_t))
     if (times % run.h_ns).any():
         bad = int(times[np.argmax(times % run.h_ns != 0)])

@@ -181,9 +181,10 @@ def cmd_check(args) -> int:
         print(f'note: {note}')
     bad = [s for s in result.signals if not s.ok]
     verdict = 'identical' if result.ok else 'MISMATCH'
+    exact = result.ok and all(s.max_error == 0 for s in result.signals)
     print(f'{verdict}: {len(result.signals) - len(bad)}/{len(result.signals)} signals within '
-          f'{args.rtol:g} of their peak; {result.steps} steps, {result.input_changes} input '
-          f'changes re-simulated in {dt:.2f} s')
+          f'{args.rtol:g} of their peak{" (bit for bit)" if exact else ""}; {result.steps} '
+          f'steps, {result.input_changes} input changes re-simulated in {dt:.2f} s')
     if args.plot:
         plot(result, args.plot, title=f'{os.path.basename(os.path.abspath(args.bag))}: '
                                       f'recorded vs re-simulated ({verdict})')
