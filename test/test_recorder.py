@@ -31,12 +31,13 @@ def _rosbags():
 
 
 def _read_rosbags(path):
-    from rosbags.highlevel import AnyReader
+    """rosbags' rosbag2 Reader (a bag directory or a single .mcap), Jazzy typestore."""
     store = _rosbags()
+    from rosbags.rosbag2 import Reader
     out = []
-    with AnyReader([pathlib.Path(path)], default_typestore=store) as reader:
+    with Reader(pathlib.Path(path)) as reader:
         for conn, t, raw in reader.messages():
-            out.append((conn.topic, t, reader.deserialize(raw, conn.msgtype)))
+            out.append((conn.topic, t, store.deserialize_cdr(raw, conn.msgtype)))
     return out
 
 
