@@ -117,16 +117,22 @@ class RosRunner:
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.nodes = []
+        self.spin_errors: list[str] = []
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self):
         from rclpy.executors import ExternalShutdownException
-        try:
-            while self.context.ok():
+        while self.context.ok():
+            try:
                 self.executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):  # noqa: BLE001 - context shut down
-            pass
+            except ExternalShutdownException:
+                break
+            except Exception as exc:  # noqa: BLE001
+                # a node removed by the test thread while this wait set still held its
+                # entities: spin on (ending here silently left every later test without an
+                # executor, so they all timed out)
+                self.spin_errors.append(repr(exc))
 
     def add(self, node):
         self.nodes.append(node)
