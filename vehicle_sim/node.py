@@ -45,6 +45,11 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile  # noqa: E402
+
+# Commands are queued deep (1 s of a 100 Hz stream): between two executor turns of a loaded
+# machine a depth of 10 dropped part of a played command stream, and every command received is
+# applied and recorded.
+COMMAND_QOS = QoSProfile(depth=100)
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from geometry_msgs.msg import Wrench  # noqa: E402
@@ -106,7 +111,8 @@ class VehicleSimNode(Node):
         self._subs = []
         for name, (topic, _) in COMMAND_TOPICS.items():
             cls = Wrench if name == 'disturbance' else Float64
-            sub = self.create_subscription(cls, topic, self._command_callback(name), qos)
+            sub = self.create_subscription(cls, topic, self._command_callback(name),
+                                           COMMAND_QOS)
             topic_names[name] = sub.topic_name
             self._subs.append(sub)
         self.session.topic_names.update(topic_names)

@@ -34,6 +34,10 @@ MAX_CURVE_POINTS = 8  # boost-curve table size
 class ParameterError(ValueError):
     """A parameter file or value is invalid. The message is one line naming the key."""
 
+    def __init__(self, message: str):
+        # names and values quoted from a file may hold line breaks: keep the message one line
+        super().__init__(message.replace('\r', '\\r').replace('\n', '\\n'))
+
 
 @dataclass(frozen=True)
 class Spec:
