@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import os
 import struct
+import threading
 import time
 import zlib
 from time import monotonic as _monotonic
@@ -228,6 +229,45 @@ class _Topic:
         self.count = 0          # messages in closed files (see Recorder.bag_metadata)
 
 
+class _BackgroundSync:
+    """fsync of a file on its own thread: the chunk is written and flushed to the OS at once (a
+    killed process loses nothing written), the wait for the disk happens off the caller's thread
+    (in the node that is the pacing thread, where a synchronous fsync once a second was most of
+    the publish jitter). An fsync failure is raised by the next request() or by stop()."""
+
+    def __init__(self, fh):
+        self._fh = fh
+        self._wanted = threading.Event()
+        self._stopping = False
+        self._error: OSError | None = None
+        self._thread = threading.Thread(target=self._run, name='bag_fsync', daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            self._wanted.wait()
+            self._wanted.clear()
+            if self._stopping:
+                return
+            try:
+                os.fsync(self._fh.fileno())
+            except OSError as exc:
+                self._error = exc
+                return
+
+    def request(self) -> None:
+        if self._error is not None:
+            raise self._error
+        self._wanted.set()
+
+    def stop(self) -> None:
+        self._stopping = True
+        self._wanted.set()
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+
+
 class McapFileWriter:
     """One MCAP file: chunking, indexes, statistics, summary. Raises OSError on I/O failure."""
 
@@ -248,6 +288,7 @@ class McapFileWriter:
         else:
             raise ValueError(f'unknown chunk compression {compression!r}')
         self._fh = (opener or _open_new)(path)
+        self._sync = _BackgroundSync(self._fh) if fsync else None
         if fsync:
             _fsync_dir(os.path.dirname(path) or '.')
         self.pos = 0
@@ -349,11 +390,14 @@ class McapFileWriter:
             self.end = max(self.end, end)
         self._new_chunk()
         self._fh.flush()
-        if self.fsync:
-            os.fsync(self._fh.fileno())
+        if self._sync is not None:
+            self._sync.request()
 
     def close(self, rosbag2_metadata: str | None = None) -> None:
         self.flush_chunk()
+        if self._sync is not None:
+            self._sync.stop()
+            self._sync = None
         if rosbag2_metadata is not None:
             self.add_metadata('rosbag2', {'serialized_metadata': rosbag2_metadata})
         self._write(record(OP_DATA_END, _U32.pack(self._crc)))
@@ -391,6 +435,12 @@ class McapFileWriter:
         self._fh.close()
 
     def abandon(self) -> None:
+        try:
+            if self._sync is not None:
+                self._sync.stop()
+                self._sync = None
+        except OSError:
+            pass
         try:
             self._fh.close()
         except OSError:
