@@ -411,11 +411,7 @@ def _precheck(argv: list[str]) -> tuple[str, dict]:
             namespace = remap.split(':=', 1)[1]
     merged: dict[str, Any] = {}
     for path in files:
-        try:
-            with open(path, encoding='utf-8') as fh:
-                text = fh.read()
-        except OSError as exc:
-            raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
+        text = params_mod.read_params_file(path)
         params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)  # syntax, layout
         mine = _sections_for(yaml.safe_load(text), namespace, node_name)
         flat = params_mod.flat_from_yaml_text(yaml.safe_dump(mine), source=path,

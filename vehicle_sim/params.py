@@ -425,19 +425,23 @@ def flat_from_yaml_text(text: str, source: str = 'params file',
     return flat
 
 
+def read_params_file(path: str) -> str:
+    """The text of a params file; a ParameterError naming the file if it cannot be read."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            return fh.read()
+    except OSError as exc:
+        raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f'{path}: params file is not UTF-8 text (byte '
+                             f'{exc.object[exc.start]:#04x} at offset {exc.start})') from None
+
+
 def load(*paths: str) -> Params:
     """Load and validate one or more params files; later files override earlier ones."""
     flat: dict[str, Any] = {}
     for path in paths:
-        try:
-            with open(path, encoding='utf-8') as fh:
-                text = fh.read()
-        except OSError as exc:
-            raise ParameterError(f'{path}: cannot read params file: {exc.strerror}') from None
-        except UnicodeDecodeError as exc:
-            raise ParameterError(f'{path}: params file is not UTF-8 text (byte '
-                                 f'{exc.object[exc.start]:#04x} at offset {exc.start})') from None
-        flat.update(flat_from_yaml_text(text, source=str(path)))
+        flat.update(flat_from_yaml_text(read_params_file(path), source=str(path)))
     return from_flat(flat, source=', '.join(str(p) for p in paths) or 'defaults')
 
 
