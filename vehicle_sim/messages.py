@@ -202,10 +202,9 @@ class _Template:
     The offsets are found by searching the real serialiser's output for the sentinels, so the
     layout (alignment, string lengths) is exactly rclpy's."""
 
-    def __init__(self, msg, doubles, stamp_obj=None):
-        sentinels = _sentinels(len(doubles))
-        for (obj, attr), value in zip(doubles, sentinels):
-            setattr(obj, attr, value)
+    def __init__(self, msg, sentinels, stamp_obj=None):
+        """msg holds the distinct `sentinels` where its varying doubles go (in encode order);
+        stamp_obj, if given, is its builtin_interfaces/Time to patch."""
         if stamp_obj is not None:
             stamp_obj.sec, stamp_obj.nanosec = 0x3A5AA5C3, 0x0C3AA55A
         data = serialize_message(msg)
@@ -217,6 +216,14 @@ class _Template:
             _D.pack_into(self.buf, off, 0.0)
         if self.stamp_offset is not None:
             _STAMP.pack_into(self.buf, self.stamp_offset, 0, 0)
+
+    @classmethod
+    def of_fields(cls, msg, doubles, stamp_obj=None) -> '_Template':
+        """The template of msg whose varying doubles are the (object, attribute) pairs given."""
+        sentinels = _sentinels(len(doubles))
+        for (obj, attr), value in zip(doubles, sentinels):
+            setattr(obj, attr, value)
+        return cls(msg, sentinels, stamp_obj)
 
     @staticmethod
     def _find(data: bytes, pattern: bytes) -> int:
@@ -243,44 +250,32 @@ class CdrCodec(Codec):
         super().__init__(frame_id, child_frame_id)
         self._frames = None
         f = Float64()
-        self._float = _Template(f, [(f, 'data')])
+        self._float = _Template.of_fields(f, [(f, 'data')])
         # sequences: set to lists of sentinels and located in the serialised bytes
         j = JointState(name=JOINT_NAMES)
         sent = _sentinels(6)
         j.position, j.velocity, j.effort = sent[0:2], sent[2:4], sent[4:6]
-        self._joints_t = self._seq_template(j, sent, j.header.stamp)
+        self._joints_t = _Template(j, sent, j.header.stamp)
         a = applied_inputs(0, [0.0] * model.NU)
         a.data = _sentinels(1 + model.NU)
-        self._applied_t = self._seq_template(a, list(a.data), None)
+        self._applied_t = _Template(a, list(a.data))
         c = Clock()
         self._clock_t = _Template(c, [], c.clock)
-
-    @staticmethod
-    def _seq_template(msg, sentinels, stamp_obj) -> _Template:
-        t = _Template.__new__(_Template)
-        if stamp_obj is not None:
-            stamp_obj.sec, stamp_obj.nanosec = 0x3A5AA5C3, 0x0C3AA55A
-        data = serialize_message(msg)
-        t.offsets = [_Template._find(data, _D.pack(v)) for v in sentinels]
-        t.stamp_offset = None if stamp_obj is None else \
-            _Template._find(data, _STAMP.pack(0x3A5AA5C3, 0x0C3AA55A))
-        t.buf = bytearray(data)
-        return t
 
     def _frame_templates(self, frame: str, child: str):
         o = Odometry()
         o.header.frame_id, o.child_frame_id = frame, child
         pose, tw = o.pose.pose, o.twist.twist
-        odom = _Template(o, [(pose.position, 'x'), (pose.position, 'y'),
-                             (pose.orientation, 'z'), (pose.orientation, 'w'),
-                             (tw.linear, 'x'), (tw.linear, 'y'), (tw.angular, 'z')],
-                         o.header.stamp)
+        odom = _Template.of_fields(o, [(pose.position, 'x'), (pose.position, 'y'),
+                                       (pose.orientation, 'z'), (pose.orientation, 'w'),
+                                       (tw.linear, 'x'), (tw.linear, 'y'), (tw.angular, 'z')],
+                                   o.header.stamp)
         i = Imu()
         i.header.frame_id = child
         i.linear_acceleration.z = GRAVITY
-        imu_t = _Template(i, [(i.orientation, 'z'), (i.orientation, 'w'),
-                              (i.angular_velocity, 'z'), (i.linear_acceleration, 'x'),
-                              (i.linear_acceleration, 'y')], i.header.stamp)
+        imu_t = _Template.of_fields(i, [(i.orientation, 'z'), (i.orientation, 'w'),
+                                        (i.angular_velocity, 'z'), (i.linear_acceleration, 'x'),
+                                        (i.linear_acceleration, 'y')], i.header.stamp)
         return (frame, child), odom, imu_t
 
     def outputs(self, t_ns: int, y, u, params):
