@@ -282,24 +282,22 @@ def test_small_torque_gives_a_finite_steady_angle_at_every_low_speed():
     agree within 1 %) within the lock; the simple level, whose rack damping makes the creep at
     1-2 m/s take minutes, stays within the lock (+ torsion-bar wind-up) and moves towards the
     analytic level's angle. Nothing diverges."""
+    def angles_at_20_and_40_s(p, v):
+        sim = H.simulator(p, v, mode=M.MODE_TORQUE, steering_wheel_torque=1.0)
+        sim.advance(20000)
+        a20 = sim.output('steering_wheel_angle')
+        sim.advance(20000)
+        assert not int(sim.output('status')) & M.STATUS_DIVERGED, (p.steering.model, v)
+        return a20, sim.output('steering_wheel_angle')
+
     lock = BASE.steering.max_wheel_angle
     analytic = BASE.replace(**{'steering.model': 'analytic'})
     simple = BASE.replace(**{'steering.model': 'simple'})
     for v in (0.0, 0.5, 0.9, 1.0, 1.1, 1.5, 2.0, 3.0):
-        sim = H.simulator(analytic, v, mode=M.MODE_TORQUE, steering_wheel_torque=1.0)
-        sim.advance(20000)
-        a20 = sim.output('steering_wheel_angle')
-        sim.advance(20000)
-        target = sim.output('steering_wheel_angle')
-        assert not int(sim.output('status')) & M.STATUS_DIVERGED, v
+        a20, target = angles_at_20_and_40_s(analytic, v)
         assert abs(target - a20) <= 0.01 * abs(target), (v, a20, target)
         assert abs(target) <= lock, (v, target)
-        sim = H.simulator(simple, v, mode=M.MODE_TORQUE, steering_wheel_torque=1.0)
-        sim.advance(20000)
-        s20 = sim.output('steering_wheel_angle')
-        sim.advance(20000)
-        s40 = sim.output('steering_wheel_angle')
-        assert not int(sim.output('status')) & M.STATUS_DIVERGED, v
+        s20, s40 = angles_at_20_and_40_s(simple, v)
         # wind-up: 1 N m over the torsion bar, 1/CT = 0.013 rad; 0.1 rad is far above it
         assert abs(s40) <= lock + 0.1, (v, s40)
         assert abs(s40 - target) <= abs(s20 - target) + 1e-3, (v, s20, s40, target)
