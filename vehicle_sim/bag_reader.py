@@ -30,7 +30,7 @@ import numpy as np
 from .bag_cdr import CdrError, Schema as CdrSchema, columns
 from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
                        OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
-                       OP_SCHEMA, OP_STATISTICS, OP_SUMMARY_OFFSET)
+                       OP_SCHEMA, OP_STATISTICS)
 
 _REC = struct.Struct('<BQ')
 _MSGH = struct.Struct('<HIQQ')
