@@ -18,6 +18,7 @@ from helpers_bag import (F64, F64MA, cdr_float64, cdr_float64_array, default_par
                          simulated_bag)
 from vehicle_sim import msg_definitions
 from vehicle_sim.bag_reader import BagError, BagReader
+from vehicle_sim import recorder as R
 from vehicle_sim.recorder import DEFAULT_QOS, Recorder
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -344,6 +345,45 @@ def test_full_disk_stops_recording_quietly(tmp_path, monkeypatch):
     rec.write('/a', F64, cdr_float64(0.0), 10**10)
     assert rec.messages_written == n < 2000
     rec.close()      # no exception
+
+
+# ----------------------------------------------------------------- the same bytes as ever
+
+def _fixed_stream(rec):
+    """Two topics, metadata before and between the messages; the same every time."""
+    rec.write_metadata('vehicle_sim', {'a': '1'})
+    for i in range(6000):
+        rec.write('/a', F64, cdr_float64(i * 0.25), i * 1_000_000)
+        if i % 3 == 0:
+            rec.write('/b', F64MA, cdr_float64_array([i, -i, 0.5]), i * 1_000_000)
+        if i % 2500 == 0:
+            rec.write_metadata('vehicle_sim.reset', {'step': str(i)})
+
+
+def _bag_bytes(bag) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(bag.iterdir())}
+
+
+def test_same_bytes_as_the_synchronous_writer(tmp_path, monkeypatch):
+    """The files the synchronous writer of commit c71310f (compression and file writes on the
+    caller's thread) wrote for this stream, split by size: sha256 of all of them (name and
+    bytes, in name order) and of metadata.yaml. Uncompressed chunks, so the figure does not
+    depend on the zstd version; the library string is fixed so it does not depend on ours."""
+    import hashlib
+    header = R.header_record
+    monkeypatch.setattr(R, 'header_record', lambda: header(library='vehicle_sim test'))
+    rec = Recorder(str(tmp_path / 'bag'), chunk_duration=1e9, chunk_size=4096,
+                   split_size=40_000, compression='', ros_distro='jazzy')
+    _fixed_stream(rec)
+    rec.close()
+    assert rec.error is None
+    files = _bag_bytes(tmp_path / 'bag')
+    assert len(files) == 13 + 1          # 13 .mcap files and metadata.yaml
+    digest = hashlib.sha256(b''.join(n.encode() + b for n, b in files.items())).hexdigest()
+    assert digest == GOLDEN_SHA256
+
+
+GOLDEN_SHA256 = 'f6dfab31e9888e46f38da6bed7e70a10acc77dee6da978db853df0b903d350db'
 
 
 # ----------------------------------------------------------------- SIGKILL and recover
