@@ -8,6 +8,7 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -386,6 +387,140 @@ def test_same_bytes_as_the_synchronous_writer(tmp_path, monkeypatch):
 GOLDEN_SHA256 = 'f6dfab31e9888e46f38da6bed7e70a10acc77dee6da978db853df0b903d350db'
 
 
+# ----------------------------------------------------------------- the writer thread
+
+def _check_offsets(path):
+    """Every chunk and metadata index points at the record it names, in file order; each chunk
+    is followed by exactly its message indexes."""
+    from mcap.reader import make_reader
+    data = path.read_bytes()
+
+    def rec_at(offset):
+        op, length = struct.unpack_from('<BQ', data, offset)
+        return op, 9 + length
+
+    with open(path, 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary.statistics.chunk_count == len(summary.chunk_indexes) > 1
+    end = 8 + rec_at(8)[1]                       # magic, header
+    for ci in summary.chunk_indexes:
+        assert rec_at(ci.chunk_start_offset) == (0x06, ci.chunk_length)
+        at = ci.chunk_start_offset + ci.chunk_length
+        assert list(ci.message_index_offsets.values()) == sorted(ci.message_index_offsets.values())
+        for cid, offset in sorted(ci.message_index_offsets.items()):
+            op, length = rec_at(offset)
+            assert offset == at and op == 0x07 and struct.unpack_from('<H', data, at + 9)[0] == cid
+            at += length
+        assert at - ci.chunk_start_offset - ci.chunk_length == ci.message_index_length
+        assert ci.chunk_start_offset >= end
+        end = at
+    for mi in summary.metadata_indexes:
+        assert rec_at(mi.offset) == (0x0C, mi.length)
+        assert data[mi.offset + 13:mi.offset + 13 + len(mi.name)] == mi.name.encode()
+
+
+def test_a_disk_slower_than_the_producer_blocks_it_and_changes_no_byte(tmp_path, monkeypatch):
+    """The writer thread is held before its first chunk: the producer fills the queue, blocks on
+    the next chunk (never drops or buffers more), and goes on when the disk does; the file is
+    the same as with a disk that never waits."""
+    from mcap.stream_reader import StreamReader
+    kw = dict(chunk_duration=1e9, chunk_size=4096, ros_distro='jazzy')
+    rec = Recorder(str(tmp_path / 'fast' / 'bag'), **kw)
+    _fixed_stream(rec)
+    rec.close()
+    reference = _bag_bytes(tmp_path / 'fast' / 'bag')
+    _check_offsets(tmp_path / 'fast' / 'bag' / 'bag_0.mcap')
+    per_chunk = []
+    for r in StreamReader(open(tmp_path / 'fast' / 'bag' / 'bag_0.mcap', 'rb'),
+                          emit_chunks=True).records:
+        if type(r).__name__ == 'Chunk':
+            per_chunk.append(0)
+        elif type(r).__name__ == 'MessageIndex':
+            per_chunk[-1] += len(r.records)
+    # held: one chunk taken by the thread, QUEUE_DEPTH queued, the producer blocked on the next
+    held = sum(per_chunk[:R.QUEUE_DEPTH + 2])
+    assert held < 8000
+
+    gate = threading.Event()
+    write_chunk = R.McapFileWriter._write_chunk
+
+    def slow_disk(self, *args):
+        gate.wait()
+        write_chunk(self, *args)
+
+    monkeypatch.setattr(R.McapFileWriter, '_write_chunk', slow_disk)
+    rec = Recorder(str(tmp_path / 'slow' / 'bag'), **kw)
+    producer = threading.Thread(target=_fixed_stream, args=(rec,))
+    producer.start()
+    try:
+        end = time.monotonic() + 30
+        while rec.messages_written < held and time.monotonic() < end:
+            time.sleep(0.01)
+        time.sleep(0.2)                  # it stays there: blocked, not merely slow
+        assert rec.messages_written == held and producer.is_alive()
+    finally:
+        gate.set()
+        producer.join()
+    rec.close()
+    assert rec.error is None and rec.messages_written == 8000
+    assert _bag_bytes(tmp_path / 'slow' / 'bag') == reference
+
+
+class _FillingDisk:
+    """A file that takes the header, then (once `full` is set) fails every write like a full
+    disk."""
+
+    def __init__(self, path, full):
+        self._fh, self._full = open(path, 'xb', buffering=0), full
+
+    def write(self, blob):
+        if self._full.is_set():
+            raise OSError(28, 'No space left on device')
+        return self._fh.write(blob)
+
+    def flush(self):
+        pass
+
+    def fileno(self):
+        return self._fh.fileno()
+
+    def close(self):
+        self._fh.close()
+
+
+@pytest.mark.parametrize('call', ['write', 'poll', 'flush', 'write_metadata', 'close'])
+def test_a_failure_on_the_writer_thread_is_one_line_on_the_next_call(tmp_path, monkeypatch,
+                                                                     call):
+    hooked = []
+    monkeypatch.setattr(threading, 'excepthook', hooked.append)
+    full = threading.Event()
+    monkeypatch.setattr(Recorder, '_open', staticmethod(lambda path: _FillingDisk(path, full)))
+    rec = Recorder(str(tmp_path / 'full'), chunk_duration=1e9, fsync=False)
+    rec.write_metadata('vehicle_sim', {'a': '1'})
+    for i in range(100):
+        rec.write('/a', F64, cdr_float64(float(i)), i * 1_000_000)
+    full.set()
+    rec.flush()                          # the chunk goes to the writer thread, which fails
+    thread = rec._writer._thread
+    rec._writer._queue.join()
+    assert rec.error is None             # nothing is raised or printed on the thread
+    if call == 'write':
+        rec.write('/a', F64, cdr_float64(0.0), 10**9)
+    elif call == 'write_metadata':
+        rec.write_metadata('x', {'b': 'c'})
+    else:
+        getattr(rec, call)()
+    what = {'write_metadata': 'cannot write metadata',
+            'close': 'cannot finalise bag'}.get(call, 'cannot write')
+    assert rec.error == f'recording stopped: {what} {rec.path}: No space left on device'
+    n = rec.messages_written
+    assert n == (101 if call == 'write' else 100)
+    rec.write('/a', F64, cdr_float64(0.0), 2 * 10**9)
+    rec.poll()
+    rec.close()                          # no exception
+    assert rec.messages_written == n and hooked == [] and not thread.is_alive()
+
+
 # ----------------------------------------------------------------- SIGKILL and recover
 
 WRITER = r'''
@@ -394,11 +529,13 @@ sys.path.insert(0, {test_dir!r})
 from helpers_bag import cdr_float64
 from vehicle_sim import recorder as R
 flushed = open(sys.argv[2], 'w', buffering=1)
-orig = R.McapFileWriter.flush_chunk
-def flush_chunk(self):
-    orig(self)
-    flushed.write(f'{{self.message_count}}\n')
-R.McapFileWriter.flush_chunk = flush_chunk
+orig = R.McapFileWriter._write_chunk
+written = [0]
+def write_chunk(self, data, chunk_index, start, end):   # on the writer thread, once on disk
+    orig(self, data, chunk_index, start, end)
+    written[0] += sum(len(e) // 16 for e in chunk_index.values())
+    flushed.write(f'{{written[0]}}\n')
+R.McapFileWriter._write_chunk = write_chunk
 rec = R.Recorder(sys.argv[1], chunk_duration=0.05)
 rec.write_metadata('vehicle_sim', {{'a': '1'}})
 i = 0

@@ -10,14 +10,18 @@ name), each with:
   (YAML, as rosbag2 writes it) and ``topic_type_hash`` (RIHS01);
 * messages in zstd-compressed chunks, each followed by its message indexes; a chunk is closed
   when it reaches ``chunk_size`` bytes or is ``chunk_duration`` wall-clock seconds old, so memory
-  stays bounded and a SIGKILL loses at most the last (open) chunk;
-* Metadata records written with :meth:`Recorder.write_metadata` (outside chunks, immediately on
-  disk), plus rosbag2's own ``rosbag2`` record (key ``serialized_metadata``) at file close;
+  stays bounded and a SIGKILL loses at most the open chunk and the closed ones the writer thread
+  has not written yet (normally none, see :class:`McapFileWriter`);
+* Metadata records written with :meth:`Recorder.write_metadata` (outside chunks, in order with
+  the chunks), plus rosbag2's own ``rosbag2`` record (key ``serialized_metadata``) at file close;
 * a summary section: schemas, channels, statistics, chunk indexes, metadata indexes, summary
   offsets; data-section, chunk and summary CRCs.
 
-Failures (unwritable directory, full disk, ...) never raise: :attr:`Recorder.error` becomes a
-one-line message and later calls do nothing, so a simulation can keep running without its bag.
+The caller's thread only appends messages to the open chunk; compression, file writes and fsync
+happen on one writer thread per file (:class:`McapFileWriter`), so a real-time loop does not wait
+for them. Failures (unwritable directory, full disk, ...), on either thread, never raise:
+:attr:`Recorder.error` becomes a one-line message on the caller's next call and later calls do
+nothing, so a simulation can keep running without its bag.
 ``vehicle_sim_bag recover`` turns a bag left by a killed writer back into a valid, indexed one.
 
     rec = Recorder('bags/run1')
@@ -28,6 +32,7 @@ one-line message and later calls do nothing, so a simulation can keep running wi
 from __future__ import annotations
 
 import os
+import queue
 import struct
 import threading
 import time
@@ -229,47 +234,28 @@ class _Topic:
         self.count = 0          # messages in closed files (see Recorder.bag_metadata)
 
 
-class _BackgroundSync:
-    """fsync of a file on its own thread: the chunk is written and flushed to the OS at once (a
-    killed process loses nothing written), the wait for the disk happens off the caller's thread
-    (in the node that is the pacing thread, where a synchronous fsync once a second was most of
-    the publish jitter). An fsync failure is raised by the next request() or by stop()."""
-
-    def __init__(self, fh):
-        self._fh = fh
-        self._wanted = threading.Event()
-        self._stopping = False
-        self._error: OSError | None = None
-        self._thread = threading.Thread(target=self._run, name='bag_fsync', daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while True:
-            self._wanted.wait()
-            self._wanted.clear()
-            if self._stopping:
-                return
-            try:
-                os.fsync(self._fh.fileno())
-            except OSError as exc:
-                self._error = exc
-                return
-
-    def request(self) -> None:
-        if self._error is not None:
-            raise self._error
-        self._wanted.set()
-
-    def stop(self) -> None:
-        self._stopping = True
-        self._wanted.set()
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
+QUEUE_DEPTH = 4     # closed chunks waiting for the writer thread; then the caller blocks
 
 
 class McapFileWriter:
-    """One MCAP file: chunking, indexes, statistics, summary. Raises OSError on I/O failure."""
+    """One MCAP file: chunking, indexes, statistics, summary. Raises OSError on I/O failure.
+
+    The caller's thread only appends to the open chunk (``buf``, ``chunk_index``); a closed chunk
+    is handed to the file's writer thread, which computes its CRC, compresses it, writes it with
+    its message indexes and fsyncs the file. zstd (and zlib.crc32) release the GIL, so this runs
+    beside the caller on another core: in the node the caller is the pacing thread, where the
+    compression once a second was the remaining publish jitter of recording.
+
+    Every record after the header goes through the thread's queue, so the file holds the same
+    records in the same order as if each were written at once; what depends on file offsets (the
+    data CRC, chunk and metadata indexes, ``pos``) is built on the writer thread and read by the
+    caller only after :meth:`drain` or :meth:`close`. Message counts and time ranges are kept by
+    the caller. The queue holds QUEUE_DEPTH chunks: when the disk is slower than the producer,
+    the producer blocks rather than drop anything or grow without bound. A closed chunk still in
+    the queue is lost with the process, like the open one; normally the queue is empty (a 1 MiB
+    chunk takes a few ms). An exception on the writer thread is kept and raised by the caller's
+    next flush_chunk(), add_metadata(), drain() or close(); the thread then writes nothing more.
+    """
 
     def __init__(self, path: str, *, chunk_size: int = 1 << 20, compression: str = 'zstd',
                  level: int = 3, fsync: bool = True, opener=None):
@@ -288,28 +274,109 @@ class McapFileWriter:
         else:
             raise ValueError(f'unknown chunk compression {compression!r}')
         self._fh = (opener or _open_new)(path)
-        self._sync = _BackgroundSync(self._fh) if fsync else None
         if fsync:
             _fsync_dir(os.path.dirname(path) or '.')
+        # writer-thread side (the caller reads them only when the queue is drained)
         self.pos = 0
         self._crc = 0
-        self.schemas: dict[int, bytes] = {}         # id -> schema record
-        self.channels: dict[int, bytes] = {}        # id -> channel record
         self.chunk_indexes: list[bytes] = []
         self.metadata_indexes: list[bytes] = []
+        # caller side
+        self.schemas: dict[int, bytes] = {}         # id -> schema record
+        self.channels: dict[int, bytes] = {}        # id -> channel record
         self.metadata_count = 0
         self.channel_counts: dict[int, int] = {}
-        self.message_count = 0
+        self._message_count = 0
         self.start = INT64_MAX
         self.end = 0
         self._new_chunk()
         self._write(MAGIC + header_record())
+        # upper bound of pos once the queue is written: Recorder's size split waits for the exact
+        # pos only when this bound reaches the limit
+        self.size_bound = self.pos
+        self._queue: queue.Queue = queue.Queue(QUEUE_DEPTH)
+        self._error: OSError | None = None
+        self._dropping = False
+        self._thread = threading.Thread(target=self._run, name='bag_writer', daemon=True)
+        self._thread.start()
 
-    # -- low level
+    # -- writer thread
+    def _run(self) -> None:
+        while True:
+            job = self._queue.get()
+            try:
+                if job is None:
+                    return
+                if self._error is None and not self._dropping:
+                    job[0](*job[1])
+            except Exception as exc:    # noqa: BLE001 - kept for the caller, never a traceback
+                self._error = exc if isinstance(exc, OSError) else OSError(str(exc))
+            finally:
+                self._queue.task_done()
+
     def _write(self, blob: bytes) -> None:
         self._fh.write(blob)
         self._crc = zlib.crc32(blob, self._crc)
         self.pos += len(blob)
+
+    def _write_chunk(self, data: bytearray, chunk_index: dict[int, bytearray], start: int,
+                     end: int) -> None:
+        """The chunk record, then its message indexes; its chunk index for the summary."""
+        crc = zlib.crc32(data)
+        compressed = self._compress(data)
+        body = (struct.pack('<QQQI', start, end, len(data), crc) + _str(self.compression)
+                + _U64.pack(len(compressed)) + compressed)
+        chunk = record(OP_CHUNK, body)
+        chunk_offset = self.pos
+        parts = [chunk]
+        offsets = []
+        at = chunk_offset + len(chunk)
+        for cid in sorted(chunk_index):
+            entries = bytes(chunk_index[cid])
+            rec = record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries)
+            offsets.append(_U16.pack(cid) + _U64.pack(at))
+            at += len(rec)
+            parts.append(rec)
+        index_length = at - chunk_offset - len(chunk)
+        omap = b''.join(offsets)
+        self.chunk_indexes.append(record(OP_CHUNK_INDEX, struct.pack(
+            '<QQQQ', start, end, chunk_offset, len(chunk)) + _U32.pack(len(omap)) + omap
+            + _U64.pack(index_length) + _str(self.compression)
+            + _U64.pack(len(compressed)) + _U64.pack(len(data))))
+        self._write(b''.join(parts))
+        self._fh.flush()
+        if self.fsync:
+            os.fsync(self._fh.fileno())
+
+    def _write_metadata(self, name: str, rec: bytes) -> None:
+        offset = self.pos
+        self._write(rec)
+        self.metadata_indexes.append(record(OP_METADATA_INDEX, _U64.pack(offset)
+                                            + _U64.pack(len(rec)) + _str(name)))
+        self._fh.flush()
+
+    # -- caller thread
+    def _check(self) -> None:
+        """Raise, on the caller's thread, what failed on the writer thread."""
+        if self._error is not None:
+            raise self._error
+
+    def _put(self, fn, *args) -> None:
+        self._check()
+        self._queue.put((fn, args))
+
+    def drain(self) -> None:
+        """Wait until the writer thread has written everything handed to it."""
+        self._queue.join()
+        self._check()
+        self.size_bound = self.pos
+
+    @property
+    def message_count(self) -> int:
+        """Messages in the file's closed chunks; waits for the writer thread, so that the figure
+        is what a reader of the file (or a kill right now) would find."""
+        self.drain()
+        return self._message_count
 
     def _new_chunk(self) -> None:
         self.buf = bytearray()
@@ -344,62 +411,42 @@ class McapFileWriter:
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         rec = metadata_record(name, metadata)
-        offset = self.pos
-        self._write(rec)
-        self.metadata_indexes.append(record(OP_METADATA_INDEX, _U64.pack(offset)
-                                            + _U64.pack(len(rec)) + _str(name)))
+        self._put(self._write_metadata, name, rec)
         self.metadata_count += 1
-        self._fh.flush()
+        self.size_bound += len(rec)
 
     def flush_chunk(self) -> None:
-        """Write the open chunk (if any) and its message indexes, then sync."""
+        """Hand the open chunk (if any) to the writer thread and open a new one."""
         if not self.buf:
             self.chunk_opened = time.monotonic()
+            self._check()
             return
-        data = bytes(self.buf)
-        crc = zlib.crc32(data)
-        compressed = self._compress(data)
-        start = self.chunk_start if self.chunk_index else 0
-        end = self.chunk_end if self.chunk_index else 0
-        body = (struct.pack('<QQQI', start, end, len(data), crc) + _str(self.compression)
-                + _U64.pack(len(compressed)) + compressed)
-        chunk = record(OP_CHUNK, body)
-        chunk_offset = self.pos
-        parts = [chunk]
-        offsets = []
-        at = chunk_offset + len(chunk)
-        for cid in sorted(self.chunk_index):
-            entries = bytes(self.chunk_index[cid])
-            rec = record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries)
-            offsets.append(_U16.pack(cid) + _U64.pack(at))
-            at += len(rec)
-            parts.append(rec)
-        index_length = at - chunk_offset - len(chunk)
-        for cid, entries in self.chunk_index.items():
+        data, chunk_index = self.buf, self.chunk_index
+        start = self.chunk_start if chunk_index else 0
+        end = self.chunk_end if chunk_index else 0
+        self._put(self._write_chunk, data, chunk_index, start, end)
+        for cid, entries in chunk_index.items():
             n = len(entries) // 16
             self.channel_counts[cid] = self.channel_counts.get(cid, 0) + n
-            self.message_count += n
-        omap = b''.join(offsets)
-        self.chunk_indexes.append(record(OP_CHUNK_INDEX, struct.pack(
-            '<QQQQ', start, end, chunk_offset, len(chunk)) + _U32.pack(len(omap)) + omap
-            + _U64.pack(index_length) + _str(self.compression)
-            + _U64.pack(len(compressed)) + _U64.pack(len(data))))
-        self._write(b''.join(parts))
-        if self.chunk_index:
+            self._message_count += n
+        if chunk_index:
             self.start = min(self.start, start)
             self.end = max(self.end, end)
+        # compressBound of zstd and lz4 < n + n/128 + 1024 (this also covers the chunk header)
+        self.size_bound += len(data) + len(data) // 128 + 1024 + sum(
+            len(e) + 15 for e in chunk_index.values())
         self._new_chunk()
-        self._fh.flush()
-        if self._sync is not None:
-            self._sync.request()
+
+    def _stop(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
 
     def close(self, rosbag2_metadata: str | None = None) -> None:
         self.flush_chunk()
-        if self._sync is not None:
-            self._sync.stop()
-            self._sync = None
         if rosbag2_metadata is not None:
             self.add_metadata('rosbag2', {'serialized_metadata': rosbag2_metadata})
+        self._stop()
+        self._check()
         self._write(record(OP_DATA_END, _U32.pack(self._crc)))
         summary_start = self.pos
         groups = []
@@ -414,9 +461,9 @@ class McapFileWriter:
         group(OP_SCHEMA, [self.schemas[k] for k in sorted(self.schemas)])
         group(OP_CHANNEL, [self.channels[k] for k in sorted(self.channels)])
         counts = b''.join(_U16.pack(k) + _U64.pack(v) for k, v in sorted(self.channel_counts.items()))
-        has = self.message_count > 0
+        has = self._message_count > 0
         stats = record(OP_STATISTICS, struct.pack(
-            '<QHIIIIQQ', self.message_count, len(self.schemas), len(self.channels), 0,
+            '<QHIIIIQQ', self._message_count, len(self.schemas), len(self.channels), 0,
             self.metadata_count, len(self.chunk_indexes), self.start if has else 0,
             self.end if has else 0) + _U32.pack(len(counts)) + counts)
         group(OP_STATISTICS, [stats])
@@ -435,12 +482,9 @@ class McapFileWriter:
         self._fh.close()
 
     def abandon(self) -> None:
-        try:
-            if self._sync is not None:
-                self._sync.stop()
-                self._sync = None
-        except OSError:
-            pass
+        """Stop the writer thread (dropping what it has not written) and close the file."""
+        self._dropping = True
+        self._stop()
         try:
             self._fh.close()
         except OSError:
@@ -580,9 +624,9 @@ class Recorder:
             if log_time_ns > w.chunk_end:
                 w.chunk_end = log_time_ns
             self.messages_written += 1
-            if len(buf) >= self.chunk_size or \
+            if len(buf) >= self.chunk_size or w._error is not None or \
                     _monotonic() - w.chunk_opened >= self.chunk_duration:
-                self._flush()
+                self._flush()       # also raises what failed on the writer thread
         except (OSError, ValueError) as exc:
             self._fail(exc, 'cannot write')
 
@@ -599,7 +643,7 @@ class Recorder:
             self._fail(exc, 'cannot write metadata')
 
     def flush(self) -> None:
-        """Write the open chunk now (e.g. from a timer when messages pause)."""
+        """Hand the open chunk to the writer thread now (e.g. from a timer when messages pause)."""
         if self._writer is not None:
             try:
                 self._flush()
@@ -607,9 +651,11 @@ class Recorder:
                 self._fail(exc, 'cannot write')
 
     def poll(self) -> None:
-        """Write the open chunk if it is older than chunk_duration (cheap; call it anytime)."""
+        """Write the open chunk if it is older than chunk_duration, and take up a failure of the
+        writer thread (cheap; call it anytime)."""
         w = self._writer
-        if w is not None and w.buf and time.monotonic() - w.chunk_opened >= self.chunk_duration:
+        if w is not None and (w._error is not None or w.buf and
+                              time.monotonic() - w.chunk_opened >= self.chunk_duration):
             self.flush()
 
     def close(self) -> None:
@@ -644,8 +690,10 @@ class Recorder:
     def _flush(self) -> None:
         w = self._writer
         w.flush_chunk()
-        if self.split_size and w.pos >= self.split_size:
-            self._split()
+        if self.split_size and w.size_bound >= self.split_size:
+            w.drain()       # the split needs the compressed size: wait only near the limit
+            if w.pos >= self.split_size:
+                self._split()
 
     def _open_file(self) -> None:
         fname = f'{self.name}_{len(self._files)}.mcap'
