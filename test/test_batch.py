@@ -96,14 +96,19 @@ def test_batch_in_chunks_equals_one_batch():
     np.testing.assert_array_equal(X, X1)
 
 
-@pytest.mark.parametrize('n_vehicles', [1, 257])
-def test_large_batch_of_random_cars_equals_single_runs(n_vehicles):
-    """Many vehicles (more than threads, an odd count): each row equals its own single run."""
+@pytest.mark.parametrize('n_vehicles, levels', [
+    (1, ('complex',)), (257, ('analytic', 'simple', 'complex')),
+    # blocks of one steering level run that level's code only: full blocks and a partial one
+    (2 * M.BLOCK + 3, ('analytic',)), (2 * M.BLOCK + 3, ('simple',)),
+    (2 * M.BLOCK + 3, ('complex',))])
+def test_large_batch_of_random_cars_equals_single_runs(n_vehicles, levels):
+    """Many vehicles (more than threads and blocks, an odd count): each row equals its own
+    single run."""
     rng = np.random.default_rng(12345)
     base = H.load('complex.yaml')
     items = []
     for k in range(n_vehicles):
-        level = ('analytic', 'simple', 'complex')[k % 3]
+        level = levels[k % len(levels)]
         p = base.replace(**{'steering.model': level,
                             'vehicle.mass': float(rng.uniform(1000, 2500)),
                             'vehicle.yaw_inertia': float(rng.uniform(1500, 4000)),

@@ -4,9 +4,12 @@ Equation numbers are those of Pfeffer & Braess, "Basics of Lateral Vehicle Dynam
 (Steering Handbook ch. 5); shared/PHYSICS.md has them cleaned up. Signs: ISO 8855 (x forward,
 y left, z up; a left turn has steer angle, yaw rate and lateral acceleration > 0).
 
-The kernels are numba-compiled scalar code over plain float64 arrays, so one step of the
-complex steering level costs well under a microsecond and a batch of vehicles runs in parallel.
-Arrays are indexed by the constants below (X_* state, U_* input, P_* parameter, Y_* output).
+The kernels are numba-compiled code over plain float64 arrays, indexed by the constants below
+(X_* state, U_* input, P_* parameter, Y_* output). Inside, every vehicle is a "lane": a column
+of 2-D arrays [row, lane]. A single run is one lane; run_batch runs blocks of BLOCK lanes, whose
+loops LLVM compiles to SIMD instructions across vehicles, with the very same per-lane code (so a
+batch equals its single runs bit for bit). One step of the complex level costs ~0.15 us alone
+and ~0.05 us per vehicle in a batch (BENCHMARKS.md).
 
 Steering system (Fig. 5.3), in road-wheel steer-angle units on the axle side:
 
@@ -80,15 +83,22 @@ MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
 
 # --- packed parameters ---
-(P_MASS, P_YAW_INERTIA, P_LF, P_LR, P_V_KIN, P_TAU_V, P_A_MAX, P_CF, P_CR_TYRE, P_SIGMA,
- P_LEVEL, P_RATIO, P_CT, P_CR_AXLE, P_AS, P_TRAIL, P_JH, P_DH, P_JR, P_DR,
- P_FC_COLUMN, P_Z_COLUMN, P_FC_RACK, P_Z_RACK, P_SIGMA1_COLUMN, P_SIGMA1_RACK,
- P_CS, P_N_BOOST, P_N_BOOST_SPEED, P_SW_LOCK, P_K_STOP, P_C_STOP) = range(32)
-P_BOOST_TORQUE = 32
+(P_MASS, P_LF, P_LR, P_V_KIN, P_A_MAX, P_CF, P_CR_TYRE, P_SIGMA, P_LEVEL, P_RATIO, P_CT,
+ P_CR_AXLE, P_AS, P_TRAIL, P_DH, P_DR, P_Z_COLUMN, P_Z_RACK, P_SIGMA1_COLUMN, P_SIGMA1_RACK,
+ P_CS, P_N_BOOST, P_N_BOOST_SPEED, P_SW_LOCK, P_K_STOP, P_C_STOP, P_BOOST_TAIL_SLOPE,
+ # reciprocals and ratios, so that a derivative evaluation needs few divisions (one costs as
+ # much as a dozen multiplications, and the batch is bound by them)
+ P_INV_MASS, P_INV_YAW_INERTIA, P_INV_WHEELBASE, P_LF_L, P_LR_L, P_INV_HALF_V_KIN, P_INV_TAU_V,
+ P_INV_SIGMA, P_INV_RATIO, P_INV_RATIO_AS, P_INV_TRAIL, P_INV_CS, P_INV_CR_AXLE, P_INV_JH,
+ P_INV_JR, P_SIGMA0_COLUMN, P_INV_Z_COLUMN, P_SIGMA0_RACK, P_INV_Z_RACK) = range(46)
+# boost tables, padded to MAX_CURVE_POINTS with the last point; SLOPE[i] is segment i-1..i's
+P_BOOST_TORQUE = 46
 P_BOOST_ASSIST = P_BOOST_TORQUE + MAX_CURVE_POINTS
-P_BOOST_SPEED = P_BOOST_ASSIST + MAX_CURVE_POINTS
+P_BOOST_ASSIST_SLOPE = P_BOOST_ASSIST + MAX_CURVE_POINTS
+P_BOOST_SPEED = P_BOOST_ASSIST_SLOPE + MAX_CURVE_POINTS
 P_BOOST_FACTOR = P_BOOST_SPEED + MAX_CURVE_POINTS
-NP = P_BOOST_FACTOR + MAX_CURVE_POINTS
+P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
+NP = P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
 # --- outputs ---
@@ -118,7 +128,7 @@ LINEAR_RANGE_LAT_ACC = 4.0        # m/s^2 (chapter: valid up to about 4 m/s^2)
 DIVERGED_SIDESLIP = 0.7           # rad: |beta| beyond this ends the run as diverged
 DIVERGED_YAW_RATE = 5.0           # rad/s
 DIVERGED_SW_ANGLE = 50.0          # rad
-KINEMATIC_TIME_CONSTANT = 0.05    # s, how fast beta and yaw rate follow the kinematic model
+KINEMATIC_RATE = 20.0             # 1/s, how fast beta and yaw rate follow the kinematic model
 END_STOP_FREQUENCY = 25.0         # Hz, rack on its end stop (steering lock)
 RATE_DIFFERENCE_STEP = 1e-6       # s, for the rates of algebraic angles in outputs()
 
@@ -134,20 +144,17 @@ def pack(p: Params) -> np.ndarray:
     """The kernel's parameter vector for one parameter set."""
     v, t, s = p.vehicle, p.tyres, p.steering
     P = np.zeros(NP)
-    P[P_MASS], P[P_YAW_INERTIA] = v.mass, v.yaw_inertia
+    P[P_MASS] = v.mass
     P[P_LF], P[P_LR] = v.cg_to_front_axle, v.cg_to_rear_axle
-    P[P_V_KIN], P[P_TAU_V], P[P_A_MAX] = (v.kinematic_speed, v.speed_time_constant,
-                                          v.max_longitudinal_acceleration)
+    P[P_V_KIN], P[P_A_MAX] = v.kinematic_speed, v.max_longitudinal_acceleration
     P[P_CF], P[P_CR_TYRE], P[P_SIGMA] = (t.cornering_stiffness_front,
                                          t.cornering_stiffness_rear, t.relaxation_length)
     P[P_LEVEL] = LEVELS[s.model]
     P[P_RATIO], P[P_CT], P[P_CR_AXLE], P[P_AS] = (s.ratio, s.torsion_bar_stiffness,
                                                  s.axle_stiffness, s.assist_ratio)
     P[P_TRAIL] = s.caster_trail + s.pneumatic_trail
-    P[P_JH], P[P_DH], P[P_JR], P[P_DR] = (s.wheel_inertia, s.wheel_damping, s.rack_inertia,
-                                         s.rack_damping)
-    P[P_FC_COLUMN], P[P_Z_COLUMN] = s.column_friction, s.column_presliding_angle
-    P[P_FC_RACK], P[P_Z_RACK] = s.rack_friction, s.rack_presliding_angle
+    P[P_DH], P[P_DR] = s.wheel_damping, s.rack_damping
+    P[P_Z_COLUMN], P[P_Z_RACK] = s.column_presliding_angle, s.rack_presliding_angle
     # LuGre micro-damping sigma1 = 2 zeta sqrt(sigma0 J), sigma0 = Fc / z_pre
     P[P_SIGMA1_COLUMN] = 2.0 * s.presliding_damping_ratio * math.sqrt(
         s.column_friction / s.column_presliding_angle * s.wheel_inertia)
@@ -160,13 +167,41 @@ def pack(p: Params) -> np.ndarray:
     omega_stop = 2.0 * math.pi * END_STOP_FREQUENCY
     P[P_K_STOP] = s.rack_inertia * omega_stop ** 2
     P[P_C_STOP] = 2.0 * 0.7 * s.rack_inertia * omega_stop
+    l = v.cg_to_front_axle + v.cg_to_rear_axle
+    P[P_INV_MASS], P[P_INV_YAW_INERTIA] = 1.0 / v.mass, 1.0 / v.yaw_inertia
+    P[P_INV_WHEELBASE] = 1.0 / l
+    P[P_LF_L], P[P_LR_L] = v.cg_to_front_axle / l, v.cg_to_rear_axle / l
+    P[P_INV_HALF_V_KIN], P[P_INV_TAU_V] = 2.0 / v.kinematic_speed, 1.0 / v.speed_time_constant
+    P[P_INV_SIGMA] = 1.0 / t.relaxation_length if t.relaxation_length > 0.0 else 0.0
+    P[P_INV_RATIO], P[P_INV_RATIO_AS] = 1.0 / s.ratio, 1.0 / (s.ratio * s.assist_ratio)
+    P[P_INV_TRAIL], P[P_INV_CS], P[P_INV_CR_AXLE] = 1.0 / P[P_TRAIL], 1.0 / P[P_CS], \
+        1.0 / s.axle_stiffness
+    P[P_INV_JH], P[P_INV_JR] = 1.0 / s.wheel_inertia, 1.0 / s.rack_inertia
+    P[P_SIGMA0_COLUMN], P[P_INV_Z_COLUMN] = (s.column_friction / s.column_presliding_angle,
+                                             1.0 / s.column_presliding_angle)
+    P[P_SIGMA0_RACK], P[P_INV_Z_RACK] = (s.rack_friction / s.rack_presliding_angle,
+                                         1.0 / s.rack_presliding_angle)
     P[P_N_BOOST] = len(s.boost_torque)
-    P[P_BOOST_TORQUE:P_BOOST_TORQUE + len(s.boost_torque)] = s.boost_torque
-    P[P_BOOST_ASSIST:P_BOOST_ASSIST + len(s.boost_assist)] = s.boost_assist
+    _pack_table(P, P_BOOST_TORQUE, P_BOOST_ASSIST, P_BOOST_ASSIST_SLOPE, s.boost_torque,
+                s.boost_assist)
+    if len(s.boost_torque) >= 2:
+        P[P_BOOST_TAIL_SLOPE] = P[P_BOOST_ASSIST_SLOPE + len(s.boost_torque) - 1]
     P[P_N_BOOST_SPEED] = len(s.boost_speed)
-    P[P_BOOST_SPEED:P_BOOST_SPEED + len(s.boost_speed)] = s.boost_speed
-    P[P_BOOST_FACTOR:P_BOOST_FACTOR + len(s.boost_speed_factor)] = s.boost_speed_factor
+    _pack_table(P, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE, s.boost_speed,
+                s.boost_speed_factor)
     return P
+
+
+def _pack_table(P, ix, iy, islope, xs, ys):
+    """A piecewise-linear table for _interp: points padded with the last one to
+    MAX_CURVE_POINTS (zero-length segments add nothing), and each segment's slope."""
+    n = len(xs)
+    if n == 0:
+        return
+    P[ix:ix + MAX_CURVE_POINTS] = list(xs) + [xs[-1]] * (MAX_CURVE_POINTS - n)
+    P[iy:iy + MAX_CURVE_POINTS] = list(ys) + [ys[-1]] * (MAX_CURVE_POINTS - n)
+    for i in range(1, n):
+        P[islope + i] = (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1])
 
 
 def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
@@ -206,44 +241,89 @@ def _unowned(typingctx, arr):
     return arr(arr), codegen
 
 
-@numba.njit(cache=True, inline='always')
-def _interp(x, P, ix, iy, n):
-    """Piecewise-linear table lookup, constant beyond the ends."""
-    if x <= P[ix]:
-        return P[iy]
-    for i in range(1, n):
-        if x <= P[ix + i]:
-            x0, x1 = P[ix + i - 1], P[ix + i]
-            return P[iy + i - 1] + (P[iy + i] - P[iy + i - 1]) * (x - x0) / (x1 - x0)
-    return P[iy + n - 1]
+# Every kernel below is written for "lanes": x, u, P and dx are 2-D, one row per quantity and
+# one column per vehicle, indexed [X_..., j]. A single vehicle is one lane; run_batch runs
+# blocks of BLOCK lanes, and because the loops over j contain no calls (bar the rare exact
+# cos/sin and the friction's exp, kept in loops of their own) and no exceptions (error_model
+# 'numpy': x/0 is inf, caught as divergence), LLVM compiles them to SIMD instructions across
+# vehicles. IEEE arithmetic is the same in both (no fast-math, no FMA contraction), so a batch
+# equals its single runs bit for bit.
+BLOCK = 64                        # vehicles per block in run_batch (its rows stay in L1/L2)
+_NJIT = dict(cache=True, error_model='numpy')
+_LANE = dict(forceinline=True, error_model='numpy')      # code for one lane: inlined by LLVM
+_LOOP = dict(inline='always', error_model='numpy')      # loops over lanes: inlined by numba
 
 
-@numba.njit(cache=True, inline='always')
-def _assist_torque(MT, v, P):
+# cos and sin for the course angle, in code that vectorises (libm's does not): Cody-Waite
+# reduction by pi/2 in three 33-bit parts, the minimax kernels of fdlibm (Sun, 1993) on
+# [-pi/4, pi/4]; within 2 ulp of libm for |angle| < 1e5 rad (test_model_math.py)
+_TWO_OVER_PI = 0.636619772367581343076
+_PIO2_1 = 1.57079632673412561417e+00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+_SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+
+
+@numba.njit(**_LANE)
+def _cos_sin(a):
+    """(cos a, sin a)."""
+    k = math.floor(a * _TWO_OVER_PI + 0.5)
+    k = min(max(k, -1e15), 1e15)                 # keeps int(k) defined for any input
+    r = ((a - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    S1, S2, S3, S4, S5, S6 = _SIN
+    C1, C2, C3, C4, C5, C6 = _COS
+    s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
+    quadrant = int(k) & 3
+    cos_a = s if quadrant & 1 else c
+    sin_a = c if quadrant & 1 else s
+    cos_a = -cos_a if (quadrant + 1) & 2 else cos_a
+    sin_a = -sin_a if quadrant & 2 else sin_a
+    return cos_a, sin_a
+
+
+@numba.njit(**_LANE)
+def _interp(xq, P, j, ix, iy, islope):
+    """Piecewise-linear table lookup, constant beyond the ends: a sum over the table's segments
+    (padded by pack() with zero-length segments), so it has no data-dependent loop."""
+    y = P[iy, j]
+    for i in range(1, MAX_CURVE_POINTS):
+        x0 = P[ix + i - 1, j]
+        t = min(max(xq, x0), P[ix + i, j])
+        y += P[islope + i, j] * (t - x0)
+    return y
+
+
+@numba.njit(**_LANE)
+def _assist_torque(MT, v, P, j, level):
     """Assist torque MA at the pinion; rack torque is iS (MT + MA) (5.22 with AS = 1 + MA/MT)."""
-    if P[P_LEVEL] == 2.0 and P[P_N_BOOST] >= 2:
-        n = int(P[P_N_BOOST])
-        MA = _interp(abs(MT), P, P_BOOST_TORQUE, P_BOOST_ASSIST, n)
+    MA = (P[P_AS, j] - 1.0) * MT
+    complex_level = level == 2.0
+    if complex_level and P[P_N_BOOST, j] >= 2:
+        a = abs(MT)
         # beyond the table the curve continues with its last slope
-        last_t, last_a = P[P_BOOST_TORQUE + n - 1], P[P_BOOST_ASSIST + n - 1]
-        if abs(MT) > last_t:
-            slope = (last_a - P[P_BOOST_ASSIST + n - 2]) / (last_t - P[P_BOOST_TORQUE + n - 2])
-            MA = last_a + slope * (abs(MT) - last_t)
-        MA = MA if MT >= 0.0 else -MA
-    else:
-        MA = (P[P_AS] - 1.0) * MT
-    if P[P_LEVEL] == 2.0 and P[P_N_BOOST_SPEED] >= 1:
-        MA *= _interp(v, P, P_BOOST_SPEED, P_BOOST_FACTOR, int(P[P_N_BOOST_SPEED]))
+        MA_curve = _interp(a, P, j, P_BOOST_TORQUE, P_BOOST_ASSIST, P_BOOST_ASSIST_SLOPE) + \
+            P[P_BOOST_TAIL_SLOPE, j] * max(a - P[P_BOOST_TORQUE + MAX_CURVE_POINTS - 1, j], 0.0)
+        MA = MA_curve if MT >= 0.0 else -MA_curve
+    if complex_level and P[P_N_BOOST_SPEED, j] >= 1:
+        MA *= _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
     return MA
 
 
-@numba.njit(cache=True, inline='always')
-def _forces(x, u, P):
-    """Algebraic quantities of the current state.
+@numba.njit(**_LANE)
+def _forces(x, u, P, j, level):
+    """Algebraic quantities of the current state of lane j, steering level `level` (P_LEVEL).
 
-    Returns (d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw):
+    Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw):
     road-wheel angle d, axle lateral forces, aligning torque MS, torsion-bar torque MT, assist
-    torque MA, driver torque MH, the speed used in the 1/v terms, the dynamic-model weight, and
+    torque MA, driver torque MH, the 1/v of 5.8/5.9 (v held at v_kin/2 or above), the
+    dynamic-model weight, and
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
@@ -252,40 +332,41 @@ def _forces(x, u, P):
     the aligning torque fades out towards standstill, as MS = FYF r does in a real car (the
     static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
-    m, lF, lR = P[P_MASS], P[P_LF], P[P_LR]
-    iS, r, CS = P[P_RATIO], P[P_TRAIL], P[P_CS]
-    CF, CRt = P[P_CF], P[P_CR_TYRE]
-    level = P[P_LEVEL]
-    lock = P[P_SW_LOCK]
-    v = x[X_SPEED]
-    half = 0.5 * P[P_V_KIN]
+    m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
+    iS, r = P[P_RATIO, j], P[P_TRAIL, j]
+    inv_iS, inv_CS = P[P_INV_RATIO, j], P[P_INV_CS, j]        # 1/iS, 1/CS
+    CF, CRt = P[P_CF, j], P[P_CR_TYRE, j]
+    lock = P[P_SW_LOCK, j]
+    v = x[X_SPEED, j]
+    half = 0.5 * P[P_V_KIN, j]
     v_d = v if v > half else half
-    w_dyn = (v - half) / half
+    inv_v = 1.0 / v_d
+    w_dyn = (v - half) * P[P_INV_HALF_V_KIN, j]
     w_dyn = 0.0 if w_dyn < 0.0 else (1.0 if w_dyn > 1.0 else w_dyn)
-    beta, yaw_rate = x[X_SIDESLIP], x[X_YAW_RATE]
-    alpha_kin_f = beta + lF * yaw_rate / v_d            # part of 5.8 that is not steer angle
+    beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
+    alpha_kin_f = beta + lF * yaw_rate * inv_v          # part of 5.8 that is not steer angle
     turn_force = m * v * yaw_rate                       # kinematic motion: m ar = m v dpsi/dt
-    FYF_kin = turn_force * lR / (lF + lR)
-    FYR_kin = turn_force * lF / (lF + lR)
-    lag = P[P_SIGMA] > 0.0
-    torque_mode = u[U_MODE] == MODE_TORQUE
+    FYF_kin = turn_force * P[P_LR_L, j]                 # lR / l of it at the front axle
+    FYR_kin = turn_force * P[P_LF_L, j]
+    lag = P[P_SIGMA, j] > 0.0
+    torque_mode = u[U_MODE, j] == MODE_TORQUE
     MH = 0.0
-    sw = x[X_SW_ANGLE]
+    sw = x[X_SW_ANGLE, j]
     if level == 0.0:
-        AS = P[P_AS]
+        AS = P[P_AS, j]
         at_lock = False
         if torque_mode:
-            MH = u[U_SW_TORQUE]
+            MH = u[U_SW_TORQUE, j]
             MS = iS * AS * MH                            # 5.22
-            FYF = MS / r                                 # 5.21
+            FYF = MS * P[P_INV_TRAIL, j]                 # 5.21
             # the tyre (5.4, 5.8, blended) gives the road-wheel angle for this force
             if w_dyn > 0.0:
                 d = alpha_kin_f + (FYF - (1.0 - w_dyn) * FYF_kin) / (w_dyn * CF)
-                sw = iS * d + MS * iS / CS               # 5.26
+                sw = iS * d + MS * iS * inv_CS           # 5.26
                 at_lock = abs(sw) > lock
             else:
                 at_lock = FYF != FYF_kin                 # nothing but the lock holds the wheel
-                d = sw / iS - r * FYF / CS
+                d = sw * inv_iS - r * FYF * inv_CS
             if at_lock:
                 # towards the side the free angle lies on, or (no tyre stiffness left) the side
                 # the driver's torque pushes to against the kinematic force
@@ -295,26 +376,26 @@ def _forces(x, u, P):
         if at_lock or not torque_mode:
             # the steering-wheel angle is given (or held by the lock): 5.26 with the tyre force
             if lag:
-                FYF = x[X_FY_FRONT]
+                FYF = x[X_FY_FRONT, j]
             else:
                 # FYF = w CF (d - alpha_kin) + (1 - w) FYF_kin with d = sw/iS - r FYF/CS (5.26);
                 # for w = 1 this is FYF = CaF,eff (sw/iS - alpha_kin) with 5.28
-                FYF = (w_dyn * CF * (sw / iS - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin) / \
-                    (1.0 + w_dyn * CF * r / CS)
-            d = sw / iS - r * FYF / CS                   # 5.26
+                FYF = (w_dyn * CF * (sw * inv_iS - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin) / \
+                    (1.0 + w_dyn * CF * r * inv_CS)
+            d = sw * inv_iS - r * FYF * inv_CS           # 5.26
             MS = FYF * r                                 # 5.21
         if torque_mode:
             MT = MH                                      # the lock takes what MS does not
         else:
-            MT = MS / (iS * AS)                          # 5.22
+            MT = MS * P[P_INV_RATIO_AS, j]               # 5.22: MS / (iS AS)
             MH = MT
         MA = (AS - 1.0) * MT
     else:
-        CR = P[P_CR_AXLE]
-        rack = x[X_RACK_ANGLE]
+        CR = P[P_CR_AXLE, j]
+        rack = x[X_RACK_ANGLE, j]
         if lag:
-            FYF = x[X_FY_FRONT]
-            d = rack - r * FYF / CR                      # 5.24 with MS = r FYF
+            FYF = x[X_FY_FRONT, j]
+            d = rack - r * FYF * P[P_INV_CR_AXLE, j]     # 5.24 with MS = r FYF
         else:
             # massless road wheel: CR (d* - d) = r FYF (5.24, 5.21) with the tyre force
             # FYF = w CF (d - alpha_kin) + (1 - w) FYF_kin (5.4, 5.8, blended)
@@ -322,39 +403,39 @@ def _forces(x, u, P):
                 (CR + r * w_dyn * CF)
             FYF = w_dyn * CF * (d - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin
         MS = FYF * r
-        MT = P[P_CT] * (sw - iS * rack)                  # 5.23
-        MA = _assist_torque(MT, v, P)
+        MT = P[P_CT, j] * (sw - iS * rack)               # 5.23
+        MA = _assist_torque(MT, v, P, j, level)
         if torque_mode:
-            MH = u[U_SW_TORQUE]
+            MH = u[U_SW_TORQUE, j]
         else:
             # torque the driver needs: the wheel moves at constant rate within a step
-            MH = MT + P[P_DH] * x[X_SW_RATE]
+            MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
             if level == 2.0:
-                MH += _friction(x[X_Z_COLUMN], x[X_SW_RATE], P[P_FC_COLUMN], P[P_Z_COLUMN],
-                                P[P_SIGMA1_COLUMN])
+                MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
+                                P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
     if lag:
-        FYR = x[X_FY_REAR]
+        FYR = x[X_FY_REAR, j]
     else:
-        FYR = w_dyn * CRt * (u[U_REAR_STEER] - beta + lR * yaw_rate / v_d) + \
+        FYR = w_dyn * CRt * (u[U_REAR_STEER, j] - beta + lR * yaw_rate * inv_v) + \
             (1.0 - w_dyn) * FYR_kin                      # 5.4, 5.9 (blended)
-    return d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw
+    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw
 
 
-@numba.njit(cache=True, inline='always')
-def _friction_rate(z, rate, z_pre):
+@numba.njit(**_LANE)
+def _friction_rate(z, rate, inv_z_pre):
     """Pre-sliding deflection rate dz/dt = rate - |rate| z / z_pre (LuGre, no Stribeck)."""
-    return rate - abs(rate) * z / z_pre
+    return rate - abs(rate) * z * inv_z_pre
 
 
-@numba.njit(cache=True, inline='always')
-def _friction(z, rate, Fc, z_pre, sigma1):
+@numba.njit(**_LANE)
+def _friction(z, rate, sigma0, z_pre, inv_z_pre, sigma1):
     """Friction torque sigma0 z + sigma1 dz/dt with sigma0 = Fc / z_pre; |.| -> Fc when sliding."""
     z = min(max(z, -z_pre), z_pre)
-    return Fc / z_pre * z + sigma1 * _friction_rate(z, rate, z_pre)
+    return sigma0 * z + sigma1 * _friction_rate(z, rate, inv_z_pre)
 
 
-@numba.njit(cache=True, inline='always')
-def _presliding_update(z, displacement, z_pre):
+@numba.njit(**_LANE)
+def _presliding_update(z, displacement, z_pre, inv_z_pre):
     """Exact deflection after a monotonic displacement: dz/dtheta = 1 - sign(dtheta) z / z_pre.
 
     The element is rate-independent (Dahl/LuGre without Stribeck), so within a step in which the
@@ -364,10 +445,10 @@ def _presliding_update(z, displacement, z_pre):
     if displacement == 0.0:
         return z
     z_slide = z_pre if displacement > 0.0 else -z_pre
-    return z_slide + (z - z_slide) * math.exp(-abs(displacement) / z_pre)
+    return z_slide + (z - z_slide) * math.exp(-abs(displacement) * inv_z_pre)
 
 
-@numba.njit(cache=True, inline='always')
+@numba.njit(**_LANE)
 def _check_vectors(x, u, P):
     """numba does no bounds checking: a short array would be read or written past its end."""
     if x.shape[0] != NX:
@@ -378,27 +459,19 @@ def _check_vectors(x, u, P):
         raise ValueError('model: parameter vector must have NP entries (see pack())')
 
 
-@numba.njit(cache=True)
-def derivatives(x, u, P, dx):
-    """dx/dt for state x under inputs u; fills dx and returns the longitudinal acceleration."""
-    _check_vectors(x, u, P)
-    if dx.shape[0] != NX:
-        raise ValueError('model: derivative vector must have NX entries')
-    course = x[X_YAW] + x[X_SIDESLIP]
-    return _derivatives(x, u, P, dx, course, math.cos(course), math.sin(course))
-
-
-@numba.njit(cache=True, inline='always')
-def _derivatives(x, u, P, dx, course0, cos0, sin0):
-    """derivatives(), with cos and sin of the course angle known at a nearby course0."""
-    m, Iz, lF, lR = P[P_MASS], P[P_YAW_INERTIA], P[P_LF], P[P_LR]
-    level = P[P_LEVEL]
-    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
-    v = x[X_SPEED]
-    beta, yaw_rate = x[X_SIDESLIP], x[X_YAW_RATE]
+@numba.njit(**_LANE)
+def _derivatives(x, u, P, dx, j, level, course0, cos0, sin0):
+    """dx/dt of lane j at steering level `level` (P_LEVEL); returns the longitudinal
+    acceleration. cos and sin of the course angle
+    are known at a nearby course0; the position rates are right for |course - course0| < 0.01
+    rad (one step's change), _course_fixup() corrects the rare lanes beyond."""
+    m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level)
+    v = x[X_SPEED, j]
+    beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     # longitudinal (5.11): net force per mass follows the speed command
-    a_t = (u[U_SPEED] - v) / P[P_TAU_V]
-    a_max = P[P_A_MAX]
+    a_t = (u[U_SPEED, j] - v) * P[P_INV_TAU_V, j]
+    a_max = P[P_A_MAX, j]
     a_t = a_max if a_t > a_max else (-a_max if a_t < -a_max else a_t)
     if v <= 0.0 and a_t < 0.0:
         a_t = 0.0
@@ -406,145 +479,232 @@ def _derivatives(x, u, P, dx, course0, cos0, sin0):
     beta_dot = 0.0
     yaw_acc = 0.0
     if w_dyn > 0.0:
-        beta_dot = (FYF + FYR + u[U_FY_AERO] - m * a_t * beta) / (m * v_d) - yaw_rate
-        yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO]) / Iz
+        beta_dot = (FYF + FYR + u[U_FY_AERO, j] - m * a_t * beta) * P[P_INV_MASS, j] * inv_v \
+            - yaw_rate
+        yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
     if w_dyn < 1.0:
         # kinematic single-track model for standstill and very low speed
-        l = lF + lR
-        beta_kin = (lR * d + lF * u[U_REAR_STEER]) / l
-        yaw_rate_kin = v * (d - u[U_REAR_STEER]) / l
-        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) / KINEMATIC_TIME_CONSTANT
-        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) / \
-            KINEMATIC_TIME_CONSTANT
+        inv_l = P[P_INV_WHEELBASE, j]
+        beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
+        yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
+        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
+        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
     # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
     # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
-    delta = x[X_YAW] + beta - course0
-    if abs(delta) < 0.01:
-        d2 = delta * delta
-        cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 / 720.0))
-        sin_d = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0)))
-    else:
-        cos_d = math.cos(delta)
-        sin_d = math.sin(delta)
-    dx[X_POS_X] = v * (cos0 * cos_d - sin0 * sin_d)
-    dx[X_POS_Y] = v * (sin0 * cos_d + cos0 * sin_d)
-    dx[X_YAW] = yaw_rate
-    dx[X_SPEED] = a_t
-    dx[X_SIDESLIP] = beta_dot
-    dx[X_YAW_RATE] = yaw_acc
+    delta = x[X_YAW, j] + beta - course0
+    d2 = delta * delta
+    cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)))
+    sin_d = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))))
+    dx[X_POS_X, j] = v * (cos0 * cos_d - sin0 * sin_d)
+    dx[X_POS_Y, j] = v * (sin0 * cos_d + cos0 * sin_d)
+    dx[X_YAW, j] = yaw_rate
+    dx[X_SPEED, j] = a_t
+    dx[X_SIDESLIP, j] = beta_dot
+    dx[X_YAW_RATE, j] = yaw_acc
     # tyre lag: dF/dt = v / sigma (C alpha - F), C alpha blended with the kinematic forces
-    if P[P_SIGMA] > 0.0:
-        k = v / P[P_SIGMA]
-        alpha_f = d - beta - lF * yaw_rate / v_d                       # 5.8
-        alpha_r = u[U_REAR_STEER] - beta + lR * yaw_rate / v_d         # 5.9
-        turn_force = P[P_MASS] * v * yaw_rate / (lF + lR)
-        dx[X_FY_FRONT] = k * (w_dyn * P[P_CF] * alpha_f + (1.0 - w_dyn) * turn_force * lR - FYF)
-        dx[X_FY_REAR] = k * (w_dyn * P[P_CR_TYRE] * alpha_r + (1.0 - w_dyn) * turn_force * lF
-                             - FYR)
-        if level == 0.0 and u[U_MODE] == MODE_TORQUE and abs(sw) < P[P_SW_LOCK]:
-            dx[X_FY_FRONT] = 0.0                 # the held torque fixes FYF (5.21, 5.22)
-    else:
-        dx[X_FY_FRONT] = 0.0
-        dx[X_FY_REAR] = 0.0
+    dx[X_FY_FRONT, j] = 0.0
+    dx[X_FY_REAR, j] = 0.0
+    if P[P_SIGMA, j] > 0.0:
+        k = v * P[P_INV_SIGMA, j]
+        alpha_f = d - beta - lF * yaw_rate * inv_v                     # 5.8
+        alpha_r = u[U_REAR_STEER, j] - beta + lR * yaw_rate * inv_v    # 5.9
+        turn_force = m * v * yaw_rate * P[P_INV_WHEELBASE, j]
+        dx[X_FY_REAR, j] = k * (w_dyn * P[P_CR_TYRE, j] * alpha_r
+                                + (1.0 - w_dyn) * turn_force * lF - FYR)
+        if not (level == 0.0 and u[U_MODE, j] == MODE_TORQUE and abs(sw) < P[P_SW_LOCK, j]):
+            # (else the held torque fixes FYF, 5.21 and 5.22)
+            dx[X_FY_FRONT, j] = k * (w_dyn * P[P_CF, j] * alpha_f
+                                     + (1.0 - w_dyn) * turn_force * lR - FYF)
     # steering system
-    dx[X_SW_ANGLE] = x[X_SW_RATE] if (level > 0.0 or u[U_MODE] == MODE_ANGLE) else 0.0
-    dx[X_SW_RATE] = 0.0
-    dx[X_RACK_ANGLE] = 0.0
-    dx[X_RACK_RATE] = 0.0
-    dx[X_Z_COLUMN] = 0.0
-    dx[X_Z_RACK] = 0.0
-    dx[X_DIVERGED] = 0.0
+    dx[X_SW_ANGLE, j] = x[X_SW_RATE, j] if (level > 0.0 or u[U_MODE, j] == MODE_ANGLE) else 0.0
+    dx[X_SW_RATE, j] = 0.0
+    dx[X_RACK_ANGLE, j] = 0.0
+    dx[X_RACK_RATE, j] = 0.0
+    dx[X_Z_COLUMN, j] = 0.0
+    dx[X_Z_RACK, j] = 0.0
+    dx[X_DIVERGED, j] = 0.0
     if level > 0.0:
-        iS = P[P_RATIO]
-        sw_rate, rack_rate = x[X_SW_RATE], x[X_RACK_RATE]
+        iS = P[P_RATIO, j]
+        sw_rate, rack_rate = x[X_SW_RATE, j], x[X_RACK_RATE, j]
         F_column = 0.0
         F_rack = 0.0
         if level == 2.0:
-            F_column = _friction(x[X_Z_COLUMN], sw_rate, P[P_FC_COLUMN], P[P_Z_COLUMN],
-                                 P[P_SIGMA1_COLUMN])
-            F_rack = _friction(x[X_Z_RACK], rack_rate, P[P_FC_RACK], P[P_Z_RACK],
-                               P[P_SIGMA1_RACK])
-            dx[X_Z_COLUMN] = _friction_rate(x[X_Z_COLUMN], sw_rate, P[P_Z_COLUMN])
-            dx[X_Z_RACK] = _friction_rate(x[X_Z_RACK], rack_rate, P[P_Z_RACK])
-        if u[U_MODE] == MODE_TORQUE:
-            dx[X_SW_RATE] = (MH - MT - P[P_DH] * sw_rate - F_column) / P[P_JH]
+            F_column = _friction(x[X_Z_COLUMN, j], sw_rate, P[P_SIGMA0_COLUMN, j],
+                                 P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
+            F_rack = _friction(x[X_Z_RACK, j], rack_rate, P[P_SIGMA0_RACK, j], P[P_Z_RACK, j],
+                               P[P_INV_Z_RACK, j], P[P_SIGMA1_RACK, j])
+            dx[X_Z_COLUMN, j] = _friction_rate(x[X_Z_COLUMN, j], sw_rate, P[P_INV_Z_COLUMN, j])
+            dx[X_Z_RACK, j] = _friction_rate(x[X_Z_RACK, j], rack_rate, P[P_INV_Z_RACK, j])
+        if u[U_MODE, j] == MODE_TORQUE:
+            dx[X_SW_RATE, j] = (MH - MT - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
         # steering lock: the rack's end stop at +-max_wheel_angle / iS (damped while pressing in)
-        rack_lock = P[P_SW_LOCK] / iS
-        excess = x[X_RACK_ANGLE] - min(max(x[X_RACK_ANGLE], -rack_lock), rack_lock)
-        F_stop = P[P_K_STOP] * excess
+        rack_lock = P[P_SW_LOCK, j] * P[P_INV_RATIO, j]
+        excess = x[X_RACK_ANGLE, j] - min(max(x[X_RACK_ANGLE, j], -rack_lock), rack_lock)
+        F_stop = P[P_K_STOP, j] * excess
         if excess * rack_rate > 0.0:
-            F_stop += P[P_C_STOP] * rack_rate
-        dx[X_RACK_ANGLE] = rack_rate
-        dx[X_RACK_RATE] = (iS * (MT + MA) - MS - P[P_DR] * rack_rate - F_rack - F_stop) / P[P_JR]
+            F_stop += P[P_C_STOP, j] * rack_rate
+        dx[X_RACK_ANGLE, j] = rack_rate
+        dx[X_RACK_RATE, j] = (iS * (MT + MA) - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
+            * P[P_INV_JR, j]
     return a_t
 
 
-@numba.njit(cache=True)
+@numba.njit(**_LANE)
+def _course_fixup(x, dx, j, course0, cos0, sin0):
+    """Exact position rates of lane j where the course angle is 0.01 rad or more from course0."""
+    delta = x[X_YAW, j] + x[X_SIDESLIP, j] - course0
+    if abs(delta) >= 0.01:
+        cos_d, sin_d = math.cos(delta), math.sin(delta)
+        v = x[X_SPEED, j]
+        dx[X_POS_X, j] = v * (cos0 * cos_d - sin0 * sin_d)
+        dx[X_POS_Y, j] = v * (sin0 * cos_d + cos0 * sin_d)
+
+
+@numba.njit(**_LOOP)
+def _evaluate(x, u, P, dx, aux, lanes, level):
+    """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
+    for j in range(lanes):
+        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level,
+                     aux[0, j], aux[1, j], aux[2, j])
+    for j in range(lanes):
+        _course_fixup(x, dx, j, aux[0, j], aux[1, j], aux[2, j])
+
+
+@numba.njit(**_LOOP)
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
+    """Advance every lane of x by one step h under inputs u held constant (RK4).
+
+    level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
+    passes a constant for blocks of one level, so the other levels' code drops out."""
+    for j in range(lanes):
+        if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
+            # the wheel reaches the commanded angle at the end of the step, at constant rate
+            x[X_SW_RATE, j] = (u[U_SW_ANGLE, j] - x[X_SW_ANGLE, j]) / h
+        course = x[X_YAW, j] + x[X_SIDESLIP, j]
+        aux[0, j] = course
+        aux[1, j], aux[2, j] = _cos_sin(course)
+    _evaluate(x, u, P, k1, aux, lanes, level)
+    for i in range(NX):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
+    _evaluate(xt, u, P, k2, aux, lanes, level)
+    for i in range(NX):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
+    _evaluate(xt, u, P, k3, aux, lanes, level)
+    for i in range(NX):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + h * k3[i, j]
+    _evaluate(xt, u, P, k4, aux, lanes, level)
+    # the new state, in xt until it is committed
+    for i in range(NX):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+    for j in range(lanes):
+        if u[U_MODE, j] == MODE_ANGLE:
+            xt[X_SW_ANGLE, j] = u[U_SW_ANGLE, j]
+        if xt[X_SPEED, j] < 0.0:
+            xt[X_SPEED, j] = 0.0
+    if level < 0.0 or level == 2.0:
+        for j in range(lanes):
+            if P[P_LEVEL, j] == 2.0:
+                # pre-sliding deflections from the step's displacements, exactly
+                xt[X_Z_COLUMN, j] = _presliding_update(x[X_Z_COLUMN, j],
+                                                       xt[X_SW_ANGLE, j] - x[X_SW_ANGLE, j],
+                                                       P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j])
+                xt[X_Z_RACK, j] = _presliding_update(x[X_Z_RACK, j],
+                                                     xt[X_RACK_ANGLE, j] - x[X_RACK_ANGLE, j],
+                                                     P[P_Z_RACK, j], P[P_INV_Z_RACK, j])
+    if level < 0.0 or level == 0.0:
+        for j in range(lanes):
+            if P[P_LEVEL, j] == 0.0:
+                # quasi-static steering: keep the algebraic angles in the state for outputs and
+                # restarts
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0)
+                xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
+                if u[U_MODE, j] != MODE_ANGLE:
+                    xt[X_SW_ANGLE, j] = sw                                   # 5.26
+                    xt[X_SW_RATE, j] = 0.0       # quasi-static; outputs() differentiates 5.26
+                    if P[P_SIGMA, j] > 0.0 and abs(sw) < P[P_SW_LOCK, j]:
+                        # the torque fixes the front force (5.21, 5.22): keep the lag state on
+                        # it, so a switch to angle mode starts from the force the car has
+                        xt[X_FY_FRONT, j] = FYF
+    # commit, unless the lane had diverged before (its state is held); a lane whose states leave
+    # the model's range (or are not finite: set to 0) is marked diverged
+    for j in range(lanes):
+        ok = (abs(xt[X_SIDESLIP, j]) <= DIVERGED_SIDESLIP
+              and abs(xt[X_YAW_RATE, j]) <= DIVERGED_YAW_RATE
+              and abs(xt[X_SW_ANGLE, j]) <= DIVERGED_SW_ANGLE
+              and abs(xt[X_RACK_ANGLE, j]) <= 1.0)
+        aux[3, j] = 1.0 if ok else 0.0
+        aux[4, j] = x[X_DIVERGED, j]
+    for i in range(NX):
+        for j in range(lanes):
+            value = xt[i, j]
+            finite = math.isfinite(value)
+            if not finite:
+                aux[3, j] = 0.0
+            if aux[4, j] == 0.0:
+                x[i, j] = value if finite else 0.0
+    for j in range(lanes):
+        if aux[4, j] == 0.0 and aux[3, j] == 0.0:
+            x[X_DIVERGED, j] = 1.0
+
+
+# lane buffer rows: x, u, P, then k1..k4 and the RK4 stage state xt, then aux (course0, cos0,
+# sin0, the new state's ok flag, diverged before the step)
+L_K = NX + NU + NP
+L_ROWS = L_K + 5 * NX + 5
+
+
+@numba.njit(**_LOOP)
+def _lane_views(S):
+    """x, u, P, k1, k2, k3, k4, xt, aux: the rows of a lane buffer (see L_ROWS)."""
+    return (S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP],
+            S[L_K:L_K + NX], S[L_K + NX:L_K + 2 * NX], S[L_K + 2 * NX:L_K + 3 * NX],
+            S[L_K + 3 * NX:L_K + 4 * NX], S[L_K + 4 * NX:L_K + 5 * NX],
+            S[L_K + 5 * NX:L_ROWS])
+
+
+@numba.njit(**_LOOP)
+def _column(a):
+    """A copy of vector a as a one-lane (len, 1) array."""
+    c = np.empty((a.shape[0], 1))
+    for i in range(a.shape[0]):
+        c[i, 0] = a[i]
+    return c
+
+
+@numba.njit(**_NJIT)
+def derivatives(x, u, P, dx):
+    """dx/dt for state x under inputs u; fills dx and returns the longitudinal acceleration."""
+    _check_vectors(x, u, P)
+    if dx.shape[0] != NX:
+        raise ValueError('model: derivative vector must have NX entries')
+    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.empty((NX, 1))
+    course = x[X_YAW] + x[X_SIDESLIP]
+    cos0, sin0 = _cos_sin(course)
+    a_t = _derivatives(xs, us, Ps, dxs, 0, P[P_LEVEL], course, cos0, sin0)
+    _course_fixup(xs, dxs, 0, course, cos0, sin0)
+    for i in range(NX):
+        dx[i] = dxs[i, 0]
+    return a_t
+
+
+@numba.njit(**_NJIT)
 def step(x, u, P, h):
     """Advance state x in place by one step h under inputs u held constant (RK4)."""
     _check_vectors(x, u, P)
-    scratch = np.empty((5, x.shape[0]))
-    _step(x, u, P, h, scratch)
+    S = np.empty((L_ROWS, 1))
+    xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
+    xs[:, 0] = x
+    us[:, 0] = u
+    Ps[:, 0] = P
+    _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0)
+    x[:] = xs[:, 0]
 
 
-@numba.njit(cache=True)
-def _step(x, u, P, h, scratch):
-    """step() with caller-owned scratch space (5, NX), so loops over steps do not allocate."""
-    if x[X_DIVERGED] != 0.0:
-        return
-    angle_mode = u[U_MODE] == MODE_ANGLE
-    if angle_mode:
-        # the wheel reaches the commanded angle at the end of the step, at constant rate
-        x[X_SW_RATE] = (u[U_SW_ANGLE] - x[X_SW_ANGLE]) / h
-    sw_angle0, rack_angle0 = x[X_SW_ANGLE], x[X_RACK_ANGLE]
-    z_column0, z_rack0 = x[X_Z_COLUMN], x[X_Z_RACK]
-    n = x.shape[0]
-    k1, k2, k3, k4, xt = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
-    course0 = x[X_YAW] + x[X_SIDESLIP]
-    cos0, sin0 = math.cos(course0), math.sin(course0)
-    _derivatives(x, u, P, k1, course0, cos0, sin0)
-    for i in range(n):
-        xt[i] = x[i] + 0.5 * h * k1[i]
-    _derivatives(xt, u, P, k2, course0, cos0, sin0)
-    for i in range(n):
-        xt[i] = x[i] + 0.5 * h * k2[i]
-    _derivatives(xt, u, P, k3, course0, cos0, sin0)
-    for i in range(n):
-        xt[i] = x[i] + h * k3[i]
-    _derivatives(xt, u, P, k4, course0, cos0, sin0)
-    for i in range(n):
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    if angle_mode:
-        x[X_SW_ANGLE] = u[U_SW_ANGLE]
-    if x[X_SPEED] < 0.0:
-        x[X_SPEED] = 0.0
-    if P[P_LEVEL] == 2.0:
-        x[X_Z_COLUMN] = _presliding_update(z_column0, x[X_SW_ANGLE] - sw_angle0, P[P_Z_COLUMN])
-        x[X_Z_RACK] = _presliding_update(z_rack0, x[X_RACK_ANGLE] - rack_angle0, P[P_Z_RACK])
-    if P[P_LEVEL] == 0.0:
-        # quasi-static steering: keep the algebraic angles in the state for outputs and restarts
-        d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
-        x[X_RACK_ANGLE] = d + MS / P[P_CR_AXLE]
-        if not angle_mode:
-            x[X_SW_ANGLE] = sw                                               # 5.26
-            x[X_SW_RATE] = 0.0                   # quasi-static; outputs() differentiates 5.26
-            if P[P_SIGMA] > 0.0 and abs(sw) < P[P_SW_LOCK]:
-                # the torque fixes the front force (5.21, 5.22): keep the lag state on it, so a
-                # switch to angle mode starts from the force the car actually has
-                x[X_FY_FRONT] = FYF
-    ok = (abs(x[X_SIDESLIP]) <= DIVERGED_SIDESLIP and abs(x[X_YAW_RATE]) <= DIVERGED_YAW_RATE
-          and abs(x[X_SW_ANGLE]) <= DIVERGED_SW_ANGLE and abs(x[X_RACK_ANGLE]) <= 1.0)
-    for i in range(n):
-        if not math.isfinite(x[i]):
-            ok = False
-    if not ok:
-        for i in range(n):
-            if not math.isfinite(x[i]):
-                x[i] = 0.0
-        x[X_DIVERGED] = 1.0
-
-
-@numba.njit(cache=True)
+@numba.njit(**_NJIT)
 def run(x, U, P, h, n_steps, Y, decimation):
     """Advance x in place n_steps times; U is (n_steps, NU) or (1, NU) for constant inputs.
 
@@ -557,58 +717,98 @@ def run(x, U, P, h, n_steps, Y, decimation):
     if Y.shape[0] > 0 and (Y.shape[1] != NY or decimation < 1):
         raise ValueError('model.run: Y must be (rows, NY) and decimation >= 1')
     rows = 0
+    S_owner = np.empty((L_ROWS, 1))
     y_owner = np.empty(NY)
-    scratch_owner = np.empty((5, x.shape[0]))
     # unowned views in the loop (see _unowned); the arguments are owned by the caller, the two
     # buffers are kept alive by their use after the loop
     x, U, P, Y = _unowned(x), _unowned(U), _unowned(P), _unowned(Y)
-    y, scratch = _unowned(y_owner), _unowned(scratch_owner)
+    S, y = _unowned(S_owner), _unowned(y_owner)
+    xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
+    for i in range(NX):
+        xs[i, 0] = x[i]
+    for i in range(NP):
+        Ps[i, 0] = P[i]
     for k in range(n_steps):
-        u = U[k] if U.shape[0] > 1 else U[0]
-        _step(x, u, P, h, scratch)
+        if k == 0 or U.shape[0] > 1:
+            for i in range(NU):
+                us[i, 0] = U[k, i]
+        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
-            outputs(x, u, P, y)
+            _outputs(xs, us, Ps, y)
             Y[rows, :] = y
             rows += 1
-    y_owner[0] = scratch_owner[0, 0]
+    for i in range(NX):
+        x[i] = xs[i, 0]
+    y_owner[0] = S_owner[0, 0]
     return rows
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, error_model='numpy')
 def run_batch(X, U, P, h, n_steps):
-    """Advance N vehicles X (N, NX) in place by n_steps, inputs U (N, NU), parameters P (N, NP)."""
+    """Advance N vehicles X (N, NX) in place by n_steps, inputs U (N, NU), parameters P (N, NP).
+
+    The vehicles run in blocks of BLOCK lanes (both cores share the blocks); a block's last
+    lanes, where N is not a multiple of BLOCK, repeat its first vehicle and are discarded."""
     if X.shape[1] != NX or U.shape[1] != NU or P.shape[1] != NP or U.shape[0] != X.shape[0] \
             or P.shape[0] != X.shape[0]:
         raise ValueError('model.run_batch: X, U, P must be (N, NX), (N, NU), (N, NP)')
+    n = X.shape[0]
     X, U, P = _unowned(X), _unowned(U), _unowned(P)        # see _unowned; caller owns them
-    for j in numba.prange(X.shape[0]):
-        x = X[j]
-        u = U[j]
-        p = P[j]
-        scratch_owner = np.empty((5, x.shape[0]))
-        scratch = _unowned(scratch_owner)
-        for _ in range(n_steps):
-            _step(x, u, p, h, scratch)
-        scratch_owner[0, 0] = 0.0                           # keeps the buffer alive to here
+    for b in numba.prange((n + BLOCK - 1) // BLOCK):
+        j0 = b * BLOCK
+        lanes = min(BLOCK, n - j0)
+        S_owner = np.empty((L_ROWS, BLOCK))
+        S = _unowned(S_owner)
+        xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
+        for j in range(BLOCK):
+            src = j0 + j if j < lanes else j0
+            for i in range(NX):
+                xs[i, j] = X[src, i]
+            for i in range(NU):
+                us[i, j] = U[src, i]
+            for i in range(NP):
+                Ps[i, j] = P[src, i]
+        # a block of one steering level runs code for that level only (the commonest case)
+        level = Ps[P_LEVEL, 0]
+        for j in range(BLOCK):
+            if Ps[P_LEVEL, j] != level:
+                level = -1.0
+        if level == 0.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0)
+        elif level == 1.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0)
+        elif level == 2.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0)
+        else:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0)
+        for j in range(lanes):
+            for i in range(NX):
+                X[j0 + j, i] = xs[i, j]
+        S_owner[0, 0] = 0.0                                 # keeps the buffer alive to here
 
 
-@numba.njit(cache=True)
-def outputs(x, u, P, y):
-    """Fill y (NY) with the outputs of state x under inputs u (see OUTPUT_NAMES, SI units)."""
-    if y.shape[0] != NY:
-        raise ValueError('model.outputs: output vector must have NY entries')
-    _check_vectors(x, u, P)
-    d, FYF, FYR, MS, MT, MA, MH, v_d, w_dyn, sw = _forces(x, u, P)
-    dx = np.empty(x.shape[0])
-    a_t = derivatives(x, u, P, dx)
-    v = x[X_SPEED]
-    lF, lR = P[P_LF], P[P_LR]
-    beta, yaw_rate = x[X_SIDESLIP], x[X_YAW_RATE]
+@numba.njit(**_LOOP)
+def _outputs(x, u, P, y):
+    """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
+    level = P[P_LEVEL, 0]
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level)
+    dx = np.empty((NX, 1))
+    course = x[X_YAW, 0] + x[X_SIDESLIP, 0]
+    cos0, sin0 = _cos_sin(course)
+    a_t = _derivatives(x, u, P, dx, 0, level, course, cos0, sin0)
+    _course_fixup(x, dx, 0, course, cos0, sin0)
+    v = x[X_SPEED, 0]
+    lF, lR = P[P_LF, 0], P[P_LR, 0]
+    beta, yaw_rate = x[X_SIDESLIP, 0], x[X_YAW_RATE, 0]
     y[Y_YAW_RATE] = yaw_rate
     y[Y_SIDESLIP] = beta
-    y[Y_LAT_ACC] = a_t * beta + v * (dx[X_SIDESLIP] + yaw_rate)       # 5.12, 5.16
-    y[Y_SW_ANGLE] = x[X_SW_ANGLE]
-    y[Y_SW_RATE] = x[X_SW_RATE]
+    y[Y_LAT_ACC] = a_t * beta + v * (dx[X_SIDESLIP, 0] + yaw_rate)    # 5.12, 5.16
+    y[Y_SW_ANGLE] = x[X_SW_ANGLE, 0]
+    y[Y_SW_RATE] = x[X_SW_RATE, 0]
     y[Y_SW_TORQUE] = MH
     y[Y_RW_ANGLE] = d
     # road-wheel rate (and at the analytic level in torque mode the steering-wheel rate): the
@@ -616,10 +816,10 @@ def outputs(x, u, P, y):
     # to rounding where the relations are linear)
     xp = x + RATE_DIFFERENCE_STEP * dx
     xm = x - RATE_DIFFERENCE_STEP * dx
-    fp = _forces(xp, u, P)
-    fm = _forces(xm, u, P)
+    fp = _forces(xp, u, P, 0, level)
+    fm = _forces(xm, u, P, 0, level)
     y[Y_RW_RATE] = (fp[0] - fm[0]) / (2.0 * RATE_DIFFERENCE_STEP)
-    if P[P_LEVEL] == 0.0 and u[U_MODE] == MODE_TORQUE:
+    if level == 0.0 and u[U_MODE, 0] == MODE_TORQUE:
         y[Y_SW_ANGLE] = sw
         y[Y_SW_RATE] = (fp[9] - fm[9]) / (2.0 * RATE_DIFFERENCE_STEP)
     y[Y_ALIGNING_TORQUE] = MS
@@ -627,28 +827,37 @@ def outputs(x, u, P, y):
     y[Y_ASSIST_TORQUE] = MA
     y[Y_FY_FRONT] = FYF
     y[Y_FY_REAR] = FYR
-    y[Y_SLIP_FRONT] = d - beta - lF * yaw_rate / v_d
-    y[Y_SLIP_REAR] = u[U_REAR_STEER] - beta + lR * yaw_rate / v_d
+    y[Y_SLIP_FRONT] = d - beta - lF * yaw_rate * inv_v
+    y[Y_SLIP_REAR] = u[U_REAR_STEER, 0] - beta + lR * yaw_rate * inv_v
     y[Y_SPEED] = v
     y[Y_LON_ACC] = a_t
-    y[Y_POS_X] = x[X_POS_X]
-    y[Y_POS_Y] = x[X_POS_Y]
-    y[Y_YAW] = x[X_YAW]
-    y[Y_YAW_ACC] = dx[X_YAW_RATE]
+    y[Y_POS_X] = x[X_POS_X, 0]
+    y[Y_POS_Y] = x[X_POS_Y, 0]
+    y[Y_YAW] = x[X_YAW, 0]
+    y[Y_YAW_ACC] = dx[X_YAW_RATE, 0]
     status = 0
-    m, CRt, CF = P[P_MASS], P[P_CR_TYRE], P[P_CF]
-    Cfe = 1.0 / (1.0 / CF + P[P_TRAIL] / P[P_CS])                     # 5.28
+    m, CRt, CF = P[P_MASS, 0], P[P_CR_TYRE, 0], P[P_CF, 0]
+    Cfe = 1.0 / (1.0 / CF + P[P_TRAIL, 0] / P[P_CS, 0])              # 5.28
     l = lF + lR
     K = m * (CRt * lR - Cfe * lF) / (Cfe * CRt * l * l)                # 5.42
     if K < 0.0 and v * v * (-K) >= 1.0:
         status |= STATUS_ABOVE_CRITICAL_SPEED
-    if x[X_DIVERGED] != 0.0:
+    if x[X_DIVERGED, 0] != 0.0:
         status |= STATUS_DIVERGED
     if abs(y[Y_LAT_ACC]) > LINEAR_RANGE_LAT_ACC:
         status |= STATUS_BEYOND_LINEAR_RANGE
-    if v < P[P_V_KIN]:
+    if v < P[P_V_KIN, 0]:
         status |= STATUS_LOW_SPEED
     y[Y_STATUS] = status
+
+
+@numba.njit(**_NJIT)
+def outputs(x, u, P, y):
+    """Fill y (NY) with the outputs of state x under inputs u (see OUTPUT_NAMES, SI units)."""
+    if y.shape[0] != NY:
+        raise ValueError('model.outputs: output vector must have NY entries')
+    _check_vectors(x, u, P)
+    _outputs(_column(x), _column(u), _column(P), y)
 
 
 class Simulator:
