@@ -11,8 +11,11 @@
       1 kHz physics / 100 Hz publish: one call per publish period) and advance(1) per call
       (the worst case: a Python call per physics step).
    Targets: >= 500x real time, <= 2 us per step.
-2. A batch of --batch vehicles through model.run_batch (numba prange over the vehicles, both
-   cores): vehicle-steps per second. Target: >= 20 million.
+2. A batch of --batch vehicles through model.run_batch (blocks of model.BLOCK vehicles in
+   SIMD lanes, numba prange over the blocks, both cores): vehicle-steps per second, a) every
+   vehicle at the config's steering level (each block runs that level's code only), b) the
+   levels analytic, simple, complex in turn (every block mixed: all levels' code in every lane).
+   Target: >= 20 million.
 
 Numba compiles (or loads its cache) before any timing; every figure is the best of --repeats
 runs (the machine is shared, the minimum is the least disturbed).  No asserts: this prints.
@@ -91,7 +94,7 @@ def simulator(p, seconds, repeats, per_call):
     return n, h, t_min, t_med, CPU['cpu'], sim.x
 
 
-def batch(p, n_vehicles, n_steps, repeats):
+def batch(p, n_vehicles, n_steps, repeats, mixed=False):
     h = 1.0 / p.simulation.physics_rate_hz
     P1 = model.pack(p)
     x1 = model.initial_state(p)
@@ -100,6 +103,9 @@ def batch(p, n_vehicles, n_steps, repeats):
     U = np.tile(model.inputs(mode=model.MODE_ANGLE, speed=x1[model.X_SPEED]), (n_vehicles, 1))
     U[:, model.U_SW_ANGLE] = rng.uniform(-0.1, 0.1, n_vehicles)        # different cars' inputs
     P = np.tile(P1, (n_vehicles, 1))
+    if mixed:
+        for k, level in enumerate(params.STEERING_MODELS):
+            P[k::len(params.STEERING_MODELS)] = model.pack(p.replace(**{'steering.model': level}))
     X0 = X.copy()
     model.run_batch(X.copy(), U, P, h, 2)                             # compile / load cache
 
@@ -147,18 +153,20 @@ def main(argv=None):
         bad = '' if x[model.X_DIVERGED] == 0.0 else '  (diverged!)'
         print(f'  {name:34s} {us:9.3f} {t_med / n * 1e6:9.3f} {cpu / n * 1e6:8.3f} {rt:12.0f}   '
               f'{verdict(ok)} (>= {TARGET_RT:g}x, <= {TARGET_US:g} us){bad}')
-    steps, t_min, t_med, cpu, X = batch(p, a.batch, a.batch_steps, a.repeats)
-    rate = steps / t_min
     print()
     print(f'  batch: {a.batch} vehicles x {a.batch_steps} steps through model.run_batch')
-    print(f'  {rate / 1e6:9.2f} million vehicle-steps/s (median {steps / t_med / 1e6:.2f}), '
-          f'{t_min / steps * 1e9:.1f} ns per vehicle-step   '
-          f'{verdict(rate >= TARGET_BATCH)} (>= {TARGET_BATCH / 1e6:g} million)')
     ncpu = os.cpu_count() or 1
-    print(f'  CPU time {cpu / steps * 1e9:.0f} ns per vehicle-step (all threads): '
-          f'{steps / cpu * ncpu / 1e6:.2f} million/s if all {ncpu} cores were free')
-    if np.any(X[:, model.X_DIVERGED] != 0.0):
-        print('  (some batch vehicles diverged!)')
+    for mixed in (False, True):
+        steps, t_min, t_med, cpu, X = batch(p, a.batch, a.batch_steps, a.repeats, mixed)
+        rate = steps / t_min
+        print(f"  {'levels ' + '/'.join(params.STEERING_MODELS) if mixed else p.steering.model}:")
+        print(f'  {rate / 1e6:9.2f} million vehicle-steps/s (median {steps / t_med / 1e6:.2f}), '
+              f'{t_min / steps * 1e9:.1f} ns per vehicle-step   '
+              f'{verdict(rate >= TARGET_BATCH)} (>= {TARGET_BATCH / 1e6:g} million)')
+        print(f'  CPU time {cpu / steps * 1e9:.0f} ns per vehicle-step (all threads): '
+              f'{steps / cpu * ncpu / 1e6:.2f} million/s if all {ncpu} cores were free')
+        if np.any(X[:, model.X_DIVERGED] != 0.0):
+            print('  (some batch vehicles diverged!)')
     return 0
 
 
