@@ -560,6 +560,15 @@ def _course_fixup(x, dx, j, course0, cos0, sin0):
         dx[X_POS_Y, j] = v * (sin0 * cos_d + cos0 * sin_d)
 
 
+@numba.njit(**_LANE)
+def _derivatives_at_rest(x, u, P, dx, j, level):
+    """_derivatives of lane j on its own, outside an RK4 step: course0 is the lane's course
+    angle, so the series is exact (delta = 0) and no fix-up is needed."""
+    course = x[X_YAW, j] + x[X_SIDESLIP, j]
+    cos0, sin0 = _cos_sin(course)
+    return _derivatives(x, u, P, dx, j, level, course, cos0, sin0)
+
+
 @numba.njit(**_LOOP)
 def _evaluate(x, u, P, dx, aux, lanes, level):
     """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
@@ -682,10 +691,7 @@ def derivatives(x, u, P, dx):
     if dx.shape[0] != NX:
         raise ValueError('model: derivative vector must have NX entries')
     xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.empty((NX, 1))
-    course = x[X_YAW] + x[X_SIDESLIP]
-    cos0, sin0 = _cos_sin(course)
-    a_t = _derivatives(xs, us, Ps, dxs, 0, P[P_LEVEL], course, cos0, sin0)
-    _course_fixup(xs, dxs, 0, course, cos0, sin0)
+    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])
     for i in range(NX):
         dx[i] = dxs[i, 0]
     return a_t
@@ -695,13 +701,7 @@ def derivatives(x, u, P, dx):
 def step(x, u, P, h):
     """Advance state x in place by one step h under inputs u held constant (RK4)."""
     _check_vectors(x, u, P)
-    S = np.empty((L_ROWS, 1))
-    xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
-    xs[:, 0] = x
-    us[:, 0] = u
-    Ps[:, 0] = P
-    _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0)
-    x[:] = xs[:, 0]
+    run(x, u.reshape((1, NU)), P, h, 1, np.empty((0, NY)), 1)
 
 
 @numba.njit(**_NJIT)
@@ -797,10 +797,7 @@ def _outputs(x, u, P, y):
     level = P[P_LEVEL, 0]
     d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level)
     dx = np.empty((NX, 1))
-    course = x[X_YAW, 0] + x[X_SIDESLIP, 0]
-    cos0, sin0 = _cos_sin(course)
-    a_t = _derivatives(x, u, P, dx, 0, level, course, cos0, sin0)
-    _course_fixup(x, dx, 0, course, cos0, sin0)
+    a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
     v = x[X_SPEED, 0]
     lF, lR = P[P_LF, 0], P[P_LR, 0]
     beta, yaw_rate = x[X_SIDESLIP, 0], x[X_YAW_RATE, 0]
