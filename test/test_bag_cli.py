@@ -145,7 +145,8 @@ def test_recover_command_on_an_unfinished_bag(tmp_path):
     for i in range(2000):
         rec.write('/a', F64, cdr_float64(float(i)), i * 1_000_000)
     w = rec._writer
-    flushed = w.message_count          # messages in flushed chunks (the open one is lost)
+    w.drain()                          # the closed chunks are in the file
+    flushed = w.message_count          # messages in closed chunks (the open one is lost)
     assert 0 < flushed < 2000
     rec._writer._fh.close()        # as if killed: no summary, no metadata.yaml
     rec._writer = None

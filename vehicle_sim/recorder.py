@@ -286,7 +286,7 @@ class McapFileWriter:
         self.channels: dict[int, bytes] = {}        # id -> channel record
         self.metadata_count = 0
         self.channel_counts: dict[int, int] = {}
-        self._message_count = 0
+        self.message_count = 0
         self.start = INT64_MAX
         self.end = 0
         self._new_chunk()
@@ -371,13 +371,6 @@ class McapFileWriter:
         self._check()
         self.size_bound = self.pos
 
-    @property
-    def message_count(self) -> int:
-        """Messages in the file's closed chunks; waits for the writer thread, so that the figure
-        is what a reader of the file (or a kill right now) would find."""
-        self.drain()
-        return self._message_count
-
     def _new_chunk(self) -> None:
         self.buf = bytearray()
         self.chunk_start = INT64_MAX
@@ -428,7 +421,7 @@ class McapFileWriter:
         for cid, entries in chunk_index.items():
             n = len(entries) // 16
             self.channel_counts[cid] = self.channel_counts.get(cid, 0) + n
-            self._message_count += n
+            self.message_count += n
         if chunk_index:
             self.start = min(self.start, start)
             self.end = max(self.end, end)
@@ -461,9 +454,9 @@ class McapFileWriter:
         group(OP_SCHEMA, [self.schemas[k] for k in sorted(self.schemas)])
         group(OP_CHANNEL, [self.channels[k] for k in sorted(self.channels)])
         counts = b''.join(_U16.pack(k) + _U64.pack(v) for k, v in sorted(self.channel_counts.items()))
-        has = self._message_count > 0
+        has = self.message_count > 0
         stats = record(OP_STATISTICS, struct.pack(
-            '<QHIIIIQQ', self._message_count, len(self.schemas), len(self.channels), 0,
+            '<QHIIIIQQ', self.message_count, len(self.schemas), len(self.channels), 0,
             self.metadata_count, len(self.chunk_indexes), self.start if has else 0,
             self.end if has else 0) + _U32.pack(len(counts)) + counts)
         group(OP_STATISTICS, [stats])
