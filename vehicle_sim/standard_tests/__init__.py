@@ -1,0 +1,14 @@
+"""Standard test manoeuvres and their KPIs: one module per standard (issue 9).
+
+`TESTS` maps every TEST name (`iso7401-step`, ...) to its `StandardTest` (catalogue.py).
+"""
+from __future__ import annotations
+
+from .catalogue import SIGNALS, Series, StandardTest, TestRun  # noqa: F401
+
+TESTS: dict[str, StandardTest] = {}
+
+
+def _register(module) -> None:
+    for test in module.TESTS:
+        TESTS[test.name] = test
