@@ -239,7 +239,7 @@ def test_recorder_failure_keeps_simulating():
     s2, _ = make(codec=FakeCodec(), recorder=rec2)
     rec2.error = 'cannot write: no space left'
     s2.run_to(100)
-    assert s2.recorder_error == 'cannot write: no space left'
+    assert s2.recorder_error == 'recording stopped: cannot write: no space left'   # worded once
 
 
 def test_publish_callback_gets_bytes_when_recording():

@@ -58,7 +58,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from . import params as params_mod  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
-from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of  # noqa: E402
+from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, Session, recording_stopped,  # noqa: E402
+                      step_ns_of)
 
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -69,6 +70,10 @@ _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
           list: Parameter.Type.DOUBLE_ARRAY}
+
+
+class RecordingError(RuntimeError):
+    """The bag cannot be created at start-up (record_failure_action exit): one line."""
 
 
 def _coerce(spec, value):
@@ -93,6 +98,13 @@ class VehicleSimNode(Node):
         recorder_error = ''
         if self.params.node.record:
             self._recorder, recorder_error = self._open_recorder()
+            if recorder_error and self.params.node.record_failure_action == 'exit':
+                raise RecordingError(
+                    recorder_error.replace('recording stopped: ', '', 1) + ' (check record_dir '
+                    'and bag_name; -p record_failure_action:=continue simulates without a bag)')
+            if recorder_error:
+                self.get_logger().error(f'{recorder_error}; simulating without a bag '
+                                        '(record_failure_action continue)')
         qos = QoSProfile(depth=10)
         self._pubs: dict[str, Any] = {}
         topic_names = {}
@@ -103,7 +115,8 @@ class VehicleSimNode(Node):
             topic_names[name] = self._pubs[name].topic_name
         self.session = Session(self.params, codec=CdrCodec(), recorder=self._recorder,
                                publish=self._publish, topic_names=topic_names,
-                               status_name=f'{self.get_fully_qualified_name()}: simulation')
+                               status_name=f'{self.get_fully_qualified_name()}: simulation',
+                               on_recorder_error=self.get_logger().error)
         self.session.recorder_error = recorder_error
         self.session.warm_up()
         self._h = step_ns_of(self.params) * 1e-9
@@ -206,10 +219,10 @@ class VehicleSimNode(Node):
             from .recorder import Recorder
             rec = Recorder(path, chunk_duration=n.bag_chunk_duration,
                            split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
-        except Exception as exc:  # noqa: BLE001 - keep simulating, report in diagnostics
-            msg = f'cannot record to {path}: {exc}'.splitlines()[0]
-            self.get_logger().error(msg)
-            return None, msg
+        except Exception as exc:  # noqa: BLE001 - reported like the recorder's own errors
+            return None, recording_stopped(f'cannot record to {path}: {exc}')
+        if rec.error:       # the Recorder never raises: an unusable target is its .error
+            return None, recording_stopped(rec.error)
         self.get_logger().info(f'recording to {path}')
         return rec, ''
 
@@ -458,7 +471,7 @@ def run(argv: list[str]) -> int:
     try:
         try:
             node = VehicleSimNode(params_source=source, file_values=file_values)
-        except ParameterError as exc:
+        except (ParameterError, RecordingError) as exc:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))

@@ -27,6 +27,7 @@ import yaml
 
 STEERING_MODELS = ('analytic', 'simple', 'complex')
 TIMEOUT_ACTIONS = ('hold', 'release')
+RECORD_FAILURE_ACTIONS = ('exit', 'continue')
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
@@ -164,6 +165,11 @@ SCHEMA: tuple[Spec, ...] = (
     Spec('record', bool, False, '-', '', 'recorder', 'record inputs and outputs to an MCAP bag'),
     Spec('record_dir', str, 'bags', '-', '', 'recorder', 'directory for recorded bags'),
     Spec('bag_name', str, '', '-', '', 'recorder', 'bag name; empty = vehicle_sim_<timestamp>'),
+    Spec('record_failure_action', str, 'exit', '-', '', 'recorder',
+         'when record is true and the bag cannot be created at start-up (unwritable record_dir, '
+         'bag_name naming an existing bag): exit (code 2, one-line error) or continue without a '
+         'bag (ERROR in the log and /diagnostics); a failure later always continues without it',
+         choices=RECORD_FAILURE_ACTIONS),
     _f('bag_split_size', 0.0, 'B', '', 'recorder', 'split bag files at this size; 0 = never',
        0.0, INF),
     _f('bag_split_duration', 0.0, 's', '', 'recorder',

@@ -38,6 +38,9 @@ Optional collaborators, all duck-typed, so this module stays ROS-free:
   recorder  write(topic, type_name, cdr_bytes, log_time_ns), write_metadata(name, dict[str,str]);
             an exception or a non-empty `.error` stops recording, never the simulation.
   on_frame  callable(k, stamp_ns, y, u) at every publish boundary (numeric outputs, no ROS).
+  on_recorder_error  callable(message) called once when recording stops (the node logs it at
+            ERROR); the message is the recorder's one line, e.g. 'recording stopped: cannot
+            write bags/run1/run1_0.mcap: No space left on device'.
 
 Recorded, per docs/design.md: every applied input message on its topic at the t_k of the boundary
 that applied it; `applied_inputs` at every change; every published output (not /clock) at its
@@ -87,7 +90,8 @@ MAX_YAW_MOMENT = 100000.0     # N m, |disturbance.torque.z|
 
 # Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
 STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
-                'bag_split_size', 'bag_split_duration', 'bag_chunk_duration')
+                'record_failure_action', 'bag_split_size', 'bag_split_duration',
+                'bag_chunk_duration')
 
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
 
@@ -125,6 +129,12 @@ def params_yaml(params: Params, node_name: str = 'vehicle_sim') -> str:
     return yaml.safe_dump({node_name: {'ros__parameters': tree}}, sort_keys=False)
 
 
+def recording_stopped(error: Any) -> str:
+    """The one-line reason recording stopped, worded once: 'recording stopped: <what>'."""
+    text = str(error).splitlines()[0] if str(error) else repr(error)
+    return text if text.startswith('recording stopped') else 'recording stopped: ' + text
+
+
 def _finite(name: str, value: Any) -> str | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'{name}: {value!r} is not a number'
@@ -139,7 +149,9 @@ class Session:
     def __init__(self, params: Params, *, codec: Any = None, recorder: Any = None,
                  publish: Callable[[str, Any], None] | None = None,
                  on_frame: Callable[[int, int, np.ndarray, np.ndarray], None] | None = None,
-                 topic_names: Mapping[str, str] | None = None, status_name: str = 'vehicle_sim'):
+                 topic_names: Mapping[str, str] | None = None, status_name: str = 'vehicle_sim',
+                 on_recorder_error: Callable[[str], None] | None = None):
+        self.on_recorder_error = on_recorder_error
         self.h_ns = step_ns_of(params)
         self.decimation = decimation_of(params)
         self.sim = model.Simulator(params)
@@ -432,8 +444,10 @@ class Session:
         return True
 
     def _recorder_failed(self, error: Any) -> None:
-        self.recorder_error = str(error).splitlines()[0] if str(error) else repr(error)
+        self.recorder_error = recording_stopped(error)
         self.recorder = None
+        if self.on_recorder_error is not None:
+            self.on_recorder_error(self.recorder_error)
 
     def _write(self, name: str, cdr: bytes, t_ns: int) -> None:
         try:
@@ -481,7 +495,7 @@ class Session:
             notes.append('steering command timed out: wheel released')
         if self.recorder_error:
             level = LEVEL_ERROR
-            notes.append('recording stopped: ' + self.recorder_error)
+            notes.append(self.recorder_error)
         u = self.sim.u
         values = [
             ('sim_time_s', f'{self.time:.6f}'), ('step', str(self.k)),
