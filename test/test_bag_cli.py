@@ -150,6 +150,8 @@ def test_recover_command_on_an_unfinished_bag(tmp_path):
     assert 0 < flushed < 2000
     rec._writer._fh.close()        # as if killed: no summary, no metadata.yaml
     rec._writer = None
+    os.close(rec._lock_fd)         # the kernel drops a killed process's lock (the file stays)
+    rec._lock_fd = None
     assert not (bag / 'metadata.yaml').exists()
     r = run_cli('check', bag)
     assert 'recover' in _one_line_error(r)

@@ -27,6 +27,7 @@ from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
+from . import bag_lock
 from .bag_cdr import CdrError, Schema as CdrSchema, columns
 from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
                        OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
@@ -338,6 +339,9 @@ class BagReader:
         self.path = path
         if not os.path.exists(path):
             raise BagError(f'{path}: no such file or directory')
+        who = bag_lock.holder(path)
+        if who is not None:
+            raise BagError(bag_lock.refuse_message(path, who))
         self.metadata_yaml: dict | None = None
         if os.path.isdir(path):
             paths = self._dir_files(path)

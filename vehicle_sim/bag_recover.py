@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import yaml
 
+from . import bag_lock
 from .bag_reader import BagError, McapFile, ScanResult, _split_index, scan
 from .recorder import (INT64_MAX, McapFileWriter, bag_metadata, channel_record, schema_record,
                        to_yaml, write_metadata_yaml)
@@ -81,6 +82,9 @@ def bag_files(path: str) -> list[str]:
 
 def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverReport:
     """Recover the bag directory (or single .mcap file) at path; see the module docstring."""
+    who = bag_lock.holder(path)
+    if who is not None:         # replacing files under a live writer loses its data
+        raise BagError(bag_lock.refuse_message(path, who, 'not recovering a live bag'))
     report = RecoverReport(path)
     topics = _Topics()
     files_info: list[dict] = []
@@ -118,6 +122,7 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
         meta = bag_metadata(topics=topics.list(), files=files_info, ros_distro=distro)
         write_metadata_yaml(path, meta)
         report.metadata_written = True
+    bag_lock.remove_stale(path)     # left by the killed recorder; nobody holds it
     return report
 
 

@@ -23,6 +23,9 @@ for them. Failures (unwritable directory, full disk, ...), on either thread, nev
 :attr:`Recorder.error` becomes a one-line message on the caller's next call and later calls do
 nothing, so a simulation can keep running without its bag.
 ``vehicle_sim_bag recover`` turns a bag left by a killed writer back into a valid, indexed one.
+While it writes, a Recorder holds an advisory lock on ``<dir>/.vehicle_sim_recording.lock``
+(:mod:`vehicle_sim.bag_lock`; released on close or failure, dropped by the kernel on SIGKILL), so
+the bag tools refuse a bag that is being recorded.
 
     rec = Recorder('bags/run1')
     rec.write('/yaw_rate', 'std_msgs/msg/Float64', cdr_bytes, log_time_ns)
@@ -41,7 +44,7 @@ from time import monotonic as _monotonic
 from typing import Iterable, Mapping
 
 from . import __version__
-from . import msg_definitions
+from . import bag_lock, msg_definitions
 
 MAGIC = b'\x89MCAP0\r\n'
 PROFILE = 'ros2'
@@ -540,11 +543,13 @@ class Recorder:
         self._sticky: list[tuple[str, dict]] = []   # metadata written before any message
         self._writer: McapFileWriter | None = None
         self._file_start = INT64_MAX
+        self._lock_fd: int | None = None
         try:
             if os.path.isdir(self.path) and any(
                     f == 'metadata.yaml' or f.endswith('.mcap') for f in os.listdir(self.path)):
                 raise FileExistsError(f'bag directory already holds a bag: {self.path}')
             os.makedirs(self.path, exist_ok=True)
+            self._lock_fd = bag_lock.acquire(self.path)   # readers refuse the bag until close
             self._open_file()
         except (OSError, ValueError, ImportError) as exc:
             self._fail(exc, 'cannot create bag')
@@ -657,12 +662,19 @@ class Recorder:
             return
         self.closed = True
         if self._writer is None:
+            self._unlock()
             return
         try:
             self._close_file()
             write_metadata_yaml(self.path, self.bag_metadata())
         except (OSError, ValueError) as exc:
             self._fail(exc, 'cannot finalise bag')
+        self._unlock()
+
+    def _unlock(self) -> None:
+        if self._lock_fd is not None:
+            bag_lock.release(self._lock_fd, self.path)
+            self._lock_fd = None
 
     def __enter__(self):
         return self
@@ -732,3 +744,4 @@ class Recorder:
         if self._writer is not None:
             self._writer.abandon()
         self._writer = None
+        self._unlock()       # recording stopped: the bag is no longer live
