@@ -4,8 +4,8 @@
 # Steering (Table 5.2's steering rows were lost in the OCR; chosen here, see README "Table 5.2"):
 #   iS = 16 (mid-size car: 14-18), r = r_tau + rP = 0.020 + 0.025 m (caster + pneumatic trail),
 #   CR = 30000 N m/rad (tie rods + wheel mounting), CT = 75.5 N m/rad (1.32 N m/deg torsion bar).
-#   With AS = 1: CS = 11758 N m/rad (5.27), CaF,eff = 119422 N/rad (5.28; Table: 119438, -0.014 %).
-#   With AS = 2: CS = 16894 N m/rad,        CaF,eff = 138705 N/rad (Table: 138715, -0.008 %).
+#   With AS = 1: CS = 11755 N m/rad (5.27), CaF,eff = 119422 N/rad (5.28; Table: 119438, -0.014 %).
+#   With AS = 2: CS = 16891 N m/rad,        CaF,eff = 138705 N/rad (Table: 138715, -0.008 %).
 # Units: SI, radians. Signs: ISO 8855 (left turn positive).
 vehicle_sim:
   ros__parameters:

@@ -40,7 +40,8 @@ if os.path.basename(sys.argv[0] if sys.argv else '') == 'vehicle_sim_node':
     _signal.signal(_signal.SIGTERM, _early)
 
 import rclpy  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: E402
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,  # noqa: E402
+                                SetParametersResult)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -58,8 +59,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from . import params as params_mod  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
-from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, Session, recording_stopped,  # noqa: E402
-                      step_ns_of)
+from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
+                      recording_stopped, step_ns_of)
 
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -70,6 +71,21 @@ _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
           list: Parameter.Type.DOUBLE_ARRAY}
+
+
+def descriptor_of(spec) -> ParameterDescriptor:
+    """The ROS descriptor of a schema entry: description with unit, range, choices and
+    read_only for the start-up-only parameters (what `ros2 param describe` shows)."""
+    text = f'{spec.doc} [{spec.unit}]'
+    if spec.choices:
+        text += ' (one of: ' + ', '.join(spec.choices) + ')'
+    if spec.kind is float and spec.low_open:
+        text += f' (> {spec.low:g})'
+    d = ParameterDescriptor(description=text, read_only=spec.name in STARTUP_ONLY)
+    if spec.kind is float and (math.isfinite(spec.low) or math.isfinite(spec.high)):
+        d.floating_point_range = [FloatingPointRange(from_value=spec.low, to_value=spec.high,
+                                                     step=0.0)]
+    return d
 
 
 class RecordingError(RuntimeError):
@@ -149,6 +165,7 @@ class VehicleSimNode(Node):
     def _declare_parameters(self) -> params_mod.Params:
         overrides = getattr(self, '_parameter_overrides', {})
         flat = {}
+        empty_lists: set[str] = set()
         # values from the params files that rcl did not match (a bare `vehicle_sim:` section
         # under a namespace): rcl's own overrides (-p, matched files) take precedence
         for name, value in self._file_values.items():
@@ -166,21 +183,51 @@ class VehicleSimNode(Node):
                 value = []
             params_mod.check_value(name, value, self._params_source)     # raises: bad value
             overrides[name] = Parameter(name, _TYPES[spec.kind], value)
+            if spec.kind is list and not value:
+                # rclpy declares an override with the type of its value, and [] is a BYTE_ARRAY
+                # (a dumped empty list read back): set it after declaring, as the defaults are
+                empty_lists.add(name)
+                del overrides[name]
         for spec in SCHEMA:
-            descriptor = ParameterDescriptor(description=f'{spec.doc} [{spec.unit}]')
+            descriptor = descriptor_of(spec)
             if spec.default is None:
                 param = self.declare_parameter(spec.name, _TYPES[spec.kind], descriptor)
             elif spec.kind is list:
                 param = self.declare_parameter(spec.name, _TYPES[list], descriptor)
                 if param.type_ == Parameter.Type.NOT_SET:
+                    value = [] if spec.name in empty_lists else list(spec.default)
                     self.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
-                                                   list(spec.default))])
+                                                   value)])
                     param = self.get_parameter(spec.name)
             else:
                 param = self.declare_parameter(spec.name, spec.default, descriptor)
             if param.type_ != Parameter.Type.NOT_SET:
                 flat[spec.name] = list(param.value) if spec.kind is list else param.value
         return params_mod.from_flat(flat, source=self._params_source)
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """rclpy's, except that read-only parameters given their current value are no change
+        (the parameter service calls this for each parameter of `ros2 param set/load`)."""
+        rest = [p for p in parameter_list if not self._unchanged_read_only(p)]
+        if parameter_list and not rest:
+            return SetParametersResult(successful=True)
+        for p in rest:
+            if p.name in STARTUP_ONLY:      # read-only: say why, in vehicle_sim's words
+                reason = f"parameter '{p.name}' can only be set at startup (read-only)"
+                self.get_logger().warning(f'parameter change rejected: {reason}')
+                return SetParametersResult(successful=False, reason=reason)
+        return super().set_parameters_atomically(rest)
+
+    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
+        return [self.set_parameters_atomically([p]) for p in parameter_list]
+
+    def _unchanged_read_only(self, p: Parameter) -> bool:
+        if not self.has_parameter(p.name) or not self.describe_parameter(p.name).read_only:
+            return False
+        spec = SPECS.get(p.name)
+        value = _coerce(spec, p.value) if spec is not None else p.value
+        current = self.get_parameter(p.name).value
+        return type(value) is type(current) and value == current
 
     def _pre_set(self, parameters: list[Parameter]) -> list[Parameter]:
         out = []

@@ -59,32 +59,35 @@ def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=
     return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
 
 
+# Upper bounds are plausibility limits, deliberately wide (a 100 t vehicle, a 20 m wheelbase, ten
+# times the stiffest tyre or steering part in use): they catch typos and unit slips (1e30 kg, a
+# wheelbase in mm), not unusual cars.
 # A default of None marks a required parameter: every params file must give the car's mass,
 # inertia, geometry, cornering stiffnesses and steering ratio, compliances and trails.
 SCHEMA: tuple[Spec, ...] = (
     # --- vehicle body (5.11-5.13) ---
-    _f('vehicle.mass', None, 'kg', 'm', '5.11-5.13', 'vehicle mass', 0.0, INF, True),
+    _f('vehicle.mass', None, 'kg', 'm', '5.11-5.13', 'vehicle mass', 0.0, 1e5, True),
     _f('vehicle.yaw_inertia', None, 'kg m^2', 'Iz', '5.13', 'yaw moment of inertia about the CG',
-       0.0, INF, True),
+       0.0, 1e6, True),
     _f('vehicle.cg_to_front_axle', None, 'm', 'lF', '5.8, 5.13', 'CG to front axle distance',
-       0.0, INF, True),
+       0.0, 10.0, True),
     _f('vehicle.cg_to_rear_axle', None, 'm', 'lR', '5.9, 5.13', 'CG to rear axle distance',
-       0.0, INF, True),
+       0.0, 10.0, True),
     _f('vehicle.kinematic_speed', 2.0, 'm/s', 'v_kin', 'low-speed blend',
        'below v_kin/2 the lateral states follow the kinematic single-track model, above v_kin the '
        'dynamic one; linear blend in between (the 1/v terms of 5.8/5.9 are singular at standstill)',
-       0.0, INF, True),
+       0.0, 20.0, True),
     _f('vehicle.speed_time_constant', 2.0, 's', 'tau_v', '5.11',
        'the speed follows speed_cmd as dv/dt = (v_cmd - v)/tau_v, limited to +-a_max: the net '
-       'longitudinal force of 5.11 (drive, brake and drag together)', 0.0, INF, True),
+       'longitudinal force of 5.11 (drive, brake and drag together)', 0.0, 1000.0, True),
     _f('vehicle.max_longitudinal_acceleration', 4.0, 'm/s^2', 'a_max', '5.11',
-       'limit of the drive/brake force divided by the mass', 0.0, INF, True),
+       'limit of the drive/brake force divided by the mass', 0.0, 50.0, True),
     # --- tyres (5.4) ---
     _f('tyres.cornering_stiffness_front', None, 'N/rad', 'CaF', '5.4, 5.28',
-       'front axle cornering stiffness (both tyres)', 0.0, INF, True),
+       'front axle cornering stiffness (both tyres)', 0.0, 2e6, True),
     _f('tyres.cornering_stiffness_rear', None, 'N/rad', 'CaR', '5.4',
        'rear axle cornering stiffness (both tyres); no rear compliance, so CaR,eff = CaR',
-       0.0, INF, True),
+       0.0, 2e6, True),
     _f('tyres.relaxation_length', 0.0, 'm', 'sigma', 'tyre lag',
        'first-order tyre lag dF/dt = v/sigma (C*alpha - F) on both axles; 0 switches it off, '
        'otherwise >= 0.05 m (RK4 stability at 1 kHz up to 100 m/s)', 0.0, 10.0),
@@ -94,13 +97,13 @@ SCHEMA: tuple[Spec, ...] = (
          'simple (+ steering-wheel and rack inertia and damping), complex (+ column and rack '
          'friction with pre-sliding, boost curve)', choices=STEERING_MODELS),
     _f('steering.ratio', None, '-', 'iS', '5.17, 5.20', 'kinematic steering ratio dH/d',
-       0.0, INF, True),
+       0.0, 100.0, True),
     _f('steering.torsion_bar_stiffness', None, 'N m/rad', 'CT', '5.23, 5.27',
        'torsional stiffness between steering wheel and pinion (torsion bar and column)',
-       0.0, INF, True),
+       0.0, 1e5, True),
     _f('steering.axle_stiffness', None, 'N m/rad', 'CR', '5.24, 5.27',
        'torsional stiffness of tie rods and wheel mounting about the steering axes',
-       0.0, INF, True),
+       0.0, 1e7, True),
     _f('steering.assist_ratio', 1.0, '-', 'AS', '5.22, 5.27',
        'power-assist ratio: rack torque / (iS * torsion-bar torque); 1 = no assist', 1.0, 100.0),
     _f('steering.caster_trail', None, 'm', 'r_tau', '5.21', 'constructive caster trail',
@@ -108,24 +111,24 @@ SCHEMA: tuple[Spec, ...] = (
     _f('steering.pneumatic_trail', None, 'm', 'rP', '5.21', 'pneumatic trail of the front tyres',
        0.0, 0.2),
     _f('steering.wheel_inertia', 0.045, 'kg m^2', 'JH', 'simple, complex',
-       'steering wheel and upper column inertia', 0.0, INF, True),
+       'steering wheel and upper column inertia', 0.0, 10.0, True),
     _f('steering.wheel_damping', 0.3, 'N m s/rad', 'dH', 'simple, complex',
-       'viscous damping of the steering column', 0.0, INF),
+       'viscous damping of the steering column', 0.0, 1e3),
     # JR and dR give the wheel-held steering mode 7.0 Hz with damping 0.83 at 80 km/h on the
     # Table 5.2 car (Mouri et al. 2007: 6-7 Hz, 0.8-0.9); JR is dominated by the assist motor's
     # inertia seen through its gear and iS^2.
     _f('steering.rack_inertia', 16.0, 'kg m^2', 'JR', 'simple, complex',
        'rack, road wheels about the steering axes and assist motor, referred to the road-wheel '
-       'steer angle', 0.0, INF, True),
+       'steer angle', 0.0, 1e4, True),
     _f('steering.rack_damping', 1100.0, 'N m s/rad', 'dR', 'simple, complex',
-       'viscous damping of rack and road wheels, referred to the road-wheel steer angle', 0.0, INF),
+       'viscous damping of rack and road wheels, referred to the road-wheel steer angle', 0.0, 1e6),
     _f('steering.column_friction', 0.3, 'N m', 'Fc_H', 'complex',
-       'Coulomb friction level of the steering column (at the steering wheel)', 0.0, INF),
+       'Coulomb friction level of the steering column (at the steering wheel)', 0.0, 100.0),
     _f('steering.column_presliding_angle', 0.004, 'rad', 'z_H', 'complex',
        'steering-wheel deflection at which column friction is fully developed (pre-sliding)',
        0.0, 1.0, True),
     _f('steering.rack_friction', 25.0, 'N m', 'Fc_R', 'complex',
-       'Coulomb friction level of the rack, as a torque about the steering axes', 0.0, INF),
+       'Coulomb friction level of the rack, as a torque about the steering axes', 0.0, 1e4),
     _f('steering.rack_presliding_angle', 0.0005, 'rad', 'z_R', 'complex',
        'road-wheel deflection at which rack friction is fully developed (pre-sliding)',
        0.0, 1.0, True),
@@ -141,9 +144,9 @@ SCHEMA: tuple[Spec, ...] = (
          'factor on the assist torque at each boost_speed'),
     _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'steering lock',
        'steering lock: the rack end stop, as a steering-wheel angle (9 rad = 1.43 turns, a '
-       'road-wheel angle of dH_max/iS); larger angle commands are rejected', 0.0, INF, True),
+       'road-wheel angle of dH_max/iS); larger angle commands are rejected', 0.0, 50.0, True),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
-       'largest accepted steering-wheel torque command', 0.0, INF, True),
+       'largest accepted steering-wheel torque command', 0.0, 1000.0, True),
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
@@ -316,7 +319,8 @@ RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 r
 END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model.py)
 
 
-def _check_integrator_stability(flat: Mapping[str, Any], source: str) -> None:
+def _check_integrator_stability(flat: Mapping[str, Any], source: str,
+                                changed: tuple[str, ...] = ()) -> None:
     """Reject parameter sets whose fastest mode the fixed-step RK4 cannot integrate.
 
     |lambda| of each degree of freedom is bounded by (damping / inertia) + sqrt(stiffness /
@@ -330,7 +334,8 @@ def _check_integrator_stability(flat: Mapping[str, Any], source: str) -> None:
     lF, lR = flat['vehicle.cg_to_front_axle'], flat['vehicle.cg_to_rear_axle']
     CF, CR = flat['tyres.cornering_stiffness_front'], flat['tyres.cornering_stiffness_rear']
     v = 0.5 * flat['vehicle.kinematic_speed']
-    modes = [('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v))]
+    modes = [('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v),
+              ('vehicle.', 'tyres.cornering_stiffness'))]
     if flat['steering.model'] != 'analytic':
         iS, AS = flat['steering.ratio'], flat['steering.assist_ratio']
         boost_t, boost_a = flat['steering.boost_torque'], flat['steering.boost_assist']
@@ -351,21 +356,27 @@ def _check_integrator_stability(flat: Mapping[str, Any], source: str) -> None:
         rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
         rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
             1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
-        modes += [('steering.wheel_inertia', column), ('steering.rack_inertia', rack)]
+        modes += [('steering.wheel_inertia', column, ('steering.',)),
+                  ('steering.rack_inertia', rack, ('steering.',))]
     sigma = flat['tyres.relaxation_length']
     if sigma > 0.0:
-        modes.append(('tyres.relaxation_length', 100.0 / sigma))   # v/sigma at 100 m/s
-    for name, lam in modes:
+        modes.append(('tyres.relaxation_length', 100.0 / sigma, ()))   # v/sigma at 100 m/s
+    for name, lam, enters in modes:
         if h * lam > RK4_STABLE_STEP:
+            # name the parameter the caller set, if one of them enters this mode
+            name = next((c for c in changed if c in SPECS and c != 'simulation.physics_rate_hz'
+                         and c.startswith(enters) and SPECS[c].kind is float), name)
             raise ParameterError(
-                f"{source}: parameter '{name}' = {flat[name]:g} {SPECS[name].unit} makes a mode "
-                f"too fast for simulation.physics_rate_hz = {1.0 / h:g} Hz (h*|lambda| = "
-                f'{h * lam:.2f} > {RK4_STABLE_STEP}, RK4 may be unstable): change it or raise '
+                f"{source}: parameter '{name}' = {flat[name]:.6g} {SPECS[name].unit} makes a "
+                f"mode too fast for simulation.physics_rate_hz = {1.0 / h:g} Hz (h*|lambda| = "
+                f'{h * lam:.3g} > {RK4_STABLE_STEP}, RK4 may be unstable): change it or raise '
                 'simulation.physics_rate_hz')
 
 
-def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
-    """Build Params from dotted names; missing names take their defaults."""
+def from_flat(flat: Mapping[str, Any], source: str = 'parameters',
+              changed: tuple[str, ...] = ()) -> Params:
+    """Build Params from dotted names; missing names take their defaults. changed: the names
+    the caller just set (a rejection for a relation names one of them)."""
     values = {s.name: (list(s.default) if s.kind is list else s.default) for s in SCHEMA}
     for name, value in flat.items():
         values[name] = check_value(name, value, source)
@@ -374,7 +385,7 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
             raise ParameterError(f"{source}: required parameter '{name}' is missing")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     _check_relations(values, source)
-    _check_integrator_stability(values, source)
+    _check_integrator_stability(values, source, changed)
     groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS}
     node = {}
     for name, value in values.items():

@@ -59,7 +59,7 @@ import numpy as np
 import yaml
 
 from . import __version__, model
-from .params import ParameterError, Params, from_flat
+from .params import ParameterError, Params, check_value, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
 COMMAND_TOPICS = {
@@ -93,7 +93,22 @@ STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name'
                 'record_failure_action', 'bag_split_size', 'bag_split_duration',
                 'bag_chunk_duration')
 
+# Lists that form one table (x points, values): set together, validated as a pair.
+CURVE_PAIRS = (('steering.boost_torque', 'steering.boost_assist'),
+               ('steering.boost_speed', 'steering.boost_speed_factor'))
+
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return list(a) == list(b)
+    return type(a) is type(b) and a == b or (isinstance(a, (int, float)) and not isinstance(
+        a, bool) and isinstance(b, float) and float(a) == b)
+
+
+def _length(value: Any) -> int:
+    return len(value) if isinstance(value, (list, tuple)) else -1
 
 
 def decimation_of(params: Params) -> int:
@@ -165,6 +180,7 @@ class Session:
         self._lock = threading.Lock()
         self._events: list[tuple] = []  # (kind, at_step, payload), arrival order
         self._latest_params = params    # params after every accepted change (for validation)
+        self._held_curves: dict[str, Any] = {}   # one list of a CURVE_PAIRS pair, see set_params
         self._y = np.zeros(model.NY)
         self._u_prev: np.ndarray | None = None
         self._force_inputs_record = True
@@ -292,21 +308,46 @@ class Session:
         return None
 
     def set_params(self, changes: Mapping[str, Any], at_step: int | None = None) -> str | None:
-        """Validate dotted-name changes now; queue them for the next boundary. Returns a reason."""
+        """Validate dotted-name changes now; queue them for the next boundary. Returns a reason.
+
+        A start-up-only parameter given its current value is no change (so a `ros2 param dump`
+        loads back). The two lists of a curve (CURVE_PAIRS) are validated as a pair: a list whose
+        partner does not have as many values yet is held (accepted, not applied; a WARN in
+        diagnostics) until the partner arrives - `ros2 param load` sets them one after the
+        other - and the pair is then checked and applied as one change."""
         with self._lock:
-            for name in changes:
+            current = self._latest_params.to_flat()
+            proposal = {**self._held_curves}
+            for name, value in changes.items():
                 if name in STARTUP_ONLY:
+                    if _same(value, current.get(name)):
+                        continue
                     return f"parameter '{name}' can only be set at startup"
-            merged = self._latest_params.to_flat()
-            merged.update(changes)
+                proposal[name] = value
+            held = {}
+            for a, b in CURVE_PAIRS:
+                va, vb = proposal.get(a, current[a]), proposal.get(b, current[b])
+                if (a in proposal or b in proposal) and _length(va) != _length(vb):
+                    held.update({n: proposal.pop(n) for n in (a, b) if n in proposal})
             try:
-                new = from_flat(merged, source='parameter change')
+                for name, value in held.items():
+                    check_value(name, value, 'parameter change')
+                new = from_flat({**current, **proposal}, source='parameter change',
+                                changed=tuple(changes))
                 decimation_of(new)
             except ParameterError as exc:
                 return str(exc)
-            self._latest_params = new
-            self._events.append(('params', at_step, new))
+            self._held_curves = held
+            if new != self._latest_params:
+                self._latest_params = new
+                self._events.append(('params', at_step, new))
         return None
+
+    @property
+    def held_curve_lists(self) -> dict[str, Any]:
+        """Curve lists accepted but not applied yet (waiting for their partner list)."""
+        with self._lock:
+            return dict(self._held_curves)
 
     def request_reset(self, at_step: int | None = None) -> None:
         """Start the run over at the next boundary (state x_0, initial inputs)."""
@@ -491,6 +532,11 @@ class Session:
                 bad = bit in (model.STATUS_DIVERGED, model.STATUS_ABOVE_CRITICAL_SPEED)
                 level = max(level, LEVEL_ERROR if bad else LEVEL_WARN)
                 notes.append(text)
+        held = self.held_curve_lists
+        if held:
+            level = max(level, LEVEL_WARN)
+            notes.append('curve change waiting for its partner list: ' + ', '.join(
+                f'{name} has {len(value)} values' for name, value in held.items()))
         if self.timed_out and self.params.node.timeout_action == 'release':
             notes.append('steering command timed out: wheel released')
         if self.recorder_error:
