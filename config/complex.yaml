@@ -7,7 +7,7 @@
 #   With AS = 1: CS = 11755 N m/rad (5.27), CaF,eff = 119422 N/rad (5.28; Table: 119438, -0.014 %).
 #   With AS = 2: CS = 16891 N m/rad,        CaF,eff = 138705 N/rad (Table: 138715, -0.008 %).
 # Units: SI, radians. Signs: ISO 8855 (left turn positive).
-vehicle_sim:
+/**:   # any node name and namespace (-r __node:=sim1, -r __ns:=/car2)
   ros__parameters:
     vehicle:
       mass: 1700.0

@@ -188,6 +188,10 @@ class VehicleSimNode(Node):
                 # (a dumped empty list read back): set it after declaring, as the defaults are
                 empty_lists.add(name)
                 del overrides[name]
+        if 'publish_clock' not in overrides and self.get_namespace() != '/':
+            # one clock owner by default: a car in a namespace (a second car) publishes /clock
+            # only when told (-p publish_clock:=true)
+            overrides['publish_clock'] = Parameter('publish_clock', Parameter.Type.BOOL, False)
         for spec in SCHEMA:
             descriptor = descriptor_of(spec)
             if spec.default is None:
@@ -491,8 +495,39 @@ def _fail(message: str) -> int:
     return 2
 
 
+USAGE = """usage: vehicle_sim_node [-h] --ros-args --params-file FILE [-p NAME:=VALUE ...]
+                        [-r __ns:=/car2] [-r __node:=NAME]
+
+Simulate a car's lateral dynamics and steering system in real time (ROS 2 node `vehicle_sim`).
+
+  --params-file FILE   the car (config/default.yaml, complex.yaml, power_assist.yaml, ...);
+                       required parameters: mass, inertia, geometry, stiffnesses, trails
+  -p NAME:=VALUE       override one parameter, e.g. -p real_time_factor:=0.0 -p record:=true
+  -r __ns:=/car2       a second car (it leaves /clock to the first unless -p publish_clock:=true)
+
+Commands in (std_msgs/Float64, SI units, ISO 8855): steering_wheel_angle_cmd [rad],
+steering_wheel_torque_cmd [N m], speed_cmd [m/s], rear_steer_angle_cmd [rad]; disturbance
+(geometry_msgs/Wrench). Outputs: yaw_rate, sideslip_angle, steering_wheel_torque,
+steering_wheel_angle, lateral_acceleration, odom, imu, steering/joint_states, applied_inputs,
+/diagnostics, /clock. Service: reset (std_srvs/Trigger). Every parameter, topic and unit:
+docs/node.md and the README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM,
+1 simulation failure, 2 invalid parameters or unusable recording target."""
+
+
+def _wants_help(argv: list[str]) -> bool:
+    for arg in argv[1:]:
+        if arg == '--ros-args':
+            return False
+        if arg in ('-h', '--help'):
+            return True
+    return False
+
+
 def run(argv: list[str]) -> int:
     """Run the node until SIGINT/SIGTERM; returns the process exit code."""
+    if _wants_help(argv):
+        print(USAGE)
+        return 0
     try:
         source, file_values = _precheck(argv)
     except ParameterError as exc:

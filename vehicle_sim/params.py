@@ -157,7 +157,10 @@ SCHEMA: tuple[Spec, ...] = (
        0.1, 10000.0),
     _f('real_time_factor', 1.0, '-', '', 'node',
        'simulation speed over wall clock; 0 runs as fast as possible', 0.0, 1000.0),
-    Spec('publish_clock', bool, True, '-', '', 'node', 'publish /clock in simulation time'),
+    Spec('publish_clock', bool, True, '-', '', 'node',
+         'publish /clock in simulation time; when not given, the node does so only in the root '
+         'namespace (one clock owner: a car started with -r __ns:=/car2 publishes /clock only '
+         'with -p publish_clock:=true)'),
     _f('command_timeout', 0.5, 's', '', 'node',
        'commands older than this trigger timeout_action; 0 never times out', 0.0, INF),
     Spec('timeout_action', str, 'hold', '-', '', 'node',
