@@ -166,12 +166,16 @@ def test_param_set_accepted_and_rejected(sim):
 def test_nan_command_rejected_node_alive(sim):
     node, probe = sim
     command(probe, 'steering_wheel_angle_cmd', 0.1)
-    for bad in (math.nan, math.inf, 50.0):
+    for bad in (math.nan, math.inf, -math.inf):
         probe.publish('steering_wheel_angle_cmd', Float64(data=bad))
     probe.publish('speed_cmd', Float64(data=-4.0))
     wait_for(lambda: node.session.rejected_total >= 4, 10)
     assert node.session.rejected['steering_wheel_angle_cmd'] == 3
     assert node.session.u[model.U_SW_ANGLE] == 0.1
+    # a finite angle beyond the lock saturates at it (steering.max_wheel_angle = 9 rad)
+    probe.publish('steering_wheel_angle_cmd', Float64(data=50.0))
+    wait_for(lambda: node.session.saturated['steering_wheel_angle_cmd'] == 1, 10)
+    wait_for(lambda: node.session.u[model.U_SW_ANGLE] == 9.0, 10)
     count = probe.count['yaw_rate']
     wait_for(lambda: probe.count['yaw_rate'] > count + 5, 10)
     assert math.isfinite(probe.last['yaw_rate'].data)

@@ -71,9 +71,9 @@ def test_publish_decimation_and_stamps():
 
 @pytest.mark.parametrize('name,value', [
     ('steering_wheel_angle_cmd', math.nan), ('steering_wheel_angle_cmd', math.inf),
-    ('steering_wheel_angle_cmd', 9.5), ('steering_wheel_torque_cmd', -41.0),
+    ('steering_wheel_torque_cmd', -math.inf), ('rear_steer_angle_cmd', math.nan),
     ('speed_cmd', -0.1), ('speed_cmd', 100.5), ('speed_cmd', 'fast'),
-    ('rear_steer_angle_cmd', 0.3), ('disturbance', (math.nan, 0.0)),
+    ('disturbance', (math.nan, 0.0)),
     ('disturbance', (0.0, 2e5)), ('steering_wheel_torque_cmd', True)])
 def test_bad_commands_never_reach_the_state(name, value):
     s, _ = make()
@@ -92,11 +92,26 @@ def test_bad_commands_never_reach_the_state(name, value):
 
 
 def test_limits_come_from_parameters():
+    # finite commands beyond the limit saturate at it (issue 8), counted, never rejected
     s, _ = make(P.replace(**{'steering.max_wheel_angle': 1.0, 'steering.max_wheel_torque': 5.0}))
-    assert s.submit('steering_wheel_angle_cmd', 1.0) is None
-    assert 'steering.max_wheel_angle' in s.submit('steering_wheel_angle_cmd', 1.01)
+    assert s.submit('steering_wheel_angle_cmd', 1.0) is None and s.saturated[
+        'steering_wheel_angle_cmd'] == 0
+    assert s.submit('steering_wheel_angle_cmd', 1.01) is None
+    s.run_to(10)
+    assert s.u[model.U_SW_ANGLE] == 1.0 and s.saturated['steering_wheel_angle_cmd'] == 1
+    assert 'steering.max_wheel_angle' in s.last_saturation
     assert s.submit('steering_wheel_torque_cmd', -5.0) is None
-    assert 'steering.max_wheel_torque' in s.submit('steering_wheel_torque_cmd', 5.5)
+    assert s.submit('steering_wheel_torque_cmd', -5.5) is None
+    s.run_to(20)
+    assert s.u[model.U_SW_TORQUE] == -5.0 and 'steering.max_wheel_torque' in s.last_saturation
+    assert s.submit('rear_steer_angle_cmd', 0.3) is None
+    s.run_to(30)
+    assert s.u[model.U_REAR_STEER] == 0.2 and s.rejected_total == 0
+    level, message, values = s.diagnostics()
+    assert level == 1 and '3 input(s) saturated' in message
+    assert dict(values)['saturated_inputs'] == '3'
+    level, message, _ = s.diagnostics()
+    assert 'saturated' not in message          # reported once per status period
 
 
 def test_command_applied_at_its_boundary_and_recorded():

@@ -300,9 +300,13 @@ class VehicleSimNode(Node):
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
         else:
             def callback(msg: Float64):
+                saturated = session.saturated[name]
                 reason = session.submit(name, msg.data, msg, self._step_now())
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+                elif session.saturated[name] != saturated:
+                    logger.warning(f'input {session.last_saturation}',
+                                   throttle_duration_sec=1.0)
         return callback
 
     def _on_reset(self, request, response):

@@ -144,9 +144,9 @@ SCHEMA: tuple[Spec, ...] = (
          'factor on the assist torque at each boost_speed'),
     _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'steering lock',
        'steering lock: the rack end stop, as a steering-wheel angle (9 rad = 1.43 turns, a '
-       'road-wheel angle of dH_max/iS); larger angle commands are rejected', 0.0, 50.0, True),
+       'road-wheel angle of dH_max/iS); larger angle commands saturate at it', 0.0, 50.0, True),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
-       'largest accepted steering-wheel torque command', 0.0, 1000.0, True),
+       'steering-wheel torque command limit; larger commands saturate at it', 0.0, 1000.0, True),
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),

@@ -13,8 +13,10 @@ At every step boundary k (t_k = k*h), in this order:
   3. x_{k+1} = step(x_k, u_k, P, h).
 Between boundaries with nothing to do the physics runs in one numba `model.run` call.
 
-Commands. `submit(name, value, at_step=None)` validates at once (NaN, inf and out-of-range values
-are rejected with a one-line reason, counted, and never reach the state) and queues the command
+Commands. `submit(name, value, at_step=None)` validates at once (NaN, inf, non-numbers and an
+out-of-range speed or disturbance are rejected with a one-line reason, counted, and never reach
+the state; a finite steering-wheel angle or torque or rear-steer angle beyond its limit saturates
+at the limit, as a steering robot at the lock would, and is counted) and queues the command
 for the boundary `max(at_step, next unprocessed boundary)`. The node passes the boundary that the
 arrival wall time maps to, so a command is applied at the first step boundary after it arrived.
 `submit` and `set_params` and `request_reset` are thread-safe; `run_to` is called by one thread.
@@ -189,6 +191,9 @@ class Session:
         # counters, shown in diagnostics
         self.rejected: dict[str, int] = {name: 0 for name in COMMAND_TOPICS}
         self.last_rejection = ''
+        self.saturated: dict[str, int] = {name: 0 for name in COMMAND_TOPICS}
+        self.last_saturation = ''
+        self._saturated_since_diag = 0
         self.commands_applied = 0
         self.publishes = 0
         self.timeouts = 0
@@ -276,18 +281,19 @@ class Session:
         reason = _finite(name, value)
         if reason:
             return reason
+        if name == 'speed_cmd' and not 0.0 <= value <= MAX_SPEED:
+            return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
+        return None
+
+    def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
+        """(limit, unit, parameter) of a command that saturates at +-limit, else None."""
+        p = self._latest_params
         if name == 'steering_wheel_angle_cmd':
-            lim, unit, why = p.steering.max_wheel_angle, 'rad', ' (steering.max_wheel_angle)'
-        elif name == 'steering_wheel_torque_cmd':
-            lim, unit, why = p.steering.max_wheel_torque, 'N m', ' (steering.max_wheel_torque)'
-        elif name == 'rear_steer_angle_cmd':
-            lim, unit, why = MAX_REAR_STEER, 'rad', ''
-        else:
-            if not 0.0 <= value <= MAX_SPEED:
-                return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
-            return None
-        if abs(value) > lim:
-            return f'{name}: {value:g} {unit} is outside [-{lim:g}, {lim:g}] {unit}{why}'
+            return p.steering.max_wheel_angle, 'rad', 'steering.max_wheel_angle'
+        if name == 'steering_wheel_torque_cmd':
+            return p.steering.max_wheel_torque, 'N m', 'steering.max_wheel_torque'
+        if name == 'rear_steer_angle_cmd':
+            return MAX_REAR_STEER, 'rad', 'MAX_REAR_STEER'
         return None
 
     def submit(self, name: str, value: Any, msg: Any = None, at_step: int | None = None
@@ -297,6 +303,7 @@ class Session:
         name: a key of COMMAND_TOPICS; value: a float, or (force_y, torque_z) for 'disturbance';
         msg: the message as received (recorded as is when a recorder is attached)."""
         reason = self.check_command(name, value)
+        limit = self.saturation_limit(name) if reason is None else None
         with self._lock:
             if reason is not None:
                 if name in self.rejected:
@@ -304,6 +311,16 @@ class Session:
                 self._rejected_since_diag += 1
                 self.last_rejection = reason
                 return reason
+            if limit is not None and abs(value) > limit[0]:
+                # a steering robot at its limit: the command saturates (and is recorded as
+                # applied, clipped; the message as received is recorded too)
+                lim, unit, why = limit
+                clipped = math.copysign(lim, value)
+                self.saturated[name] += 1
+                self._saturated_since_diag += 1
+                self.last_saturation = (f'{name}: {value:g} {unit} saturated at {clipped:g} '
+                                        f'{unit} ({why})')
+                value = clipped
             self._events.append(('cmd', at_step, (name, value, msg)))
         return None
 
@@ -524,9 +541,13 @@ class Session:
             level = LEVEL_WARN
         with self._lock:
             fresh_rejections, self._rejected_since_diag = self._rejected_since_diag, 0
+            fresh_saturations, self._saturated_since_diag = self._saturated_since_diag, 0
         if fresh_rejections:
             level = max(level, LEVEL_WARN)
             notes.append(f'{fresh_rejections} input(s) rejected: {self.last_rejection}')
+        if fresh_saturations:
+            level = max(level, LEVEL_WARN)
+            notes.append(f'{fresh_saturations} input(s) saturated: {self.last_saturation}')
         for bit, text in model.STATUS_NAMES.items():
             if self.status & bit and bit != model.STATUS_LOW_SPEED:
                 bad = bit in (model.STATUS_DIVERGED, model.STATUS_ABOVE_CRITICAL_SPEED)
@@ -553,6 +574,8 @@ class Session:
             ('rejected_inputs', str(self.rejected_total)),
             *[(f'rejected.{name}', str(n)) for name, n in self.rejected.items()],
             ('last_rejection', self.last_rejection),
+            ('saturated_inputs', str(sum(self.saturated.values()))),
+            ('last_saturation', self.last_saturation),
             ('command_timed_out', str(self.timed_out).lower()),
             ('command_timeouts', str(self.timeouts)),
             ('status', str(self.status)),
