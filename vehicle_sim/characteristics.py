@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def compute(files: list[str], speeds_kmh: list[float]) -> list[dict]:
     """One characteristics dict per (file, speed); raises params.ParameterError."""
-    from . import analysis
+    from . import analysis, free_control
 
     loaded = [(f, params_mod.load(f)) for f in files]   # every file validated before any work
     rows = []
@@ -83,6 +83,7 @@ def compute(files: list[str], speeds_kmh: list[float]) -> list[dict]:
         for kmh in speeds_kmh:
             row = {'params_file': f, 'steering_model': p.steering.model}
             row.update(analysis.characteristics(p, kmh * KMH))
+            row.update(free_control.residual(p, kmh * KMH))   # friction's dead band (issue 8)
             rows.append(row)
     return rows
 
