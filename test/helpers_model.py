@@ -217,20 +217,9 @@ def parameter_sets() -> dict[str, params.Params]:
 # --------------------------------------------------------------------------------------------
 def jacobian(P: np.ndarray, x0: np.ndarray, u: np.ndarray, idx=LATERAL_STATES,
              eps: float = 1e-6) -> np.ndarray:
-    """Central-difference Jacobian of model.derivatives w.r.t. the states idx at (x0, u).
-    Exact to rounding where the model is linear (central differences cancel the constant and
-    every even-order term)."""
-    idx = list(idx)
-    A = np.zeros((len(idx), len(idx)))
-    fp, fm = np.zeros(M.NX), np.zeros(M.NX)
-    for j, i in enumerate(idx):
-        xp, xm = x0.copy(), x0.copy()
-        xp[i] += eps
-        xm[i] -= eps
-        M.derivatives(xp, u, P, fp)
-        M.derivatives(xm, u, P, fm)
-        A[:, j] = (fp[idx] - fm[idx]) / (2.0 * eps)
-    return A
+    """Central-difference Jacobian of model.derivatives (vehicle_sim.stability.jacobian)."""
+    from vehicle_sim.stability import jacobian as _jacobian
+    return _jacobian(P, x0, u, idx, eps)
 
 
 def slowest_rate(eigenvalues) -> float:

@@ -23,7 +23,7 @@ def test_reference_bag_checks(name):
     r = subprocess.run(cmd + ['check', str(bag)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     # bit for bit: every error exactly 0 (a re-simulation repeats the same float operations)
-    assert 'identical: 26/26 signals' in r.stdout and '(bit for bit)' in r.stdout, r.stdout
+    assert 'identical: 34/34 signals' in r.stdout and '(bit for bit)' in r.stdout, r.stdout
 
 
 @pytest.mark.parametrize('name', BAGS)

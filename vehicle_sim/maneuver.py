@@ -12,7 +12,11 @@ Offline (--offline --params FILE -o BAG): the same manoeuvre, commands and rate,
 through vehicle_sim.session.Session as fast as possible, recorded by vehicle_sim.recorder.Recorder
 into the bag format the node writes. No DDS.
 
-Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1.
+Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1; a
+run that diverged or went unstable (status bits above critical speed, diverged, unstable in free
+control) prints its summary and exits 3. The summary says whether and when the run left the
+linear range (|ay| > 4 m/s^2). Offline runs start at the manoeuvre's speed unless
+--from-initial-speed.
 """
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, UInt32
 
 from . import analysis, maneuvers, model
 from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
@@ -38,6 +42,7 @@ from .recorder import Recorder
 from .session import MAX_SPEED, Session
 
 PROG = 'vehicle_sim_maneuver'
+EXIT_UNSTABLE = 3            # the manoeuvre ran, but diverged or went unstable
 PUBLISH_RATE_HZ = 100.0      # commands per second (simulation time when /clock is there)
 WAIT_TIMEOUT = 30.0          # s (wall clock) for the simulator to appear or to go on publishing
 DISCOVERY_GRACE = 0.5        # s (wall clock) between seeing the simulator and starting
@@ -100,6 +105,10 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument('--offline', action='store_true',
                        help='run in-process without ROS as fast as possible, into a bag')
         p.add_argument('-o', '--output', metavar='BAG', help='bag directory (with --offline)')
+        p.add_argument('--from-initial-speed', action='store_true',
+                       help='offline: start at the params file\'s simulation.initial_speed and '
+                            'reach the manoeuvre speed first (default: start at the manoeuvre '
+                            'speed)')
     return parser
 
 
@@ -135,6 +144,8 @@ def parse(argv: Sequence[str]) -> tuple[Maneuver, argparse.Namespace]:
         raise UsageError('--offline needs --params FILE and -o BAG')
     if args.output and not args.offline:
         raise UsageError('-o BAG is for --offline runs (the node records live runs itself)')
+    if args.from_initial_speed and not args.offline:
+        raise UsageError('--from-initial-speed is for --offline runs (a live car has its speed)')
     return maneuver, args
 
 
@@ -193,17 +204,46 @@ def summary(maneuver: Maneuver, final: dict, params: Optional[Params]) -> str:
             row += f'{ref:>14.6g}{dev:>11}'
         lines.append(row)
     lines.append(note)
+    lines += run_notes(final)
     return '\n'.join(lines)
+
+
+def run_notes(final: dict) -> list[str]:
+    """Whether the run left the linear range, and whether it went unstable (status bits)."""
+    seen = int(final.get('status_seen') or 0)
+    out = []
+    left = final.get('left_linear_range_at')
+    if left is not None:
+        out.append(f'left the linear range (|ay| > {model.LINEAR_RANGE_LAT_ACC:g} m/s^2) '
+                   f'{left:.3f} s after the profile started: the linear model is not valid '
+                   'beyond it')
+    elif 'status_seen' in final:
+        out.append(f'stayed in the linear range (|ay| <= {model.LINEAR_RANGE_LAT_ACC:g} m/s^2)')
+    bad = [text for bit, text in model.STATUS_NAMES.items() if seen & bit & model.STATUS_UNSTABLE]
+    if bad:
+        out.append('the run went unstable: ' + ', '.join(bad))
+    return out
+
+
+def unstable(final: dict) -> bool:
+    return bool(int(final.get('status_seen') or 0) & model.STATUS_UNSTABLE)
 
 
 # ----- offline -----------------------------------------------------------------------------
 
-def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float) -> dict:
-    """Run the manoeuvre through a Session into a bag; returns the final outputs by name.
+def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float,
+                from_initial_speed: bool = False) -> dict:
+    """Run the manoeuvre through a Session into a bag; returns the final outputs by name
+    (plus 'status_seen', the OR of every status, and 'left_linear_range_at', s or None).
+
+    The car starts at the manoeuvre's speed (simulation.initial_speed replaced) unless
+    from_initial_speed.
 
     Commands go in at every 1/rate_hz of simulation time, applied at that step boundary;
     /diagnostics are recorded once per simulated second.
     """
+    if not from_initial_speed:      # start at the manoeuvre's speed, not at 80 km/h
+        params = params.replace(**{'simulation.initial_speed': maneuver.speed})
     rate = params.simulation.physics_rate_hz
     steps = round(rate / rate_hz)
     if steps < 1 or abs(steps * rate_hz - rate) > 1e-9 * rate:
@@ -232,6 +272,9 @@ def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float) ->
                 session.publish_diagnostics()
             k += steps
         final = dict(zip(model.OUTPUT_NAMES, session.outputs))
+        left = session.left_linear_range_at
+        final.update(status_seen=session.status_seen, left_linear_range_at=None if left is None
+                     else left - (runner.start or 0.0))      # s since the profile started
         session.close()
     finally:
         recorder.close()
@@ -283,6 +326,9 @@ class ManeuverPublisher(Node):
                      for name in ('speed_cmd', *STEERING_TOPIC.values())}
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.status_seen = 0
+        self.left_linear_range_at = None    # s of the profile
+        self.create_subscription(UInt32, 'status', self._on_status, 10)
         for name in SUMMARY_SIGNALS:
             self.create_subscription(Float64, name,
                                      lambda msg, name=name: self.final.__setitem__(name, msg.data),
@@ -294,6 +340,15 @@ class ManeuverPublisher(Node):
         twist = msg.twist.twist.linear
         self.speed = math.hypot(twist.x, twist.y)
         self.last_heard = time.monotonic()
+
+    def _on_status(self, msg):
+        if self.runner.start is None:
+            return                          # before the profile: not part of the run
+        self.status_seen |= msg.data
+        if msg.data & model.STATUS_BEYOND_LINEAR_RANGE and self.left_linear_range_at is None:
+            now = self.sim_time if self.clock_source == 'sim' else \
+                time.monotonic() - self.wall_start
+            self.left_linear_range_at = now - self.runner.start
 
     def _on_clock(self, msg):
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
@@ -345,7 +400,8 @@ class ManeuverPublisher(Node):
         if command is None:
             missing = [n for n in SUMMARY_SIGNALS if n not in self.final]
             self.result = RuntimeError(f'no {missing[0]} received from the simulator') \
-                if missing else dict(self.final)
+                if missing else dict(self.final, status_seen=self.status_seen,
+                                     left_linear_range_at=self.left_linear_range_at)
             return
         self._publish(command)
 
@@ -369,7 +425,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         maneuver, args = parse(remove_ros_args(argv)[1:])
         params = _load(args.params) if args.params else None
         if args.offline:
-            final = run_offline(maneuver, params, args.output, args.publish_rate_hz)
+            final = run_offline(maneuver, params, args.output, args.publish_rate_hz,
+                                args.from_initial_speed)
             print(f'offline run written to {args.output}')
         else:
             final = run_live(maneuver, args.publish_rate_hz, args.wait_timeout, argv)
@@ -383,6 +440,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'{PROG}: interrupted before the manoeuvre ended', file=sys.stderr)
         return 130
     print(summary(maneuver, final, params))
+    if unstable(final):
+        print(f'{PROG}: error: the run diverged or went unstable (see the summary)',
+              file=sys.stderr)
+        return EXIT_UNSTABLE
     return 0
 
 

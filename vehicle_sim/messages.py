@@ -21,6 +21,12 @@ acceleration are positive in a left turn. SI units everywhere.
   steering axes (5.21, N m)].
 * Float64: yaw_rate (rad/s), sideslip_angle (rad), steering_wheel_torque (N m, the torque the driver
   applies; positive turns the wheel left), steering_wheel_angle (rad), lateral_acceleration (m/s^2).
+* Float64 (SI units, session.SIGNAL_TOPICS): steering/torsion_bar_torque, steering/assist_torque
+  (N m), steering/road_wheel_angle (rad), steering/road_wheel_rate (rad/s),
+  tyres/lateral_force_front, tyres/lateral_force_rear (N, axle), tyres/slip_angle_front,
+  tyres/slip_angle_rear (rad).
+* status (std_msgs/UInt32): the model.STATUS_* bits (1 above critical speed, 2 diverged, 4 beyond
+  linear range, 8 low-speed blend, 16 unstable in free control).
 * applied_inputs (std_msgs/Float64MultiArray): data = [k, u_0 .. u_{NU-1}] (model.U_* order:
   mode (0 angle, 1 torque), steering-wheel angle, steering-wheel torque, speed command, rear steer
   angle, side force, yaw moment).
@@ -37,10 +43,10 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, UInt32
 
 from . import model
-from .session import FLOAT_OUTPUTS
+from .session import FLOAT_OUTPUTS, SIGNAL_TOPICS
 
 GRAVITY = 9.80665
 JOINT_NAMES = ['steering_wheel', 'road_wheel']
@@ -151,6 +157,9 @@ class Codec:
     def __init__(self, frame_id: str | None = None, child_frame_id: str | None = None):
         self.frame_id, self.child_frame_id = frame_id, child_frame_id
         self._floats = [(name, _FLOAT_INDEX[name], Float64()) for name in FLOAT_OUTPUTS]
+        self._signals = [(name, model.OUTPUT_NAMES.index(name), Float64())
+                         for name in SIGNAL_TOPICS]
+        self._status = UInt32()
         self._odom, self._imu, self._joints = Odometry(), Imu(), JointState()
         self._applied = applied_inputs(0, [0.0] * model.NU)
         self._clock = Clock()
@@ -165,6 +174,11 @@ class Codec:
         out.append(('odom', odometry(t_ns, y, frame, child, self._odom)))
         out.append(('imu', imu(t_ns, y, child, self._imu)))
         out.append(('joint_states', joint_states(t_ns, y, self._joints)))
+        for name, index, msg in self._signals:
+            msg.data = float(y[index])
+            out.append((name, msg))
+        self._status.data = int(y[model.Y_STATUS])
+        out.append(('status', self._status))
         return out
 
     def applied_inputs(self, k: int, u):
@@ -188,6 +202,8 @@ class Codec:
 
 # ----- fast path: CDR templates patched in place -----
 _D = struct.Struct('<d')
+_U32 = struct.Struct('<I')
+_UINT32_CDR = b'\x00\x01\x00\x00'     # CDR little-endian encapsulation header
 _STAMP = struct.Struct('<iI')
 
 
@@ -261,6 +277,7 @@ class CdrCodec(Codec):
         self._applied_t = _Template(a, list(a.data))
         c = Clock()
         self._clock_t = _Template(c, [], c.clock)
+        self._signal_index = [(name, model.OUTPUT_NAMES.index(name)) for name in SIGNAL_TOPICS]
 
     def _frame_templates(self, frame: str, child: str):
         o = Odometry()
@@ -303,6 +320,8 @@ class CdrCodec(Codec):
             ('joint_states', self._joints_t.encode(
                 (yl[model.Y_SW_ANGLE], yl[model.Y_RW_ANGLE], yl[model.Y_SW_RATE],
                  yl[model.Y_RW_RATE], yl[model.Y_SW_TORQUE], yl[model.Y_ALIGNING_TORQUE]), t_ns)),
+            *[(name, fl((yl[i],))) for name, i in self._signal_index],
+            ('status', _UINT32_CDR + _U32.pack(int(yl[model.Y_STATUS]))),
         ]
 
     def applied_inputs(self, k: int, u):

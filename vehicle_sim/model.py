@@ -120,9 +120,15 @@ STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5
 STATUS_DIVERGED = 2               # lateral states left the model's range; state held
 STATUS_BEYOND_LINEAR_RANGE = 4    # |ay| > 4 m/s^2: the linear model is no longer valid
 STATUS_LOW_SPEED = 8              # below vehicle.kinematic_speed: kinematic blend active
+# set by the Session, not by outputs(): free control (torque mode) above the speed at which the
+# linearised free-control system is unstable (vehicle_sim.stability: yaw-steer flutter)
+STATUS_FREE_CONTROL_UNSTABLE = 16
 STATUS_NAMES = {STATUS_ABOVE_CRITICAL_SPEED: 'above critical speed',
                 STATUS_DIVERGED: 'diverged', STATUS_BEYOND_LINEAR_RANGE: 'beyond linear range',
-                STATUS_LOW_SPEED: 'low-speed kinematic blend'}
+                STATUS_LOW_SPEED: 'low-speed kinematic blend',
+                STATUS_FREE_CONTROL_UNSTABLE: 'unstable in free control (steering flutter)'}
+# the bits that mean the run is not trustworthy (vehicle_sim_maneuver exits non-zero)
+STATUS_UNSTABLE = STATUS_ABOVE_CRITICAL_SPEED | STATUS_DIVERGED | STATUS_FREE_CONTROL_UNSTABLE
 
 LINEAR_RANGE_LAT_ACC = 4.0        # m/s^2 (chapter: valid up to about 4 m/s^2)
 DIVERGED_SIDESLIP = 0.7           # rad: |beta| beyond this ends the run as diverged

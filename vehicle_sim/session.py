@@ -60,7 +60,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import yaml
 
-from . import __version__, model
+from . import __version__, model, stability
 from .params import ParameterError, Params, check_value, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
@@ -73,8 +73,22 @@ COMMAND_TOPICS = {
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
+# More model outputs engineers look at, each a Float64 on its own topic (name = the
+# model.OUTPUT_NAMES entry, so `vehicle_sim_bag check` compares them like the others).
+SIGNAL_TOPICS = {
+    'torsion_bar_torque': 'steering/torsion_bar_torque',      # N m, MT (5.22, 5.23)
+    'assist_torque': 'steering/assist_torque',                # N m, MA at the pinion
+    'road_wheel_angle': 'steering/road_wheel_angle',          # rad, delta (5.19)
+    'road_wheel_rate': 'steering/road_wheel_rate',            # rad/s
+    'lateral_force_front': 'tyres/lateral_force_front',       # N, FYF (5.4)
+    'lateral_force_rear': 'tyres/lateral_force_rear',         # N, FYR
+    'slip_angle_front': 'tyres/slip_angle_front',             # rad, alpha_F (5.8)
+    'slip_angle_rear': 'tyres/slip_angle_rear',               # rad, alpha_R (5.9)
+}
 OUTPUT_TOPICS = {
     **{name: (name, 'std_msgs/msg/Float64') for name in FLOAT_OUTPUTS},
+    **{name: (topic, 'std_msgs/msg/Float64') for name, topic in SIGNAL_TOPICS.items()},
+    'status': ('status', 'std_msgs/msg/UInt32'),    # model.STATUS_* bits
     'odom': ('odom', 'nav_msgs/msg/Odometry'),
     'imu': ('imu', 'sensor_msgs/msg/Imu'),
     'joint_states': ('steering/joint_states', 'sensor_msgs/msg/JointState'),
@@ -201,6 +215,10 @@ class Session:
         self.param_changes = 0
         self.recorder_error = ''
         self.status = 0
+        self.status_seen = 0                # OR of every published status (model.STATUS_*)
+        self.left_linear_range_at: float | None = None   # s, first 'beyond linear range'
+        self._free_control_unstable_speed = stability.free_control_unstable_speed(params)
+        self._unstable_speeds: dict[int, float | None] = {}   # id(queued Params) -> speed
         self._rejected_since_diag = 0
         self._timeout_steps = 0
         self._update_timeout()
@@ -357,6 +375,8 @@ class Session:
             self._held_curves = held
             if new != self._latest_params:
                 self._latest_params = new
+                # a few ms of eigenvalues: here, on the caller's thread, not in the step loop
+                self._unstable_speeds[id(new)] = stability.free_control_unstable_speed(new)
                 self._events.append(('params', at_step, new))
         return None
 
@@ -440,7 +460,11 @@ class Session:
         if k % self.decimation:
             return 0
         model.outputs(self.sim.x, u, self.sim.P, self._y)
+        self._mark_free_control_instability(u)
         self.status = int(self._y[model.Y_STATUS])
+        self.status_seen |= self.status
+        if self.status & model.STATUS_BEYOND_LINEAR_RANGE and self.left_linear_range_at is None:
+            self.left_linear_range_at = t_ns * 1e-9
         self.publishes += 1
         if self.on_frame is not None:
             self.on_frame(k, t_ns, self._y, u)
@@ -450,6 +474,13 @@ class Session:
             if self.params.node.publish_clock and self.publish is not None:
                 self.publish('clock', self.codec.clock(t_ns))
         return 1
+
+    def _mark_free_control_instability(self, u: np.ndarray) -> None:
+        v_unstable = self._free_control_unstable_speed
+        if v_unstable is not None and u[model.U_MODE] == model.MODE_TORQUE \
+                and self._y[model.Y_SPEED] > v_unstable:
+            self._y[model.Y_STATUS] = float(int(self._y[model.Y_STATUS])
+                                            | model.STATUS_FREE_CONTROL_UNSTABLE)
 
     def _apply_command(self, k: int, t_ns: int, name: str, value: Any, msg: Any) -> None:
         u = self.sim.u
@@ -475,6 +506,9 @@ class Session:
 
     def _apply_params(self, k: int, new: Params) -> None:
         self.sim.set_params(new)
+        self._free_control_unstable_speed = self._unstable_speeds.pop(
+            id(new), None) if id(new) in self._unstable_speeds else \
+            stability.free_control_unstable_speed(new)
         self.decimation = decimation_of(new)
         self._update_timeout()
         self.param_changes += 1
@@ -550,7 +584,7 @@ class Session:
             notes.append(f'{fresh_saturations} input(s) saturated: {self.last_saturation}')
         for bit, text in model.STATUS_NAMES.items():
             if self.status & bit and bit != model.STATUS_LOW_SPEED:
-                bad = bit in (model.STATUS_DIVERGED, model.STATUS_ABOVE_CRITICAL_SPEED)
+                bad = bool(bit & model.STATUS_UNSTABLE)
                 level = max(level, LEVEL_ERROR if bad else LEVEL_WARN)
                 notes.append(text)
         held = self.held_curve_lists
