@@ -329,8 +329,28 @@ def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
     return result
 
 
+_FIELD_UNITS = (('position.', 'm'), ('orientation.', '-'), ('linear.', 'm/s'),
+                ('angular.', 'rad/s'), ('angular_velocity', 'rad/s'),
+                ('linear_acceleration', 'm/s^2'), ('position[', 'rad'), ('velocity[', 'rad/s'),
+                ('effort[', 'N m'))
+
+
+def signal_unit(name: str) -> str:
+    """The SI unit of a compared signal ('/yaw_rate', '/odom twist.twist.linear.x', ...)."""
+    topic, _, field = name.partition(' ')
+    base = posixpath.basename(topic)
+    if not field and base in model.OUTPUT_NAMES:
+        return model.OUTPUT_UNITS[model.OUTPUT_NAMES.index(base)]
+    for key, unit in _FIELD_UNITS:
+        if key in field:
+            return unit
+    return '-'
+
+
 def plot(result: CheckResult, path: str, title: str = '') -> None:
-    """Recorded (solid) and re-simulated (dashed) signals, one panel each."""
+    """Recorded (solid) and re-simulated (dashed) signals, one panel each, y axis labelled with
+    the signal's unit; the error (recorded - re-simulated) as its own trace on the right axis.
+    Plain tick labels (no offset like '+2.2222e1')."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -338,24 +358,35 @@ def plot(result: CheckResult, path: str, title: str = '') -> None:
     n = max(1, len(sigs))
     cols = 2 if n > 4 else 1
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(7 * cols, 2.2 * rows), squeeze=False,
+    fig, axes = plt.subplots(rows, cols, figsize=(7.5 * cols, 2.3 * rows), squeeze=False,
                              sharex=True)
     for ax, s in zip(axes.flat, sigs):
         t = s.times * 1e-9
+        unit = signal_unit(s.name)
         ax.plot(t, s.recorded, lw=1.8, label='recorded')
         ax.plot(t, s.simulated, '--', lw=1.0, label='re-simulated')
-        ax.set_title(f'{s.name}  (max error {s.max_error:.3g}, rel {s.relative:.2g})'
+        ax.set_ylabel(f'[{unit}]', fontsize=7)
+        err_ax = ax.twinx()
+        err_ax.plot(t, np.asarray(s.recorded, float) - np.asarray(s.simulated, float), lw=0.8,
+                    color='tab:red', label='error')
+        err_ax.set_ylabel(f'error [{unit}]', fontsize=7, color='tab:red')
+        for a in (ax, err_ax):
+            a.ticklabel_format(axis='y', useOffset=False)
+            a.tick_params(labelsize=7)
+        err_ax.tick_params(axis='y', colors='tab:red')
+        ax.set_title(f'{s.name}  (max error {s.max_error:.3g} {unit}, rel {s.relative:.2g})'
                      + ('' if s.ok else '  MISMATCH'), fontsize=8,
                      color='black' if s.ok else 'red')
-        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(sigs):]:
         ax.axis('off')
     for ax in axes[-1]:
         ax.set_xlabel('simulation time [s]', fontsize=8)
     if sigs:
-        axes.flat[0].legend(fontsize=7)
+        lines = axes.flat[0].get_lines()
+        axes.flat[0].legend(lines + [plt.Line2D([], [], color='tab:red', lw=0.8)],
+                            ['recorded', 're-simulated', 'error (right axis)'], fontsize=7)
     fig.suptitle(title or 'vehicle_sim_bag check', fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / (2.2 * rows)))
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.3 / (2.3 * rows)))
     fig.savefig(path, dpi=110)
     plt.close(fig)
