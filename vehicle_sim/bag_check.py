@@ -85,6 +85,9 @@ def _state(text: str, where: str) -> np.ndarray:
         x = np.array(json.loads(text), dtype=float)
     except (ValueError, TypeError):
         raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
+    if x.shape == (model.NX_LINEAR,):
+        # a bag from before the nonlinear tyres' states (issue 10): they start at 0
+        x = np.concatenate([x, np.zeros(model.NX - model.NX_LINEAR)])
     if x.shape != (model.NX,):
         raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
                        'states (bag from another model version?)')

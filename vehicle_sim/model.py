@@ -50,6 +50,7 @@ from numba.core import types as _nbtypes
 from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import populate_array as _populate_array
 
+from . import tyres
 from .params import MAX_CURVE_POINTS, Params
 
 # --- state vector ---
@@ -68,7 +69,14 @@ X_FY_REAR = 11       # N, rear axle lateral force state (tyre lag on)
 X_Z_COLUMN = 12      # rad, column friction pre-sliding deflection
 X_Z_RACK = 13        # rad, rack friction pre-sliding deflection
 X_DIVERGED = 14      # 1.0 once the lateral states left the model's range (held from then on)
-NX = 15
+# nonlinear tyres (tyres.model magic_formula / load_linear; issue 10), appended so that states
+# 0..14 keep their meaning (old bags' 15-entry initial states are padded with zeros)
+X_SLIP_FRONT_LAG = 15  # rad, front tyres' slip angle after relaxation (feeds force and trail)
+X_SLIP_REAR_LAG = 16   # rad, rear tyres' slip angle after relaxation
+X_LAT_ACC_LAG = 17     # m/s^2, lateral acceleration that transfers load, after its lag
+X_LON_ACC_LAG = 18     # m/s^2, longitudinal acceleration that transfers load, after its lag
+NX = 19
+NX_LINEAR = 15         # the states the linear tyre uses (the others stay 0)
 
 # --- inputs (held over a step) ---
 U_MODE = 0           # MODE_ANGLE or MODE_TORQUE
@@ -98,7 +106,15 @@ P_BOOST_ASSIST_SLOPE = P_BOOST_ASSIST + MAX_CURVE_POINTS
 P_BOOST_SPEED = P_BOOST_ASSIST_SLOPE + MAX_CURVE_POINTS
 P_BOOST_FACTOR = P_BOOST_SPEED + MAX_CURVE_POINTS
 P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
-NP = P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS
+# nonlinear tyres (issue 10): model, road mu, MF scale factors LKY (per axle) and LTR, caster
+# trail, static axle loads, m h / l, lateral transfer per ay, 1/tau_LT, lift per v^2, 1/sigma,
+# then the MF coefficient block (tyres.COEFFICIENTS)
+(P_TYRE_MODEL, P_MU, P_LKY_F, P_LKY_R, P_LTR, P_CASTER, P_FZ_F, P_FZ_R, P_MH_L, P_LLT_F,
+ P_LLT_R, P_INV_TAU_LT, P_LIFT_F, P_LIFT_R, P_INV_SIGMA_F, P_INV_SIGMA_R) = \
+    range(P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS, P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS + 16)
+P_MF = P_INV_SIGMA_R + 1
+NP = P_MF + tyres.NC
+GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
 # --- outputs ---
@@ -120,14 +136,21 @@ STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5
 STATUS_DIVERGED = 2               # lateral states left the model's range; state held
 STATUS_BEYOND_LINEAR_RANGE = 4    # |ay| > 4 m/s^2: the linear model is no longer valid
 STATUS_LOW_SPEED = 8              # below vehicle.kinematic_speed: kinematic blend active
+STATUS_SPINNING = 32              # nonlinear tyres: |beta| > SPIN_SIDESLIP, the car spins
+STATUS_WHEEL_LIFT = 64            # nonlinear tyres: an inner tyre has lifted off
 STATUS_NAMES = {STATUS_ABOVE_CRITICAL_SPEED: 'above critical speed',
                 STATUS_DIVERGED: 'diverged', STATUS_BEYOND_LINEAR_RANGE: 'beyond linear range',
-                STATUS_LOW_SPEED: 'low-speed kinematic blend'}
+                STATUS_LOW_SPEED: 'low-speed kinematic blend', STATUS_SPINNING: 'spinning',
+                STATUS_WHEEL_LIFT: 'wheel lift-off'}
 
 LINEAR_RANGE_LAT_ACC = 4.0        # m/s^2 (chapter: valid up to about 4 m/s^2)
 DIVERGED_SIDESLIP = 0.7           # rad: |beta| beyond this ends the run as diverged
 DIVERGED_YAW_RATE = 5.0           # rad/s
 DIVERGED_SW_ANGLE = 50.0          # rad
+# nonlinear tyres: the kinematics hold at any sideslip (beta is wrapped to [-pi, pi]), so only
+# a yaw rate no car reaches ends the run; beyond SPIN_SIDESLIP no road car is still cornering
+SPIN_SIDESLIP = 0.5               # rad (29 deg)
+NONLINEAR_DIVERGED_YAW_RATE = 20.0  # rad/s
 KINEMATIC_RATE = 20.0             # 1/s, how fast beta and yaw rate follow the kinematic model
 END_STOP_FREQUENCY = 25.0         # Hz, rack on its end stop (steering lock)
 RATE_DIFFERENCE_STEP = 1e-6       # s, for the rates of algebraic angles in outputs()
@@ -189,7 +212,39 @@ def pack(p: Params) -> np.ndarray:
     P[P_N_BOOST_SPEED] = len(s.boost_speed)
     _pack_table(P, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE, s.boost_speed,
                 s.boost_speed_factor)
+    _pack_tyres(P, p)
     return P
+
+
+def _pack_tyres(P, p: Params) -> None:
+    """The nonlinear tyres' part of P (tyres.py; docs/tyres.md)."""
+    v, t, s = p.vehicle, p.tyres, p.steering
+    l = v.cg_to_front_axle + v.cg_to_rear_axle
+    c = tyres.coefficients({n: getattr(t, 'magic_formula_' + n) for n in tyres.COEFFICIENTS})
+    P[P_MF:P_MF + tyres.NC] = c[:, 0]
+    P[P_TYRE_MODEL] = tyres.MODELS[t.model]
+    P[P_MU] = p.road.friction
+    P[P_CASTER] = s.caster_trail
+    P[P_FZ_F] = v.mass * GRAVITY * v.cg_to_rear_axle / l              # static axle loads
+    P[P_FZ_R] = v.mass * GRAVITY * v.cg_to_front_axle / l
+    P[P_LKY_F] = P[P_LKY_R] = P[P_LTR] = 1.0
+    if t.model == 'magic_formula':
+        P[P_MH_L] = v.mass * v.cg_height / l                          # dFz = -+ m ax h / l
+        P[P_LLT_F] = v.load_transfer_share_front * v.mass * v.cg_height / v.track_front
+        P[P_LLT_R] = (1.0 - v.load_transfer_share_front) * v.mass * v.cg_height / v.track_rear
+        P[P_LIFT_F], P[P_LIFT_R] = v.lift_front, v.lift_rear
+        if t.magic_formula_match_linear:
+            # small-slip equivalence with the linear car: LKY per axle, LTR on the front trail
+            P[P_LKY_F] = t.cornering_stiffness_front / (
+                2.0 * tyres.cornering_stiffness(0.5 * P[P_FZ_F], c, 0, 0))
+            P[P_LKY_R] = t.cornering_stiffness_rear / (
+                2.0 * tyres.cornering_stiffness(0.5 * P[P_FZ_R], c, 0, 0))
+            P[P_LTR] = s.pneumatic_trail / tyres.pneumatic_trail(
+                0.0, 0.5 * P[P_FZ_F], 1.0, P[P_LKY_F], 1.0, c, 0, 0)
+    P[P_INV_TAU_LT] = 1.0 / v.load_transfer_time_constant
+    for i, Fz in ((P_INV_SIGMA_F, P[P_FZ_F]), (P_INV_SIGMA_R, P[P_FZ_R])):
+        sigma = t.relaxation_length or tyres.relaxation_length(0.5 * Fz, c, 0, 0)
+        P[i] = 1.0 / sigma
 
 
 def _pack_table(P, ix, iy, islope, xs, ys):
@@ -317,7 +372,71 @@ def _assist_torque(MT, v, P, j, level):
 
 
 @numba.njit(**_LANE)
-def _forces(x, u, P, j, level):
+def _steering_torques(x, u, P, j, level, v, sw, rack):
+    """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque."""
+    MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
+    MA = _assist_torque(MT, v, P, j, level)
+    if u[U_MODE, j] == MODE_TORQUE:
+        MH = u[U_SW_TORQUE, j]
+    else:
+        # torque the driver needs: the wheel moves at constant rate within a step
+        MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
+        if level == 2.0:
+            MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
+                            P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
+    return MT, MA, MH
+
+
+@numba.njit(**_LANE)
+def _speed_terms(v, P, j):
+    """(1/v of 5.8/5.9 with v held at v_kin/2 or above, dynamic-model weight w_dyn)."""
+    half = 0.5 * P[P_V_KIN, j]
+    v_d = v if v > half else half
+    w_dyn = (v - half) * P[P_INV_HALF_V_KIN, j]
+    w_dyn = 0.0 if w_dyn < 0.0 else (1.0 if w_dyn > 1.0 else w_dyn)
+    return 1.0 / v_d, w_dyn
+
+
+@numba.njit(**_LANE)
+def _forces_nonlinear(x, u, P, j, level):
+    """_forces() for tyres.model magic_formula and load_linear (simple and complex levels).
+
+    The axle forces come from the lagged slip angles (X_SLIP_*_LAG) and the wheel loads: static
+    axle loads, longitudinal transfer m ax h / l, lateral transfer lambda m ay h / t (lagged
+    accelerations, so there is no algebraic loop) and aerodynamic lift c_z v^2 (tyres.py). The
+    aligning torque is MS = FYF r_tau + sum(t Fy) over the front tyres (never divided by FY),
+    and the road wheel sits where the axle compliance balances it: CR (d* - d) = MS (5.24).
+    Below vehicle.kinematic_speed the forces blend with the kinematic ones as in _forces()."""
+    m = P[P_MASS, j]
+    v = x[X_SPEED, j]
+    inv_v, w_dyn = _speed_terms(v, P, j)
+    turn_force = m * v * x[X_YAW_RATE, j]
+    mu = P[P_MU, j]
+    alpha_f, alpha_r = x[X_SLIP_FRONT_LAG, j], x[X_SLIP_REAR_LAG, j]
+    if P[P_TYRE_MODEL, j] == tyres.MODEL_LOAD_LINEAR:
+        FYF_t = tyres.load_linear_axle(alpha_f, P[P_FZ_F, j], mu, P, j, P_MF)
+        FYR_t = tyres.load_linear_axle(alpha_r, P[P_FZ_R, j], mu, P, j, P_MF)
+        MT_f = 0.0
+    else:
+        v2 = v * v
+        dFz_x = P[P_MH_L, j] * x[X_LON_ACC_LAG, j]
+        FzF = P[P_FZ_F, j] - dFz_x - P[P_LIFT_F, j] * v2
+        FzR = P[P_FZ_R, j] + dFz_x - P[P_LIFT_R, j] * v2
+        ay = x[X_LAT_ACC_LAG, j]
+        FYF_t, MT_f = tyres.axle(alpha_f, FzF, P[P_LLT_F, j] * ay, mu, P[P_LKY_F, j],
+                                 P[P_LTR, j], P, j, P_MF)
+        FYR_t = tyres.axle_force(alpha_r, FzR, P[P_LLT_R, j] * ay, mu, P[P_LKY_R, j], P, j, P_MF)
+    FYF = w_dyn * FYF_t + (1.0 - w_dyn) * turn_force * P[P_LR_L, j]
+    FYR = w_dyn * FYR_t + (1.0 - w_dyn) * turn_force * P[P_LF_L, j]
+    MS = P[P_CASTER, j] * FYF + w_dyn * MT_f
+    sw, rack = x[X_SW_ANGLE, j], x[X_RACK_ANGLE, j]
+    d = rack - MS * P[P_INV_CR_AXLE, j]                  # 5.24
+    MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack)
+    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw
+
+
+@numba.njit(**_LANE)
+def _forces(x, u, P, j, level, tyre):
     """Algebraic quantities of the current state of lane j, steering level `level` (P_LEVEL).
 
     Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw):
@@ -326,23 +445,23 @@ def _forces(x, u, P, j, level):
     dynamic-model weight, and
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
+    tyre: 0.0 if the lane's tyres are linear (compiled out), else read per lane (P_TYRE_MODEL).
+
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
     centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
     the equations of motion; above vehicle.kinematic_speed (w_dyn = 1) they are 5.4 exactly. So
     the aligning torque fades out towards standstill, as MS = FYF r does in a real car (the
     static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
+    if tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0:
+        return _forces_nonlinear(x, u, P, j, level)
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
     iS, r = P[P_RATIO, j], P[P_TRAIL, j]
     inv_iS, inv_CS = P[P_INV_RATIO, j], P[P_INV_CS, j]        # 1/iS, 1/CS
     CF, CRt = P[P_CF, j], P[P_CR_TYRE, j]
     lock = P[P_SW_LOCK, j]
     v = x[X_SPEED, j]
-    half = 0.5 * P[P_V_KIN, j]
-    v_d = v if v > half else half
-    inv_v = 1.0 / v_d
-    w_dyn = (v - half) * P[P_INV_HALF_V_KIN, j]
-    w_dyn = 0.0 if w_dyn < 0.0 else (1.0 if w_dyn > 1.0 else w_dyn)
+    inv_v, w_dyn = _speed_terms(v, P, j)
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     alpha_kin_f = beta + lF * yaw_rate * inv_v          # part of 5.8 that is not steer angle
     turn_force = m * v * yaw_rate                       # kinematic motion: m ar = m v dpsi/dt
@@ -403,16 +522,7 @@ def _forces(x, u, P, j, level):
                 (CR + r * w_dyn * CF)
             FYF = w_dyn * CF * (d - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin
         MS = FYF * r
-        MT = P[P_CT, j] * (sw - iS * rack)               # 5.23
-        MA = _assist_torque(MT, v, P, j, level)
-        if torque_mode:
-            MH = u[U_SW_TORQUE, j]
-        else:
-            # torque the driver needs: the wheel moves at constant rate within a step
-            MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
-            if level == 2.0:
-                MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
-                                P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
+        MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack)
     if lag:
         FYR = x[X_FY_REAR, j]
     else:
@@ -460,13 +570,73 @@ def _check_vectors(x, u, P):
 
 
 @numba.njit(**_LANE)
-def _derivatives(x, u, P, dx, j, level, course0, cos0, sin0):
-    """dx/dt of lane j at steering level `level` (P_LEVEL); returns the longitudinal
-    acceleration. cos and sin of the course angle
+def _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc):
+    """(beta_dot, yaw_acc) blended below v_kin with the kinematic single-track model."""
+    if w_dyn < 1.0:
+        # kinematic single-track model for standstill and very low speed
+        lF, lR = P[P_LF, j], P[P_LR, j]
+        beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
+        inv_l = P[P_INV_WHEELBASE, j]
+        beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
+        yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
+        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
+        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
+    return beta_dot, yaw_acc
+
+
+@numba.njit(**_LANE)
+def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
+    """Nonlinear tyres: (dv/dt, dbeta/dt, yaw acceleration) from the planar equations without
+    small angles, and the rates of the lagged slip angles and accelerations.
+
+    The speed command drives along the body x axis (m a_t, a_t of 5.11); the front force acts
+    in the steered wheel's frame. With Fx = m a_t - FYF sin d, Fy = FYF cos d + FYR + FYa:
+        m dv/dt              = Fx cos(beta) + Fy sin(beta)
+        m v (dbeta/dt + r)   = Fy cos(beta) - Fx sin(beta)          (5.12 without small angles)
+        Iz dr/dt             = FYF cos(d) lF - FYR lR + MZa          (5.13 likewise)
+    (CommonRoad's STD model with Fx = 0 at the wheels). Slip angles: atan of the axle's lateral
+    over its longitudinal velocity, |u| held at v_kin/2 or above, so they stay finite at any
+    sideslip and standstill; relaxation d(alpha')/dt = max(v, v_kin/2)/sigma (alpha - alpha')."""
+    m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
+    inv_m = P[P_INV_MASS, j]
+    v = x[X_SPEED, j]
+    beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
+    cos_d, sin_d = _cos_sin(d)
+    cos_b, sin_b = _cos_sin(beta)
+    Fx = m * a_t - FYF * sin_d
+    Fy = FYF * cos_d + FYR + u[U_FY_AERO, j]
+    v_dot = (Fx * cos_b + Fy * sin_b) * inv_m
+    beta_dot = 0.0
+    yaw_acc = 0.0
+    if w_dyn > 0.0:
+        beta_dot = (Fy * cos_b - Fx * sin_b) * inv_m * inv_v - yaw_rate
+        yaw_acc = (FYF * cos_d * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
+    beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
+    v_dot = w_dyn * v_dot + (1.0 - w_dyn) * a_t
+    half = 0.5 * P[P_V_KIN, j]
+    u_x = abs(v * cos_b)
+    inv_u = 1.0 / (u_x if u_x > half else half)
+    v_y = v * sin_b
+    alpha_f = d - math.atan((v_y + lF * yaw_rate) * inv_u)
+    alpha_r = u[U_REAR_STEER, j] - math.atan((v_y - lR * yaw_rate) * inv_u)
+    k = v if v > half else half
+    dx[X_SLIP_FRONT_LAG, j] = k * P[P_INV_SIGMA_F, j] * (alpha_f - x[X_SLIP_FRONT_LAG, j])
+    dx[X_SLIP_REAR_LAG, j] = k * P[P_INV_SIGMA_R, j] * (alpha_r - x[X_SLIP_REAR_LAG, j])
+    dx[X_LAT_ACC_LAG, j] = (Fy * inv_m - x[X_LAT_ACC_LAG, j]) * P[P_INV_TAU_LT, j]
+    dx[X_LON_ACC_LAG, j] = (Fx * inv_m - x[X_LON_ACC_LAG, j]) * P[P_INV_TAU_LT, j]
+    dx[X_FY_FRONT, j] = 0.0
+    dx[X_FY_REAR, j] = 0.0
+    return v_dot, beta_dot, yaw_acc
+
+
+@numba.njit(**_LANE)
+def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
+    """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces);
+    returns the longitudinal acceleration. cos and sin of the course angle
     are known at a nearby course0; the position rates are right for |course - course0| < 0.01
     rad (one step's change), _course_fixup() corrects the rare lanes beyond."""
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre)
     v = x[X_SPEED, j]
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     # longitudinal (5.11): net force per mass follows the speed command
@@ -475,20 +645,21 @@ def _derivatives(x, u, P, dx, j, level, course0, cos0, sin0):
     a_t = a_max if a_t > a_max else (-a_max if a_t < -a_max else a_t)
     if v <= 0.0 and a_t < 0.0:
         a_t = 0.0
-    # lateral (5.12 with ar = v (dbeta/dt + dpsi/dt), 5.16) and yaw (5.13)
-    beta_dot = 0.0
-    yaw_acc = 0.0
-    if w_dyn > 0.0:
-        beta_dot = (FYF + FYR + u[U_FY_AERO, j] - m * a_t * beta) * P[P_INV_MASS, j] * inv_v \
-            - yaw_rate
-        yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
-    if w_dyn < 1.0:
-        # kinematic single-track model for standstill and very low speed
-        inv_l = P[P_INV_WHEELBASE, j]
-        beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
-        yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
-        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
-        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
+    nonlinear = tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0
+    if nonlinear:
+        a_t, beta_dot, yaw_acc = _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t)
+    else:
+        # lateral (5.12 with ar = v (dbeta/dt + dpsi/dt), 5.16) and yaw (5.13)
+        beta_dot = 0.0
+        yaw_acc = 0.0
+        if w_dyn > 0.0:
+            beta_dot = (FYF + FYR + u[U_FY_AERO, j] - m * a_t * beta) * P[P_INV_MASS, j] \
+                * inv_v - yaw_rate
+            yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
+        beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
+        if tyre != 0.0:
+            for i in range(NX_LINEAR, NX):
+                dx[i, j] = 0.0
     # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
     # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
     delta = x[X_YAW, j] + beta - course0
@@ -502,9 +673,10 @@ def _derivatives(x, u, P, dx, j, level, course0, cos0, sin0):
     dx[X_SIDESLIP, j] = beta_dot
     dx[X_YAW_RATE, j] = yaw_acc
     # tyre lag: dF/dt = v / sigma (C alpha - F), C alpha blended with the kinematic forces
-    dx[X_FY_FRONT, j] = 0.0
-    dx[X_FY_REAR, j] = 0.0
-    if P[P_SIGMA, j] > 0.0:
+    if not nonlinear:
+        dx[X_FY_FRONT, j] = 0.0
+        dx[X_FY_REAR, j] = 0.0
+    if not nonlinear and P[P_SIGMA, j] > 0.0:
         k = v * P[P_INV_SIGMA, j]
         alpha_f = d - beta - lF * yaw_rate * inv_v                     # 5.8
         alpha_r = u[U_REAR_STEER, j] - beta + lR * yaw_rate * inv_v    # 5.9
@@ -566,25 +738,28 @@ def _derivatives_at_rest(x, u, P, dx, j, level):
     angle, so the series is exact (delta = 0) and no fix-up is needed."""
     course = x[X_YAW, j] + x[X_SIDESLIP, j]
     cos0, sin0 = _cos_sin(course)
-    return _derivatives(x, u, P, dx, j, level, course, cos0, sin0)
+    return _derivatives(x, u, P, dx, j, level, P[P_TYRE_MODEL, j], course, cos0, sin0)
 
 
 @numba.njit(**_LOOP)
-def _evaluate(x, u, P, dx, aux, lanes, level):
+def _evaluate(x, u, P, dx, aux, lanes, level, tyre):
     """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
     for j in range(lanes):
-        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level,
+        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre,
                      aux[0, j], aux[1, j], aux[2, j])
     for j in range(lanes):
         _course_fixup(x, dx, j, aux[0, j], aux[1, j], aux[2, j])
 
 
 @numba.njit(**_LOOP)
-def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
 
     level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
-    passes a constant for blocks of one level, so the other levels' code drops out."""
+    passes a constant for blocks of one level, so the other levels' code drops out.
+    tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states),
+    else the tyre model is read per lane (P_TYRE_MODEL)."""
+    nx = NX_LINEAR if tyre == 0.0 else NX
     for j in range(lanes):
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
             # the wheel reaches the commanded angle at the end of the step, at constant rate
@@ -592,21 +767,21 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
         course = x[X_YAW, j] + x[X_SIDESLIP, j]
         aux[0, j] = course
         aux[1, j], aux[2, j] = _cos_sin(course)
-    _evaluate(x, u, P, k1, aux, lanes, level)
-    for i in range(NX):
+    _evaluate(x, u, P, k1, aux, lanes, level, tyre)
+    for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
-    _evaluate(xt, u, P, k2, aux, lanes, level)
-    for i in range(NX):
+    _evaluate(xt, u, P, k2, aux, lanes, level, tyre)
+    for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
-    _evaluate(xt, u, P, k3, aux, lanes, level)
-    for i in range(NX):
+    _evaluate(xt, u, P, k3, aux, lanes, level, tyre)
+    for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h * k3[i, j]
-    _evaluate(xt, u, P, k4, aux, lanes, level)
+    _evaluate(xt, u, P, k4, aux, lanes, level, tyre)
     # the new state, in xt until it is committed
-    for i in range(NX):
+    for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
     for j in range(lanes):
@@ -629,7 +804,7 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
             if P[P_LEVEL, j] == 0.0:
                 # quasi-static steering: keep the algebraic angles in the state for outputs and
                 # restarts
-                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0)
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0)
                 xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
                 if u[U_MODE, j] != MODE_ANGLE:
                     xt[X_SW_ANGLE, j] = sw                                   # 5.26
@@ -641,13 +816,20 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
     # commit, unless the lane had diverged before (its state is held); a lane whose states leave
     # the model's range (or are not finite: set to 0) is marked diverged
     for j in range(lanes):
-        ok = (abs(xt[X_SIDESLIP, j]) <= DIVERGED_SIDESLIP
-              and abs(xt[X_YAW_RATE, j]) <= DIVERGED_YAW_RATE
+        beta_limit, yaw_rate_limit = DIVERGED_SIDESLIP, DIVERGED_YAW_RATE
+        if tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0:
+            # nonlinear tyres: valid at any sideslip (wrapped to [-pi, pi]), so a car spins
+            beta = xt[X_SIDESLIP, j]
+            xt[X_SIDESLIP, j] = beta - 2.0 * math.pi * math.floor((beta + math.pi)
+                                                                  / (2.0 * math.pi))
+            beta_limit, yaw_rate_limit = math.inf, NONLINEAR_DIVERGED_YAW_RATE
+        ok = (abs(xt[X_SIDESLIP, j]) <= beta_limit
+              and abs(xt[X_YAW_RATE, j]) <= yaw_rate_limit
               and abs(xt[X_SW_ANGLE, j]) <= DIVERGED_SW_ANGLE
               and abs(xt[X_RACK_ANGLE, j]) <= 1.0)
         aux[3, j] = 1.0 if ok else 0.0
         aux[4, j] = x[X_DIVERGED, j]
-    for i in range(NX):
+    for i in range(nx):
         for j in range(lanes):
             value = xt[i, j]
             finite = math.isfinite(value)
@@ -732,7 +914,7 @@ def run(x, U, P, h, n_steps, Y, decimation):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
-        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0)
+        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, Ps[P_TYRE_MODEL, 0])
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
@@ -768,23 +950,30 @@ def run_batch(X, U, P, h, n_steps):
                 us[i, j] = U[src, i]
             for i in range(NP):
                 Ps[i, j] = P[src, i]
-        # a block of one steering level runs code for that level only (the commonest case)
+        # a block of one steering level runs code for that level only (the commonest case);
+        # a block with linear tyres only, the linear tyre's code on its states only
         level = Ps[P_LEVEL, 0]
+        linear = True
         for j in range(BLOCK):
             if Ps[P_LEVEL, j] != level:
                 level = -1.0
-        if level == 0.0:
+            if Ps[P_TYRE_MODEL, j] != 0.0:
+                linear = False
+        if not linear:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, level, -1.0)
+        elif level == 0.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0)
         elif level == 1.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0)
         elif level == 2.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0)
         else:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0)
         for j in range(lanes):
             for i in range(NX):
                 X[j0 + j, i] = xs[i, j]
@@ -794,8 +983,8 @@ def run_batch(X, U, P, h, n_steps):
 @numba.njit(**_LOOP)
 def _outputs(x, u, P, y):
     """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
-    level = P[P_LEVEL, 0]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level)
+    level, tyre = P[P_LEVEL, 0], P[P_TYRE_MODEL, 0]
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre)
     dx = np.empty((NX, 1))
     a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
     v = x[X_SPEED, 0]
@@ -813,12 +1002,18 @@ def _outputs(x, u, P, y):
     # to rounding where the relations are linear)
     xp = x + RATE_DIFFERENCE_STEP * dx
     xm = x - RATE_DIFFERENCE_STEP * dx
-    fp = _forces(xp, u, P, 0, level)
-    fm = _forces(xm, u, P, 0, level)
+    fp = _forces(xp, u, P, 0, level, tyre)
+    fm = _forces(xm, u, P, 0, level, tyre)
     y[Y_RW_RATE] = (fp[0] - fm[0]) / (2.0 * RATE_DIFFERENCE_STEP)
     if level == 0.0 and u[U_MODE, 0] == MODE_TORQUE:
         y[Y_SW_ANGLE] = sw
         y[Y_SW_RATE] = (fp[9] - fm[9]) / (2.0 * RATE_DIFFERENCE_STEP)
+    if tyre != 0.0:
+        # without small angles: the CG's acceleration in the body frame (what an IMU measures)
+        cos_b, sin_b = math.cos(beta), math.sin(beta)
+        a_path = v * (dx[X_SIDESLIP, 0] + yaw_rate)
+        y[Y_LAT_ACC] = a_t * sin_b + a_path * cos_b
+        a_t = a_t * cos_b - a_path * sin_b
     y[Y_ALIGNING_TORQUE] = MS
     y[Y_TORSION_BAR_TORQUE] = MT
     y[Y_ASSIST_TORQUE] = MA
@@ -826,6 +1021,9 @@ def _outputs(x, u, P, y):
     y[Y_FY_REAR] = FYR
     y[Y_SLIP_FRONT] = d - beta - lF * yaw_rate * inv_v
     y[Y_SLIP_REAR] = u[U_REAR_STEER, 0] - beta + lR * yaw_rate * inv_v
+    if tyre != 0.0:
+        # the slip angles the tyres see (after relaxation)
+        y[Y_SLIP_FRONT], y[Y_SLIP_REAR] = x[X_SLIP_FRONT_LAG, 0], x[X_SLIP_REAR_LAG, 0]
     y[Y_SPEED] = v
     y[Y_LON_ACC] = a_t
     y[Y_POS_X] = x[X_POS_X, 0]
@@ -845,6 +1043,14 @@ def _outputs(x, u, P, y):
         status |= STATUS_BEYOND_LINEAR_RANGE
     if v < P[P_V_KIN, 0]:
         status |= STATUS_LOW_SPEED
+    if tyre != 0.0:
+        if abs(beta) > SPIN_SIDESLIP:
+            status |= STATUS_SPINNING
+        if tyre == tyres.MODEL_MAGIC_FORMULA:
+            ay = x[X_LAT_ACC_LAG, 0]
+            for Fz, dFz in ((P[P_FZ_F, 0], P[P_LLT_F, 0] * ay), (P[P_FZ_R, 0], P[P_LLT_R, 0] * ay)):
+                if abs(dFz) >= 0.5 * Fz:
+                    status |= STATUS_WHEEL_LIFT
     y[Y_STATUS] = status
 
 

@@ -26,6 +26,7 @@ from typing import Any, Mapping
 import yaml
 
 STEERING_MODELS = ('analytic', 'simple', 'complex')
+TYRE_MODELS = ('linear', 'magic_formula', 'load_linear')
 TIMEOUT_ACTIONS = ('hold', 'release')
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
@@ -58,6 +59,32 @@ def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=
     return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
 
 
+# MF 5.2 coefficients (.tir names, lower case): default value (set A), unit, meaning
+_MF_DOCS = (
+    ('fnomin', 4850.0, 'N', 'nominal wheel load Fz0'),
+    ('unloaded_radius', 0.344, 'm', 'unloaded tyre radius R0 (scales the trail)'),
+    ('pcy1', 1.3507, '-', 'shape factor Cy'),
+    ('pdy1', 1.0489, '-', 'lateral friction muy at Fz0'),
+    ('pdy2', -0.18033, '-', 'variation of muy with load dfz'),
+    ('pey1', -0.0074722, '-', 'lateral curvature Ey at Fz0'),
+    ('pey2', -0.0063208, '-', 'variation of Ey with load'),
+    ('pky1', -21.92, '-', 'maximum cornering stiffness Kya / Fz0 (sign ignored)'),
+    ('pky2', 2.0012, '-', 'load at which Kya is maximal, / Fz0'),
+    ('qbz1', 10.904, '-', 'trail slope factor Bt at Fz0'),
+    ('qbz2', -1.8412, '-', 'variation of Bt with load'),
+    ('qbz3', -0.52041, '-', 'variation of Bt with load squared'),
+    ('qcz1', 1.2136, '-', 'trail shape factor Ct'),
+    ('qdz1', 0.093509, '-', 'trail peak Dt / R0 at Fz0 (t0 = Dt at zero slip)'),
+    ('qdz2', -0.0092183, '-', 'variation of Dt with load'),
+    ('qez1', -1.5697, '-', 'trail curvature Et at Fz0'),
+    ('qez2', 0.33394, '-', 'variation of Et with load'),
+    ('qez3', 0.0, '-', 'variation of Et with load squared'),
+    ('qez4', 0.26711, '-', 'variation of Et with slip (atan(Bt Ct alpha))'),
+    ('pty1', 2.1439, '-', 'peak relaxation length / R0 (used if tyres.relaxation_length is 0)'),
+    ('pty2', 1.9829, '-', 'load at the relaxation-length peak, / Fz0'),
+)
+
+
 # A default of None marks a required parameter: every params file must give the car's mass,
 # inertia, geometry, cornering stiffnesses and steering ratio, compliances and trails.
 SCHEMA: tuple[Spec, ...] = (
@@ -87,6 +114,41 @@ SCHEMA: tuple[Spec, ...] = (
     _f('tyres.relaxation_length', 0.0, 'm', 'sigma', 'tyre lag',
        'first-order tyre lag dF/dt = v/sigma (C*alpha - F) on both axles; 0 switches it off, '
        'otherwise >= 0.05 m (RK4 stability at 1 kHz up to 100 m/s)', 0.0, 10.0),
+    # --- nonlinear tyres, load transfer, road (issue 10; vehicle_sim/tyres.py, docs/tyres.md) ---
+    Spec('tyres.model', str, 'linear', '-', '', '5.4 / MF 5.2',
+         'tyre model: linear (5.4, CaF/CaR), magic_formula (MF 5.2 pure lateral slip and '
+         'pneumatic trail, two tyres per axle, load transfer, road.friction), load_linear '
+         "(CommonRoad's tyre: stiffness and force proportional to the load, no load transfer, no "
+         'trail); the nonlinear ones need steering.model simple or complex',
+         choices=TYRE_MODELS),
+    Spec('tyres.magic_formula.match_linear', bool, True, '-', '', 'LKY, LTR',
+         'scale the MF cornering stiffness (LKY per axle) and trail (LTR) so that at small slip '
+         'the car equals its linear configuration (CaF, CaR, steering.pneumatic_trail)'),
+    *[_f('tyres.magic_formula.' + name, value, unit, name.upper(), 'MF 5.2',
+         doc + ' (default: MSC ADAMS pac2002_235_60R16.tir, TYRES.md set A)')
+      for name, value, unit, doc in _MF_DOCS],
+    _f('road.friction', 1.0, '-', 'mu', 'LMUY',
+       'road friction relative to the tyre data: scales the peak force and divides the trail '
+       'slope Bt (magic_formula, load_linear; no effect on linear tyres); settable at run time '
+       'and by road_friction_cmd', 0.01, 2.0),
+    _f('vehicle.cg_height', 0.55, 'm', 'h', 'load transfer',
+       'CG height above ground (longitudinal m*ax*h/l and lateral load transfer)', 0.0, 5.0),
+    _f('vehicle.track_front', 1.55, 'm', 't_F', 'load transfer', 'front track width',
+       0.0, 5.0, True),
+    _f('vehicle.track_rear', 1.55, 'm', 't_R', 'load transfer', 'rear track width',
+       0.0, 5.0, True),
+    _f('vehicle.load_transfer_share_front', 0.55, '-', 'lambda_F', 'load transfer',
+       "front axle's share of the lateral load transfer moment m*ay*h (the front roll-stiffness "
+       'share for roll centres at the ground): dFz_F = lambda_F m ay h / t_F', 0.0, 1.0),
+    _f('vehicle.load_transfer_time_constant', 0.1, 's', 'tau_LT', 'load transfer',
+       'first-order lag of the accelerations that transfer load (body roll and pitch)',
+       0.01, 10.0),
+    _f('vehicle.lift_front', 0.0, 'N/(m/s)^2', 'c_zF', 'Sect. 5.3',
+       'aerodynamic lift on the front axle per speed squared (1/2 rho c_zF A); < 0 downforce',
+       -100.0, 100.0),
+    _f('vehicle.lift_rear', 0.0, 'N/(m/s)^2', 'c_zR', 'Sect. 5.3',
+       'aerodynamic lift on the rear axle per speed squared (1/2 rho c_zR A); < 0 downforce',
+       -100.0, 100.0),
     # --- steering system (5.17-5.28) ---
     Spec('steering.model', str, 'analytic', '-', '', 'Table 5.2',
          'steering model level: analytic (quasi-static compliance, exactly the closed forms), '
@@ -174,11 +236,12 @@ SCHEMA: tuple[Spec, ...] = (
 )
 
 SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
-MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation')
+MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation', 'road')
 
 
 def _attr(name: str) -> str:
-    return name.split('.', 1)[1] if '.' in name else name
+    # tyres.magic_formula.pcy1 -> magic_formula_pcy1
+    return name.split('.', 1)[1].replace('.', '_') if '.' in name else name
 
 
 def _group_class(group: str, doc: str):
@@ -193,6 +256,7 @@ VehicleParams = _group_class('vehicle', 'Vehicle body (SI units).')
 TyreParams = _group_class('tyres', 'Axle tyre characteristics (per axle).')
 SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its dynamic levels.')
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
+RoadParams = _group_class('road', 'Road surface (friction).')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',
     [(s.name, Any, dataclasses.field(default=s.default)) for s in SCHEMA if '.' not in s.name],
@@ -206,6 +270,7 @@ class Params:
     tyres: Any = dataclasses.field(default_factory=TyreParams)
     steering: Any = dataclasses.field(default_factory=SteeringParams)
     simulation: Any = dataclasses.field(default_factory=SimulationParams)
+    road: Any = dataclasses.field(default_factory=RoadParams)
     node: Any = dataclasses.field(default_factory=NodeParams)
 
     @property
@@ -285,6 +350,13 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
     if 0.0 < sigma < 0.05:
         raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
                              '0 (off) or at least 0.05 m')
+    if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
+        raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
+                             "steering.model simple or complex (the analytic level's closed "
+                             'forms are those of the linear tyre)')
+    for name in ('fnomin', 'unloaded_radius', 'pcy1', 'pky2', 'pty1', 'pty2'):
+        if flat['tyres.magic_formula.' + name] <= 0.0:
+            raise ParameterError(f"{source}: parameter 'tyres.magic_formula.{name}' must be > 0")
     if flat['steering.caster_trail'] + flat['steering.pneumatic_trail'] <= 0.0:
         raise ParameterError(f"{source}: parameters 'steering.caster_trail' + "
                              "'steering.pneumatic_trail' must be > 0 (no aligning torque, 5.21)")
@@ -373,13 +445,13 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
     node = {}
     for name, value in values.items():
         if '.' in name:
-            g, attr = name.split('.', 1)
-            groups[g][attr] = value
+            groups[name.split('.', 1)[0]][_attr(name)] = value
         else:
             node[name] = value
     return Params(vehicle=VehicleParams(**groups['vehicle']), tyres=TyreParams(**groups['tyres']),
                   steering=SteeringParams(**groups['steering']),
-                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node))
+                  simulation=SimulationParams(**groups['simulation']),
+                  road=RoadParams(**groups['road']), node=NodeParams(**node))
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: str) -> None:
