@@ -589,7 +589,8 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
     """Nonlinear tyres: (dv/dt, dbeta/dt, yaw acceleration) from the planar equations without
     small angles, and the rates of the lagged slip angles and accelerations.
 
-    The speed command drives along the body x axis (m a_t, a_t of 5.11); the front force acts
+    The speed command drives along the body x axis (m a_t, a_t of 5.11, within mu g, against
+    the motion when the car slides backwards); the front force acts
     in the steered wheel's frame. With Fx = m a_t - FYF sin d, Fy = FYF cos d + FYR + FYa:
         m dv/dt              = Fx cos(beta) + Fy sin(beta)
         m v (dbeta/dt + r)   = Fy cos(beta) - Fx sin(beta)          (5.12 without small angles)
@@ -603,7 +604,12 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     cos_d, sin_d = _cos_sin(d)
     cos_b, sin_b = _cos_sin(beta)
-    Fx = m * a_t - FYF * sin_d
+    # the drive/brake force: no more than the road can carry (mu g; pure slip, no friction
+    # ellipse), along the direction the wheels roll (a car sliding backwards brakes forwards)
+    a_road = P[P_MU, j] * GRAVITY
+    a_t = a_road if a_t > a_road else (-a_road if a_t < -a_road else a_t)
+    a_x = -a_t if cos_b < 0.0 else a_t
+    Fx = m * a_x - FYF * sin_d
     Fy = FYF * cos_d + FYR + u[U_FY_AERO, j]
     v_dot = (Fx * cos_b + Fy * sin_b) * inv_m
     beta_dot = 0.0

@@ -56,7 +56,7 @@ import numpy as np
 import yaml
 
 from . import __version__, model
-from .params import ParameterError, Params, from_flat
+from .params import ParameterError, Params, check_value, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
 COMMAND_TOPICS = {
@@ -65,6 +65,8 @@ COMMAND_TOPICS = {
     'speed_cmd': ('speed_cmd', 'std_msgs/msg/Float64'),
     'rear_steer_angle_cmd': ('rear_steer_angle_cmd', 'std_msgs/msg/Float64'),
     'disturbance': ('disturbance', 'geometry_msgs/msg/Wrench'),
+    # road.friction from a topic (a low-mu patch); applied and recorded as a parameter change
+    'road_friction_cmd': ('road_friction_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -254,6 +256,12 @@ class Session:
             lim, unit, why = p.steering.max_wheel_torque, 'N m', ' (steering.max_wheel_torque)'
         elif name == 'rear_steer_angle_cmd':
             lim, unit, why = MAX_REAR_STEER, 'rad', ''
+        elif name == 'road_friction_cmd':
+            try:
+                check_value('road.friction', value, 'road_friction_cmd')
+            except ParameterError as exc:
+                return str(exc)
+            return None
         else:
             if not 0.0 <= value <= MAX_SPEED:
                 return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
@@ -391,6 +399,10 @@ class Session:
             u[model.U_SPEED] = value
         elif name == 'rear_steer_angle_cmd':
             u[model.U_REAR_STEER] = value
+        elif name == 'road_friction_cmd':
+            with self._lock:
+                self._latest_params = self._latest_params.replace(**{'road.friction': value})
+            self._apply_params(k, self.params.replace(**{'road.friction': value}))
         else:
             u[model.U_FY_AERO], u[model.U_MZ_AERO] = value
         if name in ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd'):
