@@ -70,6 +70,8 @@ COMMAND_TOPICS = {
     'speed_cmd': ('speed_cmd', 'std_msgs/msg/Float64'),
     'rear_steer_angle_cmd': ('rear_steer_angle_cmd', 'std_msgs/msg/Float64'),
     'disturbance': ('disturbance', 'geometry_msgs/msg/Wrench'),
+    # road.friction from a topic (a low-mu patch); applied and recorded as a parameter change
+    'road_friction_cmd': ('road_friction_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -301,6 +303,11 @@ class Session:
             return reason
         if name == 'speed_cmd' and not 0.0 <= value <= MAX_SPEED:
             return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
+        if name == 'road_friction_cmd':
+            try:
+                check_value('road.friction', value, 'road_friction_cmd')
+            except ParameterError as exc:
+                return str(exc)
         return None
 
     def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
@@ -492,6 +499,10 @@ class Session:
             u[model.U_SPEED] = value
         elif name == 'rear_steer_angle_cmd':
             u[model.U_REAR_STEER] = value
+        elif name == 'road_friction_cmd':
+            with self._lock:
+                self._latest_params = self._latest_params.replace(**{'road.friction': value})
+            self._apply_params(k, self.params.replace(**{'road.friction': value}))
         else:
             u[model.U_FY_AERO], u[model.U_MZ_AERO] = value
         if name in ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd'):
