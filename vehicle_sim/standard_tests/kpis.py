@@ -1,0 +1,339 @@
+"""Generic KPI functions on plain arrays: time series in, numbers out (no ROS, numpy only).
+
+Each function sits beside the definition it implements; the standard modules (iso7401.py,
+iso13674.py, ...) compose them with their procedures. Inputs are 1-D numpy arrays of one run in
+SI units, t strictly increasing (s). Instants between samples are found by linear interpolation,
+extrema by a parabola through the three samples around the largest one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+
+class KpiError(ValueError):
+    """A KPI cannot be computed from the given series; the message is one line saying why."""
+
+
+# ----------------------------------------------------------------------------------------------
+# instants and levels
+# ----------------------------------------------------------------------------------------------
+
+def crossing_time(t: np.ndarray, y: np.ndarray, level: float, after: float = -math.inf
+                  ) -> Optional[float]:
+    """First instant at or after `after` where y reaches `level` (from either side), linearly
+    interpolated between samples; None if it never does."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    s = y - level
+    start = int(np.searchsorted(t, after))
+    if start < len(t) and s[start] == 0.0:
+        return float(t[start])
+    for i in range(max(start, 1), len(t)):
+        if s[i] == 0.0 or (s[i - 1] < 0.0) != (s[i] < 0.0):
+            if t[i - 1] < after:
+                continue
+            return float(t[i - 1] + (t[i] - t[i - 1]) * s[i - 1] / (s[i - 1] - s[i]))
+    return None
+
+
+def steady_value(t: np.ndarray, y: np.ndarray, window: float) -> float:
+    """Mean of y over the last `window` seconds of the record (the steady state of a step)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    return float(np.mean(y[t >= t[-1] - window]))
+
+
+def peak(t: np.ndarray, y: np.ndarray, after: float = -math.inf, sign: float = 1.0
+         ) -> tuple[float, float]:
+    """(instant, value) of the first local maximum of sign*y after `after` (the first sample
+    that is not below its predecessor and above its successor), refined by a parabola through the three samples around it;
+    the last sample if sign*y never falls. sign = -1 finds the first minimum."""
+    t, y = np.asarray(t, float), sign * np.asarray(y, float)
+    i0 = int(np.searchsorted(t, after))
+    if i0 >= len(t):
+        raise KpiError(f'no samples after t = {after:g} s')
+    d = np.diff(y[i0:])
+    tops = np.nonzero((d[:-1] >= 0.0) & (d[1:] < 0.0))[0]     # rises (or holds), then falls
+    if len(tops) == 0:
+        return float(t[-1]), float(sign * y[-1])
+    i = i0 + int(tops[0]) + 1
+    y0, y1, y2 = y[i - 1], y[i], y[i + 1]
+    denom = y0 - 2.0 * y1 + y2
+    shift = 0.5 * (y0 - y2) / denom if denom < 0.0 else 0.0      # samples, |shift| <= 1/2
+    h = (t[i + 1] - t[i]) if shift > 0.0 else (t[i] - t[i - 1])
+    return float(t[i] + shift * h), float(sign * (y1 - 0.25 * (y0 - y2) * shift))
+
+
+# ----------------------------------------------------------------------------------------------
+# step response (ISO 7401 clause 10)
+# ----------------------------------------------------------------------------------------------
+
+STEP_TIME_ORIGIN = 0.5      # ISO 7401: time origin where δH reaches 50 % of its final value
+RESPONSE_FRACTION = 0.9     # ISO 7401: response time ends where the response first reaches 90 %
+
+
+@dataclass(frozen=True)
+class StepKpis:
+    """ISO 7401 step-response characteristic values of one response signal."""
+    time_origin: float              # s, δH at 50 % of its final value
+    response_time: Optional[float]  # s, from time_origin to the response's first 90 % of steady
+    peak_response_time: float       # s, from time_origin to the response's first maximum
+    overshoot: float                # (peak - steady) / steady, 0 where the response does not exceed it
+    steady: float                   # steady response (mean over the steady window)
+    gain: float                     # steady response / final input
+
+
+def step_time_origin(t, steering_wheel_angle, final: float) -> float:
+    """ISO 7401 t0: the instant the steering-wheel angle first reaches 50 % of its final value."""
+    t0 = crossing_time(t, steering_wheel_angle, STEP_TIME_ORIGIN * final)
+    if t0 is None:
+        raise KpiError('the steering-wheel angle never reaches 50 % of its final value')
+    return t0
+
+
+def response_time(t, response, steady: float, t0: float, fraction: float = RESPONSE_FRACTION
+                  ) -> Optional[float]:
+    """ISO 7401 response time: from t0 to the instant the response first reaches
+    fraction (90 %) of its steady value; None if it never does."""
+    t90 = crossing_time(t, response, fraction * steady, after=t0)
+    return None if t90 is None else t90 - t0
+
+
+def step_kpis(t, steering_wheel_angle, response, steady_window: float = 1.0) -> StepKpis:
+    """ISO 7401 step KPIs of `response` (yaw rate, lateral acceleration, ...) to a steering-wheel
+    angle step. Final input and steady response are the means over the last `steady_window`
+    seconds of the record, which must therefore end in steady state.
+
+    peak response time: t0 to the first maximum of the response (in the direction of the steady
+    value) after t0; overshoot = (peak - steady)/steady, clipped at 0 (a response that creeps up
+    to its steady value has no overshoot; its peak response time is then that of its last sample)."""
+    final = steady_value(t, steering_wheel_angle, steady_window)
+    steady = steady_value(t, response, steady_window)
+    if final == 0.0 or steady == 0.0:
+        raise KpiError('step input or steady response is zero')
+    t0 = step_time_origin(t, steering_wheel_angle, final)
+    sign = math.copysign(1.0, steady)
+    t_peak, y_peak = peak(t, response, after=t0, sign=sign)
+    over = max(0.0, (y_peak - steady) / steady)
+    return StepKpis(t0, response_time(t, response, steady, t0), t_peak - t0, over, steady,
+                    steady / final)
+
+
+# ----------------------------------------------------------------------------------------------
+# frequency response (ISO 7401 clauses 11-14)
+# ----------------------------------------------------------------------------------------------
+
+COHERENCE_MIN = 0.8     # points with a lower coherence are not used for characteristic values
+
+
+def sine_response(t, x, y, frequency: float) -> complex:
+    """Complex gain Y/X at `frequency` (Hz) from a continuous-sine record: least-squares fit of
+    a cos + b sin + c to each signal over the whole record (trim it to whole steady cycles);
+    gain = |Y|/|X|, phase = arg Y - arg X (lag negative)."""
+    t = np.asarray(t, float)
+    w = 2.0 * math.pi * frequency
+    A = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
+    (ax, bx, _), *_ = np.linalg.lstsq(A, np.asarray(x, float), rcond=None)
+    (ay, by, _), *_ = np.linalg.lstsq(A, np.asarray(y, float), rcond=None)
+    # a cos + b sin = Re((a - j b) e^{jwt}): the phasor is a - j b
+    return complex(ay - 1j * by) / complex(ax - 1j * bx)
+
+
+def _hann(n: int) -> np.ndarray:
+    return 0.5 - 0.5 * np.cos(2.0 * math.pi * np.arange(n) / n)
+
+
+def cross_spectrum_response(t, x, y, segment_time: float, overlap: float = 0.5
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frequency response by the cross spectrum, H(f) = Sxy(f)/Sxx(f), and the coherence
+    γ²(f) = |Sxy|²/(Sxx Syy), Welch's method: Hann-windowed segments of `segment_time` s with
+    `overlap`, each detrended by its mean. t must be uniformly sampled.
+    Returns (f Hz, H complex, γ²) for f > 0."""
+    t, x, y = (np.asarray(a, float) for a in (t, x, y))
+    dt = float(np.mean(np.diff(t)))
+    n = int(round(segment_time / dt))
+    if n < 8 or n > len(t):
+        raise KpiError(f'segment_time = {segment_time:g} s does not fit the record '
+                       f'({len(t)} samples of {dt:g} s)')
+    hop = max(1, int(round(n * (1.0 - overlap))))
+    win = _hann(n)
+    sxx = syy = sxy = 0.0
+    for i in range(0, len(t) - n + 1, hop):
+        X = np.fft.rfft(win * (x[i:i + n] - np.mean(x[i:i + n])))
+        Y = np.fft.rfft(win * (y[i:i + n] - np.mean(y[i:i + n])))
+        sxx = sxx + np.abs(X) ** 2
+        syy = syy + np.abs(Y) ** 2
+        sxy = sxy + np.conj(X) * Y
+    f = np.fft.rfftfreq(n, dt)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        H = sxy / sxx
+        coh = np.abs(sxy) ** 2 / (sxx * syy)
+    return f[1:], H[1:], coh[1:]
+
+
+def transient_response(t, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """Frequency response of a transient record (pulse input, ISO 7401 clause 13):
+    H(f) = Y(f)/X(f), the ratio of the Fourier transforms of the whole record (which must start
+    and end at rest, so no window is needed). Returns (f Hz, H) for f > 0."""
+    t, x, y = (np.asarray(a, float) for a in (t, x, y))
+    dt = float(np.mean(np.diff(t)))
+    X, Y = np.fft.rfft(x - x[0]), np.fft.rfft(y - y[0])
+    f = np.fft.rfftfreq(len(t), dt)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return f[1:], Y[1:] / X[1:]
+
+
+def at_frequency(f: np.ndarray, H: np.ndarray, frequency: float) -> complex:
+    """H at `frequency`: gain and unwrapped phase interpolated linearly in f."""
+    f = np.asarray(f, float)
+    if not f[0] <= frequency <= f[-1]:
+        raise KpiError(f'{frequency:g} Hz is outside the measured {f[0]:g}..{f[-1]:g} Hz')
+    gain = np.interp(frequency, f, np.abs(H))
+    phase = np.interp(frequency, f, np.unwrap(np.angle(H)))
+    return complex(gain * np.exp(1j * phase))
+
+
+def gain_at_zero(f: np.ndarray, H: np.ndarray, fit_below: float = 0.5) -> float:
+    """Gain at 0 Hz: |H| extrapolated to f = 0 by a least-squares fit |H| = a + b f² + c f⁴ over
+    the points below `fit_below` Hz (|H| of a real system is even in f, so its expansion at 0 has
+    no odd terms; fewer terms where there are fewer points). With a single point, its gain."""
+    f, g = np.asarray(f, float), np.abs(H)
+    sel = f < fit_below
+    n = int(sel.sum())
+    if n == 0:
+        raise KpiError(f'no frequency-response points below {fit_below:g} Hz')
+    if n == 1:
+        return float(g[sel][0])
+    basis = np.column_stack([f[sel] ** (2 * k) for k in range(min(n, 3))])
+    return float(np.linalg.lstsq(basis, g[sel], rcond=None)[0][0])
+
+
+def resonance(f: np.ndarray, H: np.ndarray) -> tuple[Optional[float], Optional[float]]:
+    """(resonance frequency Hz, peak gain |H|max) of the largest gain at an interior point,
+    refined by a parabola; (None, None) where the gain only falls or only rises (no resonance)."""
+    f, g = np.asarray(f, float), np.abs(H)
+    i = int(np.argmax(g))
+    if i == 0 or i == len(g) - 1:
+        return None, None
+    g0, g1, g2 = g[i - 1], g[i], g[i + 1]
+    denom = g0 - 2.0 * g1 + g2
+    shift = 0.5 * (g0 - g2) / denom if denom < 0.0 else 0.0
+    h = (f[i + 1] - f[i]) if shift > 0.0 else (f[i] - f[i - 1])
+    return float(f[i] + shift * h), float(g1 - 0.25 * (g0 - g2) * shift)
+
+
+def equivalent_time_delay(H_at_f: complex, frequency: float) -> float:
+    """Equivalent time delay τ = -∠H / (2π f), s (positive for a lag)."""
+    return -float(np.angle(H_at_f)) / (2.0 * math.pi * frequency)
+
+
+def frequency_kpis(f: np.ndarray, H: np.ndarray, prefix: str, phase_frequency: float = 1.0,
+                   fit_below: float = 0.5) -> dict[str, Optional[float]]:
+    """ISO 7401 characteristic values of one frequency response, keys prefixed by `prefix`:
+    gain_0hz; resonance_frequency (Hz) and resonance_peak_ratio (|H|max/|H(0)|), None without a
+    resonance; phase_1hz (rad, lag negative), gain_1hz and time_delay_1hz (s)."""
+    g0 = gain_at_zero(f, H, fit_below)
+    fr, gmax = resonance(f, H)
+    h1 = at_frequency(f, H, phase_frequency)
+    tag = f'{phase_frequency:g}hz'.replace('.', '_')
+    return {f'{prefix}_gain_0hz': g0,
+            f'{prefix}_resonance_frequency': fr,
+            f'{prefix}_resonance_peak_ratio': None if gmax is None else gmax / g0,
+            f'{prefix}_gain_{tag}': abs(h1),
+            f'{prefix}_phase_{tag}': float(np.angle(h1)),
+            f'{prefix}_time_delay_{tag}': equivalent_time_delay(h1, phase_frequency)}
+
+
+# ----------------------------------------------------------------------------------------------
+# gradients and loops (ISO 4138 cross plots, ISO 13674-1 weave)
+# ----------------------------------------------------------------------------------------------
+
+def gradient(x: np.ndarray, y: np.ndarray, x_range: Optional[Sequence[float]] = None
+             ) -> tuple[float, float]:
+    """Least-squares straight line y = slope x + intercept through the points with x inside
+    x_range (all points if None): the "Y gradient" of a cross plot, dy/dx. Returns
+    (slope, intercept)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x_range is not None:
+        sel = (x >= x_range[0]) & (x <= x_range[1])
+        x, y = x[sel], y[sel]
+    if len(x) < 2 or np.ptp(x) == 0.0:
+        raise KpiError('a gradient needs at least two points with different x')
+    slope, intercept = np.polyfit(x, y, 1)
+    return float(slope), float(intercept)
+
+
+def branches(x: np.ndarray) -> np.ndarray:
+    """+1 where x is rising, -1 where it is falling (the two branches of a loop), per sample
+    (forward difference, the last sample takes its predecessor's)."""
+    d = np.sign(np.diff(np.asarray(x, float)))
+    return np.append(d, d[-1] if len(d) else 0.0)
+
+
+def _branch_values(x, y, x0: float) -> tuple[list[float], list[float]]:
+    """y interpolated at every crossing of x = x0, split by the sign of dx/dt there."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    rising, falling = [], []
+    s = x - x0
+    for i in range(1, len(x)):
+        if (s[i - 1] < 0.0 <= s[i]) or (s[i - 1] > 0.0 >= s[i]):
+            if s[i] == s[i - 1]:
+                continue
+            w = s[i - 1] / (s[i - 1] - s[i])
+            value = float(y[i - 1] + w * (y[i] - y[i - 1]))
+            (rising if s[i] > s[i - 1] else falling).append(value)
+    return rising, falling
+
+
+def loop_width(x: np.ndarray, y: np.ndarray, x0: float = 0.0) -> float:
+    """Width of the y(x) loop at x = x0: mean y where x crosses x0 rising minus mean y where it
+    crosses falling, absolute value (e.g. the δH gap of the δH-ay loop at ay = 0: angle
+    hysteresis; half of the MH gap at ay = 0: torque at 0 g). Needs a crossing each way."""
+    rising, falling = _branch_values(x, y, x0)
+    if not rising or not falling:
+        raise KpiError(f'the loop does not cross x = {x0:g} both ways')
+    return abs(float(np.mean(rising)) - float(np.mean(falling)))
+
+
+def loop_value(x: np.ndarray, y: np.ndarray, x0: float = 0.0) -> float:
+    """Mean of the two branches' y at x = x0 (the loop's centre line there)."""
+    rising, falling = _branch_values(x, y, x0)
+    if not rising or not falling:
+        raise KpiError(f'the loop does not cross x = {x0:g} both ways')
+    return 0.5 * (float(np.mean(rising)) + float(np.mean(falling)))
+
+
+def branch_gradient(x: np.ndarray, y: np.ndarray, x0: float, half_width: float) -> float:
+    """Loop gradient dy/dx at x = x0: straight lines fitted to the samples within x0 ± half_width
+    on the rising and on the falling branch separately, the mean of their slopes (the weave's
+    "torque gradient at 0 g", with half_width e.g. 0.03 g)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    b = branches(x)
+    near = np.abs(x - x0) <= half_width
+    slopes = []
+    for side in (1.0, -1.0):
+        sel = near & (b == side)
+        if sel.sum() < 2:
+            raise KpiError(f'fewer than two samples within {x0:g} ± {half_width:g} on a branch')
+        slopes.append(gradient(x[sel], y[sel])[0])
+    return 0.5 * (slopes[0] + slopes[1])
+
+
+# ----------------------------------------------------------------------------------------------
+# decaying oscillations (free control, ISO 17288)
+# ----------------------------------------------------------------------------------------------
+
+def log_decrement(peaks: Sequence[float]) -> float:
+    """Mean logarithmic decrement Λ = ln(|x_i| / |x_i+1|) of successive peaks of one sign (or of
+    successive alternate-sign peaks, then Λ is per half period)."""
+    p = np.abs(np.asarray(peaks, float))
+    if len(p) < 2 or np.any(p == 0.0):
+        raise KpiError('a log decrement needs two non-zero peaks')
+    return float(np.log(p[0] / p[-1]) / (len(p) - 1))
+
+
+def damping_ratio(log_dec: float) -> float:
+    """Damping ratio from the log decrement per period: ζ = Λ / sqrt(4π² + Λ²)."""
+    return log_dec / math.sqrt(4.0 * math.pi ** 2 + log_dec ** 2)
