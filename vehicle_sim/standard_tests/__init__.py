@@ -12,3 +12,8 @@ TESTS: dict[str, StandardTest] = {}
 def _register(module) -> None:
     for test in module.TESTS:
         TESTS[test.name] = test
+
+
+from . import iso7401  # noqa: E402
+
+_register(iso7401)

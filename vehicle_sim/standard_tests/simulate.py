@@ -1,0 +1,218 @@
+"""Deterministic offline open-loop runs of input profiles on a car, as `Series` (no ROS).
+
+An `OpenLoop` run is a steering profile (a vectorised function of time -> steering-wheel angle
+in rad, or driver torque in N m), driven at constant speed from straight running at that speed.
+`simulate` samples the profile at every physics step boundary t_k = k h (u_k = profile(t_k), held
+over the step exactly as the node holds a command: docs/design.md) and integrates the whole run
+in one call of the model's kernel `model.run`, keeping the outputs of every step. Left and right
+runs are the same profile mirrored (`direction_sign`).
+
+`write_bag` replays the same input stream through `vehicle_sim.session.Session` into a
+vehicle_sim bag (one command per change, at the step that applies it), so the bag re-simulates
+bit-identically with `vehicle_sim_bag check` and its outputs equal `simulate`'s at the publish
+boundaries. It imports the ROS message layer lazily; the rest of this module does not need it.
+
+Why not `model.run_batch`: it returns no outputs and holds the inputs constant over a call, so
+time-varying profiles would need one batch call per step; the single-lane kernel runs a whole
+profile in one call at ~0.2 us per step (BENCHMARKS.md), which keeps the whole catalogue well
+inside the issue's time budget (bench/standard_tests.py).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from .. import model
+from ..params import Params
+from .catalogue import Series
+
+ANGLE, TORQUE = 'angle', 'torque'
+DIRECTIONS = ('left', 'right')
+
+
+class TestOptionError(ValueError):
+    """An unknown or invalid test option; the message is one line naming it."""
+
+
+def direction_sign(direction: str) -> float:
+    """+1 for a left turn (ISO 8855: positive steering-wheel angle), -1 for a right turn."""
+    if direction not in DIRECTIONS:
+        raise TestOptionError(f"direction {direction!r} is not one of left, right")
+    return 1.0 if direction == 'left' else -1.0
+
+
+def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
+    """The test's options: defaults updated by overrides; unknown names and non-numbers where a
+    number is expected give a one-line TestOptionError naming the option."""
+    unknown = sorted(set(overrides) - set(defaults))
+    if unknown:
+        raise TestOptionError(f"{test}: unknown option '{unknown[0]}' "
+                              f"(options: {', '.join(sorted(defaults))})")
+    out = dict(defaults)
+    for name, value in overrides.items():
+        default = defaults[name]
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise TestOptionError(f"{test}: option '{name}' must be true or false, "
+                                      f'got {value!r}')
+        elif isinstance(default, (int, float)) or (default is None and value is not None):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or math.isnan(value):
+                raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
+            value = float(value)
+        elif isinstance(default, tuple):
+            try:
+                value = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise TestOptionError(f"{test}: option '{name}' must be a list of numbers, "
+                                      f'got {value!r}') from None
+        out[name] = value
+    return out
+
+
+@dataclass(frozen=True)
+class OpenLoop:
+    """One open-loop run: constant `speed` (m/s) for `duration` s; `steering(t)` (vectorised,
+    t in s from the run start) in `mode` ('angle': rad, 'torque': N m); from `release_time` on
+    free control (torque mode, 0 N m)."""
+    speed: float
+    duration: float
+    steering: Callable[[np.ndarray], np.ndarray]
+    mode: str = ANGLE
+    release_time: float = math.inf
+
+
+def run_params(params: Params, run: OpenLoop) -> Params:
+    """The car as a run starts it: straight running at the run's speed, commands never time out
+    (the profile is a command stream; a gap in it is no driver letting go)."""
+    return params.replace(**{'simulation.initial_speed': float(run.speed),
+                             'command_timeout': 0.0})
+
+
+def input_table(params: Params, run: OpenLoop) -> np.ndarray:
+    """(n_steps, NU) model inputs u_k = profile(k h) for k = 0 .. n_steps-1."""
+    h = 1.0 / params.simulation.physics_rate_hz
+    n = int(math.ceil(run.duration / h - 1e-9))
+    t = np.arange(n) * h
+    U = np.zeros((n, model.NU))
+    U[:, model.U_SPEED] = run.speed
+    command = np.asarray(run.steering(t), dtype=float) * np.ones(n)
+    free = t >= run.release_time
+    if run.mode == ANGLE:
+        U[:, model.U_MODE] = np.where(free, model.MODE_TORQUE, model.MODE_ANGLE)
+        U[:, model.U_SW_ANGLE] = np.where(free, 0.0, command)
+    elif run.mode == TORQUE:
+        U[:, model.U_MODE] = model.MODE_TORQUE
+        U[:, model.U_SW_TORQUE] = np.where(free, 0.0, command)
+    else:
+        raise TestOptionError(f"mode {run.mode!r} is not one of angle, torque")
+    if run.mode == ANGLE and np.isfinite(run.release_time):
+        # the angle held in the state when the driver lets go stays the last commanded one
+        last = np.nonzero(~free)[0]
+        if len(last):
+            U[free, model.U_SW_ANGLE] = U[last[-1], model.U_SW_ANGLE]
+    return U
+
+
+def simulate(params: Params, run: OpenLoop) -> Series:
+    """The run on the car, every step boundary t_k = k h from 0 to the end: one Series (SI)."""
+    p = run_params(params, run)
+    h = 1.0 / p.simulation.physics_rate_hz
+    U = input_table(p, run)
+    n = len(U)
+    P = model.pack(p)
+    x = model.initial_state(p)
+    Y = np.empty((n + 1, model.NY))
+    model.outputs(x, U[0], P, Y[0])
+    model.run(x, U, P, h, n, Y[1:], 1)
+    return series_from_outputs(np.arange(n + 1) * h, Y)
+
+
+def series_from_outputs(t: np.ndarray, Y: np.ndarray) -> Series:
+    """A Series from rows of model outputs (model.OUTPUT_NAMES order)."""
+    return Series(t=t, steering_wheel_angle=Y[:, model.Y_SW_ANGLE].copy(),
+                  steering_wheel_torque=Y[:, model.Y_SW_TORQUE].copy(),
+                  yaw_rate=Y[:, model.Y_YAW_RATE].copy(),
+                  lateral_acceleration=Y[:, model.Y_LAT_ACC].copy(),
+                  sideslip_angle=Y[:, model.Y_SIDESLIP].copy(), speed=Y[:, model.Y_SPEED].copy(),
+                  x=Y[:, model.Y_POS_X].copy(), y=Y[:, model.Y_POS_Y].copy())
+
+
+def steady_lateral_acceleration_gain(params: Params, speed: float, probe: float = 0.01,
+                                     settle: float = 8.0) -> float:
+    """Steady (ay / δH) of the car at `speed`, m/s² per rad: simulated, holding a small angle
+    `probe` (rad) for `settle` s, so it holds for every level and tyre model (at the analytic
+    level it equals 5.46 to rounding)."""
+    s = simulate(params, OpenLoop(speed, settle, lambda t: np.full_like(t, probe)))
+    return float(s.lateral_acceleration[-1]) / probe
+
+
+def amplitude_for_lateral_acceleration(params: Params, speed: float, target: float,
+                                       settle: float = 8.0) -> float:
+    """Steering-wheel angle (rad, > 0) whose steady state at `speed` is the lateral acceleration
+    `target` (m/s²): a linear estimate from a small probe, then two secant corrections on held
+    runs (exact for the linear levels after the first; a nonlinear tyre needs the corrections)."""
+    gain = steady_lateral_acceleration_gain(params, speed, settle=settle)
+    if not math.isfinite(gain) or gain <= 0.0:
+        raise TestOptionError(f'no steady lateral acceleration at {speed:g} m/s '
+                              '(above the critical speed?)')
+    a0, y0 = 0.0, 0.0
+    a1 = target / gain
+    for _ in range(2):
+        s = simulate(params, OpenLoop(speed, settle, lambda t, a=a1: np.full_like(t, a)))
+        y1 = float(s.lateral_acceleration[-1])
+        if abs(y1 - target) <= 1e-9 * target or y1 == y0:
+            break
+        a0, y0, a1 = a1, y1, a1 + (target - y1) * (a1 - a0) / (y1 - y0)
+    return a1
+
+
+def write_bag(params: Params, run: OpenLoop, bag: str,
+              progress: Optional[Callable[[float], None]] = None) -> None:
+    """Replay the run's input stream through a Session into the vehicle_sim bag `bag` (a new
+    directory), the same bag the node and `vehicle_sim_maneuver --offline` write."""
+    from ..messages import CdrCodec
+    from ..recorder import Recorder
+    from ..session import Session
+
+    p = run_params(params, run)
+    U = input_table(p, run)
+    n = p.node
+    recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
+                        split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+    if recorder.error:
+        raise OSError(recorder.error)
+    names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
+             model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd'}
+    try:
+        session = Session(p, codec=CdrCodec(), recorder=recorder)
+        rate = round(p.simulation.physics_rate_hz)
+        prev = None
+        for k in range(len(U)):
+            u = U[k]
+            changed = []
+            if prev is None or u[model.U_SPEED] != prev[model.U_SPEED]:
+                changed.append(model.U_SPEED)
+            steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
+            if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
+                changed.append(steer)
+            for index in changed:
+                reason = session.submit(names[index], float(u[index]), at_step=k)
+                if reason is not None:
+                    raise TestOptionError(f'command rejected by the simulator: {reason}')
+            if changed or k % session.decimation == 0:
+                session.run_to(k)
+            if k % rate == 0:
+                session.publish_diagnostics()
+                if progress is not None:
+                    progress(k / len(U))
+            prev = u
+        session.run_to(len(U))
+        session.close()
+    finally:
+        recorder.close()
+    if session.recorder_error or recorder.error:
+        raise OSError(f'recording to {bag} failed: {session.recorder_error or recorder.error}')
