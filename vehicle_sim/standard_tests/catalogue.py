@@ -65,6 +65,8 @@ class StandardTest:
     (deterministic) and evaluates it; `overrides` are the test's options (speed, amplitude...), every
     number of the procedure overridable, defaults in `defaults`.
     evaluate(series, **overrides) -> dict of KPIs: the same KPI code on a recorded series.
+    details(series, **overrides) -> (KPIs, extra): optional; evaluate plus the plot material a
+    report draws (TestRun.extra: 'bode', 'cones', ...), used when a report is drawn from bags.
     """
     name: str
     standard: str                # e.g. 'ISO 7401:2011'
@@ -73,3 +75,4 @@ class StandardTest:
     defaults: dict[str, Any]
     simulate: Callable[..., list[TestRun]]
     evaluate: Callable[..., dict[str, Any]]
+    details: Optional[Callable[..., tuple[dict[str, Any], dict[str, Any]]]] = None

@@ -29,15 +29,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
 from ..params import Params
 from . import kpis
 from .catalogue import Series, StandardTest, TestRun
-from .simulate import (OpenLoop, TestOptionError, amplitude_for_lateral_acceleration,
-                       direction_sign, options, simulate)
+from .simulate import (OpenLoop, amplitude_for_lateral_acceleration, direction_sign, options,
+                       simulate)
 
 STANDARD = 'ISO 7401:2011'
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration')
@@ -439,8 +439,14 @@ def _evaluator(name: str, function):
     return evaluate
 
 
+def _details(evaluate):
+    def details(series: Series, **overrides):
+        return evaluate(series, _extra=True, **overrides)
+    return details
+
+
 TESTS = tuple(StandardTest(name, STANDARD, title, SIGNALS, defaults, sim,
-                           _evaluator(name, ev))
+                           _evaluator(name, ev), _details(_evaluator(name, ev)))
               for name, title, defaults, sim, ev in (
     ('iso7401-step', 'step input (clause 10)', STEP_DEFAULTS, simulate_step, evaluate_step),
     ('iso7401-sine', 'one-period sinusoidal input (clause 11)', SINE_DEFAULTS, simulate_sine,

@@ -337,3 +337,40 @@ def log_decrement(peaks: Sequence[float]) -> float:
 def damping_ratio(log_dec: float) -> float:
     """Damping ratio from the log decrement per period: ζ = Λ / sqrt(4π² + Λ²)."""
     return log_dec / math.sqrt(4.0 * math.pi ** 2 + log_dec ** 2)
+
+
+# ----------------------------------------------------------------------------------------------
+# simulation against measurement (ISO 19364-style tolerance band on a cross plot)
+# ----------------------------------------------------------------------------------------------
+
+def tolerance_band(x, y, x_offset: float, x_gain: float, y_offset: float, y_gain: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Boundaries of the band around a simulated cross-plot curve (x, y), ISO 19364 style: at
+    each point the tolerances eps_x = x_offset + x_gain |x|, eps_y = y_offset + y_gain |y|, and
+    the boundary points offset normal to the curve (with Δx, Δy to the previous point,
+    d = sqrt((Δx eps_y)² + (Δy eps_x)²)): upper (x - Δy eps_x²/d, y + Δx eps_y²/d), lower
+    (x + Δy eps_x²/d, y - Δx eps_y²/d), the construction of TUMFTM's VVUQ framework; the
+    numbers are options (the standard's own values were not available).
+    Returns (x_upper, y_upper, x_lower, y_lower)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ex, ey = x_offset + x_gain * np.abs(x), y_offset + y_gain * np.abs(y)
+    dx, dy = np.gradient(x), np.gradient(y)
+    d = np.sqrt((dx * ey) ** 2 + (dy * ex) ** 2)
+    d[d == 0.0] = np.inf
+    return (x - dy * ex ** 2 / d, y + dx * ey ** 2 / d, x + dy * ex ** 2 / d, y - dx * ey ** 2 / d)
+
+
+def outside_band(x_sim, y_sim, x_meas, y_meas, x_offset: float, x_gain: float,
+                 y_offset: float, y_gain: float) -> np.ndarray:
+    """True for each measured point (x_meas, y_meas) outside the band: the union of the
+    tolerance ellipses ((x - xs)/eps_x)² + ((y - ys)/eps_y)² <= 1 around every simulated point
+    (the region the tolerance_band boundaries enclose, for a densely sampled curve)."""
+    xs, ys = np.asarray(x_sim, float), np.asarray(y_sim, float)
+    ex, ey = x_offset + x_gain * np.abs(xs), y_offset + y_gain * np.abs(ys)
+    xm, ym = np.asarray(x_meas, float), np.asarray(y_meas, float)
+    out = np.empty(len(xm), bool)
+    for i in range(0, len(xm), 256):
+        a = (xm[i:i + 256, None] - xs[None, :]) / ex[None, :]
+        b = (ym[i:i + 256, None] - ys[None, :]) / ey[None, :]
+        out[i:i + 256] = np.min(a * a + b * b, axis=1) > 1.0
+    return out

@@ -1,0 +1,297 @@
+"""vehicle_sim_test: run standard test manoeuvres offline, evaluate recorded bags, write reports.
+
+    vehicle_sim_test list [--json]
+    vehicle_sim_test run TEST [TEST ...] --params FILE [FILE ...] [-o DIR] [--json]
+                     [--direction left|right|both] [--set NAME=VALUE ...] [--no-bags]
+                     [--measured BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...]]
+                     [--band-ay OFFSET GAIN] [--band-angle OFFSET GAIN] [--band-torque OFFSET GAIN]
+    vehicle_sim_test evaluate TEST BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...] [--json] [-o DIR]
+    vehicle_sim_test report DIR
+
+`run` simulates every TEST (or `all`) on every params file, left and right, keeps each run as a
+vehicle_sim bag under DIR/runs/ with its KPIs beside it (DIR/runs/<run>.json), and writes
+DIR/kpis.json, DIR/kpis.csv and DIR/report.html (several params files: side by side).
+`--set NAME=VALUE` overrides a test option (SI units; see `list`) in every given test that has
+it. `--measured BAG` adds a measured run of the (single) TEST to the report, overlaid with the
+tolerance band. `evaluate` reads any ROS 2 bag or CSV (see vehicle_sim/standard_tests/evaluate.py).
+`report DIR` re-draws the report from the runs kept in DIR. `--json` prints the JSON list (one
+object per run: test, source, direction, run, kpis) on stdout. Errors: one line, exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import sys
+from typing import Optional, Sequence
+
+import yaml
+
+from ..params import ParameterError, load
+from . import TESTS, report
+from .catalogue import TestRun
+from .evaluate import SourceError, parse_map, read
+from .kpis import KpiError
+from .simulate import DIRECTIONS, TestOptionError, write_bag
+
+PROG = 'vehicle_sim_test'
+DEFAULT_DIR = 'standard_tests'
+
+
+class UsageError(Exception):
+    """A bad command line or input; printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description='Standard lateral-dynamics test manoeuvres (ISO 7401, '
+                'ISO 13674-1, ISO 4138, ISO 17288, ISO 3888, FMVSS 126) and their KPIs.')
+    sub = p.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    sp = sub.add_parser('list', help='the test catalogue with each test\'s options')
+    sp.add_argument('--json', action='store_true', help='print the catalogue as JSON')
+    sp = sub.add_parser('run', help='simulate tests on cars, keep the bags, write the report')
+    sp.add_argument('tests', nargs='+', metavar='TEST', help="test names (see list), or 'all'")
+    sp.add_argument('--params', nargs='+', required=True, metavar='FILE',
+                    help='params files, one car each (compared side by side)')
+    sp.add_argument('-o', '--output', default=DEFAULT_DIR, metavar='DIR',
+                    help=f'output directory (default {DEFAULT_DIR})')
+    sp.add_argument('--json', action='store_true', help='print the KPIs as a JSON list')
+    sp.add_argument('--direction', choices=DIRECTIONS + ('both',), default='both')
+    sp.add_argument('--set', dest='overrides', action='append', default=[],
+                    metavar='NAME=VALUE', help='override a test option (SI units)')
+    sp.add_argument('--no-bags', action='store_true', help='do not keep the runs as bags')
+    sp.add_argument('--measured', metavar='BAG', help='a measured bag (or CSV) of the same '
+                    'test, overlaid with the tolerance band')
+    sp.add_argument('--map', action='append', default=[], metavar='SIGNAL=TOPIC[:FIELD]',
+                    help='where a signal is in the measured bag')
+    for name, what, unit in (('ay', 'lateral acceleration', 'm/s²'),
+                             ('angle', 'steering-wheel angle', 'rad'),
+                             ('torque', 'steering-wheel torque', 'N m')):
+        sp.add_argument(f'--band-{name}', nargs=2, type=float, metavar=('OFFSET', 'GAIN'),
+                        help=f'tolerance band of the {what}: OFFSET [{unit}] + GAIN x |value|')
+    _progress_options(sp)
+    sp = sub.add_parser('evaluate', help='KPIs of a recorded run (any ROS 2 bag or CSV)')
+    sp.add_argument('test', metavar='TEST')
+    sp.add_argument('bag', metavar='BAG')
+    sp.add_argument('--map', action='append', default=[], metavar='SIGNAL=TOPIC[:FIELD]',
+                    help='where a signal is (default: vehicle_sim\'s topics)')
+    sp.add_argument('--set', dest='overrides', action='append', default=[],
+                    metavar='NAME=VALUE', help='override an evaluation option (SI units)')
+    sp.add_argument('--json', action='store_true', help='print the KPIs as a JSON list')
+    sp.add_argument('-o', '--output', metavar='DIR', help='also write kpis.json, kpis.csv, '
+                    'report.html there')
+    sp = sub.add_parser('report', help='re-draw the report from the runs kept in DIR')
+    sp.add_argument('directory', metavar='DIR')
+    return p
+
+
+def _progress_options(sp):
+    sp.add_argument('--no-progress', dest='progress', action='store_const', const='never',
+                    default='always', help='no progress bar on stderr')
+
+
+def _test(name: str):
+    if name not in TESTS:
+        raise UsageError(f"unknown test '{name}' (one of {', '.join(sorted(TESTS))})")
+    return TESTS[name]
+
+
+def _overrides(items: Sequence[str], tests) -> dict[str, dict]:
+    """--set NAME=VALUE -> per test name its overrides; a NAME no given test has is an error."""
+    per = {t.name: {} for t in tests}
+    for item in items:
+        name, sep, text = item.partition('=')
+        if not sep:
+            raise UsageError(f'--set {item!r}: expected NAME=VALUE')
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise UsageError(f'--set {item!r}: cannot read the value') from None
+        if isinstance(value, list):
+            value = tuple(value)
+        hit = [t for t in tests if name in t.defaults]
+        if not hit:
+            raise UsageError(f"--set {item!r}: no given test has an option '{name}'")
+        for t in hit:
+            per[t.name][name] = value
+    return per
+
+
+def _sign_direction(series) -> str:
+    import numpy as np
+    d = series.steering_wheel_angle
+    big = np.nonzero(np.abs(d) > 0.05 * np.max(np.abs(d)))[0]
+    return 'left' if len(big) == 0 or d[big[0]] > 0 else 'right'
+
+
+def evaluate_source(test, path: str, mapping: dict, overrides: dict) -> TestRun:
+    """One recorded run of `test` -> TestRun (source = path)."""
+    series = read(path, tuple(test.signals) + ('speed',), mapping)
+    kp = test.evaluate(series, **overrides)
+    extra = {}
+    if test.details is not None:
+        _, extra = test.details(series, **overrides)
+    speed = float(series.speed.mean())
+    return TestRun(test.name, path, _sign_direction(series), {'speed': speed}, kp, series,
+                   {**extra, 'measured': True})
+
+
+def _run_file(directory: str, index: int, r: TestRun) -> str:
+    car = os.path.splitext(os.path.basename(r.source))[0]
+    return os.path.join(directory, 'runs', f'{index:03d}-{car}-{r.test}-{r.direction}')
+
+
+def _save(directory: str, index: int, r: TestRun, params_files: Sequence[str], overrides: dict,
+          bag: Optional[str]) -> None:
+    base = _run_file(directory, index, r)
+    with open(base + '.json', 'w') as f:
+        json.dump({**report._plain(r.as_json()), 'bag': bag and os.path.basename(bag),
+                   'options': report._plain(overrides), 'params': list(params_files)}, f,
+                  indent=1)
+
+
+def cmd_run(args) -> list[TestRun]:
+    from ..bag_cli import Progress
+
+    tests = list(TESTS.values()) if args.tests == ['all'] else [_test(n) for n in args.tests]
+    overrides = _overrides(args.overrides, tests)
+    cars = []
+    for path in args.params:
+        try:
+            cars.append((path, load(path)))
+        except (ParameterError, OSError) as exc:
+            raise UsageError(str(exc).splitlines()[0]) from None
+    directions = DIRECTIONS if args.direction == 'both' else (args.direction,)
+    os.makedirs(os.path.join(args.output, 'runs'), exist_ok=True)
+    jobs = [(c, t, d) for c in cars for t in tests for d in directions]
+    bar = Progress(len(jobs), f'{PROG} run', args.progress)
+    runs: list[TestRun] = []
+    for i, ((path, params), test, direction) in enumerate(jobs):
+        try:
+            made = test.simulate(params, direction, **overrides[test.name])
+        except (TestOptionError, KpiError) as exc:
+            raise UsageError(f'{test.name} on {path}: {exc}') from None
+        for r in made:
+            r.source = path
+            bag = None
+            if not args.no_bags and 'open_loop' in r.extra:
+                bag = _run_file(args.output, len(runs), r)
+                if os.path.exists(bag):
+                    import shutil
+                    shutil.rmtree(bag)
+                write_bag(params, r.extra['open_loop'], bag)
+            _save(args.output, len(runs), r, [path], overrides[test.name], bag)
+            runs.append(r)
+        bar(i + 1)
+    bar.finish()
+    if args.measured:
+        if len(tests) != 1:
+            raise UsageError('--measured needs exactly one TEST')
+        runs.append(_evaluate(tests[0], args.measured, args.map, overrides[tests[0].name]))
+    band = report.Band(*(tuple(getattr(args, f'band_{n}') or d) for n, d in
+                         (('ay', report.Band.lateral_acceleration),
+                          ('angle', report.Band.steering_wheel_angle),
+                          ('torque', report.Band.steering_wheel_torque))))
+    report.write_report(runs, args.output, band)
+    return runs
+
+
+def _evaluate(test, path, map_items, overrides) -> TestRun:
+    try:
+        return evaluate_source(test, path, parse_map(map_items), overrides)
+    except (SourceError, KpiError, TestOptionError) as exc:
+        raise UsageError(str(exc).splitlines()[0]) from None
+
+
+def cmd_evaluate(args) -> list[TestRun]:
+    test = _test(args.test)
+    runs = [_evaluate(test, args.bag, args.map, _overrides(args.overrides, [test])[test.name])]
+    if args.output:
+        report.write_report(runs, args.output)
+    return runs
+
+
+def cmd_report(args) -> list[TestRun]:
+    """Re-read DIR/runs/*.json and their bags, re-draw the report."""
+    files = sorted(glob.glob(os.path.join(args.directory, 'runs', '*.json')))
+    if not files:
+        raise UsageError(f'{args.directory}: no kept runs (runs/*.json)')
+    runs = []
+    for path in files:
+        with open(path) as f:
+            saved = json.load(f)
+        test = TESTS.get(saved['test'])
+        series, extra = None, {}
+        bag = os.path.join(os.path.dirname(path), saved['bag']) if saved.get('bag') else None
+        if test is not None and bag and os.path.exists(bag):
+            try:
+                series = read(bag, test.signals)
+                if test.details is not None:
+                    _, extra = test.details(series, **saved.get('options', {}))
+            except (SourceError, KpiError, TestOptionError) as exc:
+                raise UsageError(f'{bag}: {str(exc).splitlines()[0]}') from None
+        runs.append(TestRun(saved['test'], saved['source'], saved['direction'], saved['run'],
+                            saved['kpis'], series, extra))
+    report.write_report(runs, args.directory)
+    return runs
+
+
+def cmd_list(args) -> None:
+    if args.json:
+        print(json.dumps([{'test': t.name, 'standard': t.standard, 'title': t.title,
+                           'signals': list(t.signals), 'options': report._plain(t.defaults)}
+                          for t in TESTS.values()], indent=1))
+        return
+    width = max(len(n) for n in TESTS) if TESTS else 0
+    for t in TESTS.values():
+        opts = ', '.join(f'{k}={_show(v)}' for k, v in t.defaults.items())
+        print(f'{t.name:<{width}}  {t.standard}: {t.title}\n{"":<{width}}  options: {opts}')
+
+
+def _show(v) -> str:
+    if isinstance(v, float):
+        return f'{v:g}'
+    if isinstance(v, tuple):
+        return '[' + ','.join(_show(x) for x in v) + ']'
+    return str(v).lower() if isinstance(v, bool) or v is None else str(v)
+
+
+def _print_table(runs: list[TestRun]) -> None:
+    for r in runs:
+        print(f'{r.test}  {r.source}  {r.direction}  speed {r.run["speed"] * 3.6:.1f} km/h')
+        for k, v in r.kpis.items():
+            _, factor, unit = report.units(k)
+            print(f'  {k:<44} {report._fmt(v, factor):>12} {unit}')
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = _parser().parse_args(argv)
+        if args.command == 'list':
+            cmd_list(args)
+            return 0
+        runs = {'run': cmd_run, 'evaluate': cmd_evaluate, 'report': cmd_report}[args.command](args)
+    except UsageError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'{PROG}: error: {str(exc).splitlines()[0]}', file=sys.stderr)
+        return 2
+    if getattr(args, 'json', False):
+        print(json.dumps(report.as_json(runs), indent=1))
+    elif args.command != 'report':
+        _print_table(runs)
+    else:
+        print(os.path.join(args.directory, 'report.html'))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""Recorded runs -> Series: vehicle_sim bags, foreign ROS 2 MCAP bags and CSV files.
+
+A mapping names where each signal (catalogue.SIGNALS) is: `SIGNAL=TOPIC[:FIELD.PATH]`, the
+field path inside the message as the bag reader flattens it (`angular_velocity.z`,
+`twist.twist.linear.x`; default `data`, the field of std_msgs/Float64). Unmapped signals come
+from vehicle_sim's own topics (DEFAULT_MAP). Time is the log time, in s from the first message of
+the signals used. All signals are put on the time base of the first one the test needs
+(linear interpolation; a vehicle_sim bag stamps them all alike, so nothing moves there).
+
+CSV: a header row; the time column is `t`, `time` or `timestamp` (s), or named by `--map
+time=COLUMN`; `SIGNAL=COLUMN` maps a column (default: the signal's own name). Values in SI units.
+
+Units are SI and signs ISO 8855 in the source; a foreign car logging degrees or another sign
+convention must be converted first (a scale option is left for later).
+"""
+from __future__ import annotations
+
+import csv
+import os
+from typing import Iterable, Mapping, Optional
+
+import numpy as np
+
+from .catalogue import SIGNALS, Series
+
+DEFAULT_MAP = {
+    'steering_wheel_angle': '/steering_wheel_angle:data',
+    'steering_wheel_torque': '/steering_wheel_torque:data',
+    'yaw_rate': '/yaw_rate:data',
+    'lateral_acceleration': '/lateral_acceleration:data',
+    'sideslip_angle': '/sideslip_angle:data',
+    # vehicle_sim's odom twist is in the body frame: (v cos beta, v sin beta); speed is its norm
+    'speed': '/odom:twist.twist.linear.x+twist.twist.linear.y',
+    'x': '/odom:pose.pose.position.x',
+    'y': '/odom:pose.pose.position.y',
+}
+TIME_COLUMNS = ('t', 'time', 'timestamp')
+
+
+class SourceError(ValueError):
+    """A recorded source cannot give the requested signals; one line naming what is missing."""
+
+
+def parse_map(items: Iterable[str]) -> dict[str, str]:
+    """`SIGNAL=TOPIC[:FIELD.PATH]` items -> {signal: 'TOPIC:FIELD'}; unknown signals are errors."""
+    out = {}
+    for item in items:
+        name, sep, where = item.partition('=')
+        name = name.strip()
+        if not sep or not where:
+            raise SourceError(f"--map {item!r}: expected SIGNAL=TOPIC[:FIELD.PATH]")
+        if name not in SIGNALS and name != 'time':
+            raise SourceError(f"--map {item!r}: unknown signal '{name}' "
+                              f"(one of {', '.join(SIGNALS)})")
+        out[name] = where
+    return out
+
+
+def _split(where: str) -> tuple[str, str]:
+    topic, _, fld = where.partition(':')
+    return topic, fld or 'data'
+
+
+def read(path: str, signals: Iterable[str], mapping: Optional[Mapping[str, str]] = None
+         ) -> Series:
+    """The recorded source at `path` (bag directory, .mcap or .csv) as a Series holding at least
+    `signals` (others where available). A missing signal raises a one-line SourceError naming
+    every missing one and where it was looked for."""
+    signals = list(signals)
+    mapping = dict(mapping or {})
+    if not os.path.exists(path):
+        raise SourceError(f'{path}: no such file or directory')
+    if path.lower().endswith('.csv'):
+        return _read_csv(path, signals, mapping)
+    return _read_bag(path, signals, mapping)
+
+
+def _read_bag(path: str, signals: list[str], mapping: dict) -> Series:
+    from ..bag_reader import BagError, BagReader
+
+    wanted = {s: mapping.get(s, DEFAULT_MAP[s]) for s in SIGNALS}
+    try:
+        with BagReader(path) as bag:
+            topics = {_split(w)[0] for w in wanted.values()}
+            tables = bag.tables(sorted(t for t in topics if t in bag.topics))
+    except BagError as exc:
+        raise SourceError(str(exc)) from None
+    columns: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    missing = []
+    for s, where in wanted.items():
+        topic, fld = _split(where)
+        table = tables.get(topic)
+        parts = fld.split('+')
+        if table is None or not len(table.times) or any(p not in table.columns for p in parts):
+            if s in signals:
+                missing.append(f'{s} ({topic}:{fld})')
+            continue
+        values = [np.asarray(table.columns[p], float) for p in parts]
+        value = values[0] if len(values) == 1 else np.sqrt(sum(v * v for v in values))
+        columns[s] = (table.times.astype(np.int64), value)
+    if missing:
+        raise SourceError(f"{path}: missing signals: {', '.join(missing)} "
+                          '(map them with --map SIGNAL=TOPIC[:FIELD.PATH])')
+    return _resample(columns, signals, 1e-9)
+
+
+def _read_csv(path: str, signals: list[str], mapping: dict) -> Series:
+    with open(path, newline='') as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise SourceError(f'{path}: empty CSV file')
+    header = [h.strip() for h in rows[0]]
+    try:
+        data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
+    except ValueError as exc:
+        raise SourceError(f'{path}: not a numeric CSV table ({exc})') from None
+    time_col = mapping.get('time') or next((c for c in TIME_COLUMNS if c in header), None)
+    if time_col is None or time_col not in header:
+        raise SourceError(f"{path}: no time column (t, time or timestamp; or --map time=COLUMN)")
+    t = data[:, header.index(time_col)]
+    columns, missing = {}, []
+    for s in SIGNALS:
+        col = _split(mapping[s])[0] if s in mapping else s
+        if col in header:
+            columns[s] = (t, data[:, header.index(col)])
+        elif s in signals:
+            missing.append(f'{s} (column {col})')
+    if missing:
+        raise SourceError(f"{path}: missing signals: {', '.join(missing)} "
+                          '(map them with --map SIGNAL=COLUMN)')
+    return _resample(columns, signals, 1.0)
+
+
+def _resample(columns: dict, signals: list[str], scale: float) -> Series:
+    """Every signal on the time base of the first needed one; t from the earliest sample."""
+    base = next(s for s in signals if s in columns) if signals else next(iter(columns))
+    t0 = min(int(ts[0]) if ts.dtype.kind == 'i' else ts[0] for ts, _ in columns.values())
+    tb = columns[base][0]
+    t = (tb - t0).astype(float) * scale
+    values = {}
+    for s, (ts, v) in columns.items():
+        if len(ts) == len(tb) and np.array_equal(ts, tb):
+            values[s] = v
+        else:
+            values[s] = np.interp(t, (ts - t0).astype(float) * scale, v)
+    return Series(t=t, **values)

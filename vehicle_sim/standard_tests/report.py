@@ -1,0 +1,347 @@
+"""Reports of evaluated runs: kpis.json (SI), kpis.csv (SI and engineers' units) and a
+self-contained report.html (plots inlined as PNG, no external files, no scripts).
+
+Per test: a KPI table with one column per run (cars side by side, left and right), time
+histories of every run overlaid, the standard's cross plots (δH-ay, MH-ay, MH-δH) where the
+test is a cornering one, Bode plots where the test measured a frequency response, the path with
+the cones of a lane change. A measured run (source a bag, `TestRun.extra['measured']`) is drawn
+over the simulated ones with the ISO 19364-style tolerance band around each simulated cross
+plot (kpis.tolerance_band; offsets and gains are options) and the measured points outside it
+are listed.
+"""
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Any, Iterable, Optional
+
+import numpy as np
+
+from . import kpis as _kpis
+from .catalogue import TestRun
+
+G = 9.80665                      # m/s² per g, for the engineers' units
+DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class Band:
+    """Tolerance band of a cross plot, per axis: offset (axis unit, SI) + gain x |value|.
+    Defaults: lateral acceleration 0.1 m/s² + 6 %, steering-wheel angle 5 deg + 3 % (the example
+    values of TUMFTM's VVUQ framework, see docs/standard_tests.md), torque 0.5 N m + 5 %."""
+    lateral_acceleration: tuple = (0.1, 0.06)
+    steering_wheel_angle: tuple = (math.radians(5.0), 0.03)
+    steering_wheel_torque: tuple = (0.5, 0.05)
+
+
+# ----------------------------------------------------------------------------------------------
+# units
+# ----------------------------------------------------------------------------------------------
+
+def units(key: str) -> tuple[str, float, str]:
+    """(SI unit, factor to the engineers' unit, engineers' unit) of a KPI key."""
+    k = key
+    if k.endswith(('_phase_1hz', '_phase')) or k in ('angle_hysteresis', 'torque_deadband') \
+            or k.endswith(('angle_amplitude', 'sideslip_angle_steady', '_angle')):
+        return 'rad', DEG, 'deg'
+    if k in ('understeer_gradient', 'sideslip_gradient', 'steering_wheel_angle_gradient'):
+        return 'rad/(m/s^2)', DEG * G, 'deg/g'
+    if 'torque_gradient' in k:
+        return 'N m/(m/s^2)', G, 'N m/g'
+    if k in ('steering_sensitivity',) or k.startswith('lateral_acceleration_gain') \
+            or k == 'lateral_acceleration_peak_gain':
+        return '(m/s^2)/rad', 100.0 / (G * DEG), 'g/100deg'
+    if k == 'steering_stiffness':
+        return 'N m/rad', 1.0 / DEG, 'N m/deg'
+    if k.startswith('yaw_rate_gain') or k == 'yaw_rate_peak_gain':
+        return '1/s', 1.0, '(deg/s)/deg'
+    if k.endswith(('_time', '_time_lag', '_time_lag_2')) or 'time_delay' in k:
+        return 's', 1.0, 's'
+    if k.endswith('_frequency'):
+        return 'Hz', 1.0, 'Hz'
+    if k.endswith('speed'):
+        return 'm/s', 3.6, 'km/h'
+    if k.startswith('torque_at') or k.endswith('_torque'):
+        return 'N m', 1.0, 'N m'
+    if k.startswith('yaw_rate') and k.endswith('_steady') or k == 'residual_yaw_rate':
+        return 'rad/s', DEG, 'deg/s'
+    if k.startswith('lateral_acceleration') and k.endswith('_steady'):
+        return 'm/s^2', 1.0 / G, 'g'
+    if k.endswith(('_overshoot', '_ratio', '_coherence_min')) or k.startswith('yaw_rate_ratio'):
+        return '-', 1.0, '-'
+    if k.endswith(('_displacement', 'width')):
+        return 'm', 1.0, 'm'
+    return '', 1.0, ''
+
+
+def _plain(v: Any) -> Any:
+    """JSON-safe: numpy scalars to Python, NaN and inf to None."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def as_json(runs: Iterable[TestRun]) -> list[dict]:
+    return [_plain(r.as_json()) for r in runs]
+
+
+def write_kpis(runs: list[TestRun], directory: str) -> None:
+    """kpis.json (the --json list) and kpis.csv (one row per run and KPI, SI and human units)."""
+    with open(os.path.join(directory, 'kpis.json'), 'w') as f:
+        json.dump(as_json(runs), f, indent=1)
+    with open(os.path.join(directory, 'kpis.csv'), 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['test', 'source', 'direction', 'speed_m_s', 'kpi', 'value_si', 'unit_si',
+                    'value', 'unit'])
+        for r in runs:
+            for k, v in r.kpis.items():
+                si, factor, unit = units(k)
+                v = _plain(v)
+                shown = v * factor if isinstance(v, float) else v
+                w.writerow([r.test, r.source, r.direction, _plain(r.run.get('speed')), k,
+                            '' if v is None else v, si, '' if shown is None else shown, unit])
+
+
+# ----------------------------------------------------------------------------------------------
+# plots
+# ----------------------------------------------------------------------------------------------
+
+TRACES = (('steering_wheel_angle', DEG, 'δH [deg]'), ('yaw_rate', DEG, 'ψ̇ [deg/s]'),
+          ('lateral_acceleration', 1.0, 'ay [m/s²]'), ('steering_wheel_torque', 1.0, 'MH [N m]'),
+          ('sideslip_angle', DEG, 'β [deg]'))
+CROSS = (('lateral_acceleration', 'steering_wheel_angle'),
+         ('lateral_acceleration', 'steering_wheel_torque'),
+         ('steering_wheel_angle', 'steering_wheel_torque'))
+SCALE = {'steering_wheel_angle': (DEG, 'δH [deg]'), 'steering_wheel_torque': (1.0, 'MH [N m]'),
+         'lateral_acceleration': (1.0, 'ay [m/s²]')}
+CROSS_PLOT_TESTS = ('iso13674', 'iso4138', 'fmvss126')
+
+
+def _figure(rows: int = 1, cols: int = 1, height: float = 3.0):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(rows, cols, figsize=(9.0, height * rows), squeeze=False)
+    return plt, fig, axes
+
+
+def _png(plt, fig) -> str:
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format='png', dpi=80)
+    plt.close(fig)
+    return ('<img alt="plot" class="plot" src="data:image/png;base64,'
+            + base64.b64encode(buf.getvalue()).decode('ascii') + '">')
+
+
+def _label(r: TestRun) -> str:
+    return f'{os.path.basename(r.source) or "sim"} {r.direction}'
+
+
+def _decimate(n: int, most: int = 4000) -> slice:
+    return slice(None, None, max(1, n // most))
+
+
+def time_histories(runs: list[TestRun]) -> str:
+    traces = [tr for tr in TRACES if any(r.series is not None
+                                         and getattr(r.series, tr[0]) is not None for r in runs)]
+    if not traces:
+        return ''
+    plt, fig, axes = _figure(len(traces), 1, 1.9)
+    for ax, (name, scale, label) in zip(axes[:, 0], traces):
+        for r in runs:
+            s = r.series
+            if s is None or getattr(s, name) is None:
+                continue
+            d = _decimate(len(s.t))
+            ax.plot(s.t[d], scale * getattr(s, name)[d], lw=1.0,
+                    ls='--' if r.extra.get('measured') else '-', label=_label(r))
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel('t [s]')
+    axes[0, 0].legend(fontsize=7, ncol=4)
+    return _png(plt, fig)
+
+
+def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
+    """The cross plots, with the tolerance band around each simulated run where a measured run
+    is there; returns (html, lines naming the measured points outside the band)."""
+    measured = [r for r in runs if r.extra.get('measured') and r.series is not None]
+    simulated = [r for r in runs if not r.extra.get('measured') and r.series is not None]
+    pairs = [(x, y) for x, y in CROSS if any(getattr(r.series, x) is not None
+                                             and getattr(r.series, y) is not None
+                                             for r in runs if r.series is not None)]
+    if not pairs:
+        return '', []
+    plt, fig, axes = _figure(1, len(pairs), 3.2)
+    notes = []
+    for ax, (xn, yn) in zip(axes[0], pairs):
+        (xs, xl), (ys, yl) = SCALE[xn], SCALE[yn]
+        for r in simulated + measured:
+            s = r.series
+            d = _decimate(len(s.t))
+            ax.plot(xs * getattr(s, xn)[d], ys * getattr(s, yn)[d], lw=1.0,
+                    ls='--' if r.extra.get('measured') else '-', label=_label(r))
+        for r in simulated:
+            if not measured:
+                break
+            x, y = getattr(r.series, xn), getattr(r.series, yn)
+            d = _decimate(len(x), 3000)
+            (xo, xg), (yo, yg) = getattr(band, xn), getattr(band, yn)
+            xu, yu, xlo, ylo = _kpis.tolerance_band(x[d], y[d], xo, xg, yo, yg)
+            ax.plot(xs * xu, ys * yu, color='0.5', lw=0.6)
+            ax.plot(xs * xlo, ys * ylo, color='0.5', lw=0.6)
+            for m in measured:
+                if m.direction != r.direction:
+                    continue
+                mx, my = getattr(m.series, xn), getattr(m.series, yn)
+                md = _decimate(len(mx), 2000)
+                out = _kpis.outside_band(x[d], y[d], mx[md], my[md], xo, xg, yo, yg)
+                if out.any():
+                    ax.plot(xs * mx[md][out], ys * my[md][out], 'rx', ms=3)
+                    times = m.series.t[md][out]
+                    notes.append(f'{m.test} {_label(m)} vs {_label(r)}, {yl} over {xl}: '
+                                 f'{int(out.sum())} of {len(out)} points outside the band, '
+                                 f't = {times[0]:.2f}..{times[-1]:.2f} s')
+                else:
+                    notes.append(f'{m.test} {_label(m)} vs {_label(r)}, {yl} over {xl}: all '
+                                 f'{len(out)} points inside the band')
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    return _png(plt, fig), notes
+
+
+def bode_plots(runs: list[TestRun]) -> str:
+    with_bode = [r for r in runs if 'bode' in r.extra]
+    if not with_bode:
+        return ''
+    plt, fig, axes = _figure(2, 2, 2.8)
+    for col, name in enumerate(('yaw_rate', 'lateral_acceleration')):
+        for r in with_bode:
+            b = r.extra['bode']
+            if name not in b:
+                continue
+            f, H = np.asarray(b['f']), np.asarray(b[name])
+            style = 'o-' if len(f) < 40 else '-'
+            axes[0, col].plot(f, np.abs(H), style, ms=3, lw=1.0, label=_label(r))
+            axes[1, col].plot(f, DEG * np.unwrap(np.angle(H)), style, ms=3, lw=1.0)
+        unit = '1/s' if name == 'yaw_rate' else '(m/s²)/rad'
+        axes[0, col].set_ylabel(f'|{name} / δH| [{unit}]')
+        axes[1, col].set_ylabel('phase [deg]')
+        axes[1, col].set_xlabel('f [Hz]')
+        for ax in axes[:, col]:
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    return _png(plt, fig)
+
+
+def path_plot(runs: list[TestRun]) -> str:
+    runs = [r for r in runs if r.series is not None and r.series.x is not None
+            and ('cones' in r.extra or 'gates' in r.extra)]
+    if not runs:
+        return ''
+    plt, fig, axes = _figure(1, 1, 3.0)
+    ax = axes[0, 0]
+    for r in runs:
+        s = r.series
+        ax.plot(s.x, s.y, lw=1.0, label=_label(r))
+        cones = np.asarray(r.extra.get('cones', []), float).reshape(-1, 2)
+        if len(cones):
+            ax.plot(cones[:, 0], cones[:, 1], 'o', color='orange', ms=3)
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return _png(plt, fig)
+
+
+# ----------------------------------------------------------------------------------------------
+# the page
+# ----------------------------------------------------------------------------------------------
+
+def _fmt(v: Any, factor: float) -> str:
+    if v is None:
+        return '–'
+    if isinstance(v, (bool, np.bool_)):
+        return 'pass' if v else 'FAIL'
+    if isinstance(v, (int, float, np.number)):
+        return f'{float(v) * factor:.4g}'
+    return html.escape(str(v))
+
+
+def kpi_table(runs: list[TestRun]) -> str:
+    keys: dict[str, None] = {}
+    for r in runs:
+        keys.update(dict.fromkeys(r.kpis))
+    head = ''.join(f'<th>{html.escape(_label(r))}</th>' for r in runs)
+    rows = [f'<tr><th>KPI</th><th>unit</th>{head}</tr>',
+            '<tr><td>speed</td><td>km/h</td>' + ''.join(
+                f'<td>{_fmt(r.run.get("speed"), 3.6)}</td>' for r in runs) + '</tr>']
+    for k in keys:
+        _, factor, unit = units(k)
+        rows.append(f'<tr><td>{html.escape(k)}</td><td>{html.escape(unit)}</td>'
+                    + ''.join(f'<td>{_fmt(r.kpis.get(k), factor)}</td>' for r in runs) + '</tr>')
+    return '<table>' + ''.join(rows) + '</table>'
+
+
+STYLE = ('body{font-family:sans-serif;margin:1.5em;max-width:1000px}'
+         'table{border-collapse:collapse;font-size:12px;margin:0.5em 0}'
+         'td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}'
+         'td:first-child,th:first-child{text-align:left}img.plot{max-width:100%;display:block}'
+         '.note{font-size:12px;color:#a00}')
+
+
+def html_report(runs: list[TestRun], title: str = 'vehicle_sim standard tests',
+                band: Optional[Band] = None) -> str:
+    band = band or Band()
+    parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{html.escape(title)}'
+             f'</title><style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>',
+             '<p>KPIs in engineers\' units (kpis.json and kpis.csv hold SI values). '
+             'Sources: ' + ', '.join(sorted({html.escape(r.source) for r in runs})) + '</p>']
+    by_test: dict[str, list[TestRun]] = {}
+    for r in runs:
+        by_test.setdefault(r.test, []).append(r)
+    from . import TESTS
+    for name, group in by_test.items():
+        t = TESTS.get(name)
+        head = f'{name}: {t.standard}, {t.title}' if t else name
+        parts.append(f'<section id="{html.escape(name)}"><h2>{html.escape(head)}</h2>')
+        parts.append(kpi_table(group))
+        parts.append(time_histories(group))
+        if name.startswith(CROSS_PLOT_TESTS) or any(r.extra.get('measured') for r in group):
+            plot, notes = cross_plots(group, band)
+            parts.append(plot)
+            if notes:
+                parts.append('<ul class="note">' + ''.join(
+                    f'<li>{html.escape(n)}</li>' for n in notes) + '</ul>')
+        parts.append(bode_plots(group))
+        parts.append(path_plot(group))
+        parts.append('</section>')
+    parts.append('</body></html>')
+    return '\n'.join(p for p in parts if p)
+
+
+def write_report(runs: list[TestRun], directory: str, band: Optional[Band] = None) -> str:
+    """kpis.json, kpis.csv and report.html into `directory`; returns the report's path."""
+    os.makedirs(directory, exist_ok=True)
+    write_kpis(runs, directory)
+    path = os.path.join(directory, 'report.html')
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(html_report(runs, band=band))
+    return path
