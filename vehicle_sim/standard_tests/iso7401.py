@@ -345,11 +345,11 @@ def simulate_continuous_sine(params: Params, direction: str, **overrides) -> lis
 # clause 12: random input
 # ----------------------------------------------------------------------------------------------
 
-RANDOM_DEFAULTS = {**COMMON, 'rms_fraction': 0.3, 'cutoff': 3.0, 'length': 240.0, 'seed': 7401,
-                   'segment_time': 20.48, 'band': (0.1, 2.5), 'tail': 5.0}
+RANDOM_DEFAULTS = {**COMMON, 'rms_fraction': 0.3, 'cutoff': 3.0, 'length': 480.0, 'seed': 7401,
+                   'segment_time': 40.96, 'band': (0.1, 2.5), 'tail': 5.0}
 
 
-def evaluate_random(series: Series, segment_time: float = 20.48, band=(0.1, 2.5),
+def evaluate_random(series: Series, segment_time: float = 40.96, band=(0.1, 2.5),
                     _extra: bool = False):
     """Frequency response by the cross spectrum (kpis.cross_spectrum_response), characteristic
     values over the points of `band` whose coherence is at least kpis.COHERENCE_MIN."""

@@ -145,11 +145,12 @@ def _hann(n: int) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(2.0 * math.pi * np.arange(n) / n)
 
 
-def cross_spectrum_response(t, x, y, segment_time: float, overlap: float = 0.5
+def cross_spectrum_response(t, x, y, segment_time: float, overlap: float = 0.75
                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frequency response by the cross spectrum, H(f) = Sxy(f)/Sxx(f), and the coherence
     γ²(f) = |Sxy|²/(Sxx Syy), Welch's method: Hann-windowed segments of `segment_time` s with
-    `overlap`, each detrended by its mean. t must be uniformly sampled.
+    `overlap` (default 75 %: with a Hann window nearly all the independent averages a record
+    holds), each detrended by its mean. t must be uniformly sampled.
     Returns (f Hz, H complex, γ²) for f > 0."""
     t, x, y = (np.asarray(a, float) for a in (t, x, y))
     dt = float(np.mean(np.diff(t)))
