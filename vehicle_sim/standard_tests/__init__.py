@@ -17,3 +17,6 @@ def _register(module) -> None:
 from . import iso7401  # noqa: E402
 
 _register(iso7401)
+from . import iso13674  # noqa: E402
+
+_register(iso13674)
