@@ -135,6 +135,9 @@ def test_left_and_right_mirror_each_other():
         assert right.series.steering_wheel_angle[-2000] == -left.series.steering_wheel_angle[-2000]
         for k, v in left.kpis.items():
             # signed values (ISO 8855) change sign, everything else is the same
+            if v is None:
+                assert right.kpis[k] is None, (name, k)
+                continue
             expected = -v if k.endswith('_steady') else v
             assert right.kpis[k] == pytest.approx(expected, rel=1e-9, abs=1e-12), (name, k)
 

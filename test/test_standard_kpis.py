@@ -60,7 +60,8 @@ def test_second_order_step_peak_overshoot_and_90_percent_time(sign):
     assert k.peak_response_time == pytest.approx(math.pi / wd, abs=1e-5)
     assert k.overshoot == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2)),
                                         abs=1e-4)
-    t90 = _bisect(lambda s: float(_second_order(np.array([s]), zeta, wn)[0]) - 0.9, 0.0, math.pi / wd)
+    t90 = _bisect(lambda s: float(_second_order(np.array([s]), zeta, wn)[0]) - 0.9, 0.0,
+                  math.pi / wd)
     assert k.response_time == pytest.approx(t90, abs=1e-5)
 
 

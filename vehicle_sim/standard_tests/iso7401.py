@@ -192,9 +192,12 @@ def _amplitude(params: Params, o: dict) -> float:
     return amplitude_for_lateral_acceleration(params, o['speed'], o['lateral_acceleration'])
 
 
+FREQUENCY_DOMAIN_DECIMATION = 5     # outputs at 200 Hz (1 kHz physics) where only <= 3 Hz matter
+
+
 def _run(name: str, params: Params, direction: str, o: dict, profile, duration: float,
-         evaluate, ident: dict) -> list[TestRun]:
-    run = OpenLoop(o['speed'], duration, profile)
+         evaluate, ident: dict, decimation: int = 1) -> list[TestRun]:
+    run = OpenLoop(o['speed'], duration, profile, decimation=decimation)
     series = simulate(params, run)
     kp, extra = evaluate(series, _extra=True, **_evaluation_options(name, o))
     extra.update(open_loop=run)
@@ -338,7 +341,8 @@ def simulate_continuous_sine(params: Params, direction: str, **overrides) -> lis
                                int(o['cycles']))
     return _run('iso7401-continuous-sine', params, direction, o, profile,
                 o['start_time'] + profile.length + o['tail'], evaluate_continuous_sine,
-                {'amplitude': abs(a), 'frequencies': list(o['frequencies'])})
+                {'amplitude': abs(a), 'frequencies': list(o['frequencies'])},
+                FREQUENCY_DOMAIN_DECIMATION)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -372,7 +376,8 @@ def simulate_random(params: Params, direction: str, **overrides) -> list[TestRun
                           o['length'], o['start_time'], int(o['seed']), sample_rate=rate)
     return _run('iso7401-random', params, direction, o, profile,
                 o['start_time'] + o['length'] + o['tail'], evaluate_random,
-                {'rms': a * o['rms_fraction'], 'seed': int(o['seed']), 'cutoff': o['cutoff']})
+                {'rms': a * o['rms_fraction'], 'seed': int(o['seed']), 'cutoff': o['cutoff']},
+                FREQUENCY_DOMAIN_DECIMATION)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -418,7 +423,7 @@ def simulate_swept_sine(params: Params, direction: str, **overrides) -> list[Tes
     return _run('iso7401-swept-sine', params, direction, o, profile,
                 o['start_time'] + profile.length + o['tail'], evaluate_pulse,
                 {'amplitude': abs(a), 'start_frequency': o['start_frequency'],
-                 'end_frequency': o['end_frequency']})
+                 'end_frequency': o['end_frequency']}, FREQUENCY_DOMAIN_DECIMATION)
 
 
 EVALUATION_OPTIONS = {'iso7401-step': ('steady_window',), 'iso7401-sine': (),

@@ -48,8 +48,9 @@ def steady_value(t: np.ndarray, y: np.ndarray, window: float) -> float:
 def peak(t: np.ndarray, y: np.ndarray, after: float = -math.inf, sign: float = 1.0
          ) -> tuple[float, float]:
     """(instant, value) of the first local maximum of sign*y after `after` (the first sample
-    that is not below its predecessor and above its successor), refined by a parabola through the three samples around it;
-    the last sample if sign*y never falls. sign = -1 finds the first minimum."""
+    that is not below its predecessor and above its successor), refined by a parabola through
+    the three samples around it; the last sample if sign*y never falls. sign = -1 finds the
+    first minimum."""
     t, y = np.asarray(t, float), sign * np.asarray(y, float)
     i0 = int(np.searchsorted(t, after))
     if i0 >= len(t):
@@ -80,7 +81,7 @@ class StepKpis:
     time_origin: float              # s, δH at 50 % of its final value
     response_time: Optional[float]  # s, from time_origin to the response's first 90 % of steady
     peak_response_time: float       # s, from time_origin to the response's first maximum
-    overshoot: float                # (peak - steady) / steady, 0 where the response does not exceed it
+    overshoot: float                # (peak - steady) / steady; 0 if the response stays below
     steady: float                   # steady response (mean over the steady window)
     gain: float                     # steady response / final input
 
@@ -108,7 +109,8 @@ def step_kpis(t, steering_wheel_angle, response, steady_window: float = 1.0) -> 
 
     peak response time: t0 to the first maximum of the response (in the direction of the steady
     value) after t0; overshoot = (peak - steady)/steady, clipped at 0 (a response that creeps up
-    to its steady value has no overshoot; its peak response time is then that of its last sample)."""
+    to its steady value has no overshoot; its peak response time is then that of its last
+    sample)."""
     final = steady_value(t, steering_wheel_angle, steady_window)
     steady = steady_value(t, response, steady_window)
     if final == 0.0 or steady == 0.0:

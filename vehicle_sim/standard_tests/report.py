@@ -177,6 +177,16 @@ def time_histories(runs: list[TestRun]) -> str:
     return _png(plt, fig)
 
 
+def _cross(r: TestRun, xn: str, yn: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y and t of a cross plot: the evaluated part of the run (extra['measured_mask'], e.g.
+    the weave's measured periods) where the test marks one, else the whole run."""
+    s = r.series
+    sel = r.extra.get('measured_mask')
+    if sel is None or len(sel) != len(s.t):
+        sel = slice(None)
+    return getattr(s, xn)[sel], getattr(s, yn)[sel], s.t[sel]
+
+
 def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
     """The cross plots, with the tolerance band around each simulated run where a measured run
     is there; returns (html, lines naming the measured points outside the band)."""
@@ -192,14 +202,14 @@ def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
     for ax, (xn, yn) in zip(axes[0], pairs):
         (xs, xl), (ys, yl) = SCALE[xn], SCALE[yn]
         for r in simulated + measured:
-            s = r.series
-            d = _decimate(len(s.t))
-            ax.plot(xs * getattr(s, xn)[d], ys * getattr(s, yn)[d], lw=1.0,
+            x, y, _ = _cross(r, xn, yn)
+            d = _decimate(len(x))
+            ax.plot(xs * x[d], ys * y[d], lw=1.0,
                     ls='--' if r.extra.get('measured') else '-', label=_label(r))
         for r in simulated:
             if not measured:
                 break
-            x, y = getattr(r.series, xn), getattr(r.series, yn)
+            x, y, _ = _cross(r, xn, yn)
             d = _decimate(len(x), 3000)
             (xo, xg), (yo, yg) = getattr(band, xn), getattr(band, yn)
             xu, yu, xlo, ylo = _kpis.tolerance_band(x[d], y[d], xo, xg, yo, yg)
@@ -208,12 +218,12 @@ def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
             for m in measured:
                 if m.direction != r.direction:
                     continue
-                mx, my = getattr(m.series, xn), getattr(m.series, yn)
+                mx, my, mt = _cross(m, xn, yn)
                 md = _decimate(len(mx), 2000)
                 out = _kpis.outside_band(x[d], y[d], mx[md], my[md], xo, xg, yo, yg)
                 if out.any():
                     ax.plot(xs * mx[md][out], ys * my[md][out], 'rx', ms=3)
-                    times = m.series.t[md][out]
+                    times = mt[md][out]
                     notes.append(f'{m.test} {_label(m)} vs {_label(r)}, {yl} over {xl}: '
                                  f'{int(out.sum())} of {len(out)} points outside the band, '
                                  f't = {times[0]:.2f}..{times[-1]:.2f} s')

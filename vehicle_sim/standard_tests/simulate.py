@@ -83,6 +83,7 @@ class OpenLoop:
     steering: Callable[[np.ndarray], np.ndarray]
     mode: str = ANGLE
     release_time: float = math.inf
+    decimation: int = 1        # outputs at every decimation-th step boundary (the state at all)
 
 
 def run_params(params: Params, run: OpenLoop) -> Params:
@@ -118,17 +119,18 @@ def input_table(params: Params, run: OpenLoop) -> np.ndarray:
 
 
 def simulate(params: Params, run: OpenLoop) -> Series:
-    """The run on the car, every step boundary t_k = k h from 0 to the end: one Series (SI)."""
+    """The run on the car: one Series (SI) of the outputs at the step boundaries t_k = k h,
+    k = 0, d, 2d, ... (d = run.decimation; the integration steps every h regardless)."""
     p = run_params(params, run)
     h = 1.0 / p.simulation.physics_rate_hz
     U = input_table(p, run)
-    n = len(U)
+    n, d = len(U), int(run.decimation)
     P = model.pack(p)
     x = model.initial_state(p)
-    Y = np.empty((n + 1, model.NY))
+    Y = np.empty((n // d + 1, model.NY))
     model.outputs(x, U[0], P, Y[0])
-    model.run(x, U, P, h, n, Y[1:], 1)
-    return series_from_outputs(np.arange(n + 1) * h, Y)
+    model.run(x, U, P, h, n, Y[1:], d)
+    return series_from_outputs(np.arange(n // d + 1) * (d * h), Y)
 
 
 def series_from_outputs(t: np.ndarray, Y: np.ndarray) -> Series:
@@ -150,11 +152,29 @@ def steady_lateral_acceleration_gain(params: Params, speed: float, probe: float 
     return float(s.lateral_acceleration[-1]) / probe
 
 
+def _key(params: Params) -> tuple:
+    return tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                        for k, v in params.to_flat().items()))
+
+
 def amplitude_for_lateral_acceleration(params: Params, speed: float, target: float,
                                        settle: float = 8.0) -> float:
     """Steering-wheel angle (rad, > 0) whose steady state at `speed` is the lateral acceleration
     `target` (m/s²): a linear estimate from a small probe, then two secant corrections on held
-    runs (exact for the linear levels after the first; a nonlinear tyre needs the corrections)."""
+    runs (exact for the linear levels after the first; a nonlinear tyre needs the corrections).
+    Remembered per car, speed and target (the ISO 7401 tests all ask for the same one)."""
+    key = (_key(params), float(speed), float(target), float(settle))
+    if key not in _AMPLITUDES:
+        if len(_AMPLITUDES) >= 256:
+            _AMPLITUDES.clear()
+        _AMPLITUDES[key] = _amplitude(params, speed, target, settle)
+    return _AMPLITUDES[key]
+
+
+_AMPLITUDES: dict[tuple, float] = {}
+
+
+def _amplitude(params: Params, speed: float, target: float, settle: float) -> float:
     gain = steady_lateral_acceleration_gain(params, speed, settle=settle)
     if not math.isfinite(gain) or gain <= 0.0:
         raise TestOptionError(f'no steady lateral acceleration at {speed:g} m/s '

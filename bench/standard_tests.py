@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""Benchmark of the standard-test catalogue offline (issue 9, Performance).
+
+    .venv/bin/python bench/standard_tests.py [--config config/default.yaml] [--repeats 3]
+                                             [--bags]
+
+1. The whole catalogue (every test registered in vehicle_sim.standard_tests.TESTS), one car,
+   left and right: wall time of simulate + KPIs per test and in total. Target: <= 10 s.
+2. Ten cars (the config's car with the CG moved from lF = 1.0 m to 1.8 m in ten steps: all
+   understeering, like the chapter's ten-car studies), the whole catalogue each, both
+   directions. Target: <= 30 s.
+3. With --bags: the same for one car through `vehicle_sim_test run` (every run also recorded
+   as a bag through Session + Recorder, and the report drawn), for information.
+
+Warm cache: numba compiles (or loads its cache) and every test runs once before any timing;
+each figure is the best of --repeats (the machine is shared; the minimum is the least
+disturbed). No asserts: this prints.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import platform
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from vehicle_sim import params  # noqa: E402
+from vehicle_sim.standard_tests import TESTS, cli, simulate  # noqa: E402
+
+
+def catalogue(p) -> dict[str, float]:
+    """Seconds per test (both directions) for one car, from scratch (the remembered input
+    amplitudes are forgotten first, so every repeat does all the work)."""
+    simulate._AMPLITUDES.clear()
+    out = {}
+    for name, test in TESTS.items():
+        t0 = time.perf_counter()
+        for direction in ('left', 'right'):
+            test.simulate(p, direction)
+        out[name] = time.perf_counter() - t0
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--config', default=os.path.join(ROOT, 'config', 'default.yaml'))
+    ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--bags', action='store_true')
+    args = ap.parse_args()
+    car = params.load(args.config)
+    print(f'{platform.python_version()} on {os.cpu_count()} cores, load average '
+          f'{os.getloadavg()[0]:.2f}; {len(TESTS)} tests: {", ".join(TESTS)}')
+    t0 = time.perf_counter()
+    catalogue(car)
+    print(f'warm-up (kernels from the numba cache, every test once): '
+          f'{time.perf_counter() - t0:.2f} s')
+
+    best: dict[str, float] = {}
+    totals = []
+    for _ in range(args.repeats):
+        times = catalogue(car)
+        totals.append(sum(times.values()))
+        for k, v in times.items():
+            best[k] = min(best.get(k, float('inf')), v)
+    print(f'\n1. whole catalogue, one car ({os.path.basename(args.config)}), left and right: '
+          f'{min(totals):.2f} s best of {args.repeats} (target <= 10 s)')
+    for k, v in best.items():
+        print(f'   {k:<26} {v:6.3f} s')
+
+    lf = [1.0 + 0.8 * i / 9 for i in range(10)]
+    l = car.wheelbase
+    cars = [car.replace(**{'vehicle.cg_to_front_axle': a, 'vehicle.cg_to_rear_axle': l - a})
+            for a in lf]
+    totals = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        for c in cars:
+            catalogue(c)
+        totals.append(time.perf_counter() - t0)
+    print(f'\n2. whole catalogue, ten cars (lF = 1.0 .. 1.8 m), left and right: '
+          f'{min(totals):.2f} s best of {args.repeats} (target <= 30 s)')
+
+    if args.bags:
+        totals = []
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                with contextlib.redirect_stdout(io.StringIO()):
+                    cli.main(['run', 'all', '--params', args.config, '-o', d, '--no-progress'])
+                totals.append(time.perf_counter() - t0)
+        print(f'\n3. vehicle_sim_test run all, one car, bags + report: {min(totals):.2f} s '
+              f'best of {args.repeats}')
+    print(f'\nload average after: {os.getloadavg()[0]:.2f}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
