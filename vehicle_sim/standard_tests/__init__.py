@@ -12,3 +12,11 @@ TESTS: dict[str, StandardTest] = {}
 def _register(module) -> None:
     for test in module.TESTS:
         TESTS[test.name] = test
+
+
+from . import iso7401  # noqa: E402
+
+_register(iso7401)
+from . import iso13674  # noqa: E402
+
+_register(iso13674)
