@@ -78,6 +78,13 @@ SCHEMA: tuple[Spec, ...] = (
        'longitudinal force of 5.11 (drive, brake and drag together)', 0.0, INF, True),
     _f('vehicle.max_longitudinal_acceleration', 4.0, 'm/s^2', 'a_max', '5.11',
        'limit of the drive/brake force divided by the mass', 0.0, INF, True),
+    # --- vehicle body outline (standard tests: ISO 3888 cone layout and gate checks) ---
+    _f('vehicle.width', 1.8, 'm', 'w', 'ISO 3888',
+       'overall body width (without mirrors): sets the ISO 3888 lane widths and the body corners '
+       'checked against the cones; 1.8 m is a mid-size car (1.7-1.9 m)', 0.5, 3.0),
+    _f('vehicle.length', 4.7, 'm', 'L_body', 'ISO 3888',
+       'overall body length, centred on the wheelbase midpoint (equal overhangs): the body '
+       'corners checked against the cones; 4.7 m is a mid-size car (4.4-5.0 m)', 1.0, 12.0),
     # --- tyres (5.4) ---
     _f('tyres.cornering_stiffness_front', None, 'N/rad', 'CaF', '5.4, 5.28',
        'front axle cornering stiffness (both tyres)', 0.0, INF, True),

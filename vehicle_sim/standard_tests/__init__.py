@@ -12,3 +12,8 @@ TESTS: dict[str, StandardTest] = {}
 def _register(module) -> None:
     for test in module.TESTS:
         TESTS[test.name] = test
+
+# closed-loop and steady-state tests (helper B2)
+from . import iso4138  # noqa: E402
+
+_register(iso4138)

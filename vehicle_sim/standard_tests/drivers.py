@@ -1,0 +1,295 @@
+"""Closed-loop offline simulation and the drivers of the closed-loop standard tests (issue 9).
+
+The loop is deterministic and has no wall clock: a driver acts at a fixed control rate (default
+100 Hz); between two of its decisions the model runs in one `model.run` call (RK4 at
+simulation.physics_rate_hz). The driver sees only the model's outputs (model.OUTPUT_NAMES: what
+a real car's sensors give: speed, yaw rate, sideslip, position, yaw angle, steering-wheel angle)
+and the few car data a test driver is told (steering ratio, wheelbase), never tyre internals, so
+the drivers work unchanged on any tyre model.
+
+Commands: a steering-wheel angle is ramped linearly over the control period from the previous
+command to the new one (first-order hold, as a steering robot moves), so the wheel rate is the
+driver's and not a 100 Hz staircase; a driver torque (free control: 0 N m) and the speed command
+are held over the period. Signs ISO 8855 (left positive), SI units.
+
+Drivers (callables `driver(t, y) -> Command | None`, None ends the run):
+* CurvatureHold  holds a path curvature (ISO 4138 constant radius, steady cornering before a
+                 release): feed-forward iS l kappa plus an integral of the curvature error, so
+                 in steady state the measured curvature yaw_rate/speed equals the target exactly.
+* PathFollower   preview (pure-pursuit) path follower on a polyline, the same curvature loop
+                 inside, with a speed law: hold the entry speed (ISO 3888-1) or coast after
+                 the entry (ISO 3888-2).
+* Released       another driver until a release instant, then hands off (torque mode, 0 N m).
+Open-loop profiles (known in advance) run through `run_profile`, one `model.run` call.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from .. import model
+from ..params import Params
+from .catalogue import Series
+
+CONTROL_RATE_HZ = 100.0      # driver decisions per second (a steering robot's loop rate)
+MIN_CURVATURE_SPEED = 1.0    # m/s: below this the measured curvature yaw_rate/speed is not used
+
+
+@dataclass(frozen=True)
+class Command:
+    """One driver decision: angle mode unless steering_wheel_torque is given (torque mode)."""
+    speed: float                                   # m/s, speed command
+    steering_wheel_angle: float = 0.0              # rad
+    steering_wheel_torque: Optional[float] = None  # N m; 0.0 = hands off (free control)
+
+
+Driver = Callable[[float, np.ndarray], Optional[Command]]
+
+
+@dataclass
+class Run:
+    """A simulated run: outputs Y (rows: samples, columns: model.OUTPUT_NAMES) at times t."""
+    t: np.ndarray
+    Y: np.ndarray
+
+    def signal(self, name: str) -> np.ndarray:
+        return self.Y[:, model.OUTPUT_NAMES.index(name)]
+
+    def series(self) -> Series:
+        """The catalogue's time series (the signals a KPI reads)."""
+        Y = self.Y
+        return Series(t=self.t, steering_wheel_angle=Y[:, model.Y_SW_ANGLE],
+                      steering_wheel_torque=Y[:, model.Y_SW_TORQUE],
+                      yaw_rate=Y[:, model.Y_YAW_RATE],
+                      lateral_acceleration=Y[:, model.Y_LAT_ACC],
+                      sideslip_angle=Y[:, model.Y_SIDESLIP], speed=Y[:, model.Y_SPEED],
+                      x=Y[:, model.Y_POS_X], y=Y[:, model.Y_POS_Y])
+
+    @property
+    def status(self) -> int:
+        """The model status bits, or-ed over the run (model.STATUS_*)."""
+        return int(np.bitwise_or.reduce(self.Y[:, model.Y_STATUS].astype(np.int64)))
+
+
+def _steps_per(rate_hz: float, p: Params, what: str) -> int:
+    ratio = p.simulation.physics_rate_hz / rate_hz
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+        raise ValueError(f'{what} = {rate_hz:g} Hz must divide simulation.physics_rate_hz = '
+                         f'{p.simulation.physics_rate_hz:g} Hz')
+    return n
+
+
+def _start(p: Params, speed: float, state: Optional[np.ndarray]):
+    P = model.pack(p)
+    x = model.initial_state(p, speed) if state is None else np.array(state, dtype=float)
+    u = model.inputs(speed=speed)
+    y0 = np.empty(model.NY)
+    model.outputs(x, u, P, y0)
+    return P, x, u, y0
+
+
+def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
+             control_rate_hz: float = CONTROL_RATE_HZ, log_rate_hz: Optional[float] = None,
+             state: Optional[np.ndarray] = None) -> Run:
+    """Run `driver` in closed loop on the car for up to `duration` s, starting straight at
+    `speed` (m/s; or from `state`). Outputs are logged at log_rate_hz (default: every physics
+    step), the first row at t = 0 before any input. The driver ends the run early by returning
+    None. Deterministic: the same inputs give the same run bit for bit."""
+    h = 1.0 / p.simulation.physics_rate_hz
+    n_tick = _steps_per(control_rate_hz, p, 'control_rate_hz')
+    dec = 1 if log_rate_hz is None else _steps_per(log_rate_hz, p, 'log_rate_hz')
+    if n_tick % dec:
+        raise ValueError(f'log_rate_hz = {log_rate_hz:g} Hz must be a multiple of '
+                         f'control_rate_hz = {control_rate_hz:g} Hz')
+    P, x, u, y = _start(p, speed, state)
+    n_ticks = int(math.ceil(duration * control_rate_hz - 1e-9))
+    per_tick = n_tick // dec
+    Y = np.empty((1 + n_ticks * per_tick, model.NY))
+    Y[0] = y
+    U = np.tile(u, (n_tick, 1))
+    ramp = np.arange(1, n_tick + 1) / n_tick
+    angle = float(y[model.Y_SW_ANGLE])
+    rows = 1
+    for i in range(n_ticks):
+        cmd = driver(i * n_tick * h, y)
+        if cmd is None:
+            break
+        if cmd.steering_wheel_torque is not None:
+            U[:, model.U_MODE] = model.MODE_TORQUE
+            U[:, model.U_SW_TORQUE] = cmd.steering_wheel_torque
+        else:
+            if U[0, model.U_MODE] == model.MODE_TORQUE:
+                angle = float(y[model.Y_SW_ANGLE])       # take the wheel where it is
+            U[:, model.U_MODE] = model.MODE_ANGLE
+            U[:, model.U_SW_ANGLE] = angle + (cmd.steering_wheel_angle - angle) * ramp
+            angle = cmd.steering_wheel_angle
+        U[:, model.U_SPEED] = cmd.speed
+        model.run(x, U, P, h, n_tick, Y[rows:rows + per_tick], dec)
+        rows += per_tick
+        y = Y[rows - 1]
+    t = np.arange(rows) * (dec * h)
+    return Run(t, Y[:rows].copy())
+
+
+def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, *,
+                torque_from: Optional[int] = None, state: Optional[np.ndarray] = None) -> Run:
+    """An open-loop run: one steering-wheel angle and speed command per physics step (arrays of
+    n steps), in one model.run call. From step `torque_from` on the wheel is released (torque
+    mode, 0 N m). Starts straight at speed[0] (or from `state`); rows at every step, t = 0 first.
+    """
+    n = len(steering_wheel_angle)
+    h = 1.0 / p.simulation.physics_rate_hz
+    P, x, u, y0 = _start(p, float(speed[0]), state)
+    U = np.tile(u, (n, 1))
+    U[:, model.U_SW_ANGLE] = steering_wheel_angle
+    U[:, model.U_SPEED] = speed
+    if torque_from is not None:
+        U[torque_from:, model.U_MODE] = model.MODE_TORQUE
+        U[torque_from:, model.U_SW_TORQUE] = 0.0
+    Y = np.empty((n + 1, model.NY))
+    Y[0] = y0
+    model.run(x, U, P, h, n, Y[1:], 1)
+    return Run(np.arange(n + 1) * h, Y)
+
+
+# ----------------------------------------------------------------------------------------------
+# drivers
+# ----------------------------------------------------------------------------------------------
+
+class CurvatureHold:
+    """Holds the path curvature kappa(t) (1/m, + = left) at the speed speed(t) (m/s).
+
+    delta_H = iS l kappa + I,  dI/dt = k_I iS l (kappa - yaw_rate / v):
+    the kinematic (Ackermann) angle as feed-forward and an integral of the curvature error,
+    which supplies the car's self-steer (understeer or oversteer) whatever the tyres; in steady
+    state yaw_rate / v = kappa exactly. k_I (1/s) sets how fast it converges (about
+    1/k_I s for a car near neutral steer)."""
+
+    def __init__(self, curvature: Callable[[float], float], speed: Callable[[float], float],
+                 steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
+        self.curvature, self.speed = curvature, speed
+        self.gain = steering_ratio * wheelbase
+        self.integral_gain = integral_gain
+        self.integral = 0.0
+        self._t: Optional[float] = None
+
+    def curvature_command(self, t: float, y: np.ndarray, kappa: float) -> float:
+        """The steering-wheel angle that holds curvature kappa (rad); updates the integral."""
+        dt = 0.0 if self._t is None else t - self._t
+        self._t = t
+        v = y[model.Y_SPEED]
+        if v > MIN_CURVATURE_SPEED:
+            error = kappa - y[model.Y_YAW_RATE] / v
+            self.integral += dt * self.integral_gain * self.gain * error
+        return self.gain * kappa + self.integral
+
+    def __call__(self, t: float, y: np.ndarray) -> Command:
+        return Command(speed=self.speed(t),
+                       steering_wheel_angle=self.curvature_command(t, y, self.curvature(t)))
+
+
+class Polyline:
+    """A path through points (N x 2, m, earth-fixed), parametrised by arc length s."""
+
+    def __init__(self, points: np.ndarray):
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise ValueError('path: points must be an (N >= 2) x 2 array of x, y in m')
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        if np.any(seg <= 0.0):
+            raise ValueError('path: consecutive points must differ')
+        self.points = pts
+        self.s = np.concatenate(([0.0], np.cumsum(seg)))
+        self.length = float(self.s[-1])
+        self._i = 0
+
+    def point(self, s: float) -> tuple[float, float]:
+        """The point at arc length s; beyond the ends the path continues straight."""
+        i = int(np.clip(np.searchsorted(self.s, s) - 1, 0, len(self.s) - 2))
+        p0, p1 = self.points[i], self.points[i + 1]
+        f = (s - self.s[i]) / (self.s[i + 1] - self.s[i])
+        return float(p0[0] + f * (p1[0] - p0[0])), float(p0[1] + f * (p1[1] - p0[1]))
+
+    def project(self, x: float, y: float) -> float:
+        """Arc length of the point of the path nearest (x, y), searched forward from the last
+        projection (a driver's progress along the path is monotonic)."""
+        lo = max(self._i - 2, 0)
+        hi = min(self._i + 50, len(self.points) - 1)
+        p0, d = self.points[lo:hi], np.diff(self.points[lo:hi + 1], axis=0)
+        f = np.clip(((x - p0[:, 0]) * d[:, 0] + (y - p0[:, 1]) * d[:, 1])
+                    / np.einsum('ij,ij->i', d, d), 0.0, 1.0)
+        dist = np.hypot(p0[:, 0] + f * d[:, 0] - x, p0[:, 1] + f * d[:, 1] - y)
+        k = int(np.argmin(dist))
+        self._i = lo + k
+        s = self.s[self._i] + f[k] * (self.s[self._i + 1] - self.s[self._i])
+        if k == len(dist) - 1 and f[k] >= 1.0:        # beyond the last point: straight on
+            s += float(np.dot([x, y] - self.points[-1], d[-1]) / np.linalg.norm(d[-1]))
+        return float(s)
+
+
+class PathFollower(CurvatureHold):
+    """Preview path follower: aims at the path point `preview` m ahead (pure pursuit in the
+    direction of travel, yaw + sideslip), whose circle through the car has curvature
+    kappa = 2 y_local / d^2, and holds that curvature with CurvatureHold's loop. The preview
+    distance is preview_time * v, at least min_preview. speed(t, y) is the speed law."""
+
+    def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], float],
+                 steering_ratio: float, wheelbase: float, preview_time: float = 0.35,
+                 min_preview: float = 3.0, integral_gain: float = 2.0):
+        super().__init__(lambda t: 0.0, lambda t: 0.0, steering_ratio, wheelbase, integral_gain)
+        self.path, self.speed_law = path, speed
+        self.preview_time, self.min_preview = preview_time, min_preview
+
+    def __call__(self, t: float, y: np.ndarray) -> Command:
+        px, py = float(y[model.Y_POS_X]), float(y[model.Y_POS_Y])
+        v = float(y[model.Y_SPEED])
+        s = self.path.project(px, py)
+        tx, ty = self.path.point(s + max(self.min_preview, self.preview_time * v))
+        course = float(y[model.Y_YAW] + y[model.Y_SIDESLIP])
+        dx, dy = tx - px, ty - py
+        lateral = -math.sin(course) * dx + math.cos(course) * dy
+        kappa = 2.0 * lateral / (dx * dx + dy * dy)
+        return Command(speed=self.speed_law(t, y),
+                       steering_wheel_angle=self.curvature_command(t, y, kappa))
+
+
+def hold_speed(speed: float) -> Callable[[float, np.ndarray], float]:
+    """Speed law: hold `speed` (m/s) throughout (ISO 3888-1)."""
+    return lambda t, y: speed
+
+
+def coast_after(speed: float, x_release: float, deceleration: float
+                ) -> Callable[[float, np.ndarray], float]:
+    """Speed law: hold `speed` until the CG passes x = x_release (m), then coast: the speed
+    command falls at `deceleration` (m/s^2, the drag and engine braking of a released throttle
+    in a high gear; 0 = the speed is kept, as in a model without driving resistance)."""
+    state = {'t0': None}
+
+    def law(t: float, y: np.ndarray) -> float:
+        if state['t0'] is None and y[model.Y_POS_X] >= x_release:
+            state['t0'] = t
+        if state['t0'] is None:
+            return speed
+        return max(speed - deceleration * (t - state['t0']), 0.0)
+    return law
+
+
+class Released:
+    """`driver` until t_release (s), then hands off: torque mode with 0 N m (free control)."""
+
+    def __init__(self, driver: Driver, t_release: float):
+        self.driver, self.t_release = driver, t_release
+        self.speed = 0.0
+
+    def __call__(self, t: float, y: np.ndarray) -> Optional[Command]:
+        if t < self.t_release - 1e-9:
+            cmd = self.driver(t, y)
+            if cmd is not None:
+                self.speed = cmd.speed
+            return cmd
+        return Command(speed=self.speed, steering_wheel_torque=0.0)
+

@@ -1,0 +1,242 @@
+"""ISO 4138:2021 passenger cars, steady-state circular driving behaviour (open-loop test methods).
+
+Three methods, each run left and right (MANEUVERS_AND_KPIS.md section 2):
+* iso4138-constant-radius  method 1: a driver holds the path radius R (default 100 m; the
+  curvature-holding driver of drivers.py) while the speed rises slowly (continuous variant,
+  default 0.2 m/s^2), until |ay| reaches lateral_acceleration_end.
+* iso4138-constant-steer   method 2: the steering-wheel angle is held (default: the Ackermann
+  angle of a 100 m circle, iS l / 100 m), the speed rises slowly.
+* iso4138-constant-speed   method 3: constant speed (default 80 km/h), the steering-wheel angle
+  increases slowly (default 1 deg/s).
+The continuous variants give a cross-plot point every log sample (0.01 s), far closer than the
+standard's "at most 0.5 m/s^2 apart"; the rates are slow enough that the car is quasi-steady
+(a linear car's lag only shifts the cross plots, it does not change their slopes: see the docs).
+
+KPIs, each a least-squares slope of a cross plot over the linear range
+fit_range[0] <= |ay| <= fit_range[1] (default 1..4 m/s^2, the chapter's linear range), from
+settle_time on (default 5 s: the entry transient is not a steady state):
+* steering_wheel_angle_gradient  d(dH)/d(ay), rad per m/s^2
+* understeer_gradient  U = d(dH/iS - l/R)/d(ay), rad per m/s^2 at the road wheels, with the
+  path curvature 1/R = yaw_rate / v measured at every point (ISO 4138 9.3, ISO 8855), so one
+  definition serves all three methods (constant radius: dH/iS slope; constant speed:
+  (1/iS) d(dH)/d(ay) - l/v^2)
+* characteristic_speed  sqrt(l/U) for U > 0 (m/s), None otherwise; critical_speed sqrt(-l/U)
+  for U < 0, None otherwise
+* sideslip_gradient  d(beta)/d(ay), rad per m/s^2 (beta at the CG)
+* steering_torque_gradient  d(MH)/d(ay), N m per m/s^2
+Signs: the slopes of a right turn are those of a left turn (both axes change sign).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import numpy as np
+
+from .. import model
+from ..params import Params
+from . import drivers
+from .catalogue import Series, StandardTest, TestRun
+
+STANDARD = 'ISO 4138:2021'
+SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration', 'speed')
+OPTIONAL_SIGNALS = ('sideslip_angle', 'steering_wheel_torque')
+
+# evaluation options, shared by the three methods (steering_ratio and wheelbase: the car's,
+# taken from the params when simulating; a recorded series needs them given)
+EVALUATION = {'fit_range': (1.0, 4.0), 'settle_time': 5.0, 'steering_ratio': None,
+              'wheelbase': None}
+COMMON = {**EVALUATION, 'lateral_acceleration_end': 4.5, 'control_rate_hz': 100.0,
+          'log_rate_hz': 100.0, 'max_duration': 400.0}
+CONSTANT_RADIUS = {**COMMON, 'radius': 100.0, 'start_speed': 5.0, 'acceleration': 0.2,
+                   'integral_gain': 2.0}
+CONSTANT_STEER = {**COMMON, 'steering_wheel_angle': None, 'reference_radius': 100.0,
+                  'start_speed': 5.0, 'acceleration': 0.2, 'max_speed': 70.0}
+CONSTANT_SPEED = {**COMMON, 'speed': 80.0 / 3.6, 'steer_rate': math.radians(1.0)}
+
+
+class Iso4138Error(ValueError):
+    """A recorded series cannot be evaluated (the message is one line)."""
+
+
+def options(test: str, defaults: dict, overrides: dict) -> dict:
+    """defaults updated by overrides; an unknown key is a one-line error naming it."""
+    unknown = sorted(set(overrides) - set(defaults))
+    if unknown:
+        raise ValueError(f"{test}: unknown option '{unknown[0]}' (options: "
+                         f"{', '.join(sorted(defaults))})")
+    return {**defaults, **overrides}
+
+
+def direction_sign(direction: str) -> float:
+    if direction not in ('left', 'right'):
+        raise ValueError(f"direction must be 'left' or 'right', got {direction!r}")
+    return 1.0 if direction == 'left' else -1.0
+
+
+# ----------------------------------------------------------------------------------------------
+# KPIs
+# ----------------------------------------------------------------------------------------------
+
+def gradient(lateral_acceleration: np.ndarray, quantity: np.ndarray, fit_range) -> float:
+    """Least-squares slope d(quantity)/d(ay) over fit_range[0] <= |ay| <= fit_range[1]
+    (ISO 4138 10.3.2: gradient over the linear range of the cross plot)."""
+    ay = np.asarray(lateral_acceleration, dtype=float)
+    sel = (np.abs(ay) >= fit_range[0]) & (np.abs(ay) <= fit_range[1])
+    if np.count_nonzero(sel) < 3:
+        raise Iso4138Error(f'fewer than 3 points with {fit_range[0]:g} <= |ay| <= '
+                           f'{fit_range[1]:g} m/s^2 (fit_range)')
+    a, q = ay[sel], np.asarray(quantity, dtype=float)[sel]
+    a0 = a - a.mean()
+    return float(np.dot(a0, q - q.mean()) / np.dot(a0, a0))
+
+
+def understeer_gradient(series: Series, steering_ratio: float, wheelbase: float,
+                        fit_range) -> float:
+    """U = d(dH/iS - l/R)/d(ay), rad per m/s^2, with 1/R = yaw_rate/v at every point (the
+    Ackermann angle of the path actually driven)."""
+    v = np.asarray(series.speed, dtype=float)
+    curvature = np.where(v > 0.0, series.yaw_rate / np.where(v > 0.0, v, 1.0), 0.0)
+    return gradient(series.lateral_acceleration,
+                    series.steering_wheel_angle / steering_ratio - wheelbase * curvature,
+                    fit_range)
+
+
+def characteristic_speed(U: float, wheelbase: float) -> Optional[float]:
+    """v_ch = sqrt(l/U), m/s, for an understeering car (U > 0); None otherwise."""
+    return math.sqrt(wheelbase / U) if U > 0.0 else None
+
+
+def critical_speed(U: float, wheelbase: float) -> Optional[float]:
+    """v_crit = sqrt(-l/U), m/s, for an oversteering car (U < 0); None otherwise."""
+    return math.sqrt(-wheelbase / U) if U < 0.0 else None
+
+
+def evaluate(series: Series, fit_range=EVALUATION['fit_range'], steering_ratio=None,
+             wheelbase=None, settle_time=EVALUATION['settle_time']) -> dict[str, Any]:
+    """The ISO 4138 KPIs of one run (any of the three methods), SI units; samples before
+    settle_time (s after the series' first sample) are left out."""
+    if steering_ratio is None or wheelbase is None:
+        raise Iso4138Error('iso4138: evaluation needs the options steering_ratio and wheelbase '
+                           '(the car\'s overall steering ratio and wheelbase, m)')
+    missing = series.missing(SIGNALS)
+    if missing:
+        raise Iso4138Error(f"iso4138: missing signal(s) {', '.join(missing)}")
+    keep = series.t >= series.t[0] + settle_time
+    series = Series(**{name: None if value is None else np.asarray(value)[keep]
+                       for name, value in vars(series).items()})
+    ay = series.lateral_acceleration
+    U = understeer_gradient(series, steering_ratio, wheelbase, fit_range)
+    out: dict[str, Any] = {
+        'steering_wheel_angle_gradient': gradient(ay, series.steering_wheel_angle, fit_range),
+        'understeer_gradient': U,
+        'characteristic_speed': characteristic_speed(U, wheelbase),
+        'critical_speed': critical_speed(U, wheelbase),
+        'sideslip_gradient': None, 'steering_torque_gradient': None,
+    }
+    if series.sideslip_angle is not None:
+        out['sideslip_gradient'] = gradient(ay, series.sideslip_angle, fit_range)
+    if series.steering_wheel_torque is not None:
+        out['steering_torque_gradient'] = gradient(ay, series.steering_wheel_torque, fit_range)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# procedures
+# ----------------------------------------------------------------------------------------------
+
+class _UntilLateralAcceleration:
+    """Ends the run (returns None) once |ay| reaches the end level or the speed its limit."""
+
+    def __init__(self, driver, ay_end: float, max_speed: float = math.inf):
+        self.driver, self.ay_end, self.max_speed = driver, ay_end, max_speed
+
+    def __call__(self, t, y):
+        if abs(y[model.Y_LAT_ACC]) >= self.ay_end or y[model.Y_SPEED] >= self.max_speed:
+            return None
+        return self.driver(t, y)
+
+
+def _run(name: str, params: Params, direction: str, o: dict, driver, speed: float,
+         ident: dict) -> list[TestRun]:
+    run = drivers.simulate(params, driver, o['max_duration'], speed,
+                           control_rate_hz=o['control_rate_hz'], log_rate_hz=o['log_rate_hz'])
+    series = run.series()
+    kp = evaluate(series, o['fit_range'], o['steering_ratio'], o['wheelbase'], o['settle_time'])
+    ident = {'speed': speed, **ident, 'speed_end': float(series.speed[-1]),
+             'lateral_acceleration_end': float(series.lateral_acceleration[-1])}
+    return [TestRun(name, '', direction, ident, kp, series,
+                    {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
+                     'status': run.status})]
+
+
+def _car_options(params: Params, o: dict) -> dict:
+    o = dict(o)
+    if o['steering_ratio'] is None:
+        o['steering_ratio'] = params.steering.ratio
+    if o['wheelbase'] is None:
+        o['wheelbase'] = params.wheelbase
+    return o
+
+
+def simulate_constant_radius(params: Params, direction: str, **overrides) -> list[TestRun]:
+    name = 'iso4138-constant-radius'
+    o = _car_options(params, options(name, CONSTANT_RADIUS, overrides))
+    sign = direction_sign(direction)
+    v0, a = o['start_speed'], o['acceleration']
+    hold = drivers.CurvatureHold(lambda t: sign / o['radius'], lambda t: v0 + a * t,
+                                 o['steering_ratio'], o['wheelbase'], o['integral_gain'])
+    driver = _UntilLateralAcceleration(hold, o['lateral_acceleration_end'])
+    return _run(name, params, direction, o, driver, v0, {'radius': o['radius']})
+
+
+def simulate_constant_steer(params: Params, direction: str, **overrides) -> list[TestRun]:
+    name = 'iso4138-constant-steer'
+    o = _car_options(params, options(name, CONSTANT_STEER, overrides))
+    sign = direction_sign(direction)
+    dH = o['steering_wheel_angle']
+    if dH is None:
+        dH = o['steering_ratio'] * o['wheelbase'] / o['reference_radius']
+    dH = sign * abs(dH)
+    v0, a = o['start_speed'], o['acceleration']
+    driver = _UntilLateralAcceleration(
+        lambda t, y: drivers.Command(speed=v0 + a * t, steering_wheel_angle=dH),
+        o['lateral_acceleration_end'], o['max_speed'])
+    return _run(name, params, direction, o, driver, v0, {'steering_wheel_angle': dH})
+
+
+def simulate_constant_speed(params: Params, direction: str, **overrides) -> list[TestRun]:
+    name = 'iso4138-constant-speed'
+    o = _car_options(params, options(name, CONSTANT_SPEED, overrides))
+    sign = direction_sign(direction)
+    v, rate = o['speed'], o['steer_rate']
+    dt = 1.0 / o['control_rate_hz']
+    # the command at t is reached at t + dt (the wheel is ramped over the control period)
+    driver = _UntilLateralAcceleration(
+        lambda t, y: drivers.Command(speed=v, steering_wheel_angle=sign * rate * (t + dt)),
+        o['lateral_acceleration_end'])
+    return _run(name, params, direction, o, driver, v, {'steer_rate': sign * rate})
+
+
+def _evaluator(test: str):
+    def evaluate_series(series: Series, **overrides) -> dict[str, Any]:
+        o = options(test, EVALUATION, overrides)
+        return evaluate(series, o['fit_range'], o['steering_ratio'], o['wheelbase'],
+                        o['settle_time'])
+    return evaluate_series
+
+
+TESTS = (
+    StandardTest('iso4138-constant-radius', STANDARD,
+                 'steady-state circular driving, constant radius (speed rising slowly)',
+                 SIGNALS, CONSTANT_RADIUS, simulate_constant_radius,
+                 _evaluator('iso4138-constant-radius')),
+    StandardTest('iso4138-constant-steer', STANDARD,
+                 'steady-state circular driving, constant steering-wheel angle (speed rising)',
+                 SIGNALS, CONSTANT_STEER, simulate_constant_steer,
+                 _evaluator('iso4138-constant-steer')),
+    StandardTest('iso4138-constant-speed', STANDARD,
+                 'steady-state circular driving, constant speed (steering-wheel angle rising '
+                 'slowly)', SIGNALS, CONSTANT_SPEED, simulate_constant_speed,
+                 _evaluator('iso4138-constant-speed')),
+)
