@@ -17,3 +17,6 @@ def _register(module) -> None:
 from . import iso4138  # noqa: E402
 
 _register(iso4138)
+from . import iso3888  # noqa: E402
+
+_register(iso3888)

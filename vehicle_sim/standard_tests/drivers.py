@@ -74,6 +74,22 @@ class Run:
         return int(np.bitwise_or.reduce(self.Y[:, model.Y_STATUS].astype(np.int64)))
 
 
+def options(test: str, defaults: dict, overrides: dict) -> dict:
+    """A test's defaults updated by overrides; an unknown key is a one-line error naming it."""
+    unknown = sorted(set(overrides) - set(defaults))
+    if unknown:
+        raise ValueError(f"{test}: unknown option '{unknown[0]}' (options: "
+                         f"{', '.join(sorted(defaults))})")
+    return {**defaults, **overrides}
+
+
+def direction_sign(direction: str) -> float:
+    """+1 for a left turn, -1 for a right one (ISO 8855)."""
+    if direction not in ('left', 'right'):
+        raise ValueError(f"direction must be 'left' or 'right', got {direction!r}")
+    return 1.0 if direction == 'left' else -1.0
+
+
 def _steps_per(rate_hz: float, p: Params, what: str) -> int:
     ratio = p.simulation.physics_rate_hz / rate_hz
     n = round(ratio)

@@ -59,21 +59,6 @@ class Iso4138Error(ValueError):
     """A recorded series cannot be evaluated (the message is one line)."""
 
 
-def options(test: str, defaults: dict, overrides: dict) -> dict:
-    """defaults updated by overrides; an unknown key is a one-line error naming it."""
-    unknown = sorted(set(overrides) - set(defaults))
-    if unknown:
-        raise ValueError(f"{test}: unknown option '{unknown[0]}' (options: "
-                         f"{', '.join(sorted(defaults))})")
-    return {**defaults, **overrides}
-
-
-def direction_sign(direction: str) -> float:
-    if direction not in ('left', 'right'):
-        raise ValueError(f"direction must be 'left' or 'right', got {direction!r}")
-    return 1.0 if direction == 'left' else -1.0
-
-
 # ----------------------------------------------------------------------------------------------
 # KPIs
 # ----------------------------------------------------------------------------------------------
@@ -181,8 +166,8 @@ def _car_options(params: Params, o: dict) -> dict:
 
 def simulate_constant_radius(params: Params, direction: str, **overrides) -> list[TestRun]:
     name = 'iso4138-constant-radius'
-    o = _car_options(params, options(name, CONSTANT_RADIUS, overrides))
-    sign = direction_sign(direction)
+    o = _car_options(params, drivers.options(name, CONSTANT_RADIUS, overrides))
+    sign = drivers.direction_sign(direction)
     v0, a = o['start_speed'], o['acceleration']
     hold = drivers.CurvatureHold(lambda t: sign / o['radius'], lambda t: v0 + a * t,
                                  o['steering_ratio'], o['wheelbase'], o['integral_gain'])
@@ -192,8 +177,8 @@ def simulate_constant_radius(params: Params, direction: str, **overrides) -> lis
 
 def simulate_constant_steer(params: Params, direction: str, **overrides) -> list[TestRun]:
     name = 'iso4138-constant-steer'
-    o = _car_options(params, options(name, CONSTANT_STEER, overrides))
-    sign = direction_sign(direction)
+    o = _car_options(params, drivers.options(name, CONSTANT_STEER, overrides))
+    sign = drivers.direction_sign(direction)
     dH = o['steering_wheel_angle']
     if dH is None:
         dH = o['steering_ratio'] * o['wheelbase'] / o['reference_radius']
@@ -207,8 +192,8 @@ def simulate_constant_steer(params: Params, direction: str, **overrides) -> list
 
 def simulate_constant_speed(params: Params, direction: str, **overrides) -> list[TestRun]:
     name = 'iso4138-constant-speed'
-    o = _car_options(params, options(name, CONSTANT_SPEED, overrides))
-    sign = direction_sign(direction)
+    o = _car_options(params, drivers.options(name, CONSTANT_SPEED, overrides))
+    sign = drivers.direction_sign(direction)
     v, rate = o['speed'], o['steer_rate']
     dt = 1.0 / o['control_rate_hz']
     # the command at t is reached at t + dt (the wheel is ramped over the control period)
@@ -220,7 +205,7 @@ def simulate_constant_speed(params: Params, direction: str, **overrides) -> list
 
 def _evaluator(test: str):
     def evaluate_series(series: Series, **overrides) -> dict[str, Any]:
-        o = options(test, EVALUATION, overrides)
+        o = drivers.options(test, EVALUATION, overrides)
         return evaluate(series, o['fit_range'], o['steering_ratio'], o['wheelbase'],
                         o['settle_time'])
     return evaluate_series
