@@ -20,3 +20,6 @@ _register(iso4138)
 from . import iso3888  # noqa: E402
 
 _register(iso3888)
+from . import fmvss126  # noqa: E402
+
+_register(fmvss126)
