@@ -23,3 +23,6 @@ _register(iso3888)
 from . import fmvss126  # noqa: E402
 
 _register(fmvss126)
+from . import iso17288  # noqa: E402
+
+_register(iso17288)
