@@ -14,9 +14,7 @@ def _register(module) -> None:
         TESTS[test.name] = test
 
 
-from . import iso7401  # noqa: E402
+from . import fmvss126, iso3888, iso4138, iso7401, iso13674, iso17288  # noqa: E402
 
-_register(iso7401)
-from . import iso13674  # noqa: E402
-
-_register(iso13674)
+for _module in (iso4138, iso7401, iso13674, iso17288, fmvss126, iso3888):
+    _register(_module)
