@@ -14,7 +14,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard'],
+    install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard',
+                      'pyarrow', 'dask[distributed]'],   # the last two: vehicle_sim_sweep
     zip_safe=True,
     maintainer='vehicle_sim developers',
     maintainer_email='vehicle-sim@example.org',
@@ -26,6 +27,7 @@ setup(
             'vehicle_sim_maneuver = vehicle_sim.maneuver:main',
             'vehicle_sim_characteristics = vehicle_sim.characteristics:main',
             'vehicle_sim_bag = vehicle_sim.bag_cli:main',
+            'vehicle_sim_sweep = vehicle_sim.sweep.cli:main',
         ],
     },
 )

@@ -1,0 +1,234 @@
+"""Running a study: rows into batches, batches on local processes or a Dask cluster, resume.
+
+Rows.  For each test in `tests:` order, each car (sampling.design order) and each speed: one row
+(a standard test without a speed option: one row per car).  Consecutive rows of one test make a
+batch of `batch_size` rows (default 512 for step_steer, whose rows run together in
+model.run_batch, 32 for tests that run one car at a time).
+
+Where.  Locally (default) the batches go to `workers` processes (default: every core), each
+running numba single-threaded, so the cores are shared by processes rather than threads and the
+Python part of each batch (KPI extraction) runs in parallel too.  With `scheduler='tcp://host:port'`
+or `client=` (a dask.distributed Client) they go to that cluster's workers, which need
+vehicle_sim installed; run workers with one thread each (`dask worker ADDRESS --nthreads 1
+--nworkers N`), as each batch runs numba on one thread.  The table does not depend on where a
+batch ran: `procedures.run_rows` is a pure function of the batch, and results are put together in
+batch order.
+
+Resume.  Every finished batch is written to DIR/batches/ at once (atomically: a temporary file
+renamed), named by a hash of everything it depends on (the batch's rows and parameters, the test
+and its options, and the vehicle_sim source code).  A study started again with the same DIR
+skips the batches already there; a changed study or code simply does not find them.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+
+from . import procedures
+from .sampling import design
+from .study import Study, StudyError
+
+DEFAULT_BATCH = {'batched': 512, 'single': 32}
+BATCH_DIR = 'batches'
+RESULTS = 'results.parquet'
+
+
+@dataclass
+class Batch:
+    index: int
+    key: str
+    payload: dict
+    rows: int
+
+    @property
+    def filename(self) -> str:
+        return f'batch_{self.index:06d}_{self.key[:16]}.parquet'
+
+
+def _code_fingerprint() -> str:
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    digest = hashlib.sha256()
+    for folder, dirs, files in sorted(os.walk(root)):
+        dirs.sort()
+        if '__pycache__' in folder:
+            continue
+        for f in sorted(files):
+            if f.endswith('.py'):
+                with open(os.path.join(folder, f), 'rb') as fh:
+                    digest.update(f.encode() + b'\0' + fh.read())
+    return digest.hexdigest()
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, float):
+        return value.hex()            # exact: the key changes with any bit of a value
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in sorted(value.items())}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def make_batches(study: Study) -> tuple[list[Batch], dict, list[str]]:
+    """(batches, columns, car names): every batch of the study, in table order."""
+    columns, names = design(study)
+    n_cars = len(names)
+    code = _code_fingerprint()
+    batches: list[Batch] = []
+    speeds = np.array(study.speeds)
+    for test in study.tests:
+        if procedures.runs_per_speed(test.name):
+            car = np.repeat(np.arange(n_cars), len(speeds))
+            speed = np.tile(speeds, n_cars)
+        else:
+            car, speed = np.arange(n_cars), np.full(n_cars, math.nan)
+        kind = 'batched' if procedures.is_batchable(test.name) else 'single'
+        size = study.batch_size or DEFAULT_BATCH[kind]
+        for start in range(0, len(car), size):
+            c, v = car[start:start + size], speed[start:start + size]
+            payload = {'test': test.name, 'label': test.label, 'options': dict(test.options),
+                       'base': dict(study.base), 'car': c.tolist(), 'speed': v.tolist(),
+                       'columns': {k: col[c] for k, col in columns.items()},
+                       'names': [names[i] for i in c]}
+            key = hashlib.sha256(json.dumps(
+                [code, _jsonable({k: payload[k] for k in ('test', 'options', 'base', 'car',
+                                                          'speed', 'columns')})]
+            ).encode()).hexdigest()
+            batches.append(Batch(len(batches), key, payload, len(c)))
+    return batches, columns, names
+
+
+def execute_batch(payload: dict):
+    """Worker entry: one batch -> its result table (pyarrow), rows in the batch's order."""
+    _single_thread()
+    from .output import batch_table
+    return batch_table(payload, procedures.run_rows(payload))
+
+
+def _single_thread():
+    import numba
+    if numba.get_num_threads() != 1:
+        numba.set_num_threads(1)
+
+
+class Progress:
+    """A progress bar with ETA on stderr (one updating line on a terminal, else a line every
+    few seconds)."""
+
+    def __init__(self, batches: int, rows: int, done: int, done_rows: int, stream=None,
+                 enabled: bool = True):
+        self.total, self.rows, self.done, self.done_rows = batches, rows, done, done_rows
+        self.first = done
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.t0 = time.monotonic()
+        self.last = -math.inf
+        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
+        if done and enabled:
+            self._print(f'resuming: {done} of {batches} batches already in the output directory')
+
+    def _print(self, text, end='\n'):
+        print(text, end=end, file=self.stream, flush=True)
+
+    def update(self, rows: int) -> None:
+        self.done += 1
+        self.done_rows += rows
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not self.tty and now - self.last < 5.0 and self.done < self.total:
+            return
+        self.last = now
+        elapsed = now - self.t0
+        new = self.done - self.first
+        eta = elapsed / new * (self.total - self.done) if new else math.nan
+        width = 30
+        filled = int(width * self.done / max(1, self.total))
+        line = (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} batches, "
+                f'{self.done_rows}/{self.rows} runs, {elapsed:.1f} s, ETA '
+                + ('-' if math.isnan(eta) else f'{eta:.0f} s'))
+        if self.tty:
+            self._print('\r' + line, end='\n' if self.done == self.total else '')
+        else:
+            self._print(line)
+
+
+def _local_results(todo: list[Batch], workers: int):
+    """(batch, table) as the local processes finish them."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    ctx = multiprocessing.get_context('spawn')     # numba's thread pools are not fork-safe
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = {pool.submit(execute_batch, b.payload): b for b in todo}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+def _dask_results(todo: list[Batch], client):
+    from distributed import as_completed
+    futures = {}
+    for b in todo:
+        futures[client.submit(execute_batch, b.payload, key=f'vehicle_sim-batch-{b.key}',
+                              pure=False)] = b
+    for future in as_completed(futures):
+        yield futures[future], future.result()
+
+
+def _dask_client(scheduler: str):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise StudyError('--scheduler needs dask.distributed: pip install "dask[distributed]"') \
+            from None
+    try:
+        return Client(scheduler, timeout='10s')
+    except (OSError, TimeoutError) as exc:
+        raise StudyError(f'--scheduler {scheduler}: cannot connect: {exc}') from None
+
+
+def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, client: Any = None,
+              workers: Optional[int] = None, progress: bool = True, plots: bool = True):
+    """Run (or resume) a study into out_dir; returns the results table (pyarrow.Table).
+
+    out_dir/results.parquet: one row per car, speed and test; out_dir/batches/: the finished
+    batches (kept, so an interrupted study resumes); plots and index.html (plots=True).
+    """
+    from . import output
+    os.makedirs(os.path.join(out_dir, BATCH_DIR), exist_ok=True)
+    batches, columns, names = make_batches(study)
+    batch_dir = os.path.join(out_dir, BATCH_DIR)
+    present = set(os.listdir(batch_dir))
+    todo = [b for b in batches if b.filename not in present]
+    bar = Progress(len(batches), sum(b.rows for b in batches), len(batches) - len(todo),
+                   sum(b.rows for b in batches if b.filename in present), enabled=progress)
+    if todo:
+        own_client = None
+        if client is None and scheduler is not None:
+            client = own_client = _dask_client(scheduler)
+        try:
+            if client is not None:
+                results = _dask_results(todo, client)
+            else:
+                results = _local_results(todo, max(1, min(workers or os.cpu_count() or 1,
+                                                          len(todo))))
+            for batch, table in results:
+                output.write_parquet(table, os.path.join(batch_dir, batch.filename))
+                bar.update(batch.rows)
+        finally:
+            if own_client is not None:
+                own_client.close()
+    table = output.combine([os.path.join(batch_dir, b.filename) for b in batches], study)
+    output.write_parquet(table, os.path.join(out_dir, RESULTS))
+    if plots:
+        output.report(study, table, out_dir)
+    return table

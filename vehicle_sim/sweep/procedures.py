@@ -1,0 +1,306 @@
+"""The tests a study runs on its cars, one batch of (car, speed) rows at a time.
+
+- `characteristics`: the closed forms and the simulated ideal step of vehicle_sim.analysis, per
+  car and speed; KPI keys are those of `vehicle_sim_characteristics --json`.  One car at a time.
+- `step_steer`: the step steer of vehicle_sim.maneuvers (ISO 7401 step input: a fast ramp to
+  `amplitude`), simulated at the car's own steering level for all rows of a batch together in
+  `model.run_batch`; the step-response measures of analysis.step_response_measures on the yaw
+  rate sampled at `sample_rate_hz`, and the final outputs as steady values and gains.
+- any name in `vehicle_sim.standard_tests.TESTS`: `StandardTest.simulate(params, direction,
+  speed=..., **options)`, one car at a time; one row per returned TestRun.
+
+`run_rows(batch)` is what a worker executes (a local process or a Dask worker); it is a pure
+function of the batch, so a study's table is the same wherever its batches ran.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import params as params_mod
+from .study import StudyError
+
+STEP_STEER_DEFAULTS = {
+    'amplitude': 0.1,                    # rad, steering-wheel angle, + = left
+    'rate': math.radians(500.0),         # rad/s, ramp rate (ISO 7401: "as fast as possible")
+    'start_time': 0.5,                   # s
+    'duration': 5.0,                     # s simulated from t = 0
+    'sample_rate_hz': 100.0,             # Hz, rate of the yaw-rate series the KPIs are read from
+}
+STEP_STEER_KPIS = ('response_time_63', 'response_time_90', 'peak_time', 'overshoot',
+                   'yaw_rate_steady', 'sideslip_angle_steady', 'lateral_acceleration_steady',
+                   'steering_wheel_torque_steady', 'yaw_gain', 'lateral_acceleration_gain',
+                   'sideslip_gain', 'steering_torque_gain')
+DIRECTIONS = ('left', 'right', 'both')
+
+
+def _standard_tests() -> Mapping[str, Any]:
+    from ..standard_tests import TESTS
+    return TESTS
+
+
+def test_names() -> list[str]:
+    return ['characteristics', 'step_steer'] + sorted(_standard_tests())
+
+
+def is_batchable(name: str) -> bool:
+    """True for tests whose rows run together in model.run_batch (others run one car at a time)."""
+    return name == 'step_steer'
+
+
+def runs_per_speed(name: str) -> bool:
+    """False for a standard test without a speed option: one run per car."""
+    if name in ('characteristics', 'step_steer'):
+        return True
+    return 'speed' in _standard_tests()[name].defaults
+
+
+def check_test(where: str, name: str, options: Mapping[str, Any]) -> dict:
+    """The checked options of a `tests:` entry (StudyError naming the entry otherwise)."""
+    if name == 'characteristics':
+        if options:
+            raise StudyError(f"{where}: unknown option '{sorted(options)[0]}' (characteristics "
+                             'takes none)')
+        return {}
+    if name == 'step_steer':
+        defaults = STEP_STEER_DEFAULTS
+    elif name in _standard_tests():
+        defaults = dict(_standard_tests()[name].defaults)
+        if 'speed' in options:
+            raise StudyError(f"{where}: option 'speed' comes from speeds_kmh:")
+        defaults.pop('speed', None)
+        defaults['direction'] = 'left'
+    else:
+        raise StudyError(f"{where}: unknown test (one of {', '.join(test_names())})")
+    out = {}
+    for key, value in options.items():
+        if key not in defaults:
+            raise StudyError(f"{where}: unknown option '{key}' (options: "
+                             f"{', '.join(sorted(defaults))})")
+        default = defaults[key]
+        if key == 'direction':
+            if value not in DIRECTIONS:
+                raise StudyError(f"{where}: direction {value!r} is not one of "
+                                 f"{', '.join(DIRECTIONS)}")
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise StudyError(f"{where}: option '{key}' must be true or false, got {value!r}")
+        elif isinstance(default, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise StudyError(f"{where}: option '{key}' must be a finite number, "
+                                 f'got {value!r}')
+            value = float(value)
+        out[key] = value
+    if name == 'step_steer':
+        o = {**STEP_STEER_DEFAULTS, **out}
+        for key in ('rate', 'duration', 'sample_rate_hz'):
+            if o[key] <= 0.0:
+                raise StudyError(f"{where}: option '{key}' must be > 0, got {o[key]:g}")
+        if o['amplitude'] == 0.0:
+            raise StudyError(f"{where}: option 'amplitude' must not be 0")
+        if not 0.0 <= o['start_time'] < o['duration']:
+            raise StudyError(f"{where}: option 'start_time' must be in [0, duration)")
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# one batch
+# ----------------------------------------------------------------------------------------------
+
+def _number(value):
+    """A KPI value for the table: float, bool or None (NaN and inf are None: undefined)."""
+    if value is None or isinstance(value, bool):
+        return value
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return None
+
+
+def _car_params(batch: Mapping[str, Any]):
+    """Params (or the ParameterError's message) per row; a car's rows share one object."""
+    base, columns = batch['base'], batch['columns']
+    out, cache = [], {}
+    for i, car in enumerate(batch['car']):
+        if car not in cache:
+            flat = dict(base)
+            for name, col in columns.items():
+                value = col[i]
+                flat[name] = value if isinstance(value, str) else float(value)
+            try:
+                cache[car] = params_mod.from_flat(flat, source=f'car {car}')
+            except params_mod.ParameterError as exc:
+                cache[car] = str(exc)
+        out.append(cache[car])
+    return out
+
+
+def run_rows(batch: Mapping[str, Any]) -> dict[str, list]:
+    """Run one batch: {'test': name, 'options': {...}, 'base': flat, 'car': [...], 'speed': [...]
+    (m/s), 'columns': {param: values per row}} -> result columns {'row': ..., 'status': ...,
+    'message': ..., KPI: ...}; 'row' indexes the batch's rows (a standard test may give several
+    result rows per input row)."""
+    name, options = batch['test'], batch['options']
+    cars = _car_params(batch)
+    if name == 'characteristics':
+        results = [_characteristics(p, v) for p, v in zip(cars, batch['speed'])]
+    elif name == 'step_steer':
+        results = _step_steer(cars, batch['speed'], {**STEP_STEER_DEFAULTS, **options})
+    else:
+        results = []
+        for i, (p, v) in enumerate(zip(cars, batch['speed'])):
+            results.append(_standard(name, options, p, v))
+    out: dict[str, list] = {'row': [], 'status': [], 'message': []}
+    for i, runs in enumerate(results):
+        for run in runs:
+            n = len(out['row'])
+            for key, value in run.items():
+                if key not in out:
+                    out[key] = [None] * n
+                out[key].append(value)
+            out['row'].append(i)
+            for col in out.values():
+                if len(col) == n:
+                    col.append(None)
+    return out
+
+
+def _invalid(p) -> list[dict] | None:
+    return [{'status': 'invalid', 'message': p}] if isinstance(p, str) else None
+
+
+def _characteristics(p, speed: float) -> list[dict]:
+    from .. import analysis
+    bad = _invalid(p)
+    if bad:
+        return bad
+    try:
+        kpis = analysis.characteristics(p, speed)
+    except Exception as exc:      # noqa: BLE001  (a row's failure must not end the study)
+        return [{'status': 'failed', 'message': f'{type(exc).__name__}: {exc}'}]
+    kpis.pop('speed')
+    status = 'ok' if kpis['stable'] else 'unstable'
+    return [{'status': status, 'message': '', **{k: _number(v) for k, v in kpis.items()}}]
+
+
+def _standard(name: str, options: Mapping[str, Any], p, speed: float) -> list[dict]:
+    bad = _invalid(p)
+    if bad:
+        return bad
+    test = _standard_tests()[name]
+    opts = dict(options)
+    direction = opts.pop('direction', 'left')
+    if 'speed' in test.defaults:
+        opts['speed'] = speed
+    rows = []
+    for d in (('left', 'right') if direction == 'both' else (direction,)):
+        try:
+            runs = test.simulate(p, d, **opts)
+        except Exception as exc:      # noqa: BLE001
+            rows.append({'status': 'failed', 'message': f'{type(exc).__name__}: {exc}',
+                         'direction': d})
+            continue
+        for run in runs:
+            kpis = {k: _number(v) for k, v in run.kpis.items()}
+            row = {'status': standard_status(kpis), 'message': '', 'direction': run.direction}
+            row.update({k: _number(v) if not isinstance(v, str) else v
+                        for k, v in run.run.items() if k != 'speed'})
+            row['run_speed'] = _number(run.run.get('speed'))
+            row.update(kpis)
+            rows.append(row)
+    return rows
+
+
+def standard_status(kpis: Mapping[str, Any]) -> str:
+    """'diverged' or 'spun' where a test's KPI of that name is true, 'failed gate' where a
+    `passed` (or `*_passed`) KPI is false, else 'ok'."""
+    if kpis.get('diverged') is True:
+        return 'diverged'
+    if kpis.get('spun') is True:
+        return 'spun'
+    if any(v is False for k, v in kpis.items() if k == 'passed' or k.endswith('_passed')):
+        return 'failed gate'
+    return 'ok'
+
+
+def step_steer_profile(options: Mapping[str, float]):
+    """The steering-wheel angle profile t -> rad of vehicle_sim.maneuvers' step_steer."""
+    from .. import maneuvers
+    return maneuvers.build('step_steer', {'amplitude': options['amplitude'],
+                                          'rate': options['rate'],
+                                          'start_time': options['start_time'],
+                                          'speed': 1.0, 'duration': options['duration']}).profile
+
+
+def step_steer_schedule(options: Mapping[str, float], h: float):
+    """(n_steps, decimation, commands): the run's steps, the steps per sample and the command
+    u_k = profile(k h) of every step k (held over the step, as the node holds a command)."""
+    decimation = max(1, int(round(1.0 / (h * options['sample_rate_hz']))))
+    n_steps = int(math.ceil(options['duration'] / h / decimation - 1e-9)) * decimation
+    profile = step_steer_profile(options)
+    commands = np.array([profile(k * h) for k in range(n_steps)])
+    return n_steps, decimation, commands
+
+
+def _step_steer(cars, speeds, options) -> list[list[dict]]:
+    """All rows of the batch in model.run_batch, grouped by physics rate."""
+    from .. import model
+    results: list[list[dict] | None] = [_invalid(p) for p in cars]
+    groups: dict[float, list[int]] = {}
+    for i, p in enumerate(cars):
+        if results[i] is None:
+            groups.setdefault(1.0 / p.simulation.physics_rate_hz, []).append(i)
+    for h, rows in groups.items():
+        n_steps, d, commands = step_steer_schedule(options, h)
+        P = np.array([model.pack(cars[i]) for i in rows])
+        X = np.array([model.initial_state(cars[i], speeds[i]) for i in rows])
+        U = np.array([model.inputs(mode=model.MODE_ANGLE, speed=speeds[i]) for i in rows])
+        n_samples = n_steps // d + 1
+        sw = np.empty((len(rows), n_samples))
+        yaw = np.empty((len(rows), n_samples))
+        sw[:, 0], yaw[:, 0] = X[:, model.X_SW_ANGLE], X[:, model.X_YAW_RATE]
+        for s in range(1, n_samples):
+            k0 = (s - 1) * d
+            chunk = commands[k0:k0 + d]
+            if np.all(chunk == chunk[0]):
+                U[:, model.U_SW_ANGLE] = chunk[0]
+                model.run_batch(X, U, P, h, d)
+            else:
+                for u in chunk:
+                    U[:, model.U_SW_ANGLE] = u
+                    model.run_batch(X, U, P, h, 1)
+            sw[:, s], yaw[:, s] = X[:, model.X_SW_ANGLE], X[:, model.X_YAW_RATE]
+        t = np.arange(n_samples) * (d * h)
+        y = np.empty(model.NY)
+        for j, i in enumerate(rows):
+            model.outputs(X[j], U[j], P[j], y)
+            results[i] = [step_steer_kpis(t, sw[j], yaw[j], y, options['amplitude'])]
+    return results
+
+
+def step_steer_kpis(t, sw, yaw, y, amplitude: float) -> dict:
+    """The step steer's row: step-response measures of the sampled series (t, δH, ψ̇) and the
+    outputs y (model.NY) at the end of the run as steady values and gains per rad of δH."""
+    from .. import analysis, model
+    status = int(y[model.Y_STATUS])
+    if status & model.STATUS_DIVERGED:
+        return {'status': 'diverged', 'message': 'the model left its range (state held)'}
+    sr = analysis.step_response_measures(t, sw, yaw)
+    row = {'status': 'unstable' if status & model.STATUS_ABOVE_CRITICAL_SPEED else 'ok',
+           'message': '',
+           'response_time_63': sr.response_time_63, 'response_time_90': sr.response_time_90,
+           'peak_time': sr.peak_time, 'overshoot': sr.overshoot,
+           'yaw_rate_steady': y[model.Y_YAW_RATE],
+           'sideslip_angle_steady': y[model.Y_SIDESLIP],
+           'lateral_acceleration_steady': y[model.Y_LAT_ACC],
+           'steering_wheel_torque_steady': y[model.Y_SW_TORQUE],
+           'yaw_gain': y[model.Y_YAW_RATE] / amplitude,
+           'lateral_acceleration_gain': y[model.Y_LAT_ACC] / amplitude,
+           'sideslip_gain': y[model.Y_SIDESLIP] / amplitude,
+           'steering_torque_gain': y[model.Y_SW_TORQUE] / amplitude}
+    return {k: (_number(v) if k not in ('status', 'message') else v) for k, v in row.items()}

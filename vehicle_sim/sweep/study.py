@@ -1,0 +1,382 @@
+"""The study file: schema, parsing and one-line errors that name the offending entry.
+
+A study is a YAML mapping (docs/sweep.md has the full reference)::
+
+    base: config/default.yaml          # params file(s), merged in order (relative to the study)
+    set: {steering.model: complex}     # fixed overrides of the base (optional)
+    vary:                              # the varied parameters, each by its dotted name
+      vehicle.mass: {values: [1500.0, 1700.0, 1900.0]}                 # grid axis
+      tyres.cornering_stiffness_rear: {range: [180000.0, 260000.0], count: 3}   # grid axis
+      vehicle.yaw_inertia: {distribution: normal, mean: 2600.0, std: 100.0}  # random
+    cars: [{name: baseline}, {name: heavy, vehicle.mass: 1900.0}]   # explicit cars (optional)
+    samples: 1000                      # random draws (needed with distributions)
+    seed: 1
+    sampling: random                   # or latin_hypercube (the distributions' strata)
+    derived:                           # evaluated in order, per car
+      vehicle.cg_to_rear_axle: 2.8 - vehicle.cg_to_front_axle
+    speeds_kmh: [60.0, 100.0]
+    tests: [characteristics, step_steer, {name: step_steer, amplitude: 0.05}]
+    batch_size: 512                    # (car, speed) rows per batch (optional)
+
+`parse_study` checks everything that can be checked without simulating: unknown keys, unknown or
+non-model parameters, empty ranges and lists, bad distributions, expressions (syntax, names,
+allowed operations), tests and their options.  Each problem is a `StudyError` whose message is
+one line: `FILE: ENTRY: problem`.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Optional
+
+import yaml
+
+from .. import params as params_mod
+
+TOP_KEYS = ('base', 'set', 'vary', 'cars', 'samples', 'seed', 'sampling', 'derived', 'speeds_kmh',
+            'tests', 'batch_size')
+SAMPLINGS = ('random', 'latin_hypercube')
+DISTRIBUTIONS = {          # name -> its parameters (all required)
+    'uniform': ('low', 'high'),
+    'normal': ('mean', 'std'),
+    'truncated_normal': ('mean', 'std', 'low', 'high'),
+}
+MAX_CARS = 10_000_000
+
+
+class StudyError(ValueError):
+    """A bad study file; the message is one line naming the entry."""
+
+    def __init__(self, message: str):
+        super().__init__(message.replace('\r', '\\r').replace('\n', '\\n'))
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A grid axis: the values in order (numbers, or strings for a choice parameter)."""
+    name: str
+    values: tuple
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A random parameter: kind is a DISTRIBUTIONS key, args its parameters by name."""
+    name: str
+    kind: str
+    args: dict
+
+
+@dataclass(frozen=True)
+class TestSpec:
+    """One entry of `tests:`: a test name and its options (SI units)."""
+    name: str
+    options: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """How the test column names it: the name, with options where given."""
+        if not self.options:
+            return self.name
+        return self.name + '(' + ', '.join(f'{k}={v:g}' if isinstance(v, float) else f'{k}={v}'
+                                           for k, v in sorted(self.options.items())) + ')'
+
+
+@dataclass(frozen=True)
+class Study:
+    path: str                          # the study file ('' for a study from a mapping)
+    base_files: tuple[str, ...]        # resolved paths
+    base: dict                         # flat parameters: base files merged, then `set`
+    entries: tuple                     # Grid and Distribution entries in `vary:` order
+    cars: tuple[dict, ...]             # explicit cars: {'name': ..., param: value, ...}
+    samples: int
+    seed: Optional[int]
+    sampling: str
+    derived: tuple[tuple[str, str], ...]   # (name, expression) in order
+    speeds: tuple[float, ...]          # m/s
+    tests: tuple[TestSpec, ...]
+    batch_size: Optional[int]
+
+    @property
+    def grids(self) -> tuple[Grid, ...]:
+        return tuple(e for e in self.entries if isinstance(e, Grid))
+
+    @property
+    def distributions(self) -> tuple[Distribution, ...]:
+        return tuple(e for e in self.entries if isinstance(e, Distribution))
+
+    @property
+    def varied(self) -> list[str]:
+        """The parameter columns of the table, in file order: grids and distributions in `vary:`
+        order, parameters of explicit cars, then derived ones."""
+        names: list[str] = []
+        for car in self.cars:
+            names += [k for k in car if k != 'name' and k not in names]
+        names += [e.name for e in self.entries]
+        names += [n for n, _ in self.derived]
+        return names
+
+    @property
+    def n_cars(self) -> int:
+        n = max(1, len(self.cars))
+        for g in self.grids:
+            n *= len(g.values)
+        return n * (self.samples if self.distributions else 1)
+
+
+def load_study(path: str) -> Study:
+    """Read and check a study file; StudyError (one line) if anything is wrong."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise StudyError(f'{path}: cannot read study file: {exc.strerror}') from None
+    except UnicodeDecodeError:
+        raise StudyError(f'{path}: study file is not UTF-8 text') from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise StudyError(f'{path}: not valid YAML{where}: '
+                         f"{getattr(exc, 'problem', None) or 'invalid YAML'}") from None
+    return parse_study(doc, path)
+
+
+def _number(where: str, value, *, positive=False, integer=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise StudyError(f'{where} must be a finite number, got {value!r}')
+    if integer and float(value) != int(value):
+        raise StudyError(f'{where} must be a whole number, got {value!r}')
+    if positive and value <= 0:
+        raise StudyError(f'{where} must be > 0, got {value!r}')
+    return int(value) if integer else float(value)
+
+
+def _parameter(where: str, name) -> params_mod.Spec:
+    """The spec of a model parameter that a study may vary; StudyError naming it otherwise."""
+    if not isinstance(name, str) or name not in params_mod.SPECS:
+        close = [k for k in params_mod.SPECS
+                 if isinstance(name, str) and k.split('.')[-1] == name.split('.')[-1]]
+        hint = f" (did you mean '{close[0]}'?)" if close else ''
+        raise StudyError(f"{where}: unknown parameter {name!r}{hint}")
+    spec = params_mod.SPECS[name]
+    if name.split('.')[0] not in params_mod.MODEL_GROUPS:
+        raise StudyError(f"{where}: '{name}' is a node setting, not a model parameter")
+    if spec.kind not in (float, str):
+        raise StudyError(f"{where}: '{name}' is a {spec.kind.__name__} parameter; a study varies "
+                         'numbers and choices')
+    return spec
+
+
+def _value(where: str, spec: params_mod.Spec, value):
+    if spec.kind is str:
+        if value not in spec.choices:
+            raise StudyError(f"{where}: {value!r} is not one of {', '.join(spec.choices)}")
+        return value
+    return _number(where, value)
+
+
+def _vary_entry(src: str, name, body):
+    where = f"{src}: vary '{name}'"
+    spec = _parameter(f'{src}: vary', name)
+    if not isinstance(body, Mapping):
+        raise StudyError(f'{where}: expected a mapping like {{values: [...]}}, '
+                         '{range: [lo, hi], count: n} or {distribution: normal, mean: .., '
+                         f'std: ..}}, got {body!r}')
+    kinds = [k for k in ('values', 'range', 'distribution') if k in body]
+    if len(kinds) != 1:
+        raise StudyError(f'{where}: give exactly one of values, range, distribution')
+    kind = kinds[0]
+    allowed = {'values': {'values'}, 'range': {'range', 'count'},
+               'distribution': {'distribution', *DISTRIBUTIONS.get(body.get('distribution'), ())}}
+    extra = sorted(set(body) - allowed[kind], key=str)
+    if extra:
+        raise StudyError(f"{where}: unknown key {extra[0]!r} for a {kind} entry")
+    if kind == 'values':
+        values = body['values']
+        if not isinstance(values, (list, tuple)) or not values:
+            raise StudyError(f'{where}: values must be a non-empty list, got {values!r}')
+        return Grid(name, tuple(_value(f'{where}: values[{i}]', spec, v)
+                                for i, v in enumerate(values)))
+    if spec.kind is str:
+        raise StudyError(f"{where}: '{name}' is a choice; vary it with values: [...]")
+    if kind == 'range':
+        rng = body['range']
+        if not isinstance(rng, (list, tuple)) or len(rng) != 2:
+            raise StudyError(f'{where}: range must be [low, high], got {rng!r}')
+        lo, hi = (_number(f'{where}: range', v) for v in rng)
+        if 'count' not in body:
+            raise StudyError(f'{where}: range needs count (number of grid points)')
+        count = _number(f'{where}: count', body['count'], positive=True, integer=True)
+        if hi < lo or (hi == lo and count > 1):
+            raise StudyError(f'{where}: empty range [{lo:g}, {hi:g}] (need low < high, or '
+                             'low = high with count 1)')
+        if count == 1:
+            return Grid(name, (lo,))
+        return Grid(name, tuple(lo + (hi - lo) * i / (count - 1) for i in range(count)))
+    dist = body['distribution']
+    if dist not in DISTRIBUTIONS:
+        raise StudyError(f"{where}: distribution {dist!r} is not one of "
+                         f"{', '.join(DISTRIBUTIONS)}")
+    args = {}
+    for arg in DISTRIBUTIONS[dist]:
+        if arg not in body:
+            raise StudyError(f'{where}: a {dist} distribution needs {arg}')
+        args[arg] = _number(f'{where}: {arg}', body[arg])
+    if 'std' in args and args['std'] <= 0.0:
+        raise StudyError(f"{where}: std must be > 0, got {args['std']:g}")
+    if 'low' in args and not args['low'] < args['high']:
+        raise StudyError(f"{where}: empty interval [{args['low']:g}, {args['high']:g}] "
+                         '(need low < high)')
+    return Distribution(name, dist, args)
+
+
+def _tests(src: str, entries) -> tuple[TestSpec, ...]:
+    from .procedures import check_test
+    if entries is None:
+        entries = ['characteristics']
+    if not isinstance(entries, (list, tuple)) or not entries:
+        raise StudyError(f'{src}: tests must be a non-empty list of test names, got {entries!r}')
+    out = []
+    for i, entry in enumerate(entries):
+        where = f'{src}: tests[{i}]'
+        if isinstance(entry, str):
+            name, options = entry, {}
+        elif isinstance(entry, Mapping) and isinstance(entry.get('name'), str):
+            name, options = entry['name'], {k: v for k, v in entry.items() if k != 'name'}
+        else:
+            raise StudyError(f'{where}: expected a test name or {{name: TEST, option: value}}, '
+                             f'got {entry!r}')
+        out.append(TestSpec(name, check_test(f"{where} '{name}'", name, options)))
+    labels = [t.label for t in out]
+    for label in labels:
+        if labels.count(label) > 1:
+            raise StudyError(f"{src}: tests: '{label}' is listed twice")
+    return tuple(out)
+
+
+def _base_files(src: str, base, study_dir: str) -> tuple[str, ...]:
+    if base is None:
+        raise StudyError(f'{src}: base: missing (the params file(s) of the car to vary)')
+    files = [base] if isinstance(base, str) else base
+    if not isinstance(files, (list, tuple)) or not files or \
+            not all(isinstance(f, str) for f in files):
+        raise StudyError(f'{src}: base must be a params file or a list of them, got {base!r}')
+    out = []
+    for f in files:
+        candidates = [f] if os.path.isabs(f) else [os.path.join(study_dir, f), f]
+        found = next((c for c in candidates if os.path.isfile(c)), None)
+        if found is None:
+            raise StudyError(f'{src}: base: params file {f!r} not found (looked in '
+                             f"{', '.join(repr(c) for c in candidates)})")
+        out.append(os.path.normpath(found))
+    return tuple(out)
+
+
+def parse_study(doc: Any, path: str = '') -> Study:
+    """A checked Study from a parsed YAML document; relative base files are looked up beside
+    `path` first, then in the working directory."""
+    src = path or 'study'
+    if not isinstance(doc, Mapping):
+        raise StudyError(f'{src}: expected a mapping with base:, vary:, speeds_kmh:, tests:')
+    unknown = sorted((k for k in doc if k not in TOP_KEYS), key=str)
+    if unknown:
+        raise StudyError(f"{src}: unknown entry {unknown[0]!r} (entries: {', '.join(TOP_KEYS)})")
+    study_dir = os.path.dirname(os.path.abspath(path)) if path else os.getcwd()
+    base_files = _base_files(src, doc.get('base'), study_dir)
+    base: dict = {}
+    try:
+        for f in base_files:
+            base.update(params_mod.flat_from_yaml_text(params_mod.read_params_file(f), f))
+    except params_mod.ParameterError as exc:
+        raise StudyError(f'{src}: base: {exc}') from None
+    fixed = doc.get('set') or {}
+    if not isinstance(fixed, Mapping):
+        raise StudyError(f'{src}: set must be a mapping of parameter: value, got {fixed!r}')
+    for name, value in fixed.items():
+        spec = _parameter(f'{src}: set', name)
+        base[name] = _value(f"{src}: set '{name}'", spec, value)
+    try:
+        checked = params_mod.from_flat(base, source=f'{src}: base')
+    except params_mod.ParameterError as exc:
+        raise StudyError(str(exc)) from None
+    base = {k: v for k, v in checked.to_flat().items() if k.split('.')[0] in
+            params_mod.MODEL_GROUPS}
+
+    vary = doc.get('vary') or {}
+    if not isinstance(vary, Mapping):
+        raise StudyError(f'{src}: vary must be a mapping of parameter: {{...}}, got {vary!r}')
+    entries = [_vary_entry(src, name, body) for name, body in vary.items()]
+    dists = [e for e in entries if isinstance(e, Distribution)]
+
+    cars_doc = doc.get('cars') or []
+    if not isinstance(cars_doc, (list, tuple)):
+        raise StudyError(f'{src}: cars must be a list of {{name: .., parameter: value}}')
+    cars = []
+    for i, car in enumerate(cars_doc):
+        where = f'{src}: cars[{i}]'
+        if not isinstance(car, Mapping):
+            raise StudyError(f'{where}: expected a mapping of parameter: value, got {car!r}')
+        out = {'name': str(car.get('name', f'car {i + 1}'))}
+        for name, value in car.items():
+            if name == 'name':
+                continue
+            if name in vary:
+                raise StudyError(f"{where}: '{name}' is also in vary:")
+            out[name] = _value(f"{where} '{name}'", _parameter(where, name), value)
+        cars.append(out)
+
+    sampling = doc.get('sampling', 'random')
+    if sampling not in SAMPLINGS:
+        raise StudyError(f"{src}: sampling {sampling!r} is not one of {', '.join(SAMPLINGS)}")
+    samples = doc.get('samples')
+    if dists and samples is None:
+        raise StudyError(f"{src}: samples: missing (vary '{dists[0].name}' is a distribution)")
+    if samples is not None:
+        if not dists:
+            raise StudyError(f'{src}: samples: given, but no vary entry is a distribution')
+        samples = _number(f'{src}: samples', samples, positive=True, integer=True)
+    seed = doc.get('seed')
+    if seed is not None:
+        seed = _number(f'{src}: seed', seed, integer=True)
+        if seed < 0:
+            raise StudyError(f'{src}: seed must be >= 0, got {seed}')
+    elif dists:
+        raise StudyError(f'{src}: seed: missing (random designs need a seed to be repeatable)')
+
+    derived_doc = doc.get('derived') or {}
+    if not isinstance(derived_doc, Mapping):
+        raise StudyError(f'{src}: derived must be a mapping of parameter: expression')
+    from .sampling import compile_expression
+    known = set(base)
+    derived = []
+    for name, expr in derived_doc.items():
+        where = f"{src}: derived '{name}'"
+        spec = _parameter(f'{src}: derived', name)
+        if spec.kind is not float:
+            raise StudyError(f"{where}: '{name}' is a choice; derive numbers only")
+        if name in vary or any(name in c for c in cars):
+            raise StudyError(f"{where}: '{name}' is also varied")
+        if isinstance(expr, bool) or not isinstance(expr, (str, int, float)):
+            raise StudyError(f'{where}: expected an expression, got {expr!r}')
+        compile_expression(where, str(expr), known)
+        derived.append((name, str(expr)))
+
+    speeds_doc = doc.get('speeds_kmh')
+    if not isinstance(speeds_doc, (list, tuple)) or not speeds_doc:
+        raise StudyError(f'{src}: speeds_kmh must be a non-empty list of speeds in km/h, '
+                         f'got {speeds_doc!r}')
+    speeds = tuple(_number(f'{src}: speeds_kmh[{i}]', v, positive=True) / 3.6
+                   for i, v in enumerate(speeds_doc))
+    if len(set(speeds)) != len(speeds):
+        raise StudyError(f'{src}: speeds_kmh: a speed is listed twice')
+    tests = _tests(src, doc.get('tests'))
+    batch_size = doc.get('batch_size')
+    if batch_size is not None:
+        batch_size = _number(f'{src}: batch_size', batch_size, positive=True, integer=True)
+    study = Study(path, base_files, base, tuple(entries), tuple(cars), int(samples or 1), seed,
+                  sampling, tuple(derived), speeds, tests, batch_size)
+    if study.n_cars > MAX_CARS:
+        raise StudyError(f'{src}: vary: {study.n_cars} cars, at most {MAX_CARS}')
+    return study
