@@ -108,9 +108,10 @@ def make_batches(study: Study) -> tuple[list[Batch], dict, list[str]]:
     return batches, columns, names
 
 
-def execute_batch(payload: dict):
+def execute_batch(payload: dict, single_thread: bool = True):
     """Worker entry: one batch -> its result table (pyarrow), rows in the batch's order."""
-    _single_thread()
+    if single_thread:
+        _single_thread()
     from .output import batch_table
     return batch_table(payload, procedures.run_rows(payload))
 
@@ -202,6 +203,8 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
 
     out_dir/results.parquet: one row per car, speed and test; out_dir/batches/: the finished
     batches (kept, so an interrupted study resumes); plots and index.html (plots=True).
+    workers: local processes (default: every core); 0 runs the batches in this process (numba
+    on all its threads), for small studies and debugging.
     """
     from . import output
     os.makedirs(os.path.join(out_dir, BATCH_DIR), exist_ok=True)
@@ -218,6 +221,8 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
         try:
             if client is not None:
                 results = _dask_results(todo, client)
+            elif workers == 0:
+                results = ((b, execute_batch(b.payload, single_thread=False)) for b in todo)
             else:
                 results = _local_results(todo, max(1, min(workers or os.cpu_count() or 1,
                                                           len(todo))))

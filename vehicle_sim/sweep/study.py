@@ -188,6 +188,9 @@ def _vary_entry(src: str, name, body):
     if len(kinds) != 1:
         raise StudyError(f'{where}: give exactly one of values, range, distribution')
     kind = kinds[0]
+    if kind == 'distribution' and body['distribution'] not in DISTRIBUTIONS:
+        raise StudyError(f"{where}: distribution {body['distribution']!r} is not one of "
+                         f"{', '.join(DISTRIBUTIONS)}")
     allowed = {'values': {'values'}, 'range': {'range', 'count'},
                'distribution': {'distribution', *DISTRIBUTIONS.get(body.get('distribution'), ())}}
     extra = sorted(set(body) - allowed[kind], key=str)
@@ -216,9 +219,6 @@ def _vary_entry(src: str, name, body):
             return Grid(name, (lo,))
         return Grid(name, tuple(lo + (hi - lo) * i / (count - 1) for i in range(count)))
     dist = body['distribution']
-    if dist not in DISTRIBUTIONS:
-        raise StudyError(f"{where}: distribution {dist!r} is not one of "
-                         f"{', '.join(DISTRIBUTIONS)}")
     args = {}
     for arg in DISTRIBUTIONS[dist]:
         if arg not in body:
