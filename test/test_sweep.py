@@ -372,7 +372,7 @@ def test_dask_local_cluster_table_equals_local_run_bit_for_bit(tmp_path):
 def test_resume_after_sigkill(tmp_path):
     text = f"""base: {DEFAULT}
 vary:
-  vehicle.mass: {{range: [1500.0, 1900.0], count: 12}}
+  vehicle.mass: {{range: [1500.0, 1900.0], count: 60}}
 speeds_kmh: [80.0]
 tests: [characteristics]
 batch_size: 1
@@ -396,11 +396,11 @@ batch_size: 1
     assert not (out / 'results.parquet').exists()
     kept = {f: os.stat(batches / f).st_mtime_ns for f in os.listdir(batches)
             if f.endswith('.parquet')}
-    assert 3 <= len(kept) < 12
+    assert 3 <= len(kept) < 60
     second = subprocess.run([CLI, path, '-o', str(out), '--workers', '1', '--no-plots'],
                             capture_output=True, text=True, timeout=600)
     assert second.returncode == 0, second.stderr
-    assert f'resuming: {len(kept)} of 12 batches' in second.stderr
+    assert f'resuming: {len(kept)} of 60 batches' in second.stderr
     for f, mtime in kept.items():                 # kept batches were not run again
         assert os.stat(batches / f).st_mtime_ns == mtime
     fresh = run_study(load_study(path), str(tmp_path / 'fresh'), workers=0, progress=False,

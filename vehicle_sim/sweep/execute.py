@@ -22,6 +22,7 @@ skips the batches already there; a changed study or code simply does not find th
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -164,25 +165,53 @@ class Progress:
             self._print(line)
 
 
+def _in_flight(workers: int) -> int:
+    """Batches submitted ahead of the finished ones: enough to keep every worker busy, few
+    enough that payloads and results never pile up in memory (a million-run study included)."""
+    return max(8, 4 * workers)
+
+
 def _local_results(todo: list[Batch], workers: int):
     """(batch, table) as the local processes finish them."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     ctx = multiprocessing.get_context('spawn')     # numba's thread pools are not fork-safe
+    queue = iter(todo)
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(execute_batch, b.payload): b for b in todo}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        pending = {pool.submit(execute_batch, b.payload): b
+                   for b in itertools.islice(queue, _in_flight(workers))}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=lambda f: pending[f].index):
+                batch = pending.pop(future)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    pending[pool.submit(execute_batch, nxt.payload)] = nxt
+                yield batch, future.result()
 
 
 def _dask_results(todo: list[Batch], client):
     from distributed import as_completed
-    futures = {}
-    for b in todo:
-        futures[client.submit(execute_batch, b.payload, key=f'vehicle_sim-batch-{b.key}',
-                              pure=False)] = b
-    for future in as_completed(futures):
-        yield futures[future], future.result()
+    queue = iter(todo)
+    workers = max(1, sum(client.nthreads().values()))
+
+    def submit(b):
+        return client.submit(execute_batch, b.payload, key=f'vehicle_sim-batch-{b.key}',
+                             pure=False)
+    pending = {}
+    for b in itertools.islice(queue, _in_flight(workers)):
+        pending[submit(b)] = b
+    flow = as_completed(list(pending))
+    for future in flow:
+        batch = pending.pop(future)
+        nxt = next(queue, None)
+        if nxt is not None:
+            f = submit(nxt)
+            pending[f] = nxt
+            flow.add(f)
+        table = future.result()
+        future.release()
+        yield batch, table
 
 
 def _dask_client(scheduler: str):

@@ -32,6 +32,7 @@ KPI_LABELS = {  # key -> axis label (unit)
 }
 MAX_OVERLAY_CARS = 12
 MAX_POINTS = 20000
+MAX_PANELS = 8           # varied parameters in a plot's columns
 
 
 def batch_table(payload: dict, result: dict):
@@ -133,7 +134,7 @@ def report(study: Study, table, out_dir: str) -> list[str]:
     import matplotlib.pyplot as plt
 
     cols = _columns(table)
-    varied = [v for v in study.varied if cols[v].dtype.kind == 'f']
+    varied = [v for v in study.varied if cols[v].dtype.kind == 'f'][:MAX_PANELS]
     speeds_kmh = [v * 3.6 for v in study.speeds]
     n_cars = study.n_cars
     images: list[tuple[str, str]] = []
@@ -208,7 +209,7 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                 axes[r, 0].grid(True, alpha=0.3)
                 axes[r, 0].tick_params(labelsize=7)
             axes[-1, 0].set_xlabel('speed [km/h]')
-            axes[0, 0].legend(fontsize=7, ncol=2, loc='best')
+            axes[0, 0].legend(fontsize=7, ncol=2, loc='lower left', bbox_to_anchor=(0.0, 1.02))
             fig.suptitle(f'{test}: the cars over speed (cf. Figs. 5.11-5.16)', fontsize=10)
             images.append(_save(fig, out_dir, f'cars_{_slug(test)}.png',
                                 f'{test}: one line per car over speed (chapter style)'))
