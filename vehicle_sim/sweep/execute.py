@@ -109,18 +109,20 @@ def make_batches(study: Study) -> tuple[list[Batch], dict, list[str]]:
     return batches, columns, names
 
 
-def execute_batch(payload: dict, single_thread: bool = True):
-    """Worker entry: one batch -> its result table (pyarrow), rows in the batch's order."""
-    if single_thread:
-        _single_thread()
-    from .output import batch_table
-    return batch_table(payload, procedures.run_rows(payload))
+def execute_batch(payload: dict):
+    """Worker entry: one batch -> its result table (pyarrow), rows in the batch's order.
 
-
-def _single_thread():
+    numba runs on one thread here: a batch calls run_batch every few steps, and a thread team
+    that synchronises at every call is slower than one thread per worker process (much slower on
+    a loaded machine)."""
     import numba
-    if numba.get_num_threads() != 1:
-        numba.set_num_threads(1)
+    from .output import batch_table
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return batch_table(payload, procedures.run_rows(payload))
+    finally:
+        numba.set_num_threads(threads)
 
 
 class Progress:
@@ -232,8 +234,8 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
 
     out_dir/results.parquet: one row per car, speed and test; out_dir/batches/: the finished
     batches (kept, so an interrupted study resumes); plots and index.html (plots=True).
-    workers: local processes (default: every core); 0 runs the batches in this process (numba
-    on all its threads), for small studies and debugging.
+    workers: local processes (default: every core); 0 runs the batches in this process (on one
+    core), for small studies and debugging.
     """
     from . import output
     os.makedirs(os.path.join(out_dir, BATCH_DIR), exist_ok=True)
@@ -251,7 +253,7 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
             if client is not None:
                 results = _dask_results(todo, client)
             elif workers == 0:
-                results = ((b, execute_batch(b.payload, single_thread=False)) for b in todo)
+                results = ((b, execute_batch(b.payload)) for b in todo)
             else:
                 results = _local_results(todo, max(1, min(workers or os.cpu_count() or 1,
                                                           len(todo))))
