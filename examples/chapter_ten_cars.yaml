@@ -28,4 +28,4 @@ speeds_kmh: [20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0
              150.0, 160.0, 170.0, 180.0, 190.0, 200.0]
 tests:
   - characteristics
-  - {name: step_steer, amplitude: 0.05, duration: 5.0}
+  - {name: step_steer, amplitude: 0.1, duration: 5.0}

@@ -32,7 +32,7 @@ KPI_LABELS = {  # key -> axis label (unit)
 }
 MAX_OVERLAY_CARS = 12
 MAX_POINTS = 20000
-MAX_PANELS = 8           # varied parameters in a plot's columns
+MAX_PANELS = 6           # varied parameters in a plot's columns
 
 
 def batch_table(payload: dict, result: dict):
@@ -134,14 +134,17 @@ def report(study: Study, table, out_dir: str) -> list[str]:
     import matplotlib.pyplot as plt
 
     cols = _columns(table)
-    varied = [v for v in study.varied if cols[v].dtype.kind == 'f'][:MAX_PANELS]
+    # the scatter plots are over the designed parameters (vary: and derived:); explicit cars
+    # change one thing each and are drawn as the chapter does, one line per car
+    designed = [e.name for e in study.entries] + [n for n, _ in study.derived]
+    varied = [v for v in designed if cols[v].dtype.kind == 'f'][:MAX_PANELS]
     speeds_kmh = [v * 3.6 for v in study.speeds]
     n_cars = study.n_cars
     images: list[tuple[str, str]] = []
     for test in dict.fromkeys(cols['test'].tolist()):
         sel = cols['test'] == test
         rows = {k: v[sel] for k, v in cols.items()}
-        kpis = _kpis(rows, test.split('(')[0])
+        kpis = _kpis(rows, test.split('(')[0])[:MAX_PANELS]
         if not kpis:
             continue
         color = rows['speed'] * 3.6
@@ -150,8 +153,8 @@ def report(study: Study, table, out_dir: str) -> list[str]:
             thin = np.random.default_rng(0).choice(len(thin), MAX_POINTS, replace=False)
         # KPI over each varied parameter
         if varied:
-            fig, axes = plt.subplots(len(kpis), len(varied), squeeze=False,
-                                     figsize=(2.8 * len(varied) + 1.0, 2.2 * len(kpis) + 0.6))
+            fig, axes = _figure(plt, len(kpis), len(varied),
+                                (2.8 * len(varied) + 1.0, 2.2 * len(kpis) + 0.6))
             for r, k in enumerate(kpis):
                 for c, v in enumerate(varied):
                     ax = axes[r, c]
@@ -164,18 +167,17 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                         ax.set_xlabel(v, fontsize=8)
                     ax.tick_params(labelsize=7)
                     ax.grid(True, alpha=0.3)
-            fig.colorbar(sc, ax=axes, label='speed [km/h]', shrink=0.6)
+            fig.colorbar(sc, ax=axes, label='speed [km/h]', shrink=0.6, pad=0.02)
             fig.suptitle(f'{test}: KPIs over each varied parameter ({n_cars} cars)', fontsize=10)
             images.append(_save(fig, out_dir, f'kpis_{_slug(test)}.png',
                                 f'{test}: each KPI over each varied parameter, colour = speed'))
         # pairwise scatter of the varied parameters and the first KPIs, at the first speed
-        names = varied[:5] + kpis[:2]
+        names = varied[:4] + kpis[:2]
         if len(names) >= 2:
             first = rows['speed'] == rows['speed'][0] if np.isfinite(rows['speed'][0]) \
                 else np.ones(len(color), bool)
             pts = np.nonzero(first)[0][:MAX_POINTS]
-            fig, axes = plt.subplots(len(names), len(names), squeeze=False,
-                                     figsize=(1.9 * len(names) + 0.5,) * 2)
+            fig, axes = _figure(plt, len(names), len(names), (1.9 * len(names) + 0.5,) * 2)
             for r, a in enumerate(names):
                 for c, b in enumerate(names):
                     ax = axes[r, c]
@@ -194,8 +196,8 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                                 f'{test}: pairwise scatter of the varied parameters and KPIs'))
         # chapter-style overlays (Figs. 5.11-5.16): one line per car over speed
         if n_cars <= MAX_OVERLAY_CARS and len(study.speeds) > 1:
-            fig, axes = plt.subplots(len(kpis), 1, squeeze=False, sharex=True,
-                                     figsize=(7.0, 2.1 * len(kpis) + 0.8))
+            fig, axes = _figure(plt, len(kpis), 1, (9.5, 2.1 * len(kpis) + 0.8), sharex=True)
+            fig.subplots_adjust(right=0.7)
             labels = rows.get('name')
             for car in dict.fromkeys(rows['car'].tolist()):
                 m = rows['car'] == car
@@ -209,12 +211,19 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                 axes[r, 0].grid(True, alpha=0.3)
                 axes[r, 0].tick_params(labelsize=7)
             axes[-1, 0].set_xlabel('speed [km/h]')
-            axes[0, 0].legend(fontsize=7, ncol=2, loc='lower left', bbox_to_anchor=(0.0, 1.02))
+            axes[0, 0].legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
             fig.suptitle(f'{test}: the cars over speed (cf. Figs. 5.11-5.16)', fontsize=10)
             images.append(_save(fig, out_dir, f'cars_{_slug(test)}.png',
                                 f'{test}: one line per car over speed (chapter style)'))
     _index(study, table, cols, images, out_dir)
     return [f for f, _ in images]
+
+
+def _figure(plt, nrows, ncols, size, **kw):
+    """Subplots with room for the title on top and labels below, whatever the figure height."""
+    fig, axes = plt.subplots(nrows, ncols, squeeze=False, figsize=size, **kw)
+    fig.subplots_adjust(top=1.0 - 0.55 / size[1], bottom=0.5 / size[1], hspace=0.35, wspace=0.3)
+    return fig, axes
 
 
 def _save(fig, out_dir, name, caption):
