@@ -6,9 +6,10 @@
 1. Local, side by side in this process: a study of --cars cars (examples/monte_carlo_10000.yaml's
    Monte Carlo, complex steering level), a --duration s step steer at 1 kHz, against
    model.run_batch's raw throughput on the same cars (one call, --duration s, both cores):
-   a) the study on local processes (every core; KPI extraction and Parquet writing included,
-      plots off), first with the process start-up (a cold study), then the per-batch part alone;
-   b) the study in this process (workers=0: numba on both threads, KPIs on one).
+   a) the study on local processes (every core: this process and one spawned per further core;
+      KPI extraction and Parquet writing included, plots off), as a user runs it (process
+      start-up included), then the batches alone on an already started pool of every core;
+   b) the study in this process alone (workers=1: one core).
    Target: >= 70 % of the raw throughput.
 2. Cluster: the same study on a Dask LocalCluster of 2 worker processes (1 thread each) against
    the local run, and the overhead per batch: a study of 200 one-car batches of a 10 ms step steer
@@ -142,11 +143,12 @@ def main() -> int:
     print(f'   run_batch raw, one call, both cores   {t_raw:7.2f} s  {vs / t_raw / 1e6:6.1f} M '
           'vehicle-steps/s  (100 %)')
     workers = os.cpu_count() or 1
-    rows = [('study, local processes (cold: start-up included)',
+    rows = [('study, local processes (as run: start-up included)',
              timed_study(study, args.repeats, workers=workers)),
-            ('study, local processes (warm pool: batches, KPIs, writing)',
+            ('study, started pool of every core (batches, KPIs, writing)',
              warm_pool_study(study, workers)),
-            ('study in this process (workers=0)', timed_study(study, args.repeats, workers=0))]
+            ('study in this process alone (workers=1, one core)',
+             timed_study(study, args.repeats, workers=1))]
     for label, t in rows:
         print(f'   {label:<58s} {t:7.2f} s  {vs / t / 1e6:6.1f} M  ({100 * t_raw / t:5.1f} %)')
     if not args.no_cluster:
@@ -162,10 +164,10 @@ def main() -> int:
         t_tiny_local = timed_study(tiny, 1, workers=2)
         print(f'\n2. Dask LocalCluster, 2 worker processes x 1 thread (warm), same study')
         print(f'   cluster {t_cluster:7.2f} s  {vs / t_cluster / 1e6:6.1f} M vehicle-steps/s; '
-              f'local processes (cold) {t_local:.2f} s; ratio cluster/local '
+              f'local processes (as run) {t_local:.2f} s; ratio cluster/local '
               f'{t_cluster / t_local:.2f}')
         print(f'   overhead per batch (200 one-car batches of a 10 ms step steer): cluster '
-              f'{1e3 * t_tiny_cluster / 200:.1f} ms, local pool (cold) '
+              f'{1e3 * t_tiny_cluster / 200:.1f} ms, local processes (as run) '
               f'{1e3 * t_tiny_local / 200:.1f} ms')
     print(f'\nload average {os.getloadavg()[0]:.2f} at the end')
     return 0

@@ -124,7 +124,7 @@ tests: [{{name: step_steer, amplitude: 0.05, duration: 2.0}}]
 batch_size: 3
 """
     study = load_study(_study(tmp_path, text))
-    table = run_study(study, str(tmp_path / 'out'), workers=0, progress=False, plots=False)
+    table = run_study(study, str(tmp_path / 'out'), workers=1, progress=False, plots=False)
     assert table.num_rows == 8
     base = params.load(DEFAULT).replace(**{'steering.model': 'complex'})
     for row in table.to_pylist():
@@ -153,7 +153,7 @@ vary:
 speeds_kmh: [60.0, 100.0]
 tests: [{{name: step_steer, amplitude: 0.02, duration: 8.0}}]
 """
-    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=0,
+    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=1,
                       progress=False, plots=False)
     base = params.load(DEFAULT)
     for row in table.to_pylist():
@@ -327,7 +327,7 @@ vary:
 speeds_kmh: [80.0]
 tests: [characteristics]
 """
-    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=0,
+    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=1,
                       progress=False, plots=False)
     rows = table.to_pylist()
     assert [r['status'] for r in rows] == ['ok', 'invalid']
@@ -403,7 +403,7 @@ batch_size: 1
     assert f'resuming: {len(kept)} of 60 batches' in second.stderr
     for f, mtime in kept.items():                 # kept batches were not run again
         assert os.stat(batches / f).st_mtime_ns == mtime
-    fresh = run_study(load_study(path), str(tmp_path / 'fresh'), workers=0, progress=False,
+    fresh = run_study(load_study(path), str(tmp_path / 'fresh'), workers=1, progress=False,
                       plots=False)
     assert _bits(pq.read_table(out / 'results.parquet')) == _bits(fresh)
 
@@ -426,7 +426,7 @@ vary:
 speeds_kmh: {speeds}
 tests: [{name}]
 """
-    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=0,
+    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=1,
                       progress=False, plots=False)
     base = params.load(DEFAULT)
     rows = table.to_pylist()

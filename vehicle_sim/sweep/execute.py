@@ -5,9 +5,9 @@ Rows.  For each test in `tests:` order, each car (sampling.design order) and eac
 batch of `batch_size` rows (default 512 for step_steer, whose rows run together in
 model.run_batch, 32 for tests that run one car at a time).
 
-Where.  Locally (default) the batches go to `workers` processes (default: every core), each
-running numba single-threaded, so the cores are shared by processes rather than threads and the
-Python part of each batch (KPI extraction) runs in parallel too.  With `scheduler='tcp://host:port'`
+Where.  Locally (default) the batches run on `workers` processes (default: every core), this one
+and workers - 1 spawned, each running numba single-threaded, so the cores are shared by processes
+rather than threads and the Python part of each batch (KPI extraction) runs in parallel too.  With `scheduler='tcp://host:port'`
 or `client=` (a dask.distributed Client) they go to that cluster's workers, which need
 vehicle_sim installed; run workers with one thread each (`dask worker ADDRESS --nthreads 1
 --nworkers N`), as each batch runs numba on one thread.  The table does not depend on where a
@@ -174,22 +174,37 @@ def _in_flight(workers: int) -> int:
 
 
 def _local_results(todo: list[Batch], workers: int):
-    """(batch, table) as the local processes finish them."""
+    """(batch, table) as they finish, on `workers` processes: this one and workers - 1 spawned.
+
+    This process starts on the first batch at once (its numba kernels load while the pool's
+    interpreters start); each pool process has at most one batch running and one queued, so at
+    the end no batch waits behind another while a process is idle."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    ctx = multiprocessing.get_context('spawn')     # numba's thread pools are not fork-safe
     queue = iter(todo)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pending = {pool.submit(execute_batch, b.payload): b
-                   for b in itertools.islice(queue, _in_flight(workers))}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in sorted(done, key=lambda f: pending[f].index):
-                batch = pending.pop(future)
-                nxt = next(queue, None)
-                if nxt is not None:
-                    pending[pool.submit(execute_batch, nxt.payload)] = nxt
-                yield batch, future.result()
+    if workers <= 1:
+        for b in queue:
+            yield b, execute_batch(b.payload)
+        return
+    ctx = multiprocessing.get_context('spawn')     # numba's thread pools are not fork-safe
+    with ProcessPoolExecutor(max_workers=workers - 1, mp_context=ctx) as pool:
+        pending: dict = {}
+        while True:
+            while len(pending) < 2 * (workers - 1):
+                b = next(queue, None)
+                if b is None:
+                    break
+                pending[pool.submit(execute_batch, b.payload)] = b
+            for future in sorted((f for f in pending if f.done()),
+                                 key=lambda f: pending[f].index):
+                yield pending.pop(future), future.result()
+            b = next(queue, None)
+            if b is not None:
+                yield b, execute_batch(b.payload)         # this process's share
+            elif pending:
+                wait(pending, return_when=FIRST_COMPLETED)
+            else:
+                return
 
 
 def _dask_results(todo: list[Batch], client):
@@ -234,8 +249,8 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
 
     out_dir/results.parquet: one row per car, speed and test; out_dir/batches/: the finished
     batches (kept, so an interrupted study resumes); plots and index.html (plots=True).
-    workers: local processes (default: every core); 0 runs the batches in this process (on one
-    core), for small studies and debugging.
+    workers: local processes, this one included (default: every core); 1 runs every batch in
+    this process.
     """
     from . import output
     os.makedirs(os.path.join(out_dir, BATCH_DIR), exist_ok=True)
@@ -252,11 +267,9 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
         try:
             if client is not None:
                 results = _dask_results(todo, client)
-            elif workers == 0:
-                results = ((b, execute_batch(b.payload)) for b in todo)
             else:
-                results = _local_results(todo, max(1, min(workers or os.cpu_count() or 1,
-                                                          len(todo))))
+                n = (os.cpu_count() or 1) if workers is None else workers
+                results = _local_results(todo, max(1, min(n, len(todo))))
             for batch, table in results:
                 output.write_parquet(table, os.path.join(batch_dir, batch.filename))
                 bar.update(batch.rows)
