@@ -1,18 +1,29 @@
 #!/usr/bin/env bash
-# Create .venv (if missing) with everything vehicle_sim needs, from PyPI, and install the package
-# in editable mode so its executables are on .venv/bin. Idempotent: a second run only checks.
+# Create .venv (if missing) with everything vehicle_sim needs, from PyPI, at the exact versions of
+# requirements.lock (regenerate it with `bash tools/update_lock.sh` after changing
+# requirements.txt), install the package in editable mode so its executables are on .venv/bin,
+# and fill numba's cache for the node's kernels (so its first start does not compile).
+# Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
-stamp=.venv/.installed-$(cat requirements.txt setup.py | sha256sum | cut -c1-16)
+stamp=.venv/.installed-$(cat requirements.txt requirements.lock setup.py | sha256sum | cut -c1-16)
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 if [ ! -e "$stamp" ]; then
   .venv/bin/python -m pip install --quiet --upgrade pip >/dev/null 2>&1 || true
-  .venv/bin/python -m pip install --quiet -r requirements.txt 2>&1 | grep -v '^WARNING: Location' || true
+  .venv/bin/python -m pip install --quiet -r requirements.txt -c requirements.lock 2>&1 | grep -v '^WARNING: Location' || true
   .venv/bin/python -m pip install --quiet --no-deps -e . 2>&1 | grep -v -E "^WARNING: Location|Warning|warn|^ *$|!!|\*\*\*|Please be careful|name as your package|with strategy" || true
   .venv/bin/python -c 'import rclpy, numba, mcap, vehicle_sim' || { echo "bootstrap: install failed" >&2; exit 1; }
-  rm -f .venv/.installed-*
+  rm -f .venv/.installed-* .venv/.numba-*
   touch "$stamp"
+fi
+# numba's cache is keyed to each source file's path, size and mtime: fill it again whenever a
+# source changed (or after a fresh clone, whose files all have new mtimes).
+numba_stamp=.venv/.numba-$(find vehicle_sim -name '*.py' -printf '%p %s %T@\n' | sort | sha256sum | cut -c1-16)
+if [ ! -e "$numba_stamp" ]; then
+  .venv/bin/python tools/warm_numba_cache.py || { echo "bootstrap: numba cache warm-up failed" >&2; exit 1; }
+  rm -f .venv/.numba-*
+  touch "$numba_stamp"
 fi
