@@ -74,6 +74,8 @@ def test_install_tree_has_what_ros2_run_needs(install):
     configs = sorted(p.name for p in (ROOT / 'config').glob('*.yaml'))
     assert configs and sorted(p.name for p in (prefix / 'share/vehicle_sim/config').glob(
         '*.yaml')) == configs
+    assert (prefix / 'share/vehicle_sim/launch/vehicle_sim.launch.py').read_text() == \
+        (ROOT / 'launch/vehicle_sim.launch.py').read_text()
 
 
 def test_sourced_environment_finds_the_installed_package(install):
