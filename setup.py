@@ -8,7 +8,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={'vehicle_sim': ['msg_definitions/*.msg']},
+    package_data={'vehicle_sim': ['msg_definitions/*.msg', 'live/foxglove_layout.json']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

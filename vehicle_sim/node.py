@@ -56,6 +56,7 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
+from .live.view import LiveView  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of  # noqa: E402
@@ -106,6 +107,9 @@ class VehicleSimNode(Node):
                                status_name=f'{self.get_fully_qualified_name()}: simulation')
         self.session.recorder_error = recorder_error
         self.session.warm_up()
+        # live view (vehicle_sim.live): markers, URDF, joint_states, /tf, optional Foxglove server
+        self.live = LiveView(self, self.session, {pub.topic_name: OUTPUT_TOPICS[name][1]
+                                                  for name, pub in self._pubs.items()})
         self._h = step_ns_of(self.params) * 1e-9
         self._anchor = (time.monotonic(), 0, self.params.node.real_time_factor)
         self._subs = []
@@ -255,6 +259,7 @@ class VehicleSimNode(Node):
             pub = self._pubs['clock'] = self.create_publisher(
                 self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock', QoSProfile(depth=10))
         pub.publish(msg)
+        self.live.forward(name, msg)
 
     # ----- pacing loop -----
     def start(self) -> None:
@@ -266,6 +271,7 @@ class VehicleSimNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+        self.live.close()
         self.session.close()
         if self._recorder is not None:
             try:

@@ -171,6 +171,14 @@ SCHEMA: tuple[Spec, ...] = (
     _f('bag_chunk_duration', 1.0, 's', '', 'recorder',
        'longest wall-clock time data waits in memory before its chunk is written (what SIGKILL '
        'can lose)', 0.01, 60.0),
+    # --- live view and real-time scheduling (issue 13; ROS adapter only, not physics) ---
+    _f('foxglove.port', 0.0, '-', '', 'live view',
+       'Foxglove WebSocket server port (a whole number); 0 = no server', 0.0, 65535.0),
+    Spec('foxglove.host', str, '127.0.0.1', '-', '', 'live view',
+         'address the Foxglove WebSocket server binds to (0.0.0.0: every interface)'),
+    _f('simulation.realtime_priority', 0.0, '-', '', 'node',
+       'SCHED_FIFO priority (1-99, a whole number) of the pacing thread, with memory locked; '
+       '0 = normal scheduling. Where not permitted: a warning and normal scheduling', 0.0, 99.0),
 )
 
 SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
@@ -193,6 +201,7 @@ VehicleParams = _group_class('vehicle', 'Vehicle body (SI units).')
 TyreParams = _group_class('tyres', 'Axle tyre characteristics (per axle).')
 SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its dynamic levels.')
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
+FoxgloveParams = _group_class('foxglove', 'Foxglove live view (vehicle_sim.live).')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',
     [(s.name, Any, dataclasses.field(default=s.default)) for s in SCHEMA if '.' not in s.name],
@@ -207,6 +216,7 @@ class Params:
     steering: Any = dataclasses.field(default_factory=SteeringParams)
     simulation: Any = dataclasses.field(default_factory=SimulationParams)
     node: Any = dataclasses.field(default_factory=NodeParams)
+    foxglove: Any = dataclasses.field(default_factory=FoxgloveParams)
 
     @property
     def wheelbase(self) -> float:
@@ -369,7 +379,7 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     _check_relations(values, source)
     _check_integrator_stability(values, source)
-    groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS}
+    groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS + ('foxglove',)}
     node = {}
     for name, value in values.items():
         if '.' in name:
@@ -379,7 +389,8 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
             node[name] = value
     return Params(vehicle=VehicleParams(**groups['vehicle']), tyres=TyreParams(**groups['tyres']),
                   steering=SteeringParams(**groups['steering']),
-                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node))
+                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node),
+                  foxglove=FoxgloveParams(**groups['foxglove']))
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: str) -> None:

@@ -87,7 +87,8 @@ MAX_YAW_MOMENT = 100000.0     # N m, |disturbance.torque.z|
 
 # Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
 STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
-                'bag_split_size', 'bag_split_duration', 'bag_chunk_duration')
+                'bag_split_size', 'bag_split_duration', 'bag_chunk_duration',
+                'foxglove.port', 'foxglove.host', 'simulation.realtime_priority')
 
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
 

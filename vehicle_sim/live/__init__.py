@@ -1,0 +1,10 @@
+"""Live view of a running car (issue 13): markers, URDF, joint states, /tf, Foxglove server.
+
+    geometry.py  where the body and the wheels are (plain math, no ROS): the functional core
+    markers.py   visualization_msgs/MarkerArray on `vehicle_markers` (frame `odom`, REP 105)
+    robot.py     the car's URDF (`robot_description`), its `joint_states`, /tf odom -> base_link
+    foxglove.py  the optional Foxglove WebSocket server (foxglove-sdk): every output, ROS 2 schemas
+    view.py      LiveView: the node-side adapter that owns the publishers and the server
+
+See docs/visualization.md.
+"""

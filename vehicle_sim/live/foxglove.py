@@ -1,0 +1,55 @@
+"""The optional Foxglove WebSocket server (foxglove-sdk from PyPI): Foxglove (app or web) connects
+to ws://host:port and sees every topic of the node with its ROS 2 schema, live, without ROS tools.
+
+Each topic is a channel with message encoding `cdr` and a `ros2msg` schema named by the ROS type
+(std_msgs/msg/Float64, ...; the text with its dependencies, from vehicle_sim.msg_definitions: the
+same schemas the bags carry), so a client decodes exactly the bytes DDS carries. Messages are
+logged only while a client subscribes to their channel (no cost otherwise), with log time = the
+message's simulation time. The server advertises the `time` capability and broadcasts simulation
+time (so Foxglove's clock follows /clock: real time, free running or lockstep alike).
+"""
+from __future__ import annotations
+
+from .. import msg_definitions
+from ..params import ParameterError
+
+
+class FoxgloveServer:
+    """A foxglove-sdk WebSocket server with one channel per topic, in its own foxglove Context."""
+
+    def __init__(self, host: str, port: int, name: str):
+        try:
+            import foxglove
+        except ImportError:
+            raise ParameterError("parameter 'foxglove.port' is set but the foxglove-sdk package "
+                                 'is not installed (pip install foxglove-sdk)') from None
+        self._fg = foxglove
+        self.context = foxglove.Context()
+        self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context,
+                                            capabilities=[foxglove.Capability.Time])
+        self.port = self.server.port
+        self._channels: dict[str, object] = {}
+
+    def add_channel(self, topic: str, type_name: str) -> None:
+        encoding, text = msg_definitions.definition(type_name)
+        schema = self._fg.Schema(name=type_name, encoding=encoding, data=text.encode())
+        self._channels[topic] = self._fg.Channel(topic, schema=schema, message_encoding='cdr',
+                                                 context=self.context)
+
+    def wanted(self, topic: str) -> bool:
+        """True when a client subscribes to topic (then log() sends; serialise only then)."""
+        channel = self._channels.get(topic)
+        return channel is not None and channel.has_sinks()
+
+    def log(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
+        channel = self._channels.get(topic)
+        if channel is not None and channel.has_sinks():
+            channel.log(bytes(cdr), log_time=int(log_time_ns))
+
+    def broadcast_time(self, t_ns: int) -> None:
+        self.server.broadcast_time(int(t_ns))
+
+    def close(self) -> None:
+        for channel in self._channels.values():
+            channel.close()
+        self.server.stop()
