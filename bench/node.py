@@ -140,8 +140,10 @@ def stop_node(proc: subprocess.Popen) -> int:
         return proc.wait()
 
 
-def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str) -> dict:
-    args = ['-p', 'real_time_factor:=1.0']
+def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str,
+                 realtime_priority: int = 0) -> dict:
+    args = ['-p', 'real_time_factor:=1.0',
+            '-p', f'simulation.realtime_priority:={float(realtime_priority)}']
     if record:
         args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', 'bag_name:=bench']
     proc = start_node(*args)
@@ -231,6 +233,8 @@ def main() -> None:
     ap.add_argument('--free-duration', type=float, default=10.0,
                     help='free-running (real_time_factor 0) run, wall seconds')
     ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
+    ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
+                    help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
     args = ap.parse_args()
     from rclpy.context import Context
     context = Context()
@@ -241,7 +245,8 @@ def main() -> None:
         print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
         print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
               f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
-        rt = realtime_run(listener, args.duration, not args.no_record, bag_dir)
+        rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
+                          args.realtime_priority)
         listener.close()
         fr = free_run(context, args.free_duration)
     finally:

@@ -56,6 +56,7 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
+from . import realtime  # noqa: E402
 from .live.view import LiveView  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
@@ -132,6 +133,9 @@ class VehicleSimNode(Node):
         self.publish_walltimes: list[float] | None = None   # set to [] to collect (benchmarks)
         # |publish interval - publish period| histogram, 10 us bins, last bin = 20 ms or more
         self.jitter_hist = [0] * (JITTER_BINS + 1)
+        self.scheduling = realtime.PacingScheduling(
+            realtime.check(self.params.simulation.realtime_priority), self.get_logger().warning,
+            self.get_logger().info)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -296,11 +300,13 @@ class VehicleSimNode(Node):
         next_diag = t_start + DIAGNOSTICS_PERIOD_S
         diag_wall, diag_step = t_start, s.k
         last_publish = None
+        self.scheduling.update(s.params.node.real_time_factor)
         while not self._stop.is_set():
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
             if rtf != s.params.node.real_time_factor:
                 rtf = s.params.node.real_time_factor
+                self.scheduling.update(rtf)
                 t0, k0 = time.monotonic(), target
                 self._anchor = (t0, k0, rtf)
             if rtf > 0.0:
@@ -374,6 +380,7 @@ class VehicleSimNode(Node):
             'lag_ms': f'{self.lag * 1e3:.3f}',
             'max_lag_ms': f'{self.max_lag * 1e3:.3f}',
             'wall_time_lost_s': f'{self.time_lost:.3f}',
+            'pacing_scheduling': self.scheduling.status,
         }
         s.publish_diagnostics(extra, warnings)
 

@@ -177,7 +177,8 @@ SCHEMA: tuple[Spec, ...] = (
     Spec('foxglove.host', str, '127.0.0.1', '-', '', 'live view',
          'address the Foxglove WebSocket server binds to (0.0.0.0: every interface)'),
     _f('simulation.realtime_priority', 0.0, '-', '', 'node',
-       'SCHED_FIFO priority (1-99, a whole number) of the pacing thread, with memory locked; '
+       'SCHED_FIFO priority (1-99, a whole number) of the node threads (pacing, executor, DDS), '
+       'memory locked; '
        '0 = normal scheduling. Where not permitted: a warning and normal scheduling', 0.0, 99.0),
 )
 
