@@ -18,6 +18,7 @@ Every problem (missing path, not an MCAP, truncated, corrupt chunk, bad CRC, ...
 from __future__ import annotations
 
 import glob
+import io
 import os
 import re
 import struct
@@ -26,11 +27,15 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
+from mcap import records as mcap_records
+from mcap.exceptions import McapError
+from mcap.reader import breakup_chunk
+from mcap.stream_reader import StreamReader
 
 from .bag_cdr import CdrError, Schema as CdrSchema, columns
-from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
-                       OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
-                       OP_SCHEMA, OP_STATISTICS)
+from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_DATA_END, OP_FOOTER,
+                       OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA,
+                       OP_SCHEMA)
 
 _REC = struct.Struct('<BQ')
 _MSGH = struct.Struct('<HIQQ')
@@ -210,7 +215,7 @@ class McapFile:
         except BagError:
             self._fh.close()
             raise
-        except (ValueError, struct.error, UnicodeDecodeError) as exc:
+        except (ValueError, struct.error, UnicodeDecodeError, McapError) as exc:
             self._fh.close()
             raise BagError(f'{path}: corrupt MCAP file ({exc})') from None
 
@@ -253,36 +258,32 @@ class McapFile:
         if summary_crc and zlib.crc32(tail[:25], zlib.crc32(summary)) != summary_crc:
             raise ValueError('summary CRC mismatch')
         self.data_end = summary_start
-        for op, a, b in iter_records(summary):
-            body = memoryview(summary)[a:b]
-            if op == OP_SCHEMA:
-                s = parse_schema(body)
-                self.schemas[s.id] = s
-            elif op == OP_CHANNEL:
-                c = parse_channel(body)
-                self.channels[c.id] = c
-            elif op == OP_CHUNK_INDEX:
-                start, end, off, length = struct.unpack_from('<QQQQ', body, 0)
-                (mlen,) = struct.unpack_from('<I', body, 32)
-                offs = dict(struct.iter_unpack('<HQ', body[36:36 + mlen]))
-                pos = 36 + mlen
-                (ilen,) = struct.unpack_from('<Q', body, pos)
-                comp, pos = _string(body, pos + 8)
-                csize, usize = struct.unpack_from('<QQ', body, pos)
-                self.chunks.append(ChunkIndex(start, end, off, length, offs, ilen, comp, csize,
-                                              usize))
-            elif op == OP_METADATA_INDEX:
-                off, length = struct.unpack_from('<QQ', body, 0)
-                name, _ = _string(body, 16)
-                self.metadata_index.append((off, length, name))
-            elif op == OP_STATISTICS:
-                vals = struct.unpack_from('<QHIIIIQQ', body, 0)
-                (mlen,) = struct.unpack_from('<I', body, 42)
-                counts = dict(struct.iter_unpack('<HQ', body[46:46 + mlen]))
-                self.statistics = dict(zip(
-                    ('message_count', 'schema_count', 'channel_count', 'attachment_count',
-                     'metadata_count', 'chunk_count', 'message_start_time', 'message_end_time'),
-                    vals), channel_message_counts=counts)
+        # the summary's records, parsed by the mcap library (its record classes)
+        # (the footer and closing magic too: the library reads up to them)
+        for record in StreamReader(io.BytesIO(summary + tail), skip_magic=True).records:
+            if isinstance(record, mcap_records.Schema):
+                self.schemas[record.id] = SchemaInfo(record.id, record.name, record.encoding,
+                                                     bytes(record.data))
+            elif isinstance(record, mcap_records.Channel):
+                self.channels[record.id] = ChannelInfo(record.id, record.schema_id, record.topic,
+                                                       record.message_encoding,
+                                                       dict(record.metadata))
+            elif isinstance(record, mcap_records.ChunkIndex):
+                self.chunks.append(ChunkIndex(
+                    record.message_start_time, record.message_end_time, record.chunk_start_offset,
+                    record.chunk_length, dict(record.message_index_offsets),
+                    record.message_index_length, record.compression, record.compressed_size,
+                    record.uncompressed_size))
+            elif isinstance(record, mcap_records.MetadataIndex):
+                self.metadata_index.append((record.offset, record.length, record.name))
+            elif isinstance(record, mcap_records.Statistics):
+                self.statistics = dict(
+                    message_count=record.message_count, schema_count=record.schema_count,
+                    channel_count=record.channel_count, attachment_count=record.attachment_count,
+                    metadata_count=record.metadata_count, chunk_count=record.chunk_count,
+                    message_start_time=record.message_start_time,
+                    message_end_time=record.message_end_time,
+                    channel_message_counts=dict(record.channel_message_counts))
         self.chunks.sort(key=lambda c: (c.start, c.offset))
         if not self.statistics:
             raise BagError(f'{self.path}: MCAP summary has no statistics record')
@@ -296,13 +297,20 @@ class McapFile:
             rec = self._read(off, length)
             if rec[0] != OP_METADATA:
                 raise ValueError(f'metadata index points to record 0x{rec[0]:02x}')
-            out.append(parse_metadata(memoryview(rec)[9:]))
+            record = next(StreamReader(io.BytesIO(rec), skip_magic=True).records)
+            out.append((record.name, dict(record.metadata)))
         return out
 
-    def chunk_data(self, c: ChunkIndex) -> bytes:
+    def chunk_bytes(self, c: ChunkIndex) -> bytes:
+        """The chunk record (opcode, length, body) that c indexes."""
         rec = self._read(c.offset, c.length)
         if rec[0] != OP_CHUNK:
             raise ValueError(f'chunk index points to record 0x{rec[0]:02x}')
+        return rec
+
+    def chunk_data(self, c: ChunkIndex) -> bytes:
+        """The chunk's records, decompressed (the fast path of tables() and verify())."""
+        rec = self.chunk_bytes(c)
         _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[9:])
         return chunk_records(comp, payload, usize, crc)
 
@@ -490,21 +498,21 @@ class BagReader:
                 progress(done)
                 continue
             try:
-                data = f.chunk_data(c)
-                batch = []
-                for op, a, b in iter_records(data):
-                    if op != OP_MESSAGE:
-                        continue
-                    cid, _, log, pub = _MSGH.unpack_from(data, a)
-                    ch = cids.get(cid)
-                    if ch is not None:
-                        batch.append((log, len(batch), ch, pub, a + 22, b))
-            except (ValueError, struct.error) as exc:
-                raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} ({exc})') from None
-            batch.sort(key=lambda m: (m[0], m[1]))
-            for log, _, ch, pub, a, b in batch:
+                # the chunk's records, decompressed, CRC-checked and parsed by the mcap library
+                chunk = next(StreamReader(io.BytesIO(f.chunk_bytes(c)), skip_magic=True,
+                                          emit_chunks=True).records)
+                records = breakup_chunk(chunk, validate_crc=True)
+            except Exception as exc:  # noqa: BLE001 - mcap, zstd, lz4 raise their own types
+                raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} '
+                               f'({str(exc) or type(exc).__name__})') from None
+            batch = [(m.log_time, i, m) for i, m in enumerate(records)
+                     if isinstance(m, mcap_records.Message) and m.channel_id in cids]
+            batch.sort(key=lambda b: (b[0], b[1]))
+            for log, _, m in batch:
+                ch = cids[m.channel_id]
                 sch = f.schemas.get(ch.schema_id)
-                yield Message(ch.topic, sch.name if sch else '', log, pub, data[a:b])
+                yield Message(ch.topic, sch.name if sch else '', log, m.publish_time,
+                              bytes(m.data))
             done += c.compressed_size
             progress(done)
 
