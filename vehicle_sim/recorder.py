@@ -40,6 +40,8 @@ import zlib
 from time import monotonic as _monotonic
 from typing import Iterable, Mapping
 
+import yaml
+
 from . import __version__
 from . import msg_definitions
 
@@ -107,63 +109,29 @@ def metadata_record(name: str, metadata: Mapping[str, str]) -> bytes:
 
 # ---------------------------------------------------------------- rosbag2 YAML (yaml-cpp style)
 
-def _scalar(v) -> str:
-    if v is None:
-        return '~'
-    if isinstance(v, bool):
-        return 'true' if v else 'false'
-    if isinstance(v, int):
-        return str(v)
-    s = str(v)
-    plain = (s != '' and s.strip() == s and not s[0] in '-?:,[]{}#&*!|>\'"%@`~'
-             and ': ' not in s and ' #' not in s and '\n' not in s
-             and s.lower() not in ('true', 'false', 'yes', 'no', 'on', 'off', 'null', '~', 'y', 'n')
-             and not _looks_numeric(s))
-    if plain:
-        return s
-    return '"' + s.replace('\\', '\\\\').replace('"', '\\"').replace('\n', '\\n') + '"'
+class _Rosbag2Dumper(yaml.SafeDumper):
+    """PyYAML laid out the way yaml-cpp (rosbag2) emits block YAML: 2-space maps, sequences
+    indented under their key, null as ~, the empty string as "" (the reference bags'
+    metadata.yaml comes out byte for byte; any other string is quoted where YAML needs it)."""
+
+    def increase_indent(self, flow=False, indentless=False):
+        return super().increase_indent(flow, False)
+
+    def ignore_aliases(self, data):
+        return True          # a shared QoS mapping is written out each time, not as &id001
 
 
-def _looks_numeric(s: str) -> bool:
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return s.lower() in ('.inf', '-.inf', '.nan')
+_Rosbag2Dumper.add_representer(type(None), lambda d, _: d.represent_scalar(
+    'tag:yaml.org,2002:null', '~'))
+_Rosbag2Dumper.add_representer(str, lambda d, s: d.represent_scalar(
+    'tag:yaml.org,2002:str', s, style='"' if s == '' else None))
+_Rosbag2Dumper.add_representer(tuple, _Rosbag2Dumper.represent_list)
 
 
-def to_yaml(value, indent: int = 0) -> str:
+def to_yaml(value) -> str:
     """Block-style YAML the way yaml-cpp (rosbag2) emits it: 2-space maps, '- ' sequences."""
-    return '\n'.join(_yaml_lines(value, indent)) + '\n'
-
-
-def _yaml_lines(value, indent: int) -> list[str]:
-    pad = ' ' * indent
-    lines: list[str] = []
-    if isinstance(value, Mapping):
-        for k, v in value.items():
-            if isinstance(v, Mapping) and v:
-                lines.append(f'{pad}{k}:')
-                lines += _yaml_lines(v, indent + 2)
-            elif isinstance(v, (list, tuple)) and v:
-                lines.append(f'{pad}{k}:')
-                lines += _yaml_lines(v, indent + 2)
-            elif isinstance(v, (list, tuple)):
-                lines.append(f'{pad}{k}: []')
-            elif isinstance(v, Mapping):
-                lines.append(f'{pad}{k}: ~')
-            else:
-                lines.append(f'{pad}{k}: {_scalar(v)}')
-    else:
-        for item in value:
-            sub = _yaml_lines(item, indent + 2) if isinstance(item, (Mapping, list, tuple)) \
-                else [' ' * (indent + 2) + _scalar(item)]
-            if not sub:
-                lines.append(f'{pad}- {{}}' if isinstance(item, Mapping) else f'{pad}- []')
-                continue
-            lines.append(pad + '- ' + sub[0][indent + 2:])
-            lines += sub[1:]
-    return lines
+    return yaml.dump(value, Dumper=_Rosbag2Dumper, sort_keys=False, default_flow_style=False,
+                     indent=2, width=2 ** 31, allow_unicode=True)
 
 
 def qos_yaml(profiles: Iterable[Mapping]) -> str:
