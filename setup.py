@@ -16,6 +16,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard'],
+    extras_require={'live': ['foxglove-sdk']},     # the Foxglove server (foxglove.port > 0)
     zip_safe=True,
     maintainer='vehicle_sim developers',
     maintainer_email='vehicle-sim@example.org',
