@@ -8,14 +8,16 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={'vehicle_sim': ['msg_definitions/*.msg']},
+    package_data={'vehicle_sim': ['msg_definitions/*.msg', 'live/foxglove_layout.json']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard', 'scipy',
                       'pyarrow', 'dask[distributed]'],   # the last two: vehicle_sim_sweep
+    extras_require={'live': ['foxglove-sdk']},     # the Foxglove server (foxglove.port > 0)
     zip_safe=True,
     maintainer='vehicle_sim developers',
     maintainer_email='vehicle-sim@example.org',

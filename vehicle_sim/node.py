@@ -57,6 +57,8 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
+from . import realtime  # noqa: E402
+from .live.view import LiveView  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
@@ -135,6 +137,9 @@ class VehicleSimNode(Node):
                                on_recorder_error=self.get_logger().error)
         self.session.recorder_error = recorder_error
         self.session.warm_up()
+        # live view (vehicle_sim.live): markers, URDF, joint_states, /tf, optional Foxglove server
+        self.live = LiveView(self, self.session, {pub.topic_name: OUTPUT_TOPICS[name][1]
+                                                  for name, pub in self._pubs.items()})
         self._h = step_ns_of(self.params) * 1e-9
         self._anchor = (time.monotonic(), 0, self.params.node.real_time_factor)
         self._subs = []
@@ -157,6 +162,9 @@ class VehicleSimNode(Node):
         self.publish_walltimes: list[float] | None = None   # set to [] to collect (benchmarks)
         # |publish interval - publish period| histogram, 10 us bins, last bin = 20 ms or more
         self.jitter_hist = [0] * (JITTER_BINS + 1)
+        self.scheduling = realtime.PacingScheduling(
+            realtime.check(self.params.simulation.realtime_priority), self.get_logger().warning,
+            self.get_logger().info)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -323,6 +331,7 @@ class VehicleSimNode(Node):
             pub = self._pubs['clock'] = self.create_publisher(
                 self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock', QoSProfile(depth=10))
         pub.publish(msg)
+        self.live.forward(name, msg)
 
     # ----- pacing loop -----
     def start(self) -> None:
@@ -334,6 +343,7 @@ class VehicleSimNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+        self.live.close()
         self.session.close()
         if self._recorder is not None:
             try:
@@ -358,11 +368,13 @@ class VehicleSimNode(Node):
         next_diag = t_start + DIAGNOSTICS_PERIOD_S
         diag_wall, diag_step = t_start, s.k
         last_publish = None
+        self.scheduling.update(s.params.node.real_time_factor)
         while not self._stop.is_set():
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
             if rtf != s.params.node.real_time_factor:
                 rtf = s.params.node.real_time_factor
+                self.scheduling.update(rtf)
                 t0, k0 = time.monotonic(), target
                 self._anchor = (t0, k0, rtf)
             if rtf > 0.0:
@@ -436,6 +448,7 @@ class VehicleSimNode(Node):
             'lag_ms': f'{self.lag * 1e3:.3f}',
             'max_lag_ms': f'{self.max_lag * 1e3:.3f}',
             'wall_time_lost_s': f'{self.time_lost:.3f}',
+            'pacing_scheduling': self.scheduling.status,
         }
         s.publish_diagnostics(extra, warnings)
 
