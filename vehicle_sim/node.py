@@ -56,6 +56,7 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
+from .lockstep import STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, Lockstep  # noqa
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of  # noqa: E402
@@ -68,7 +69,7 @@ JITTER_BINS = 2000
 _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
-          list: Parameter.Type.DOUBLE_ARRAY}
+          list: Parameter.Type.DOUBLE_ARRAY, tuple: Parameter.Type.STRING_ARRAY}
 
 
 def _coerce(spec, value):
@@ -108,13 +109,21 @@ class VehicleSimNode(Node):
         self.session.warm_up()
         self._h = step_ns_of(self.params) * 1e-9
         self._anchor = (time.monotonic(), 0, self.params.node.real_time_factor)
+        # lockstep (docs/testing.md): the latest accepted stepping parameters, and who answered
+        self._latest = self.params
+        self._lockstep = Lockstep(self.params.simulation.lockstep_topics,
+                                  self.params.simulation.lockstep_timeout)
+        self._last_msgs: dict[str, Any] = {}     # latest message per output (re-sent on resume)
+        self._lockstep_open = False              # outputs of lockstep.period_step not answered
         self._subs = []
+        self._subs_by_name: dict[str, Any] = {}
         for name, (topic, _) in COMMAND_TOPICS.items():
             cls = Wrench if name == 'disturbance' else Float64
             sub = self.create_subscription(cls, topic, self._command_callback(name),
                                            COMMAND_QOS)
             topic_names[name] = sub.topic_name
             self._subs.append(sub)
+            self._subs_by_name[name] = sub
         self.session.topic_names.update(topic_names)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.add_pre_set_parameters_callback(self._pre_set)
@@ -195,6 +204,9 @@ class VehicleSimNode(Node):
         if reason is not None:
             self.get_logger().warning(f'parameter change rejected: {reason}')
             return SetParametersResult(successful=False, reason=reason)
+        self._latest = self._latest.replace(**changes)
+        sim = self._latest.simulation
+        self._lockstep.configure(sim.lockstep_topics, sim.lockstep_timeout)
         return SetParametersResult(successful=True)
 
     # ----- recorder -----
@@ -221,7 +233,10 @@ class VehicleSimNode(Node):
         return getattr(module, cls)
 
     def _step_now(self) -> int | None:
-        """The first step boundary at or after now (None when running as fast as possible)."""
+        """The first step boundary at or after now (None when running as fast as possible; in
+        lockstep the boundary after the open control period's, see vehicle_sim.lockstep)."""
+        if self._latest.simulation.sync == 'lockstep':
+            return self._lockstep.apply_step()
         t0, k0, rtf = self._anchor
         if rtf <= 0.0:
             return None
@@ -229,14 +244,17 @@ class VehicleSimNode(Node):
 
     def _command_callback(self, name: str):
         session, logger = self.session, self.get_logger()
+        answered = self._lockstep.answered
         if name == 'disturbance':
             def callback(msg: Wrench):
                 reason = session.submit(name, (msg.force.y, msg.torque.z), msg, self._step_now())
+                answered(name)   # after submit: the period may step on at once
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
         else:
             def callback(msg: Float64):
                 reason = session.submit(name, msg.data, msg, self._step_now())
+                answered(name)
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
         return callback
@@ -255,6 +273,7 @@ class VehicleSimNode(Node):
             pub = self._pubs['clock'] = self.create_publisher(
                 self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock', QoSProfile(depth=10))
         pub.publish(msg)
+        self._last_msgs[name] = msg
 
     # ----- pacing loop -----
     def start(self) -> None:
@@ -264,6 +283,7 @@ class VehicleSimNode(Node):
 
     def stop(self) -> None:
         self._stop.set()
+        self._lockstep.wake()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
         self.session.close()
@@ -286,15 +306,21 @@ class VehicleSimNode(Node):
     def _run(self) -> None:
         s = self.session
         t_start = time.monotonic()
-        self._anchor = (t_start, s.next_publish_step(), s.params.node.real_time_factor)
-        next_diag = t_start + DIAGNOSTICS_PERIOD_S
-        diag_wall, diag_step = t_start, s.k
-        last_publish = None
+        self._anchor = (t_start, s.next_publish_step(), self._pacing_rtf())
+        self._diag = [t_start + DIAGNOSTICS_PERIOD_S, t_start, s.k]  # next, wall, step
+        last_publish, lockstep = None, False
         while not self._stop.is_set():
+            if self._latest.simulation.sync == 'lockstep':
+                self._lockstep_period()
+                last_publish, lockstep = None, True
+                continue
+            if lockstep:      # back from lockstep: pace from here
+                lockstep = False
+                self._anchor = (time.monotonic(), s.next_publish_step(), self._pacing_rtf())
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
-            if rtf != s.params.node.real_time_factor:
-                rtf = s.params.node.real_time_factor
+            if rtf != self._pacing_rtf():
+                rtf = self._pacing_rtf()
                 t0, k0 = time.monotonic(), target
                 self._anchor = (t0, k0, rtf)
             if rtf > 0.0:
@@ -326,17 +352,105 @@ class VehicleSimNode(Node):
                 dev = abs(now - last_publish - period)
                 self.jitter_hist[min(int(dev / JITTER_BIN_S), JITTER_BINS)] += 1
             last_publish = now if rtf > 0.0 else None
-            if now >= next_diag:
-                poll = getattr(s.recorder, 'poll', None)
-                if poll is not None:
-                    poll()      # write a chunk that waited bag_chunk_duration
-                rtf_measured = (s.k - diag_step) * self._h / max(now - diag_wall, 1e-9)
-                diag_wall, diag_step = now, s.k
-                next_diag = now + DIAGNOSTICS_PERIOD_S
-                self._publish_diagnostics(rtf_measured)
+            self._diagnostics_tick(now)
         # a last status at the end of the run (also into the bag)
-        now = time.monotonic()
-        self._publish_diagnostics((s.k - diag_step) * self._h / max(now - diag_wall, 1e-9))
+        self._diagnostics_tick(time.monotonic(), force=True)
+
+    def _pacing_rtf(self) -> float:
+        """The real-time factor that paces the loop: 0 (as fast as possible) when sync is free."""
+        return 0.0 if self._latest.simulation.sync == 'free' else \
+            self.session.params.node.real_time_factor
+
+    def _diagnostics_tick(self, now: float, force: bool = False) -> None:
+        """Publish /diagnostics once per DIAGNOSTICS_PERIOD_S of wall time (or now, if force)."""
+        next_diag, diag_wall, diag_step = self._diag
+        if not force and now < next_diag:
+            return
+        s = self.session
+        poll = getattr(s.recorder, 'poll', None)
+        if poll is not None and not force:
+            poll()      # write a chunk that waited bag_chunk_duration
+        rtf_measured = (s.k - diag_step) * self._h / max(now - diag_wall, 1e-9)
+        self._diag = [now + DIAGNOSTICS_PERIOD_S, now, s.k]
+        self._publish_diagnostics(rtf_measured)
+
+    # ----- lockstep (vehicle_sim.lockstep, docs/testing.md) -----
+    def _lockstep_unconnected(self) -> str:
+        """'' when stepping may go on, else what it waits for: a publisher on every declared
+        topic and a subscriber to at least one output (anything but /diagnostics)."""
+        for name in self._lockstep.topics:
+            sub = self._subs_by_name[name]
+            if sub.get_publisher_count() == 0:
+                return f'a publisher on {sub.topic_name}'
+        if not any(pub.get_subscription_count() > 0 for name, pub in self._pubs.items()
+                   if name != 'diagnostics'):
+            return 'a subscriber to the outputs'
+        return ''
+
+    def _lockstep_period(self) -> None:
+        """One control period: [wait for the controllers], publish boundary K, wait for the
+        answers (or the timeout). Returns early on stop or when sync leaves lockstep."""
+        s, ls, log = self.session, self._lockstep, self.get_logger()
+        reason = self._lockstep_unconnected()
+        if reason:
+            if ls.state != WAITING_FOR_CONTROLLERS or ls.waiting_reason != reason:
+                text = f'lockstep: waiting for {reason} at t = {s.time:.6f} s'
+                (log.warning if ls.period_step is not None else log.info)(text)
+            ls.state, ls.waiting_reason = WAITING_FOR_CONTROLLERS, reason
+            self._stop.wait(0.02)
+            self._diagnostics_tick(time.monotonic())
+            return
+        sim = self._latest.simulation
+        if self._lockstep_open:
+            # a controller (re)appeared while a period was open: send that period's outputs
+            # again (not recorded again) so that it can answer them
+            for name, msg in list(self._last_msgs.items()):
+                if name != 'diagnostics':
+                    self._pubs[name].publish(msg)
+            log.info(f'lockstep: controllers connected, resuming at t = {s.time:.6f} s')
+        else:
+            control_rate = sim.control_rate_hz or self._latest.node.publish_rate_hz
+            n = round(self._latest.simulation.physics_rate_hz / control_rate)
+            k = -(-s.next_publish_step() // n) * n
+            rtf = s.params.node.real_time_factor
+            if ls.state == WAITING_FOR_CONTROLLERS:
+                log.info(f'lockstep: controllers connected, stepping from t = {k * self._h:.6f} s')
+                self._anchor = (time.monotonic(), k, rtf)
+            if rtf > 0.0:      # lockstep, and no faster than real_time_factor
+                t0, k0, _ = self._anchor
+                due = t0 + (k - k0) * self._h / rtf
+                if due > time.monotonic() and self._stop.wait(due - time.monotonic()):
+                    return
+                if due < time.monotonic() - MAX_LAG_S:
+                    self._anchor = (time.monotonic(), k, rtf)
+            ls.begin(k)
+            s.run_to(k)
+            self._lockstep_open = True
+        ls.state = WAITING_FOR_COMMANDS
+        start = time.monotonic()
+        deadline = start + ls.timeout
+        while True:
+            missing = ls.wait(min(0.05, max(0.0, deadline - time.monotonic())))
+            now = time.monotonic()
+            if not missing:
+                ls.periods += 1
+                break
+            if self._stop.is_set() or self._latest.simulation.sync != 'lockstep':
+                break
+            self._diagnostics_tick(now)
+            reason = self._lockstep_unconnected()
+            if reason:
+                return            # the period stays open: waited for and re-sent next time
+            if now >= deadline:
+                names = (lambda t: self._subs_by_name[t].topic_name)
+                log.warning('lockstep timeout: ' + ls.timed_out(missing, names, s.time))
+                self._diagnostics_tick(now, force=True)
+                break
+        waited = time.monotonic() - start
+        ls.wait_total += waited
+        ls.wait_max = max(ls.wait_max, waited)
+        ls.state = STEPPING
+        self._lockstep_open = False
 
     def jitter_percentile(self, q: float) -> float:
         """Percentile q of |publish interval - period| since start, seconds (bin upper edge)."""
@@ -359,6 +473,14 @@ class VehicleSimNode(Node):
         self._overruns_reported = self.overruns
         if fresh:
             warnings.append(f'{fresh} overrun(s) since the last status')
+        ls = self._lockstep
+        fresh = ls.fresh_timeouts()
+        if fresh:
+            warnings.append(f'{fresh} lockstep timeout(s) since the last status: '
+                            f'{ls.last_timeout}')
+        if self._latest.simulation.sync == 'lockstep' and ls.state == WAITING_FOR_CONTROLLERS \
+                and ls.period_step is not None:
+            warnings.append(f'lockstep: waiting for {ls.waiting_reason}')
         extra = {
             'publish_jitter_p99_ms': f'{self.jitter_percentile(99) * 1e3:.3f}',
             'publish_jitter_max_ms': f'{self.jitter_percentile(100) * 1e3:.3f}',
@@ -368,6 +490,8 @@ class VehicleSimNode(Node):
             'lag_ms': f'{self.lag * 1e3:.3f}',
             'max_lag_ms': f'{self.max_lag * 1e3:.3f}',
             'wall_time_lost_s': f'{self.time_lost:.3f}',
+            'sync': self._latest.simulation.sync,
+            **ls.diagnostics(),
         }
         s.publish_diagnostics(extra, warnings)
 

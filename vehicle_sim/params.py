@@ -27,6 +27,10 @@ import yaml
 
 STEERING_MODELS = ('analytic', 'simple', 'complex')
 TIMEOUT_ACTIONS = ('hold', 'release')
+SYNC_MODES = ('realtime', 'free', 'lockstep')
+# the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
+LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
+                   'rear_steer_angle_cmd', 'disturbance')
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
@@ -42,7 +46,7 @@ class ParameterError(ValueError):
 @dataclass(frozen=True)
 class Spec:
     name: str
-    kind: type          # float, int, bool, str or list (list of floats)
+    kind: type          # float, int, bool, str, list (list of floats) or tuple (of strings)
     default: Any        # None: required
     unit: str
     symbol: str
@@ -148,6 +152,20 @@ SCHEMA: tuple[Spec, ...] = (
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
     _f('simulation.initial_speed', 80.0 / 3.6, 'm/s', 'v0', '5.11',
        'speed at start and after reset; speed_cmd starts here too', 0.0, 100.0),
+    # --- simulation: stepping against controllers (issue 11, docs/testing.md) ---
+    Spec('simulation.sync', str, 'realtime', '-', '', 'stepping',
+         'realtime: paced by real_time_factor; free: as fast as possible (= realtime with '
+         'real_time_factor 0); lockstep: each control period waits for one message on every '
+         'simulation.lockstep_topics topic', choices=SYNC_MODES),
+    Spec('simulation.lockstep_topics', tuple, ('steering_wheel_angle_cmd',), '-', '', 'stepping',
+         'lockstep: the command topics (relative names) that must each answer every control '
+         'period', choices=LOCKSTEP_TOPICS),
+    _f('simulation.control_rate_hz', 0.0, 'Hz', '', 'stepping',
+       'lockstep: the control period the node waits on; 0 = publish_rate_hz (must divide it)',
+       0.0, 10000.0),
+    _f('simulation.lockstep_timeout', 2.0, 's', '', 'stepping',
+       'lockstep: wall time to wait for the answers of one period before stepping on without '
+       'them (reported on /diagnostics)', 0.0, 3600.0, True),
     # --- node (ROS adapter only) ---
     _f('publish_rate_hz', 100.0, 'Hz', '', 'node', 'output publishing rate (in simulation time)',
        0.1, 10000.0),
@@ -217,7 +235,7 @@ class Params:
         out = {}
         for s in SCHEMA:
             value = getattr(self._group(s.name), _attr(s.name))
-            out[s.name] = list(value) if s.kind is list else value
+            out[s.name] = list(value) if s.kind in (list, tuple) else value
         return out
 
     def _group(self, name: str):
@@ -248,6 +266,16 @@ def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"{where} = {value!r} is not one of {', '.join(spec.choices)}")
         return value
+    if spec.kind is tuple:
+        if not isinstance(value, (list, tuple)) or \
+                not all(isinstance(item, str) for item in value):
+            raise ParameterError(f'{where} must be a list of strings, got {value!r}')
+        for item in value:
+            if spec.choices and item not in spec.choices:
+                raise ParameterError(f"{where}: {item!r} is not one of {', '.join(spec.choices)}")
+        if len(set(value)) != len(value):
+            raise ParameterError(f'{where} lists a name twice: {list(value)}')
+        return tuple(value)
     if spec.kind is list:
         if not isinstance(value, (list, tuple)):
             raise ParameterError(f'{where} must be a list of numbers, got {value!r}')
@@ -304,6 +332,20 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
                              f'got {list(ba)}')
     if any(f < 0 for f in flat['steering.boost_speed_factor']):
         raise ParameterError(f"{source}: parameter 'steering.boost_speed_factor' must be >= 0")
+    _check_lockstep(flat, source)
+
+
+def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
+    control, publish = flat['simulation.control_rate_hz'], flat['publish_rate_hz']
+    if control > 0.0:
+        ratio = publish / control
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ParameterError(f"{source}: parameter 'simulation.control_rate_hz' = "
+                                 f'{control:g} Hz must divide publish_rate_hz = {publish:g} Hz '
+                                 '(every control period ends on a published period)')
+    if flat['simulation.sync'] == 'lockstep' and not flat['simulation.lockstep_topics']:
+        raise ParameterError(f"{source}: parameter 'simulation.lockstep_topics' must name at "
+                             'least one command topic when simulation.sync is lockstep')
 
 
 RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 real, 2.83 imaginary)
@@ -452,11 +494,13 @@ def markdown_table() -> str:
     for s in SCHEMA:
         if s.default is None:
             default = 'required'
+        elif s.kind is tuple:
+            default = '[' + ', '.join(s.default) + ']'
         else:
             default = f'{s.default:g}' if s.kind is float else s.default
         rng = ''
         if s.choices:
-            rng = ' (' + ' / '.join(s.choices) + ')'
+            rng = (' (each one of ' if s.kind is tuple else ' (') + ' / '.join(s.choices) + ')'
         elif s.kind is float and (s.low != -INF or s.high != INF):
             rng = f" ({'>' if s.low_open else '>='} {s.low:g}" + \
                   (f', <= {s.high:g})' if s.high != INF else ')')

@@ -121,7 +121,9 @@ def params_yaml(params: Params, node_name: str = 'vehicle_sim') -> str:
         node = tree
         for g in groups:
             node = node.setdefault(g, {})
-        node[leaf] = [float(v) for v in value] if isinstance(value, (list, tuple)) else value
+        if isinstance(value, (list, tuple)):
+            value = [v if isinstance(v, str) else float(v) for v in value]
+        node[leaf] = value
     return yaml.safe_dump({node_name: {'ros__parameters': tree}}, sort_keys=False)
 
 
