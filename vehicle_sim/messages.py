@@ -196,6 +196,46 @@ def _sentinels(n: int) -> list[float]:
     return [_D.unpack(bytes([0x5A, 0xA5, 0x3C, 0xC3, i, 0x99, 0x55, 0x41]))[0] for i in range(n)]
 
 
+_PRIMITIVE_SIZES = {'boolean': 1, 'octet': 1, 'byte': 1, 'char': 1, 'uint8': 1, 'int8': 1,
+                    'int16': 2, 'uint16': 2, 'int32': 4, 'uint32': 4, 'float': 4,
+                    'int64': 8, 'uint64': 8, 'double': 8}
+
+
+def _cdr_extent(value, pos: int, used: bytearray, type_name: str | None = None) -> int:
+    """Walk value's little-endian CDR (XCDR1) layout from byte pos (alignment counted from the
+    payload start at 4), marking the bytes its fields occupy in `used`; returns the end."""
+    def mark(start, n):
+        used[start:start + n] = b'\x01' * n
+        return start + n
+
+    def align(p, n):
+        return p + (-(p - 4) % n)
+
+    def one(v, t, p):
+        if t in _PRIMITIVE_SIZES:
+            n = _PRIMITIVE_SIZES[t]
+            return mark(align(p, n), n)
+        if t.startswith('string'):
+            p = mark(align(p, 4), 4)
+            return mark(p, len(v.encode()) + 1)
+        if t.startswith('sequence<'):
+            inner = t[len('sequence<'):t.rindex('>')].split(',')[0]
+            p = mark(align(p, 4), 4)
+            for item in v:
+                p = one(item, inner, p)
+            return p
+        if t.endswith(']'):
+            inner = t[:t.index('[')]
+            for item in v:
+                p = one(item, inner, p)
+            return p
+        return _cdr_extent(v, p, used)
+
+    for field, t in value.get_fields_and_field_types().items():
+        pos = one(getattr(value, field), t, pos)
+    return pos
+
+
 class _Template:
     """A message serialised once with sentinel values; encode() patches the varying fields.
 
@@ -216,6 +256,14 @@ class _Template:
             _D.pack_into(self.buf, off, 0.0)
         if self.stamp_offset is not None:
             _STAMP.pack_into(self.buf, self.stamp_offset, 0, 0)
+        # the serialiser leaves alignment padding uninitialised: zero it, or the bytes (and so
+        # the bags) of identical runs differ from process to process
+        used = bytearray(len(self.buf))
+        if _cdr_extent(msg, 4, used) != len(self.buf):
+            raise RuntimeError('CDR template: the layout walk disagrees with the serialiser')
+        for i in range(4, len(self.buf)):
+            if not used[i]:
+                self.buf[i] = 0
 
     @classmethod
     def of_fields(cls, msg, doubles, stamp_obj=None) -> '_Template':
