@@ -27,5 +27,7 @@ setup(
             'vehicle_sim_characteristics = vehicle_sim.characteristics:main',
             'vehicle_sim_bag = vehicle_sim.bag_cli:main',
         ],
+        # the closed-loop testing kit (issue 11, docs/testing.md): fixtures vehicle_sim_node, ...
+        'pytest11': ['vehicle_sim = vehicle_sim.testing.plugin'],
     },
 )

@@ -14,10 +14,10 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import math  # noqa: E402
 import pathlib  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
 
 import pytest  # noqa: E402
+
+from vehicle_sim.testing.sim import RosContext, wait_for  # noqa: E402,F401 - tests import it
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
@@ -53,18 +53,6 @@ def steady_state(p, v: float, *, sw_angle: float | None = None, sw_torque: float
 
 def close(actual: float, expected: float, rel: float = 0.005) -> bool:
     return math.isfinite(actual) and abs(actual - expected) <= rel * abs(expected)
-
-
-def wait_for(predicate, timeout: float, interval: float = 0.01):
-    """Poll predicate() until it is truthy (returned) or timeout seconds pass (AssertionError)."""
-    end = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > end:
-            raise AssertionError(f'timed out after {timeout:g} s waiting for {predicate}')
-        time.sleep(interval)
 
 
 class Probe:
@@ -105,59 +93,11 @@ class Probe:
         return pub is not None and pub.get_subscription_count() > 0
 
 
-class RosRunner:
-    """An rclpy context and a MultiThreadedExecutor spinning in a thread."""
-
-    def __init__(self):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
-        self.nodes = []
-        self.spin_errors: list[str] = []
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        from rclpy.executors import ExternalShutdownException
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except ExternalShutdownException:
-                break
-            except Exception as exc:  # noqa: BLE001
-                # a node removed by the test thread while this wait set still held its
-                # entities: spin on (ending here silently left every later test without an
-                # executor, so they all timed out)
-                self.spin_errors.append(repr(exc))
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
+class RosRunner(RosContext):
+    """An rclpy context on this session's ROS_DOMAIN_ID, its executor spinning in a thread."""
 
     def probe(self, name: str, topics: dict[str, type], depth: int = 1) -> Probe:
-        import rclpy
-        node = rclpy.create_node(name, context=self.context)
-        self.add(node)
-        return Probe(node, topics, depth)
-
-    def remove(self, node):
-        self.executor.remove_node(node)
-        self.nodes.remove(node)
-        node.destroy_node()
-
-    def shutdown(self):
-        for node in list(self.nodes):
-            try:
-                self.remove(node)
-            except Exception:  # noqa: BLE001
-                pass
-        self.context.try_shutdown()
-        self._thread.join(timeout=5)
+        return Probe(self.node(name), topics, depth)
 
 
 @pytest.fixture(scope='module')

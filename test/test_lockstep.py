@@ -75,3 +75,127 @@ def test_stepping_parameters_are_validated_with_one_line_errors():
 def test_the_lockstep_topics_are_the_session_command_topics():
     from vehicle_sim.session import COMMAND_TOPICS
     assert params.LOCKSTEP_TOPICS == tuple(COMMAND_TOPICS)
+
+
+# --------------------------------------------------------------------------------------------
+# The node over DDS (subprocess vehicle_sim_node, controllers in this process)
+# --------------------------------------------------------------------------------------------
+rclpy = pytest.importorskip('rclpy')
+from vehicle_sim.testing import PeriodController, bag_messages, wait_for  # noqa: E402
+
+LOCKSTEP = {'simulation.sync': 'lockstep', 'real_time_factor': 0.0, 'command_timeout': 0.0,
+            'simulation.lockstep_timeout': 20.0}
+DT = 0.01     # the control period (publish rate 100 Hz)
+
+
+def weave(msgs):
+    """A deterministic closed loop: steer a sine, pulled back towards y = 0 (odom only)."""
+    odom = msgs['odom']
+    t = odom.header.stamp.sec + odom.header.stamp.nanosec * 1e-9
+    y = odom.pose.pose.position.y
+    return {'steering_wheel_angle_cmd': 0.2 * math.sin(3.0 * t) - 0.05 * y}
+
+
+def run_closed_loop(vehicle_sim_node, name, periods, delay_s=0.0, **extra):
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name=name,
+                           overrides={**LOCKSTEP, **extra})
+    ctl = PeriodController(sim.ros, f'ctl_{name}', ['odom'], weave,
+                           ['steering_wheel_angle_cmd'], delay_s=delay_s, periods=periods)
+    wait_for(lambda: ctl.answered >= periods, 120.0, f'{periods} answered periods')
+    # the node now waits (20 s timeout) for the answer to period `periods`: stop it there
+    wait_for(lambda: sim.diagnostics.value('lockstep_periods') == str(periods), 10.0,
+             'the node to count the answers')
+    assert sim.stop() == 0
+    sim.ros.remove(ctl.node)
+    return sim, ctl
+
+
+import math  # noqa: E402
+
+
+def test_a_slow_controller_gives_the_bag_of_a_fast_one(vehicle_sim_node):
+    n = 150
+    fast, _ = run_closed_loop(vehicle_sim_node, 'fast', n)
+    slow, ctl = run_closed_loop(vehicle_sim_node, 'slow', n, delay_s=0.020)
+    a, b = bag_messages(fast.bag), bag_messages(slow.bag)
+    topics = {m[0] for m in a}
+    assert {'/steering_wheel_angle_cmd', '/applied_inputs', '/yaw_rate', '/odom'} <= topics
+    # period n's outputs were published (t = n*DT), its answer never came
+    assert max(m[1] for m in a) == round(n * DT * 1e9)
+    assert len(a) == len(b) and a == b
+    # every answer applied at the boundary after its period's: step 10 k + 1, t = k*DT + 1 ms
+    cmds = [m[1] for m in a if m[0] == '/steering_wheel_angle_cmd']
+    assert cmds == [round(k * DT * 1e9) + 1_000_000 for k in range(n)]
+    assert ctl.stamps == pytest.approx([k * DT for k in range(n)], abs=1e-12)
+
+
+def test_sim_time_never_runs_ahead_of_the_slowest_controller(vehicle_sim_node):
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name='two', overrides={
+        **LOCKSTEP, 'simulation.lockstep_topics': ['steering_wheel_angle_cmd', 'speed_cmd']})
+    seen = []
+    slow = PeriodController(sim.ros, 'slow', ['yaw_rate'], lambda m: {'speed_cmd': 22.0},
+                            ['speed_cmd'], delay_s=0.020)
+
+    def fast_law(msgs):
+        odom = msgs['odom']
+        seen.append((odom.header.stamp.sec + odom.header.stamp.nanosec * 1e-9, slow.answered))
+        return {'steering_wheel_angle_cmd': 0.01}
+    fast = PeriodController(sim.ros, 'fast', ['odom'], fast_law, ['steering_wheel_angle_cmd'])
+    wait_for(lambda: len(seen) >= 100, 120.0, '100 periods')
+    # the outputs of period k (t = k*DT) exist only once the slow one answered periods 0..k-1
+    assert all(t <= answered * DT + 1e-9 for t, answered in seen), seen[:20]
+    assert fast.answered - slow.answered <= 1
+    assert sim.diagnostics.value('lockstep_timeouts', '0') == '0'
+
+
+def test_a_controller_that_stops_answering_times_out_and_the_node_keeps_serving(
+        vehicle_sim_node):
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name='quiet', overrides={
+        **LOCKSTEP, 'simulation.lockstep_timeout': 0.3})
+    ctl = PeriodController(sim.ros, 'quits', ['odom'], weave, ['steering_wheel_angle_cmd'],
+                           periods=20)
+    wait_for(lambda: int(sim.diagnostics.value('lockstep_timeouts', '0') or 0) >= 2, 60.0,
+             'two lockstep timeouts on /diagnostics')
+    texts = [m for level, m in sim.diagnostics.messages if 'lockstep timeout' in m]
+    assert texts and '/steering_wheel_angle_cmd' in texts[0] and 't = 0.200000 s' in texts[0]
+    assert any(level == 1 for level, m in sim.diagnostics.messages if 'lockstep timeout' in m)
+    # still serving: a second controller takes over and the periods are answered again
+    periods = int(sim.diagnostics.value('lockstep_periods'))
+    PeriodController(sim.ros, 'takes_over', ['odom'], weave, ['steering_wheel_angle_cmd'])
+    wait_for(lambda: int(sim.diagnostics.value('lockstep_periods')) > periods + 50, 60.0,
+             'answered periods after the take-over')
+    assert sim.stop() == 0
+    assert 'lockstep timeout: no message on /steering_wheel_angle_cmd' in sim.log()
+    del ctl
+
+
+def test_lockstep_waits_for_controllers_at_start_and_after_one_left(vehicle_sim_node):
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name='restart',
+                           overrides=LOCKSTEP)
+    wait_for(lambda: sim.diagnostics.value('lockstep_state') == 'waiting_for_controllers',
+             30.0, 'the waiting state')
+    assert sim.diagnostics.value('sim_time_s') == '0.000000'
+    assert 'a publisher on /steering_wheel_angle_cmd' in sim.diagnostics.value(
+        'lockstep_waiting_for')
+    first = PeriodController(sim.ros, 'first', ['odom'], weave, ['steering_wheel_angle_cmd'])
+    wait_for(lambda: first.answered >= 30, 60.0, '30 periods')
+    sim.ros.remove(first.node)     # the controller goes away mid-run
+    wait_for(lambda: sim.diagnostics.value('lockstep_state') == 'waiting_for_controllers'
+             and int(sim.diagnostics.value('lockstep_periods')) >= 30, 30.0, 'the node to notice')
+    t_paused = float(sim.diagnostics.value('sim_time_s'))
+    time.sleep(1.5)
+    assert float(sim.diagnostics.value('sim_time_s')) == t_paused      # it does not step on
+    assert sim.diagnostics.value('lockstep_timeouts') == '0'           # and it is no timeout
+    second = PeriodController(sim.ros, 'second', ['odom'], weave, ['steering_wheel_angle_cmd'])
+    wait_for(lambda: second.answered >= 30, 60.0, 'the restarted controller to be served')
+    # its first period is the one left open (its outputs were sent again)
+    assert second.stamps[0] == pytest.approx(t_paused, abs=1e-9)
+    assert sim.stop() == 0
+
+
+def test_default_sync_is_realtime_and_needs_no_controller(vehicle_sim_node):
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name='rt')
+    wait_for(lambda: float(sim.diagnostics.value('sim_time_s') or 0) > 1.0, 30.0, 'sim time')
+    assert sim.diagnostics.value('sync') == 'realtime'
+    assert abs(float(sim.diagnostics.value('real_time_factor')) - 1.0) < 0.2
+    assert sim.stop() == 0

@@ -395,7 +395,10 @@ class VehicleSimNode(Node):
         if reason:
             if ls.state != WAITING_FOR_CONTROLLERS or ls.waiting_reason != reason:
                 text = f'lockstep: waiting for {reason} at t = {s.time:.6f} s'
-                (log.warning if ls.period_step is not None else log.info)(text)
+                if ls.period_step is not None:      # (one severity per call site: rclpy)
+                    log.warning(text)
+                else:
+                    log.info(text)
             ls.state, ls.waiting_reason = WAITING_FOR_CONTROLLERS, reason
             self._stop.wait(0.02)
             self._diagnostics_tick(time.monotonic())
