@@ -178,6 +178,11 @@ class Codec:
         return command(name, value)
 
     @staticmethod
+    def scalar(value: float):
+        """A std_msgs/Float64 output (the reference-path errors)."""
+        return float64(value)
+
+    @staticmethod
     def diagnostics(t_ns, name, level, message, values):
         return diagnostics(t_ns, name, level, message, values)
 
@@ -355,6 +360,9 @@ class CdrCodec(Codec):
 
     def applied_inputs(self, k: int, u):
         return self._applied_t.encode([float(k)] + u.tolist())
+
+    def scalar(self, value: float):
+        return self._float.encode((float(value),))
 
     def clock(self, t_ns: int):
         return self._clock_t.encode((), t_ns)

@@ -53,12 +53,14 @@ COMMAND_QOS = QoSProfile(depth=100)
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from geometry_msgs.msg import Wrench  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
 from .lockstep import STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, Lockstep  # noqa
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
+from .reference_path import PathError, ReferencePath  # noqa: E402
 from .session import COMMAND_TOPICS, OUTPUT_TOPICS, Session, step_ns_of  # noqa: E402
 
 NODE_NAME = 'vehicle_sim'
@@ -124,6 +126,10 @@ class VehicleSimNode(Node):
             topic_names[name] = sub.topic_name
             self._subs.append(sub)
             self._subs_by_name[name] = sub
+        sub = self.create_subscription(Path, 'reference_path', self._on_reference_path,
+                                       QoSProfile(depth=10))
+        topic_names['reference_path'] = sub.topic_name
+        self._subs.append(sub)
         self.session.topic_names.update(topic_names)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.add_pre_set_parameters_callback(self._pre_set)
@@ -258,6 +264,22 @@ class VehicleSimNode(Node):
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
         return callback
+
+    def _on_reference_path(self, msg: Path) -> None:
+        """A new reference path (poses' x, y in the odom frame); empty = none. Applied at the
+        next step boundary, like a command."""
+        frame = msg.header.frame_id
+        try:
+            if frame not in ('', self._latest.node.frame_id):
+                raise PathError(f"reference_path: frame_id '{frame}' is not "
+                                f"'{self._latest.node.frame_id}' (no tf here)")
+            path = ReferencePath([p.pose.position.x for p in msg.poses],
+                                 [p.pose.position.y for p in msg.poses]) if msg.poses else None
+        except PathError as exc:
+            self.session.reject('reference_path', str(exc))
+            self.get_logger().warning(f'input rejected: {exc}', throttle_duration_sec=1.0)
+            return
+        self.session.set_reference_path(path, msg, self._step_now())
 
     def _on_reset(self, request, response):
         self.session.request_reset(at_step=self._step_now())

@@ -166,6 +166,15 @@ SCHEMA: tuple[Spec, ...] = (
     _f('simulation.lockstep_timeout', 2.0, 's', '', 'stepping',
        'lockstep: wall time to wait for the answers of one period before stepping on without '
        'them (reported on /diagnostics)', 0.0, 3600.0, True),
+    # --- reference path for path-following controllers (issue 11, vehicle_sim/reference_path.py)
+    Spec('reference_path.x', list, [], 'm', 'x_i', 'lateral errors',
+         'path points, x in the odom frame (with reference_path.y); a closed path repeats its '
+         'first point; empty = none (or the reference_path topic)'),
+    Spec('reference_path.y', list, [], 'm', 'y_i', 'lateral errors', 'path points, y'),
+    Spec('reference_path.file', str, '', '-', '', 'lateral errors',
+         'CSV file of path points x, y (m); overrides reference_path.x/y'),
+    _f('reference_path.preview_distance', 10.0, 'm', 'L_p', 'lateral errors',
+       'arc length ahead of the nearest path point for path_curvature_preview', 0.0, INF),
     # --- node (ROS adapter only) ---
     _f('publish_rate_hz', 100.0, 'Hz', '', 'node', 'output publishing rate (in simulation time)',
        0.1, 10000.0),
@@ -193,6 +202,7 @@ SCHEMA: tuple[Spec, ...] = (
 
 SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
 MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation')
+GROUPS = MODEL_GROUPS + ('reference_path',)
 
 
 def _attr(name: str) -> str:
@@ -211,6 +221,7 @@ VehicleParams = _group_class('vehicle', 'Vehicle body (SI units).')
 TyreParams = _group_class('tyres', 'Axle tyre characteristics (per axle).')
 SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its dynamic levels.')
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
+ReferencePathParams = _group_class('reference_path', 'Reference path for lateral errors.')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',
     [(s.name, Any, dataclasses.field(default=s.default)) for s in SCHEMA if '.' not in s.name],
@@ -225,6 +236,7 @@ class Params:
     steering: Any = dataclasses.field(default_factory=SteeringParams)
     simulation: Any = dataclasses.field(default_factory=SimulationParams)
     node: Any = dataclasses.field(default_factory=NodeParams)
+    reference_path: Any = dataclasses.field(default_factory=ReferencePathParams)
 
     @property
     def wheelbase(self) -> float:
@@ -343,6 +355,10 @@ def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
             raise ParameterError(f"{source}: parameter 'simulation.control_rate_hz' = "
                                  f'{control:g} Hz must divide publish_rate_hz = {publish:g} Hz '
                                  '(every control period ends on a published period)')
+    if len(flat['reference_path.x']) != len(flat['reference_path.y']):
+        raise ParameterError(f"{source}: parameter 'reference_path.y' needs one value per "
+                             f"'reference_path.x' entry ({len(flat['reference_path.x'])}), got "
+                             f"{len(flat['reference_path.y'])}")
     if flat['simulation.sync'] == 'lockstep' and not flat['simulation.lockstep_topics']:
         raise ParameterError(f"{source}: parameter 'simulation.lockstep_topics' must name at "
                              'least one command topic when simulation.sync is lockstep')
@@ -411,7 +427,7 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     _check_relations(values, source)
     _check_integrator_stability(values, source)
-    groups: dict[str, dict[str, Any]] = {g: {} for g in MODEL_GROUPS}
+    groups: dict[str, dict[str, Any]] = {g: {} for g in GROUPS}
     node = {}
     for name, value in values.items():
         if '.' in name:
@@ -421,7 +437,8 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters') -> Params:
             node[name] = value
     return Params(vehicle=VehicleParams(**groups['vehicle']), tyres=TyreParams(**groups['tyres']),
                   steering=SteeringParams(**groups['steering']),
-                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node))
+                  simulation=SimulationParams(**groups['simulation']), node=NodeParams(**node),
+                  reference_path=ReferencePathParams(**groups['reference_path']))
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: str) -> None:

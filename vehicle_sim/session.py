@@ -56,6 +56,7 @@ import numpy as np
 import yaml
 
 from . import __version__, model
+from . import reference_path as path_mod
 from .params import ParameterError, Params, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
@@ -74,10 +75,14 @@ OUTPUT_TOPICS = {
     'imu': ('imu', 'sensor_msgs/msg/Imu'),
     'joint_states': ('steering/joint_states', 'sensor_msgs/msg/JointState'),
     'applied_inputs': ('applied_inputs', 'std_msgs/msg/Float64MultiArray'),
+    # lateral errors to the reference path (vehicle_sim.reference_path), when there is one
+    **{name: (name, 'std_msgs/msg/Float64') for name in path_mod.OUTPUTS},
     'clock': ('/clock', 'rosgraph_msgs/msg/Clock'),
     'diagnostics': ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
 }
-TOPICS = {**COMMAND_TOPICS, **OUTPUT_TOPICS}
+# the reference path input (nav_msgs/Path), recorded at the boundary that applied it
+PATH_TOPIC = {'reference_path': ('reference_path', 'nav_msgs/msg/Path')}
+TOPICS = {**COMMAND_TOPICS, **OUTPUT_TOPICS, **PATH_TOPIC}
 
 # Input limits that have no parameter (the steering ones are steering.max_wheel_angle/torque).
 MAX_SPEED = 100.0             # m/s, speed_cmd in [0, MAX_SPEED]
@@ -111,6 +116,14 @@ def step_ns_of(params: Params) -> int:
         raise ParameterError(f"parameter 'simulation.physics_rate_hz' = {rate:g} Hz must divide "
                              '1e9 (the step must be a whole number of nanoseconds)')
     return h_ns
+
+
+def reference_path_of(params: Params) -> path_mod.ReferencePath | None:
+    """The reference path of the reference_path.* parameters; ParameterError if unusable."""
+    try:
+        return path_mod.from_params(params)
+    except path_mod.PathError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def params_yaml(params: Params, node_name: str = 'vehicle_sim') -> str:
@@ -173,6 +186,8 @@ class Session:
         self._rejected_since_diag = 0
         self._timeout_steps = 0
         self._update_timeout()
+        self.reference_path = reference_path_of(params)
+        self.path_errors: path_mod.PathErrors | None = None   # of the last publish boundary
         self._record_metadata('vehicle_sim', {
             'model_version': __version__,
             'physics_rate_hz': repr(params.simulation.physics_rate_hz),
@@ -281,6 +296,13 @@ class Session:
             self._events.append(('cmd', at_step, (name, value, msg)))
         return None
 
+    def reject(self, name: str, reason: str) -> None:
+        """Count an input rejected by the driver (e.g. an unusable reference_path message)."""
+        with self._lock:
+            self.rejected[name] = self.rejected.get(name, 0) + 1
+            self._rejected_since_diag += 1
+            self.last_rejection = reason
+
     def set_params(self, changes: Mapping[str, Any], at_step: int | None = None) -> str | None:
         """Validate dotted-name changes now; queue them for the next boundary. Returns a reason."""
         with self._lock:
@@ -292,11 +314,20 @@ class Session:
             try:
                 new = from_flat(merged, source='parameter change')
                 decimation_of(new)
+                if any(name.startswith('reference_path.') for name in changes):
+                    reference_path_of(new)
             except ParameterError as exc:
                 return str(exc)
             self._latest_params = new
             self._events.append(('params', at_step, new))
         return None
+
+    def set_reference_path(self, path: path_mod.ReferencePath | None, msg: Any = None,
+                           at_step: int | None = None) -> None:
+        """Use `path` (None: none) from the boundary max(at_step, next one); msg (the
+        nav_msgs/Path as received) is recorded there."""
+        with self._lock:
+            self._events.append(('path', at_step, (path, msg)))
 
     def request_reset(self, at_step: int | None = None) -> None:
         """Start the run over at the next boundary (state x_0, initial inputs)."""
@@ -355,6 +386,10 @@ class Session:
                 self._apply_command(k, t_ns, *payload)
             elif kind == 'params':
                 self._apply_params(k, payload)
+            elif kind == 'path':
+                self.reference_path = payload[0]
+                if payload[1] is not None and self._recording():
+                    self._write('reference_path', self.codec.serialize(payload[1]), t_ns)
             else:
                 self._apply_reset(k)
         if self._timeout_pending() and k - self._last_steer_k >= self._timeout_steps:
@@ -376,9 +411,17 @@ class Session:
         self.publishes += 1
         if self.on_frame is not None:
             self.on_frame(k, t_ns, self._y, u)
+        if self.reference_path is not None:
+            x = self.sim.x
+            self.path_errors = self.reference_path.errors(
+                x[model.X_POS_X], x[model.X_POS_Y], x[model.X_YAW],
+                self.params.reference_path.preview_distance)
         if self.codec is not None and (self.publish is not None or self._recording()):
             for name, msg in self.codec.outputs(t_ns, self._y, u, self.params):
                 self._emit(name, msg, t_ns)
+            if self.reference_path is not None:
+                for name, value in zip(path_mod.OUTPUTS, self.path_errors.values()):
+                    self._emit(name, self.codec.scalar(value), t_ns)
             if self.params.node.publish_clock and self.publish is not None:
                 self.publish('clock', self.codec.clock(t_ns))
         return 1
@@ -406,6 +449,8 @@ class Session:
                 self._write(name, self.codec.serialize(msg) if self.codec else msg, t_ns)
 
     def _apply_params(self, k: int, new: Params) -> None:
+        if new.reference_path != self.params.reference_path:
+            self.reference_path = reference_path_of(new)
         self.sim.set_params(new)
         self.decimation = decimation_of(new)
         self._update_timeout()
