@@ -25,20 +25,23 @@ import pytest
 
 from .sim import InProcessSimulator, RosContext, SimulatorProcess, private_domain
 
-_DEFAULT_PARAMS = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'default.yaml'
-
-
 def default_params_file() -> pathlib.Path:
-    """The package's config/default.yaml (installed share/ or the source tree)."""
-    if _DEFAULT_PARAMS.exists():
-        return _DEFAULT_PARAMS
+    """config/default.yaml of vehicle_sim: the source tree's (editable install), else the one
+    pip or colcon installed to <prefix>/share/vehicle_sim/config."""
+    import sys
+    candidates = [pathlib.Path(__file__).resolve().parents[2] / 'config' / 'default.yaml',
+                  pathlib.Path(sys.prefix) / 'share' / 'vehicle_sim' / 'config' / 'default.yaml']
     try:
         from ament_index_python.packages import get_package_share_directory
-        return pathlib.Path(get_package_share_directory('vehicle_sim')) / 'config' / \
-            'default.yaml'
-    except Exception:  # noqa: BLE001
-        import sys
-        return pathlib.Path(sys.prefix) / 'share' / 'vehicle_sim' / 'config' / 'default.yaml'
+        candidates.append(pathlib.Path(get_package_share_directory('vehicle_sim')) / 'config'
+                          / 'default.yaml')
+    except Exception:  # noqa: BLE001 - not in an ament workspace
+        pass
+    for path in candidates:
+        if path.exists():
+            return path
+    raise FileNotFoundError('vehicle_sim config/default.yaml not found in '
+                            + ', '.join(str(c) for c in candidates))
 
 
 def pytest_addoption(parser):
