@@ -16,7 +16,11 @@
   one publish period late counts as an overrun and the loop catches up without sleeping; if it
   falls more than MAX_LAG_S behind, it re-anchors and reports the time lost in diagnostics
   (`wall_time_lost_s`). With r = 0 it runs as fast as possible (every output still published at
-  publish_rate_hz in simulation time).
+  publish_rate_hz in simulation time). simulation.sync = free runs so whatever r says; lockstep
+  (vehicle_sim.lockstep, docs/testing.md) waits each control period for one message on every
+  simulation.lockstep_topics topic, or simulation.lockstep_timeout (logged, on /diagnostics).
+* reference_path (nav_msgs/Path) or reference_path.* parameters: outputs lateral_offset,
+  heading_error, path_curvature(_preview) (vehicle_sim.reference_path).
 * SIGINT and SIGTERM stop the loop, close the recorder and exit with code 0.
 """
 from __future__ import annotations
@@ -471,7 +475,9 @@ class VehicleSimNode(Node):
                 log.warning('lockstep timeout: ' + ls.timed_out(missing, names, s.time))
                 self._diagnostics_tick(now, force=True)
                 break
-        waited = time.monotonic() - start
+        now = time.monotonic()
+        waited = now - start
+        self._diagnostics_tick(now)
         ls.wait_total += waited
         ls.wait_max = max(ls.wait_max, waited)
         ls.state = STEPPING
