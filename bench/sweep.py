@@ -9,7 +9,9 @@
    a) the study on local processes (every core: this process and one spawned per further core;
       KPI extraction and Parquet writing included, plots off), as a user runs it (process
       start-up included), then the batches alone on an already started pool of every core;
-   b) the study in this process alone (workers=1: one core).
+   b) the study in this process alone (workers=1: one core), against run_batch raw on one
+      thread: the same resources on both sides, so this ratio holds however many cores a loaded
+      machine leaves free.
    Target: >= 70 % of the raw throughput.
 2. Cluster: the same study on a Dask LocalCluster of 2 worker processes (1 thread each) against
    the local run, and the overhead per batch: a study of 200 one-car batches of a 10 ms step steer
@@ -49,8 +51,12 @@ def study_doc(cars: int, duration: float, start_time: float = 0.5) -> dict:
     return doc
 
 
-def raw(study, duration: float, repeats: int) -> tuple[float, int]:
-    """Best wall time of run_batch over every car of the study, one call of duration s."""
+def raw(study, duration: float, repeats: int, threads: int = 0) -> tuple[float, int]:
+    """Best wall time of run_batch over every car of the study, one call of duration s
+    (threads: numba threads, 0 = all)."""
+    import numba
+    all_threads = numba.get_num_threads()
+    numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
     columns, names = design(study)
     base = study.base
     P, X, U = [], [], []
@@ -73,6 +79,7 @@ def raw(study, duration: float, repeats: int) -> tuple[float, int]:
         t0 = time.perf_counter()
         model.run_batch(X, U, P, h, n)
         best = min(best, time.perf_counter() - t0)
+    numba.set_num_threads(all_threads)
     return best, n
 
 
@@ -146,11 +153,15 @@ def main() -> int:
     rows = [('study, local processes (as run: start-up included)',
              timed_study(study, args.repeats, workers=workers)),
             ('study, started pool of every core (batches, KPIs, writing)',
-             warm_pool_study(study, workers)),
-            ('study in this process alone (workers=1, one core)',
-             timed_study(study, args.repeats, workers=1))]
+             warm_pool_study(study, workers))]
     for label, t in rows:
         print(f'   {label:<58s} {t:7.2f} s  {vs / t / 1e6:6.1f} M  ({100 * t_raw / t:5.1f} %)')
+    t_raw1, _ = raw(study, args.duration, args.repeats, threads=1)
+    t_one = timed_study(study, args.repeats, workers=1)
+    print(f'   one core each: run_batch raw, 1 thread {t_raw1:7.2f} s  {vs / t_raw1 / 1e6:6.1f} M'
+          f'  (100 %)')
+    print(f'   {"study in this process alone (workers=1)":<58s} {t_one:7.2f} s  '
+          f'{vs / t_one / 1e6:6.1f} M  ({100 * t_raw1 / t_one:5.1f} %)')
     if not args.no_cluster:
         import distributed
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

@@ -61,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f'{prog}: {exc.filename or args.output}: {exc.strerror or exc}', file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f'\n{prog}: interrupted; the finished batches are kept in {args.output}/batches: '
+              'run the same command again to resume', file=sys.stderr)
+        return 130
     statuses: dict[str, int] = {}
     for s in table.column('status').to_pylist():
         statuses[s] = statuses.get(s, 0) + 1

@@ -235,12 +235,14 @@ def _dask_client(scheduler: str):
     try:
         from distributed import Client
     except ImportError:
-        raise StudyError('--scheduler needs dask.distributed: pip install "dask[distributed]"') \
+        raise StudyError('vehicle_sim_sweep: --scheduler needs dask.distributed: pip install '
+                         '"dask[distributed]"') \
             from None
     try:
         return Client(scheduler, timeout='10s')
     except (OSError, TimeoutError) as exc:
-        raise StudyError(f'--scheduler {scheduler}: cannot connect: {exc}') from None
+        raise StudyError(f'vehicle_sim_sweep: --scheduler {scheduler}: cannot connect: {exc}') \
+            from None
 
 
 def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, client: Any = None,
