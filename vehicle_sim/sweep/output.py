@@ -158,17 +158,23 @@ def report(study: Study, table, out_dir: str) -> list[str]:
             for r, k in enumerate(kpis):
                 for c, v in enumerate(varied):
                     ax = axes[r, c]
-                    sc = ax.scatter(rows[v][thin], rows[k][thin], c=color[thin], s=6,
-                                    cmap='viridis', alpha=0.7,
-                                    vmin=min(speeds_kmh), vmax=max(speeds_kmh) + 1e-9)
+                    if len(speeds_kmh) > 1:
+                        sc = ax.scatter(rows[v][thin], rows[k][thin], c=color[thin], s=6,
+                                        cmap='viridis', alpha=0.7, vmin=min(speeds_kmh),
+                                        vmax=max(speeds_kmh))
+                    else:
+                        ax.scatter(rows[v][thin], rows[k][thin], s=6, alpha=0.7)
                     if c == 0:
                         ax.set_ylabel(KPI_LABELS.get(k, k), fontsize=8)
                     if r == len(kpis) - 1:
                         ax.set_xlabel(v, fontsize=8)
                     ax.tick_params(labelsize=7)
                     ax.grid(True, alpha=0.3)
-            fig.colorbar(sc, ax=axes, label='speed [km/h]', shrink=0.6, pad=0.02)
-            fig.suptitle(f'{test}: KPIs over each varied parameter ({n_cars} cars)', fontsize=10)
+            if len(speeds_kmh) > 1:
+                fig.colorbar(sc, ax=axes, label='speed [km/h]', shrink=0.6, pad=0.02)
+            fig.suptitle(f'{test}: KPIs over each varied parameter ({n_cars} cars, '
+                         + (f'{speeds_kmh[0]:g} km/h)' if len(speeds_kmh) == 1 else
+                            'colour = speed)'), fontsize=10)
             images.append(_save(fig, out_dir, f'kpis_{_slug(test)}.png',
                                 f'{test}: each KPI over each varied parameter, colour = speed'))
         # pairwise scatter of the varied parameters and the first KPIs, at the first speed
