@@ -31,6 +31,7 @@ def test_kpis_of_a_decaying_oscillation():
                                   t_r)
     phi = math.atan(s / w)
     assert k['damping_ratio'] == pytest.approx(zeta, rel=1e-5)
+    assert k['yaw_rate_log_decrement'] == pytest.approx(2 * math.pi * s / w, rel=1e-5)
     assert k['yaw_rate_frequency'] == pytest.approx(w / (2 * math.pi), rel=1e-5)
     assert k['yaw_rate_overshoot'] == pytest.approx(
         math.exp(-s * (math.pi - phi) / w) * math.cos(phi), rel=1e-5)
@@ -83,10 +84,20 @@ def test_decay_and_frequency_match_the_free_control_eigenvalues(test, kmh):
         assert run.kpis['time_to_centre'] > 0.0
 
 
+def test_evaluate_finds_the_release_in_the_torque():
+    """The simulated series evaluates to the simulation's KPIs with the release instant found
+    from the driver torque (0 N m exactly from the release on: torque mode)."""
+    p = H.load('default.yaml')
+    for test in ('iso17288-release', 'iso17288-pulse'):
+        run = TESTS[test].simulate(p, 'left')[0]
+        expected = {k: v for k, v in run.kpis.items() if k != 'lateral_acceleration_at_release'}
+        assert TESTS[test].evaluate(run.series) == expected
+
+
 def test_evaluate_needs_the_release_instant():
     t = np.linspace(0, 5, 501)
     s = Series(t=t, yaw_rate=np.ones_like(t), steering_wheel_angle=np.ones_like(t))
-    with pytest.raises(ValueError, match='release_time_instant'):
+    with pytest.raises(ValueError, match='no release found'):
         TESTS['iso17288-release'].evaluate(s)
     with pytest.raises(ValueError, match='before residual_time'):
         TESTS['iso17288-release'].evaluate(s, release_time_instant=4.0)

@@ -131,7 +131,7 @@ def test_default_car_passes_iso3888_2_at_60_kmh(direction):
     vmax = k['max_entry_speed']
     assert vmax >= 60 / 3.6
     for v, ok in ((vmax, True), (vmax + 1 / 3.6, False)):
-        r = iso3888.drive(DEFAULT, 'iso3888-2', direction, v, o)
+        r, _ = iso3888.drive(DEFAULT, 'iso3888-2', direction, v, o)
         assert iso3888._evaluate_run(r, 'iso3888-2', DEFAULT, direction, o)['passed'] is ok
     # the body's corners seen from the series alone (yaw integrated from the yaw rate) agree
     s = run.series

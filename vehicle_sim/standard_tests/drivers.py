@@ -14,10 +14,9 @@ are held over the period. Signs ISO 8855 (left positive), SI units.
 
 Drivers (callables `driver(t, y) -> Command | None`, None ends the run):
 * CurvatureHold  holds a path curvature (ISO 4138 constant radius, steady cornering before a
-                 release): feed-forward iS l kappa plus an integral of the curvature error, so
-                 in steady state the measured curvature yaw_rate/speed equals the target exactly.
-* PathFollower   preview (pure-pursuit) path follower on a polyline, the same curvature loop
-                 inside, with a speed law: hold the entry speed (ISO 3888-1) or coast after
+                 release) with a CurvatureLoop: feed-forward iS l kappa plus an integral of the
+                 curvature error, so in steady state yaw_rate/speed equals the target exactly.
+* PathFollower   preview (pure-pursuit) path follower on a polyline, a CurvatureLoop inside, with a speed law: hold the entry speed (ISO 3888-1) or coast after
                  the entry (ISO 3888-2).
 * Released       another driver until a release instant, then hands off (torque mode, 0 N m).
 Open-loop profiles (known in advance) run through `run_profile`, one `model.run` call.
@@ -176,25 +175,23 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
 # drivers
 # ----------------------------------------------------------------------------------------------
 
-class CurvatureHold:
-    """Holds the path curvature kappa(t) (1/m, + = left) at the speed speed(t) (m/s).
+class CurvatureLoop:
+    """Holds a path curvature kappa (1/m, + = left) with the steering-wheel angle:
 
     delta_H = iS l kappa + I,  dI/dt = k_I iS l (kappa - yaw_rate / v):
     the kinematic (Ackermann) angle as feed-forward and an integral of the curvature error,
     which supplies the car's self-steer (understeer or oversteer) whatever the tyres; in steady
-    state yaw_rate / v = kappa exactly. k_I (1/s) sets how fast it converges (about
-    1/k_I s for a car near neutral steer)."""
+    state yaw_rate / v = kappa exactly. k_I (1/s) sets how fast it converges (a time constant
+    of (l + K v^2) / (k_I l) for a car of stability factor K)."""
 
-    def __init__(self, curvature: Callable[[float], float], speed: Callable[[float], float],
-                 steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
-        self.curvature, self.speed = curvature, speed
+    def __init__(self, steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
         self.gain = steering_ratio * wheelbase
         self.integral_gain = integral_gain
         self.integral = 0.0
         self._t: Optional[float] = None
 
-    def curvature_command(self, t: float, y: np.ndarray, kappa: float) -> float:
-        """The steering-wheel angle that holds curvature kappa (rad); updates the integral."""
+    def steering_wheel_angle(self, t: float, y: np.ndarray, kappa: float) -> float:
+        """The angle (rad) that holds curvature kappa; advances the integral to time t."""
         dt = 0.0 if self._t is None else t - self._t
         self._t = t
         v = y[model.Y_SPEED]
@@ -203,9 +200,19 @@ class CurvatureHold:
             self.integral += dt * self.integral_gain * self.gain * error
         return self.gain * kappa + self.integral
 
+
+class CurvatureHold:
+    """Holds the path curvature kappa(t) (1/m) at the speed speed(t) (m/s): CurvatureLoop."""
+
+    def __init__(self, curvature: Callable[[float], float], speed: Callable[[float], float],
+                 steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
+        self.curvature, self.speed = curvature, speed
+        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain)
+
     def __call__(self, t: float, y: np.ndarray) -> Command:
         return Command(speed=self.speed(t),
-                       steering_wheel_angle=self.curvature_command(t, y, self.curvature(t)))
+                       steering_wheel_angle=self.loop.steering_wheel_angle(t, y,
+                                                                           self.curvature(t)))
 
 
 class Polyline:
@@ -247,16 +254,16 @@ class Polyline:
         return float(s)
 
 
-class PathFollower(CurvatureHold):
+class PathFollower:
     """Preview path follower: aims at the path point `preview` m ahead (pure pursuit in the
     direction of travel, yaw + sideslip), whose circle through the car has curvature
-    kappa = 2 y_local / d^2, and holds that curvature with CurvatureHold's loop. The preview
+    kappa = 2 y_local / d^2, and holds that curvature with a CurvatureLoop. The preview
     distance is preview_time * v, at least min_preview. speed(t, y) is the speed law."""
 
     def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], float],
                  steering_ratio: float, wheelbase: float, preview_time: float = 0.35,
                  min_preview: float = 3.0, integral_gain: float = 2.0):
-        super().__init__(lambda t: 0.0, lambda t: 0.0, steering_ratio, wheelbase, integral_gain)
+        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain)
         self.path, self.speed_law = path, speed
         self.preview_time, self.min_preview = preview_time, min_preview
 
@@ -270,7 +277,7 @@ class PathFollower(CurvatureHold):
         lateral = -math.sin(course) * dx + math.cos(course) * dy
         kappa = 2.0 * lateral / (dx * dx + dy * dy)
         return Command(speed=self.speed_law(t, y),
-                       steering_wheel_angle=self.curvature_command(t, y, kappa))
+                       steering_wheel_angle=self.loop.steering_wheel_angle(t, y, kappa))
 
 
 def hold_speed(speed: float) -> Callable[[float, np.ndarray], float]:

@@ -11,7 +11,9 @@ levels are choices, documented in docs/standard_tests_closed_loop.md and all opt
 Both run with the steering system's dynamics (simple or complex level; at the analytic level
 free control has no steering-wheel dynamics and the KPIs say little).
 
-KPIs, from the release instant t_r on (yaw rate psi', steering-wheel angle dH):
+KPIs, from the release instant t_r on (yaw rate psi', steering-wheel angle dH; evaluating a
+recording, t_r is the option release_time_instant, or the sample after which the driver
+torque stays below release_torque = 0.05 N m):
 * yaw_rate_overshoot       release: -(first psi' extremum of the opposite sign) / psi'(t_r);
                            pulse: the same relative to the pulse's yaw-rate peak. 0 if psi'
                            does not change sign (fraction).
@@ -19,11 +21,12 @@ KPIs, from the release instant t_r on (yaw rate psi', steering-wheel angle dH):
                            extrema of psi' after t_r: per half cycle L = ln|x_1/x_n| / (n-1),
                            decrement D = 2 L, zeta = D / sqrt(4 pi^2 + D^2); None with fewer
                            than two extrema (no oscillation).
+* yaw_rate_log_decrement   that decrement D per cycle (None likewise).
 * yaw_rate_frequency       damped frequency, Hz: half the inverse of the mean spacing of those
                            extrema.
 * residual_yaw_rate        |psi'| at t_r + residual_time (3 s, QC/T 480's returnability), rad/s.
-* time_to_centre           first instant dH crosses zero after t_r, minus t_r (s); None if it
-                           does not.
+* time_to_centre           release: first instant dH crosses zero after t_r, minus t_r (s);
+                           None if it does not, and for the pulse (which ends on centre).
 * steering_wheel_angle_overshoot  as yaw_rate_overshoot, for dH (release: relative to dH(t_r)).
 """
 from __future__ import annotations
@@ -42,7 +45,8 @@ STANDARDS = {'iso17288-release': 'ISO 17288-1:2011', 'iso17288-pulse': 'ISO 1728
 SIGNALS = ('steering_wheel_angle', 'yaw_rate')
 KMH = 1.0 / 3.6
 
-EVALUATION = {'release_time_instant': None, 'residual_time': 3.0, 'peak_floor': 1e-3}
+EVALUATION = {'release_time_instant': None, 'release_torque': 0.05, 'residual_time': 3.0,
+              'peak_floor': 1e-3}
 COMMON = {**EVALUATION, 'speed': 100.0 * KMH, 'lateral_acceleration': 4.0, 'hold_time': 8.0,
           'release_time': 6.0, 'integral_gain': 2.0}
 DEFAULTS = {'iso17288-release': dict(COMMON),
@@ -142,9 +146,10 @@ def free_oscillation(series: Series, t_release: float, residual_time: float = 3.
     frequency = None
     if len(osc_t) >= 2:
         frequency = 1.0 / (2.0 * float(np.mean(np.diff(osc_t))))
-    centre = _crossing_after(t, sw, t_release)
+    centre = None if pulse else _crossing_after(t, sw, t_release)
     return {
         'yaw_rate_overshoot': _overshoot(tr, vr, r_ref, t_ref),
+        'yaw_rate_log_decrement': decrement,
         'damping_ratio': damping_ratio_of(decrement),
         'yaw_rate_frequency': frequency,
         'residual_yaw_rate': float(abs(np.interp(t_release + residual_time, t, r))),
@@ -209,17 +214,33 @@ def simulate_pulse(params: Params, direction: str, **overrides) -> list[TestRun]
                     kp, series, {'release_time': t_r, 'status': run.status})]
 
 
+def release_instant(series: Series, release_torque: float) -> Optional[float]:
+    """The instant the wheel was let go: the sample after the last one with |MH| above
+    release_torque (N m) (its output is the last of the held wheel), if the driver torque
+    stays below it from there to the end."""
+    if series.steering_wheel_torque is None:
+        return None
+    held = np.nonzero(np.abs(series.steering_wheel_torque) > release_torque)[0]
+    if held.size == 0 or held[-1] + 1 >= len(series.t):
+        return None
+    return float(series.t[held[-1]])
+
+
 def _evaluator(test: str):
     def evaluate(series: Series, **overrides) -> dict[str, Any]:
         o = drivers.options(test, EVALUATION, overrides)
-        if o['release_time_instant'] is None:
-            raise ValueError(f'{test}: evaluation needs the option release_time_instant (s, '
-                             'the log time at which the wheel was let go)')
         missing = series.missing(SIGNALS)
         if missing:
             raise ValueError(f"{test}: missing signal(s) {', '.join(missing)}")
-        return free_oscillation(series, o['release_time_instant'], o['residual_time'],
-                                o['peak_floor'], pulse=test == 'iso17288-pulse')
+        t_r = o['release_time_instant']
+        if t_r is None:
+            t_r = release_instant(series, o['release_torque'])
+        if t_r is None:
+            raise ValueError(f'{test}: no release found: give the option release_time_instant '
+                             '(s, the log time at which the wheel was let go) or a '
+                             'steering_wheel_torque signal that falls to 0')
+        return free_oscillation(series, t_r, o['residual_time'], o['peak_floor'],
+                                pulse=test == 'iso17288-pulse')
     return evaluate
 
 

@@ -295,8 +295,9 @@ def _options(test: str, params: Optional[Params], overrides: dict) -> dict:
     return o
 
 
-def drive(params: Params, test: str, direction: str, speed: float, o: dict) -> drivers.Run:
-    """One run through the track at entry speed `speed` (m/s)."""
+def drive(params: Params, test: str, direction: str, speed: float, o: dict
+          ) -> tuple[drivers.Run, np.ndarray]:
+    """One run through the track at entry speed `speed` (m/s): (run, the path followed)."""
     track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                   direction)
     front, rear = body_ends(params.vehicle.cg_to_front_axle, params.vehicle.cg_to_rear_axle,
@@ -318,8 +319,7 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict) -> d
     duration = (o['approach'] + x_end) / max(speed * 0.5, 1.0)
     run = drivers.simulate(params, driver, duration, speed, state=state,
                            control_rate_hz=o['control_rate_hz'])
-    run.path = path.points
-    return run
+    return run, path.points
 
 
 def _evaluate_run(run: drivers.Run, test: str, params: Params, direction: str,
@@ -336,7 +336,7 @@ def max_entry_speed(params: Params, test: str, direction: str, o: dict) -> Optio
     lo, hi = o['search_speeds']
 
     def passes(v):
-        return _evaluate_run(drive(params, test, direction, v, o), test, params, direction,
+        return _evaluate_run(drive(params, test, direction, v, o)[0], test, params, direction,
                              o)['passed']
     if not passes(lo):
         return None
@@ -352,13 +352,13 @@ def _simulator(test: str):
     def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
         drivers.direction_sign(direction)
         o = _options(test, params, overrides)
-        run = drive(params, test, direction, o['speed'], o)
+        run, path = drive(params, test, direction, o['speed'], o)
         kp = _evaluate_run(run, test, params, direction, o)
         kp['max_entry_speed'] = max_entry_speed(params, test, direction, o)
         track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                       direction)
         return [TestRun(test, '', direction, {'speed': o['speed']}, kp, run.series(),
-                        {'path': run.path, 'cones': cones(track, o['cone_spacing']),
+                        {'path': path, 'cones': cones(track, o['cone_spacing']),
                          'lanes': track, 'yaw': run.signal('yaw'), 'status': run.status})]
     return simulate
 
