@@ -152,3 +152,16 @@ def test_iso3888_1_holds_speed_and_errors():
                                            yaw_rate=s.yaw_rate, speed=s.speed,
                                            lateral_acceleration=s.lateral_acceleration),
                                     cg_to_front_axle=1.4, cg_to_rear_axle=1.4)
+
+
+@pytest.mark.parametrize('config', ['analytic.yaml', 'default.yaml', 'complex.yaml',
+                                    'power_assist.yaml'])
+def test_every_config_passes_at_the_default_speeds(config):
+    """The driver's loop is stable for every steering level (analytic to complex, with
+    assist): each config passes ISO 3888-1 at 80 km/h and ISO 3888-2 at 60 km/h."""
+    p = params.load(os.path.join(ROOT, 'config', config))
+    for test in ('iso3888-1', 'iso3888-2'):
+        o = iso3888._options(test, p, {})
+        for direction in ('left', 'right'):
+            run, _ = iso3888.drive(p, test, direction, o['speed'], o)
+            assert iso3888._evaluate_run(run, test, p, direction, o)['passed'], (test, direction)

@@ -261,7 +261,7 @@ class PathFollower:
     distance is preview_time * v, at least min_preview. speed(t, y) is the speed law."""
 
     def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], float],
-                 steering_ratio: float, wheelbase: float, preview_time: float = 0.35,
+                 steering_ratio: float, wheelbase: float, preview_time: float = 0.3,
                  min_preview: float = 3.0, integral_gain: float = 2.0):
         self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain)
         self.path, self.speed_law = path, speed

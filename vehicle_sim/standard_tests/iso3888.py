@@ -276,7 +276,7 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
 
 COMMON = {'vehicle_width': None, 'vehicle_length': None, 'side_lane_offset': 3.5,
           'side_lane_gap': 1.0, 'cone_spacing': 3.0, 'path_margin': 0.15, 'approach': 30.0,
-          'preview_time': 0.35, 'min_preview': 3.0, 'integral_gain': 2.0,
+          'preview_time': 0.3, 'min_preview': 3.0, 'integral_gain': 2.0,
           'control_rate_hz': 100.0, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
           'search_resolution': 1.0 * KMH}
 DEFAULTS = {'iso3888-1': {**COMMON, 'speed': 80.0 * KMH},
