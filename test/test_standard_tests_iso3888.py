@@ -95,6 +95,9 @@ def test_gate_check_on_hand_made_paths():
     # straight on: lanes 3 and 5 missed
     k = iso3888.gate_check(*straight(np.linspace(-5, 66, 500), 0.0), track, cones, front, rear, W)
     assert k['lane_1_passed'] and not k['lane_3_passed'] and not k['passed']
+    # a record that ends after lane 1 does not pass the lanes it never reached
+    k = iso3888.gate_check(*straight(np.linspace(-5, 14, 100), 0.0), track, cones, front, rear, W)
+    assert k['lane_1_passed'] and not k['lane_3_passed'] and not k['lane_5_passed']
     # lane 1 driven 0.225 m left of its centre: the left corners 0.010 m beyond the boundary
     k = iso3888.gate_check(*straight(np.linspace(-5, 12, 100), 0.225), track[:1], cones,
                            front, rear, W)

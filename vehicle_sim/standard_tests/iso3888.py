@@ -197,7 +197,8 @@ def body_corners(x, y, yaw, front: float, rear: float, width: float) -> np.ndarr
 
 def gate_check(x, y, yaw, track: list[Lane], cone_positions: np.ndarray, front: float,
                rear: float, width: float) -> dict[str, Any]:
-    """Pass/fail of a CG path (x, y, yaw: arrays, m and rad) against the lanes and cones."""
+    """Pass/fail of a CG path (x, y, yaw: arrays, m and rad) against the lanes and cones:
+    per lane, every body corner over it inside it and none of its cones inside the body."""
     x, y, yaw = (np.asarray(a, dtype=float) for a in (x, y, yaw))
     corners = body_corners(x, y, yaw, front, rear, width)
     out: dict[str, Any] = {}
@@ -215,10 +216,11 @@ def gate_check(x, y, yaw, track: list[Lane], cone_positions: np.ndarray, front: 
         c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         hit = bool(np.any((lx < front) & (lx > -rear) & (np.abs(ly) < width / 2)))
-        out[f'{lane.name}_passed'] = bool(lane_min >= 0.0 and not hit)
+        # a lane the body never reached is not passed (a run or record that ends early)
+        out[f'{lane.name}_passed'] = bool(margin.size and lane_min >= 0.0 and not hit)
         clearance = min(clearance, lane_min)
     out['passed'] = all(out[f'{lane.name}_passed'] for lane in track)
-    out['minimum_clearance'] = clearance
+    out['minimum_clearance'] = clearance if math.isfinite(clearance) else None
     return out
 
 
