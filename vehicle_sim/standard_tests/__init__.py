@@ -13,16 +13,11 @@ def _register(module) -> None:
     for test in module.TESTS:
         TESTS[test.name] = test
 
-# closed-loop and steady-state tests (helper B2)
-from . import iso4138  # noqa: E402
+
+# steady-state, free-control, sine-with-dwell and closed-loop lane-change tests (helper B2)
+from . import fmvss126, iso3888, iso4138, iso17288  # noqa: E402
 
 _register(iso4138)
-from . import iso3888  # noqa: E402
-
-_register(iso3888)
-from . import fmvss126  # noqa: E402
-
-_register(fmvss126)
-from . import iso17288  # noqa: E402
-
 _register(iso17288)
+_register(fmvss126)
+_register(iso3888)
