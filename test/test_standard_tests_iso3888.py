@@ -148,6 +148,8 @@ def test_iso3888_1_holds_speed_and_errors():
     s = run.series
     assert np.allclose(s.speed, 80 / 3.6, rtol=1e-9)
     assert run.kpis['passed']
+    with pytest.raises(ValueError, match='shorter than the wheelbase'):
+        TESTS['iso3888-1'].simulate(DEFAULT, 'left', vehicle_length=2.0)
     with pytest.raises(ValueError, match="unknown option 'entry_speed'"):
         TESTS['iso3888-1'].simulate(DEFAULT, 'left', entry_speed=20.0)
     with pytest.raises(ValueError, match=r'missing signal\(s\) x, y'):

@@ -294,6 +294,9 @@ def _options(test: str, params: Optional[Params], overrides: dict) -> dict:
             o['vehicle_width'] = params.vehicle.width
         if o['vehicle_length'] is None:
             o['vehicle_length'] = params.vehicle.length
+        if o['vehicle_length'] < params.wheelbase:
+            raise ValueError(f"{test}: vehicle length {o['vehicle_length']:g} m is shorter than "
+                             f'the wheelbase {params.wheelbase:g} m (vehicle.length)')
     return o
 
 
