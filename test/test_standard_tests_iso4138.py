@@ -77,6 +77,24 @@ def test_method_specific_gradients(car_name):
         car.lR / v ** 2 - car.m * car.lF / (car.l * car.CR), rel=0.01)
 
 
+@pytest.mark.parametrize('car_name', ['table52', 'oversteer'])
+def test_constant_radius_in_steps(car_name):
+    """The discrete variant: ay = 0.5, 1.0, ... 4.5 m/s^2 (0.5 apart), 8 s each; the points
+    (means over the last 2 s) give the same gradients within 1 %. The speed follows its
+    command with the 2 s lag of 5.11 (vehicle.speed_time_constant): over 6..8 s within
+    e^-3 = 5 % of the step dv, so ay = v^2/R is within 2 x 5 % x dv/v x ay of its level,
+    at most 0.03 m/s^2 (the 0.5 -> 1.0 step, dv/v = 0.29)."""
+    p = SETS[car_name]
+    car, U = closed_forms(p)
+    run = METHODS['iso4138-constant-radius'].simulate(p, 'left', lateral_acceleration_step=0.5)[0]
+    points = run.extra['points']
+    np.testing.assert_allclose(points.lateral_acceleration, 0.5 * np.arange(1, 10), atol=0.03)
+    assert np.max(np.diff(points.lateral_acceleration)) <= 0.5 + 0.03
+    assert run.kpis['understeer_gradient'] == pytest.approx(U, rel=0.01)
+    assert run.kpis['steering_torque_gradient'] == pytest.approx(
+        car.r * car.m * car.lR / (car.l * car.iS * car.AS), rel=0.01)
+
+
 def test_simple_level_constant_radius_torque_gradient():
     """The default car (simple level: wheel and rack inertia) has the same steady states."""
     p = H.load('default.yaml')

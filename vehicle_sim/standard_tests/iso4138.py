@@ -3,7 +3,8 @@
 Three methods, each run left and right (MANEUVERS_AND_KPIS.md section 2):
 * iso4138-constant-radius  method 1: a driver holds the path radius R (default 100 m; the
   curvature-holding driver of drivers.py) while the speed rises slowly (continuous variant,
-  default 0.2 m/s^2), until |ay| reaches lateral_acceleration_end.
+  default 0.2 m/s^2), until |ay| reaches lateral_acceleration_end; or, with the option
+  lateral_acceleration_step, in steps of that many m/s^2 (discrete variant, one point a step).
 * iso4138-constant-steer   method 2: the steering-wheel angle is held (default: the Ackermann
   angle of a 100 m circle, iS l / 100 m), the speed rises slowly.
 * iso4138-constant-speed   method 3: constant speed (default 80 km/h), the steering-wheel angle
@@ -49,7 +50,8 @@ EVALUATION = {'fit_range': (1.0, 4.0), 'settle_time': 5.0, 'steering_ratio': Non
 COMMON = {**EVALUATION, 'lateral_acceleration_end': 4.5, 'control_rate_hz': 100.0,
           'log_rate_hz': 100.0, 'max_duration': 400.0}
 CONSTANT_RADIUS = {**COMMON, 'radius': 100.0, 'start_speed': 5.0, 'acceleration': 0.2,
-                   'integral_gain': 2.0}
+                   'integral_gain': 2.0, 'lateral_acceleration_step': None, 'step_time': 8.0,
+                   'average_time': 2.0}
 CONSTANT_STEER = {**COMMON, 'steering_wheel_angle': None, 'reference_radius': 100.0,
                   'start_speed': 5.0, 'acceleration': 0.2, 'max_speed': 70.0}
 CONSTANT_SPEED = {**COMMON, 'speed': 80.0 / 3.6, 'steer_rate': math.radians(1.0)}
@@ -165,14 +167,41 @@ def _car_options(params: Params, o: dict) -> dict:
 
 
 def simulate_constant_radius(params: Params, direction: str, **overrides) -> list[TestRun]:
+    """Method 1, speed rising continuously; with lateral_acceleration_step (m/s^2) in steps
+    instead: the speeds of ay = step, 2 step, ... up to lateral_acceleration_end, each held
+    step_time s, one cross-plot point per step (the means over its last average_time s)."""
     name = 'iso4138-constant-radius'
     o = _car_options(params, drivers.options(name, CONSTANT_RADIUS, overrides))
     sign = drivers.direction_sign(direction)
-    v0, a = o['start_speed'], o['acceleration']
-    hold = drivers.CurvatureHold(lambda t: sign / o['radius'], lambda t: v0 + a * t,
+    R, step = o['radius'], o['lateral_acceleration_step']
+    if step is None:
+        v0, a = o['start_speed'], o['acceleration']
+        hold = drivers.CurvatureHold(lambda t: sign / R, lambda t: v0 + a * t,
+                                     o['steering_ratio'], o['wheelbase'], o['integral_gain'])
+        driver = _UntilLateralAcceleration(hold, o['lateral_acceleration_end'])
+        return _run(name, params, direction, o, driver, v0, {'radius': R})
+    levels = np.arange(1, int(math.floor(o['lateral_acceleration_end'] / step + 1e-9)) + 1) * step
+    speeds = np.sqrt(levels * R)
+    T = o['step_time']
+    hold = drivers.CurvatureHold(lambda t: sign / R,
+                                 lambda t: float(speeds[min(int(t // T), len(speeds) - 1)]),
                                  o['steering_ratio'], o['wheelbase'], o['integral_gain'])
-    driver = _UntilLateralAcceleration(hold, o['lateral_acceleration_end'])
-    return _run(name, params, direction, o, driver, v0, {'radius': o['radius']})
+    run = drivers.simulate(params, hold, T * len(speeds), float(speeds[0]),
+                           control_rate_hz=o['control_rate_hz'], log_rate_hz=o['log_rate_hz'])
+    series = run.series()
+    k = np.floor(series.t / T - 1e-9)
+    last = series.t - k * T > T - o['average_time']
+    means = {name_: np.array([np.mean(getattr(series, name_)[(k == i) & last])
+                              for i in range(len(speeds))])
+             for name_ in ('steering_wheel_angle', 'steering_wheel_torque', 'yaw_rate',
+                           'lateral_acceleration', 'sideslip_angle', 'speed')}
+    points = Series(t=(np.arange(len(speeds)) + 1) * T, **means)
+    kp = evaluate(points, o['fit_range'], o['steering_ratio'], o['wheelbase'], 0.0)
+    ident = {'speed': float(speeds[0]), 'radius': R, 'speed_end': float(speeds[-1]),
+             'lateral_acceleration_step': step}
+    return [TestRun(name, '', direction, ident, kp, series,
+                    {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
+                     'points': points, 'status': run.status})]
 
 
 def simulate_constant_steer(params: Params, direction: str, **overrides) -> list[TestRun]:
