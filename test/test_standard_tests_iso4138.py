@@ -17,6 +17,7 @@ import pytest
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import helpers_model as H  # noqa: E402
 
+from vehicle_sim import analysis  # noqa: E402
 from vehicle_sim.standard_tests import Series, iso4138  # noqa: E402
 
 SETS = H.parameter_sets()
@@ -40,6 +41,8 @@ def test_understeer_gradient_and_characteristic_speed_within_1_percent(car_name,
     k = run.kpis
     assert run.direction == direction and run.test == method
     assert k['understeer_gradient'] == pytest.approx(U, rel=0.01)
+    # the package's own closed forms agree (5.34-5.36, 5.31)
+    assert k['understeer_gradient'] == pytest.approx(analysis.self_steering_gradient(p), rel=0.01)
     if car.K > 0:
         assert k['characteristic_speed'] == pytest.approx(1.0 / math.sqrt(car.K), rel=0.01)
         assert k['critical_speed'] is None
