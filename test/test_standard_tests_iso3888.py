@@ -95,6 +95,9 @@ def test_gate_check_on_hand_made_paths():
     # straight on: lanes 3 and 5 missed
     k = iso3888.gate_check(*straight(np.linspace(-5, 66, 500), 0.0), track, cones, front, rear, W)
     assert k['lane_1_passed'] and not k['lane_3_passed'] and not k['passed']
+    # a record that ends after lane 1 does not pass the lanes it never reached
+    k = iso3888.gate_check(*straight(np.linspace(-5, 14, 100), 0.0), track, cones, front, rear, W)
+    assert k['lane_1_passed'] and not k['lane_3_passed'] and not k['lane_5_passed']
     # lane 1 driven 0.225 m left of its centre: the left corners 0.010 m beyond the boundary
     k = iso3888.gate_check(*straight(np.linspace(-5, 12, 100), 0.225), track[:1], cones,
                            front, rear, W)
@@ -131,7 +134,7 @@ def test_default_car_passes_iso3888_2_at_60_kmh(direction):
     vmax = k['max_entry_speed']
     assert vmax >= 60 / 3.6
     for v, ok in ((vmax, True), (vmax + 1 / 3.6, False)):
-        r = iso3888.drive(DEFAULT, 'iso3888-2', direction, v, o)
+        r, _ = iso3888.drive(DEFAULT, 'iso3888-2', direction, v, o)
         assert iso3888._evaluate_run(r, 'iso3888-2', DEFAULT, direction, o)['passed'] is ok
     # the body's corners seen from the series alone (yaw integrated from the yaw rate) agree
     s = run.series
@@ -145,6 +148,8 @@ def test_iso3888_1_holds_speed_and_errors():
     s = run.series
     assert np.allclose(s.speed, 80 / 3.6, rtol=1e-9)
     assert run.kpis['passed']
+    with pytest.raises(ValueError, match='shorter than the wheelbase'):
+        TESTS['iso3888-1'].simulate(DEFAULT, 'left', vehicle_length=2.0)
     with pytest.raises(ValueError, match="unknown option 'entry_speed'"):
         TESTS['iso3888-1'].simulate(DEFAULT, 'left', entry_speed=20.0)
     with pytest.raises(ValueError, match=r'missing signal\(s\) x, y'):
@@ -152,3 +157,16 @@ def test_iso3888_1_holds_speed_and_errors():
                                            yaw_rate=s.yaw_rate, speed=s.speed,
                                            lateral_acceleration=s.lateral_acceleration),
                                     cg_to_front_axle=1.4, cg_to_rear_axle=1.4)
+
+
+@pytest.mark.parametrize('config', ['analytic.yaml', 'default.yaml', 'complex.yaml',
+                                    'power_assist.yaml'])
+def test_every_config_passes_at_the_default_speeds(config):
+    """The driver's loop is stable for every steering level (analytic to complex, with
+    assist): each config passes ISO 3888-1 at 80 km/h and ISO 3888-2 at 60 km/h."""
+    p = params.load(os.path.join(ROOT, 'config', config))
+    for test in ('iso3888-1', 'iso3888-2'):
+        o = iso3888._options(test, p, {})
+        for direction in ('left', 'right'):
+            run, _ = iso3888.drive(p, test, direction, o['speed'], o)
+            assert iso3888._evaluate_run(run, test, p, direction, o)['passed'], (test, direction)

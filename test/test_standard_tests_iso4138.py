@@ -17,6 +17,7 @@ import pytest
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import helpers_model as H  # noqa: E402
 
+from vehicle_sim import analysis  # noqa: E402
 from vehicle_sim.standard_tests import Series, iso4138  # noqa: E402
 
 SETS = H.parameter_sets()
@@ -40,6 +41,8 @@ def test_understeer_gradient_and_characteristic_speed_within_1_percent(car_name,
     k = run.kpis
     assert run.direction == direction and run.test == method
     assert k['understeer_gradient'] == pytest.approx(U, rel=0.01)
+    # the package's own closed forms agree (5.34-5.36, 5.31)
+    assert k['understeer_gradient'] == pytest.approx(analysis.self_steering_gradient(p), rel=0.01)
     if car.K > 0:
         assert k['characteristic_speed'] == pytest.approx(1.0 / math.sqrt(car.K), rel=0.01)
         assert k['critical_speed'] is None
@@ -75,6 +78,24 @@ def test_method_specific_gradients(car_name):
         car.iS * (U + car.l / v ** 2), rel=0.01)
     assert run.kpis['sideslip_gradient'] == pytest.approx(
         car.lR / v ** 2 - car.m * car.lF / (car.l * car.CR), rel=0.01)
+
+
+@pytest.mark.parametrize('car_name', ['table52', 'oversteer'])
+def test_constant_radius_in_steps(car_name):
+    """The discrete variant: ay = 0.5, 1.0, ... 4.5 m/s^2 (0.5 apart), 8 s each; the points
+    (means over the last 2 s) give the same gradients within 1 %. The speed follows its
+    command with the 2 s lag of 5.11 (vehicle.speed_time_constant): over 6..8 s within
+    e^-3 = 5 % of the step dv, so ay = v^2/R is within 2 x 5 % x dv/v x ay of its level,
+    at most 0.03 m/s^2 (the 0.5 -> 1.0 step, dv/v = 0.29)."""
+    p = SETS[car_name]
+    car, U = closed_forms(p)
+    run = METHODS['iso4138-constant-radius'].simulate(p, 'left', lateral_acceleration_step=0.5)[0]
+    points = run.extra['points']
+    np.testing.assert_allclose(points.lateral_acceleration, 0.5 * np.arange(1, 10), atol=0.03)
+    assert np.max(np.diff(points.lateral_acceleration)) <= 0.5 + 0.03
+    assert run.kpis['understeer_gradient'] == pytest.approx(U, rel=0.01)
+    assert run.kpis['steering_torque_gradient'] == pytest.approx(
+        car.r * car.m * car.lR / (car.l * car.iS * car.AS), rel=0.01)
 
 
 def test_simple_level_constant_radius_torque_gradient():

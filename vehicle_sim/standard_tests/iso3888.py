@@ -197,7 +197,8 @@ def body_corners(x, y, yaw, front: float, rear: float, width: float) -> np.ndarr
 
 def gate_check(x, y, yaw, track: list[Lane], cone_positions: np.ndarray, front: float,
                rear: float, width: float) -> dict[str, Any]:
-    """Pass/fail of a CG path (x, y, yaw: arrays, m and rad) against the lanes and cones."""
+    """Pass/fail of a CG path (x, y, yaw: arrays, m and rad) against the lanes and cones:
+    per lane, every body corner over it inside it and none of its cones inside the body."""
     x, y, yaw = (np.asarray(a, dtype=float) for a in (x, y, yaw))
     corners = body_corners(x, y, yaw, front, rear, width)
     out: dict[str, Any] = {}
@@ -215,10 +216,11 @@ def gate_check(x, y, yaw, track: list[Lane], cone_positions: np.ndarray, front: 
         c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         hit = bool(np.any((lx < front) & (lx > -rear) & (np.abs(ly) < width / 2)))
-        out[f'{lane.name}_passed'] = bool(lane_min >= 0.0 and not hit)
+        # a lane the body never reached is not passed (a run or record that ends early)
+        out[f'{lane.name}_passed'] = bool(margin.size and lane_min >= 0.0 and not hit)
         clearance = min(clearance, lane_min)
     out['passed'] = all(out[f'{lane.name}_passed'] for lane in track)
-    out['minimum_clearance'] = clearance
+    out['minimum_clearance'] = clearance if math.isfinite(clearance) else None
     return out
 
 
@@ -276,7 +278,7 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
 
 COMMON = {'vehicle_width': None, 'vehicle_length': None, 'side_lane_offset': 3.5,
           'side_lane_gap': 1.0, 'cone_spacing': 3.0, 'path_margin': 0.15, 'approach': 30.0,
-          'preview_time': 0.35, 'min_preview': 3.0, 'integral_gain': 2.0,
+          'preview_time': 0.3, 'min_preview': 3.0, 'integral_gain': 2.0,
           'control_rate_hz': 100.0, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
           'search_resolution': 1.0 * KMH}
 DEFAULTS = {'iso3888-1': {**COMMON, 'speed': 80.0 * KMH},
@@ -292,11 +294,15 @@ def _options(test: str, params: Optional[Params], overrides: dict) -> dict:
             o['vehicle_width'] = params.vehicle.width
         if o['vehicle_length'] is None:
             o['vehicle_length'] = params.vehicle.length
+        if o['vehicle_length'] < params.wheelbase:
+            raise ValueError(f"{test}: vehicle length {o['vehicle_length']:g} m is shorter than "
+                             f'the wheelbase {params.wheelbase:g} m (vehicle.length)')
     return o
 
 
-def drive(params: Params, test: str, direction: str, speed: float, o: dict) -> drivers.Run:
-    """One run through the track at entry speed `speed` (m/s)."""
+def drive(params: Params, test: str, direction: str, speed: float, o: dict
+          ) -> tuple[drivers.Run, np.ndarray]:
+    """One run through the track at entry speed `speed` (m/s): (run, the path followed)."""
     track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                   direction)
     front, rear = body_ends(params.vehicle.cg_to_front_axle, params.vehicle.cg_to_rear_axle,
@@ -318,8 +324,7 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict) -> d
     duration = (o['approach'] + x_end) / max(speed * 0.5, 1.0)
     run = drivers.simulate(params, driver, duration, speed, state=state,
                            control_rate_hz=o['control_rate_hz'])
-    run.path = path.points
-    return run
+    return run, path.points
 
 
 def _evaluate_run(run: drivers.Run, test: str, params: Params, direction: str,
@@ -336,7 +341,7 @@ def max_entry_speed(params: Params, test: str, direction: str, o: dict) -> Optio
     lo, hi = o['search_speeds']
 
     def passes(v):
-        return _evaluate_run(drive(params, test, direction, v, o), test, params, direction,
+        return _evaluate_run(drive(params, test, direction, v, o)[0], test, params, direction,
                              o)['passed']
     if not passes(lo):
         return None
@@ -352,13 +357,13 @@ def _simulator(test: str):
     def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
         drivers.direction_sign(direction)
         o = _options(test, params, overrides)
-        run = drive(params, test, direction, o['speed'], o)
+        run, path = drive(params, test, direction, o['speed'], o)
         kp = _evaluate_run(run, test, params, direction, o)
         kp['max_entry_speed'] = max_entry_speed(params, test, direction, o)
         track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                       direction)
         return [TestRun(test, '', direction, {'speed': o['speed']}, kp, run.series(),
-                        {'path': run.path, 'cones': cones(track, o['cone_spacing']),
+                        {'path': path, 'cones': cones(track, o['cone_spacing']),
                          'lanes': track, 'yaw': run.signal('yaw'), 'status': run.status})]
     return simulate
 
