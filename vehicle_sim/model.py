@@ -98,7 +98,8 @@ P_BOOST_ASSIST_SLOPE = P_BOOST_ASSIST + MAX_CURVE_POINTS
 P_BOOST_SPEED = P_BOOST_ASSIST_SLOPE + MAX_CURVE_POINTS
 P_BOOST_FACTOR = P_BOOST_SPEED + MAX_CURVE_POINTS
 P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
-NP = P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS
+P_MAX_SW_RATE = P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS   # rad/s, angle-mode rate limit; 0 = off
+NP = P_MAX_SW_RATE + 1
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
 # --- outputs ---
@@ -192,6 +193,7 @@ def pack(p: Params) -> np.ndarray:
                 s.boost_assist)
     if len(s.boost_torque) >= 2:
         P[P_BOOST_TAIL_SLOPE] = P[P_BOOST_ASSIST_SLOPE + len(s.boost_torque) - 1]
+    P[P_MAX_SW_RATE] = s.max_wheel_rate
     P[P_N_BOOST_SPEED] = len(s.boost_speed)
     _pack_table(P, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE, s.boost_speed,
                 s.boost_speed_factor)
@@ -441,6 +443,16 @@ def _friction(z, rate, sigma0, z_pre, inv_z_pre, sigma1):
 
 
 @numba.njit(**_LANE)
+def _wheel_target(command, angle, h, max_rate):
+    """Angle mode: where the steering wheel is at the end of a step that starts at `angle`: the
+    command, or as far toward it as steering.max_wheel_rate allows (a steering robot's rate
+    limit; max_rate 0 = no limit). Exactly the command once it is within reach."""
+    if max_rate <= 0.0 or abs(command - angle) <= max_rate * h:
+        return command
+    return angle + math.copysign(max_rate * h, command - angle)
+
+
+@numba.njit(**_LANE)
 def _presliding_update(z, displacement, z_pre, inv_z_pre):
     """Exact deflection after a monotonic displacement: dz/dtheta = 1 - sign(dtheta) z / z_pre.
 
@@ -593,8 +605,12 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
     passes a constant for blocks of one level, so the other levels' code drops out."""
     for j in range(lanes):
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
-            # the wheel reaches the commanded angle at the end of the step, at constant rate
-            x[X_SW_RATE, j] = (u[U_SW_ANGLE, j] - x[X_SW_ANGLE, j]) / h
+            # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
+            # end of the step, at constant rate; aux[5] keeps that target for the commit
+            aux[5, j] = _wheel_target(u[U_SW_ANGLE, j], x[X_SW_ANGLE, j], h, P[P_MAX_SW_RATE, j])
+            x[X_SW_RATE, j] = (aux[5, j] - x[X_SW_ANGLE, j]) / h
+        elif u[U_MODE, j] == MODE_ANGLE:
+            aux[5, j] = _wheel_target(u[U_SW_ANGLE, j], x[X_SW_ANGLE, j], h, P[P_MAX_SW_RATE, j])
         course = x[X_YAW, j] + x[X_SIDESLIP, j]
         aux[0, j] = course
         aux[1, j], aux[2, j] = _cos_sin(course)
@@ -617,7 +633,7 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
             xt[i, j] = x[i, j] + h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
     for j in range(lanes):
         if u[U_MODE, j] == MODE_ANGLE:
-            xt[X_SW_ANGLE, j] = u[U_SW_ANGLE, j]
+            xt[X_SW_ANGLE, j] = aux[5, j]
         if xt[X_SPEED, j] < 0.0:
             xt[X_SPEED, j] = 0.0
     if level < 0.0 or level == 2.0:
@@ -667,9 +683,9 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level):
 
 
 # lane buffer rows: x, u, P, then k1..k4 and the RK4 stage state xt, then aux (course0, cos0,
-# sin0, the new state's ok flag, diverged before the step)
+# sin0, the new state's ok flag, diverged before the step, the angle-mode wheel target)
 L_K = NX + NU + NP
-L_ROWS = L_K + 5 * NX + 5
+L_ROWS = L_K + 5 * NX + 6
 
 
 @numba.njit(**_LOOP)

@@ -145,6 +145,10 @@ SCHEMA: tuple[Spec, ...] = (
     _f('steering.max_wheel_angle', 9.0, 'rad', 'dH_max', 'steering lock',
        'steering lock: the rack end stop, as a steering-wheel angle (9 rad = 1.43 turns, a '
        'road-wheel angle of dH_max/iS); larger angle commands saturate at it', 0.0, 50.0, True),
+    _f('steering.max_wheel_rate', 0.0, 'rad/s', 'dH_rate_max', 'input limit',
+       'angle mode: the steering wheel moves toward the command at most this fast, as a '
+       "steering robot's actuator does (typically 15-25 rad/s); 0 = no limit, the ideal step "
+       'the closed forms and the step-response KPIs assume', 0.0, 1000.0),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
        'steering-wheel torque command limit; larger commands saturate at it', 0.0, 1000.0, True),
     # --- simulation ---
@@ -163,6 +167,11 @@ SCHEMA: tuple[Spec, ...] = (
          'with -p publish_clock:=true)'),
     _f('command_timeout', 0.5, 's', '', 'node',
        'commands older than this trigger timeout_action; 0 never times out', 0.0, INF),
+    Spec('angle_command_interpolation', bool, False, '-', '', 'node',
+         'angle mode: ramp each steering-wheel angle command linearly from the applied angle over '
+         'the interval since the previous one (at most 0.1 s), so a controller-rate stream '
+         'drives the wheel at a steady rate, one command period later; false = each command is '
+         'applied at its step boundary (reached within one physics step)'),
     Spec('timeout_action', str, 'hold', '-', '', 'node',
          'on command timeout: hold the last command, or release the wheel (free control)',
          choices=TIMEOUT_ACTIONS),

@@ -201,6 +201,9 @@ class Session:
         self._u_prev: np.ndarray | None = None
         self._force_inputs_record = True
         self._last_steer_k: int | None = None
+        self._last_angle_k: int | None = None   # boundary of the last angle command
+        self._ramp: tuple | None = None         # (k0, n, start, end) of an angle ramp
+        self._max_ramp_steps = round(0.1e9 / self.h_ns)
         self.timed_out = False
         # counters, shown in diagnostics
         self.rejected: dict[str, int] = {name: 0 for name in COMMAND_TOPICS}
@@ -410,6 +413,8 @@ class Session:
                     target = min(target, self.k + 1 if at is None else max(at, self.k + 1))
             if self._timeout_pending():
                 target = min(target, max(self._last_steer_k + self._timeout_steps, self.k + 1))
+            if self._ramp is not None:
+                target = self.k + 1         # the angle input changes at every step
             n = target - self.k
             self.sim.advance(n)
             self.k = target
@@ -438,6 +443,8 @@ class Session:
             else:
                 n = len(self._events)
             due, self._events = self._events[:n], self._events[n:]
+        if self._ramp is not None and k > self._ramp[0]:
+            self._ramp_input(k)
         for kind, _, payload in due:
             if kind == 'cmd':
                 self._apply_command(k, t_ns, *payload)
@@ -449,6 +456,7 @@ class Session:
             self.timed_out = True
             self.timeouts += 1
             if self.params.node.timeout_action == 'release':
+                self._ramp, self._last_angle_k = None, None
                 self.sim.u[model.U_MODE] = model.MODE_TORQUE
                 self.sim.u[model.U_SW_TORQUE] = 0.0
         u = self.sim.u
@@ -482,12 +490,37 @@ class Session:
             self._y[model.Y_STATUS] = float(int(self._y[model.Y_STATUS])
                                             | model.STATUS_FREE_CONTROL_UNSTABLE)
 
+    def _start_angle_ramp(self, k: int, value: float) -> bool:
+        """angle_command_interpolation: ramp from the applied angle to `value` over the interval
+        since the previous angle command (first-order hold, one command period late). Returns
+        False when there is nothing to ramp (first command, torque mode, interval too long)."""
+        u, prev_k = self.sim.u, self._last_angle_k
+        self._last_angle_k = k
+        n = 0 if prev_k is None else k - prev_k
+        if not self.params.node.angle_command_interpolation or u[model.U_MODE] != \
+                model.MODE_ANGLE or not 1 < n <= self._max_ramp_steps:
+            self._ramp = None
+            return False
+        self._ramp = (k, n, float(u[model.U_SW_ANGLE]), value)
+        self._ramp_input(k)
+        return True
+
+    def _ramp_input(self, k: int) -> None:
+        """The angle input for the step that starts at boundary k of the current ramp."""
+        k0, n, start, end = self._ramp
+        i = k - k0 + 1
+        self.sim.u[model.U_SW_ANGLE] = end if i >= n else start + (end - start) * (i / n)
+        if i >= n:
+            self._ramp = None
+
     def _apply_command(self, k: int, t_ns: int, name: str, value: Any, msg: Any) -> None:
         u = self.sim.u
         if name == 'steering_wheel_angle_cmd':
-            u[model.U_MODE], u[model.U_SW_ANGLE] = model.MODE_ANGLE, value
+            if not self._start_angle_ramp(k, value):
+                u[model.U_MODE], u[model.U_SW_ANGLE] = model.MODE_ANGLE, value
         elif name == 'steering_wheel_torque_cmd':
             u[model.U_MODE], u[model.U_SW_TORQUE] = model.MODE_TORQUE, value
+            self._ramp, self._last_angle_k = None, None
         elif name == 'speed_cmd':
             u[model.U_SPEED] = value
         elif name == 'rear_steer_angle_cmd':
@@ -516,6 +549,7 @@ class Session:
                               {'step': str(k), 'params_yaml': params_yaml(new)})
 
     def _apply_reset(self, k: int) -> None:
+        self._ramp, self._last_angle_k = None, None
         self.sim.reset()
         self.sim.step_index = k
         self._last_steer_k = None
