@@ -88,7 +88,7 @@ def test_defaults_are_valid_when_required_values_are_given():
 # --------------------------------------------------------------------------------------------
 def _body(path='default.yaml'):
     with open(H.CONFIG_DIR / path, encoding='utf-8') as fh:
-        return yaml.safe_load(fh)['vehicle_sim']['ros__parameters']
+        return yaml.safe_load(fh)['/**']['ros__parameters']   # the shipped configs' section
 
 
 def _write(tmp_path, text, name='p.yaml'):
