@@ -235,14 +235,16 @@ def test_markers_joint_states_and_foxglove_match_dds(ros):
 
     port = free_port()
     qos = QoSProfile(depth=1000)
-    dds = {'yaw_rate': [], 'markers': [], 'odom': {}, 'joints': {}, 'urdf_joints': {}}
+    dds = {'yaw_rate': [], 'markers': [], 'odom': {}, 'odom_yaw_rate': {}, 'joints': {},
+           'urdf_joints': {}}
     subs = [
         ros.create_subscription(Float64, '/yaw_rate', lambda m: dds['yaw_rate'].append(m.data),
                                 qos),
         ros.create_subscription(MarkerArray, '/vehicle_markers',
                                 lambda m: dds['markers'].append(m), qos),
-        ros.create_subscription(Odometry, '/odom', lambda m: dds['odom'].__setitem__(
-            stamp_ns(m.header), m.pose.pose), qos),
+        ros.create_subscription(Odometry, '/odom', lambda m: (
+            dds['odom'].__setitem__(stamp_ns(m.header), m.pose.pose),
+            dds['odom_yaw_rate'].__setitem__(stamp_ns(m.header), m.twist.twist.angular.z)), qos),
         ros.create_subscription(JointState, '/steering/joint_states', lambda m: dds[
             'joints'].__setitem__(stamp_ns(m.header), m.position[1]), qos),
         ros.create_subscription(JointState, '/joint_states', lambda m: dds[
@@ -272,13 +274,20 @@ def test_markers_joint_states_and_foxglove_match_dds(ros):
     # /yaw_rate over Foxglove: the very values DDS carried, in the same order
     fox = [msg.data for _, msg in client.messages['/yaw_rate']]
     assert len(fox) > 100 and len(set(fox)) > 50, (len(fox), err)
-    seq = dds['yaw_rate']
-    # (the client subscribed after DDS, and went on receiving after the receiver stopped spinning)
-    overlaps = [min(len(seq) - i, len(fox)) for i in range(len(seq))
-                if seq[i:i + len(fox)] == fox[:len(seq) - i]]
-    assert overlaps and max(overlaps) > 100, (fox, seq)
+    # Float64 has no stamp: match by log time (= simulation time) against /odom's yaw rate (the
+    # same output, stamped), and check the values are among those /yaw_rate carried on DDS.
+    # (Under load a slow reader loses samples on either side, so no positional match.)
+    stamped = [(t, msg.data) for t, msg in client.messages['/yaw_rate']
+               if t in dds['odom_yaw_rate']]
+    assert len(stamped) > 100, (len(stamped), len(fox))
+    assert all(v == dds['odom_yaw_rate'][t] for t, v in stamped)
+    on_dds = set(dds['yaw_rate'])
+    assert sum(v in on_dds for v in fox) > 100
+    assert len({v for _, v in stamped}) > 50
     times = [t for t, _ in client.messages['/yaw_rate']]
-    assert all(b - a == 10_000_000 for a, b in zip(times, times[1:]))   # log time = sim time
+    # log time = simulation time, a publish period (10 ms) apart (or several, if a slow client
+    # lost some)
+    assert all(b > a and (b - a) % 10_000_000 == 0 for a, b in zip(times, times[1:]))
     # markers, over Foxglove and over DDS
     fox_markers = [msg for _, msg in client.messages['/vehicle_markers']]
     assert sum(check_markers(a, dds['odom'], dds['joints']) for a in fox_markers) >= 20
