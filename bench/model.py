@@ -16,6 +16,9 @@
    vehicle at the config's steering level (each block runs that level's code only), b) the
    levels analytic, simple, complex in turn (every block mixed: all levels' code in every lane).
    Target: >= 20 million.
+3. Nonlinear tyres (issue 10), --tyres-config (default config/limit_handling.yaml, MF 5.2, two
+   tyres per axle, complex steering): one vehicle through model.run, and the batch.
+   Targets: >= 3000x real time, >= 12 million vehicle-steps/s.
 
 Numba compiles (or loads its cache) before any timing; every figure is the best of --repeats
 runs (the machine is shared, the minimum is the least disturbed).  No asserts: this prints.
@@ -39,6 +42,8 @@ from vehicle_sim import model, params  # noqa: E402
 TARGET_RT = 500.0
 TARGET_US = 2.0
 TARGET_BATCH = 20e6
+TARGET_RT_MF = 3000.0
+TARGET_BATCH_MF = 12e6
 
 
 CPU = {'cpu': 0.0}
@@ -128,7 +133,12 @@ def main(argv=None):
     ap.add_argument('--batch', type=int, default=10000, help='vehicles in the batch')
     ap.add_argument('--batch-steps', type=int, default=200, help='steps per batch run')
     ap.add_argument('--repeats', type=int, default=5)
+    ap.add_argument('--tyres-config', default=os.path.join(ROOT, 'config', 'limit_handling.yaml'),
+                    help='params file of the nonlinear-tyre case')
+    ap.add_argument('--only-tyres', action='store_true', help='the nonlinear-tyre case only')
     a = ap.parse_args(argv)
+    if a.only_tyres:
+        return nonlinear_tyres(a)
     p = params.load(a.config)
     print(f'vehicle_sim model benchmark: {os.path.relpath(a.config, ROOT)} '
           f'(steering.model {p.steering.model}), {p.simulation.physics_rate_hz:g} Hz, '
@@ -167,6 +177,27 @@ def main(argv=None):
               f'{steps / cpu * ncpu / 1e6:.2f} million/s if all {ncpu} cores were free')
         if np.any(X[:, model.X_DIVERGED] != 0.0):
             print('  (some batch vehicles diverged!)')
+    return nonlinear_tyres(a)
+
+
+def nonlinear_tyres(a):
+    p = params.load(a.tyres_config)
+    print()
+    print(f'  nonlinear tyres: {os.path.relpath(a.tyres_config, ROOT)} (tyres.model '
+          f'{p.tyres.model}, steering.model {p.steering.model})')
+    n, h, t_min, t_med, cpu, x = single(p, a.seconds, a.repeats)
+    rt = n * h / t_min
+    print(f'  model.run (one call)     {t_min / n * 1e6:9.3f} us/step (median '
+          f'{t_med / n * 1e6:.3f}) {rt:9.0f} x real time   {verdict(rt >= TARGET_RT_MF)} '
+          f'(>= {TARGET_RT_MF:g}x)')
+    steps, t_min, t_med, cpu, X = batch(p, a.batch, a.batch_steps, a.repeats)
+    rate = steps / t_min
+    print(f'  batch {a.batch} x {a.batch_steps}: {rate / 1e6:9.2f} million vehicle-steps/s '
+          f'(median {steps / t_med / 1e6:.2f})   {verdict(rate >= TARGET_BATCH_MF)} '
+          f'(>= {TARGET_BATCH_MF / 1e6:g} million)')
+    print(f'  CPU time {cpu / steps * 1e9:.0f} ns per vehicle-step (all threads)')
+    if np.any(X[:, model.X_DIVERGED] != 0.0) or x[model.X_DIVERGED] != 0.0:
+        print('  (some vehicles diverged!)')
     return 0
 
 

@@ -271,3 +271,13 @@ def test_road_friction_topic_changes_mu_and_the_bag_rechecks(tmp_path):
     with BagReader(str(tmp_path / 'mu')) as bag:
         result = check(bag)
     assert result.ok and all(x.max_error == 0.0 for x in result.signals)
+
+
+def test_characteristics_limit_plot(tmp_path, capsys):
+    from vehicle_sim.characteristics import main
+    out = tmp_path / 'limit.png'
+    assert main(['--params', str(ROOT / 'config' / 'limit_handling.yaml'),
+                 str(ROOT / 'config' / 'default.yaml'), '--speed-kmh', '80',
+                 '--limit-plot', str(out), '--road-friction', '1.0', '0.5']) == 0
+    assert out.stat().st_size > 10000
+    assert 'default.yaml: not in --limit-plot' in capsys.readouterr().err

@@ -149,3 +149,27 @@ def test_finite_everywhere(alpha, Fz, mu, dFz):
     # never above mu(Fz) Fz: mu(Fz) <= PDY1 + |PDY2| (Fz0 - 0)/Fz0 for Fz >= 0
     assert abs(F) <= mu * (1.0489 + 0.18033) * max(Fz, 0.0) + 1e-9
     assert math.isfinite(T.load_linear_axle(alpha, Fz, mu, C, 0, 0))
+
+
+def test_coefficient_sets_load_from_yaml():
+    import pathlib
+    from vehicle_sim import params
+    root = pathlib.Path(__file__).resolve().parents[1]
+    car = str(root / 'config' / 'limit_handling.yaml')
+    a = params.load(car, str(root / 'config' / 'tyres' / 'pac2002_235_60R16.yaml'))
+    assert params.load(car) == a                                 # set A is the default
+    b = params.load(car, str(root / 'config' / 'tyres' / 'pacejka_205_60R15.yaml'))
+    cb = T.coefficients({n: getattr(b.tyres, 'magic_formula_' + n) for n in T.COEFFICIENTS})
+    # TYRES.md Table 2.2, set B at 4000 N: K 46.0 kN/rad, mu 0.990, peak 14.8 deg, t0 31.3 mm,
+    # t = 0 at 14.0 deg, Mz max 63 N m at 4.0 deg
+    Fz = 4000.0
+    a_ = np.radians(np.arange(0.001, 25.0, 0.001))
+    F = np.array([T.lateral_force(x, Fz, 1.0, 1.0, cb, 0, 0) for x in a_])
+    t = np.array([T.pneumatic_trail(x, Fz, 1.0, 1.0, 1.0, cb, 0, 0) for x in a_])
+    assert T.cornering_stiffness(Fz, cb, 0, 0) / 1e3 == pytest.approx(46.0, abs=0.05)
+    assert F.max() / Fz == pytest.approx(0.990, abs=0.0005)
+    assert math.degrees(a_[F.argmax()]) == pytest.approx(14.8, abs=0.06)
+    assert t[0] * 1e3 == pytest.approx(31.3, abs=0.05)
+    assert math.degrees(a_[np.argmax(t < 0)]) == pytest.approx(14.0, abs=0.06)
+    assert (t * F).max() == pytest.approx(63.0, abs=0.5)
+    assert math.degrees(a_[(t * F).argmax()]) == pytest.approx(4.0, abs=0.06)

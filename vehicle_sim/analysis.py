@@ -392,8 +392,10 @@ def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[fl
 # ----------------------------------------------------------------------------------------------
 
 def analytic_params(p: Params) -> Params:
-    """The same car at the analytic steering level without tyre lag: the closed forms' model."""
-    return p.replace(**{'steering.model': 'analytic', 'tyres.relaxation_length': 0.0})
+    """The same car at the analytic steering level without tyre lag, on its linear tyres (a
+    magic_formula car with match_linear is that car at small slip): the closed forms' model."""
+    return p.replace(**{'steering.model': 'analytic', 'tyres.relaxation_length': 0.0,
+                        'tyres.model': 'linear'})
 
 
 def _settling_duration(p: Params, speed: float) -> float:

@@ -1,7 +1,7 @@
 """vehicle_sim_characteristics: closed-form characteristics of parameter files over speed.
 
     vehicle_sim_characteristics --params FILE [FILE ...] (--speed-kmh V | --speeds-kmh A:B:STEP)
-                                [--json] [--plot FILE.png]
+                                [--json] [--plot FILE.png] [--limit-plot FILE.png]
 
 Each params file is loaded on its own (they are compared, not merged).  The values are those of
 the analytic steering level (vehicle_sim.analysis): effective cornering stiffnesses, stability
@@ -9,6 +9,11 @@ factor, self-steering gradient, characteristic / critical speed, yaw, lateral-ac
 sideslip and steering-torque gains, ωn and D, and the step-response times measured on a
 simulated ideal steering-wheel angle step.  The table is for people (km/h and degrees where
 labelled); --json prints SI units only.  See docs/characteristics.md.
+
+--limit-plot draws, for files with tyres.model magic_formula, the axle characteristics with
+lateral load transfer (the handling diagram's axle curves: the lateral acceleration each axle
+carries over its slip angle) and the quasi-static steering-wheel and aligning torque over
+lateral acceleration up to the front axle's limit (issue 10, docs/tyres.md).
 
 Exit codes: 0 ok, 2 bad arguments or a bad params file (one line on stderr), 1 other errors
 (e.g. the plot file cannot be written).
@@ -70,6 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help='print a JSON list, one object per file and speed, SI units')
     ap.add_argument('--plot', metavar='FILE.png',
                     help='draw natural frequency, yaw damping and yaw gain over speed')
+    ap.add_argument('--limit-plot', metavar='FILE.png',
+                    help='draw the axle characteristics and the steering torque over lateral '
+                         'acceleration to the limit (tyres.model magic_formula files)')
+    ap.add_argument('--road-friction', type=float, nargs='+', metavar='MU',
+                    help="--limit-plot: draw each file at these road.friction values (default: "
+                         "the file's)")
     return ap
 
 
@@ -180,6 +191,55 @@ def plot(rows: list[dict], path: str) -> None:
     plt.close(fig)
 
 
+def limit_plot(files: list[str], path: str, frictions: list[float] | None = None) -> list[str]:
+    """The nonlinear-tyre figure (see the module doc); returns the files it skipped."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from . import analysis
+
+    loaded = [(f, params_mod.load(f)) for f in files]
+    skipped = [f for f, p in loaded if p.tyres.model != 'magic_formula']
+    if frictions:
+        loaded = [(f, p.replace(**{'road.friction': mu})) for f, p in loaded for mu in frictions]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 9.0))
+    alpha = np.radians(np.linspace(0.0, 16.0, 321))
+    for f, p in loaded:
+        if p.tyres.model != 'magic_formula':
+            continue
+        m, l = p.vehicle.mass, p.wheelbase
+        lim = analysis.handling_limits(p)
+        for axle, lever, style in (('front', p.vehicle.cg_to_rear_axle, '-'),
+                                   ('rear', p.vehicle.cg_to_front_axle, '--')):
+            FY, _ = analysis.axle_characteristic(analysis.axle_tyres(p, axle), alpha)
+            ax1.plot(alpha * DEG, FY * l / (m * lever), style,
+                     label=f'{f}: {axle} (mu {p.road.friction:g})')
+        cf = analysis.steering_torque_over_lateral_acceleration(p)
+        line, = ax2.plot(cf['lateral_acceleration'], cf['steering_wheel_torque'],
+                         label=f'{f} (mu {p.road.friction:g}): steering-wheel torque MH')
+        ax2.plot(cf['lateral_acceleration'], cf['aligning_torque'] / 10.0, ':',
+                 color=line.get_color(), label=f'{f} (mu {p.road.friction:g}): MS / 10')
+        ax2.axvline(lim['lateral_acceleration'], color=line.get_color(), alpha=0.4)
+    ax1.set_xlabel('axle slip angle [deg]')
+    ax1.set_ylabel('lateral acceleration carried [m/s^2]')
+    ax1.set_title('axle characteristics with lateral load transfer (FY l / (m l_other))',
+                  fontsize=9, loc='right')
+    ax2.set_xlabel('lateral acceleration [m/s^2] (vertical line: limit of the car)')
+    ax2.set_ylabel('torque [N m]')
+    ax2.set_title('quasi-static steering torque to the limit: MS = FYF r_tau + sum(t Fy)',
+                  fontsize=9, loc='right')
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.4)
+        ax.legend(fontsize=7, loc='lower right')
+    fig.suptitle('vehicle_sim: Magic Formula 5.2 tyres, two per axle', fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return skipped
+
+
 def _json_value(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -211,6 +271,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f'vehicle_sim_characteristics: cannot write {args.plot}: {exc.strerror or exc}',
                   file=sys.stderr)
             return 1
+    if args.limit_plot:
+        try:
+            skipped = limit_plot(args.params, args.limit_plot, args.road_friction)
+        except OSError as exc:
+            print(f'vehicle_sim_characteristics: cannot write {args.limit_plot}: '
+                  f'{exc.strerror or exc}', file=sys.stderr)
+            return 1
+        for f in skipped:
+            print(f'vehicle_sim_characteristics: {f}: not in --limit-plot (tyres.model is not '
+                  'magic_formula)', file=sys.stderr)
     return 0
 
 

@@ -51,6 +51,8 @@ from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import populate_array as _populate_array
 
 from . import tyres
+from .lane_math import atan as _atan
+from .lane_math import cos_sin as _cos_sin
 from .params import MAX_CURVE_POINTS, Params
 
 # --- state vector ---
@@ -309,40 +311,6 @@ _LANE = dict(forceinline=True, error_model='numpy')      # code for one lane: in
 _LOOP = dict(inline='always', error_model='numpy')      # loops over lanes: inlined by numba
 
 
-# cos and sin for the course angle, in code that vectorises (libm's does not): Cody-Waite
-# reduction by pi/2 in three 33-bit parts, the minimax kernels of fdlibm (Sun, 1993) on
-# [-pi/4, pi/4]; within 2 ulp of libm for |angle| < 1e5 rad (test_model_math.py)
-_TWO_OVER_PI = 0.636619772367581343076
-_PIO2_1 = 1.57079632673412561417e+00
-_PIO2_2 = 6.07710050630396597660e-11
-_PIO2_3 = 2.02226624871116645580e-21
-_SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
-_COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
-
-
-@numba.njit(**_LANE)
-def _cos_sin(a):
-    """(cos a, sin a)."""
-    k = math.floor(a * _TWO_OVER_PI + 0.5)
-    k = min(max(k, -1e15), 1e15)                 # keeps int(k) defined for any input
-    r = ((a - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
-    z = r * r
-    S1, S2, S3, S4, S5, S6 = _SIN
-    C1, C2, C3, C4, C5, C6 = _COS
-    s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
-    quadrant = int(k) & 3
-    cos_a = s if quadrant & 1 else c
-    sin_a = c if quadrant & 1 else s
-    cos_a = -cos_a if (quadrant + 1) & 2 else cos_a
-    sin_a = -sin_a if quadrant & 2 else sin_a
-    return cos_a, sin_a
-
-
 @numba.njit(**_LANE)
 def _interp(xq, P, j, ix, iy, islope):
     """Piecewise-linear table lookup, constant beyond the ends: a sum over the table's segments
@@ -445,7 +413,8 @@ def _forces(x, u, P, j, level, tyre):
     dynamic-model weight, and
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
-    tyre: 0.0 if the lane's tyres are linear (compiled out), else read per lane (P_TYRE_MODEL).
+    tyre: 0.0 if the lane's tyres are linear, 1.0 if they are not (constants: the other code
+    drops out), -1.0 to read it per lane (P_TYRE_MODEL).
 
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
     centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
@@ -453,7 +422,7 @@ def _forces(x, u, P, j, level, tyre):
     the aligning torque fades out towards standstill, as MS = FYF r does in a real car (the
     static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
-    if tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0:
+    if tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0):
         return _forces_nonlinear(x, u, P, j, level)
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
     iS, r = P[P_RATIO, j], P[P_TRAIL, j]
@@ -623,8 +592,8 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
     u_x = abs(v * cos_b)
     inv_u = 1.0 / (u_x if u_x > half else half)
     v_y = v * sin_b
-    alpha_f = d - math.atan((v_y + lF * yaw_rate) * inv_u)
-    alpha_r = u[U_REAR_STEER, j] - math.atan((v_y - lR * yaw_rate) * inv_u)
+    alpha_f = d - _atan((v_y + lF * yaw_rate) * inv_u)
+    alpha_r = u[U_REAR_STEER, j] - _atan((v_y - lR * yaw_rate) * inv_u)
     k = v if v > half else half
     dx[X_SLIP_FRONT_LAG, j] = k * P[P_INV_SIGMA_F, j] * (alpha_f - x[X_SLIP_FRONT_LAG, j])
     dx[X_SLIP_REAR_LAG, j] = k * P[P_INV_SIGMA_R, j] * (alpha_r - x[X_SLIP_REAR_LAG, j])
@@ -651,7 +620,7 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
     a_t = a_max if a_t > a_max else (-a_max if a_t < -a_max else a_t)
     if v <= 0.0 and a_t < 0.0:
         a_t = 0.0
-    nonlinear = tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0
+    nonlinear = tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0)
     if nonlinear:
         a_t, beta_dot, yaw_acc = _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t)
     else:
@@ -744,7 +713,8 @@ def _derivatives_at_rest(x, u, P, dx, j, level):
     angle, so the series is exact (delta = 0) and no fix-up is needed."""
     course = x[X_YAW, j] + x[X_SIDESLIP, j]
     cos0, sin0 = _cos_sin(course)
-    return _derivatives(x, u, P, dx, j, level, P[P_TYRE_MODEL, j], course, cos0, sin0)
+    return _derivatives(x, u, P, dx, j, level, 0.0 if P[P_TYRE_MODEL, j] == 0.0 else 1.0, course,
+                        cos0, sin0)
 
 
 @numba.njit(**_LOOP)
@@ -763,8 +733,8 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
 
     level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
     passes a constant for blocks of one level, so the other levels' code drops out.
-    tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states),
-    else the tyre model is read per lane (P_TYRE_MODEL)."""
+    tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
+    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL)."""
     nx = NX_LINEAR if tyre == 0.0 else NX
     for j in range(lanes):
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
@@ -823,7 +793,7 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
     # the model's range (or are not finite: set to 0) is marked diverged
     for j in range(lanes):
         beta_limit, yaw_rate_limit = DIVERGED_SIDESLIP, DIVERGED_YAW_RATE
-        if tyre != 0.0 and P[P_TYRE_MODEL, j] != 0.0:
+        if tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0):
             # nonlinear tyres: valid at any sideslip (wrapped to [-pi, pi]), so a car spins
             beta = xt[X_SIDESLIP, j]
             xt[X_SIDESLIP, j] = beta - 2.0 * math.pi * math.floor((beta + math.pi)
@@ -916,11 +886,12 @@ def run(x, U, P, h, n_steps, Y, decimation):
         xs[i, 0] = x[i]
     for i in range(NP):
         Ps[i, 0] = P[i]
+    tyre = 0.0 if P[P_TYRE_MODEL] == 0.0 else 1.0
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
-        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, Ps[P_TYRE_MODEL, 0])
+        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, tyre)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
@@ -959,15 +930,21 @@ def run_batch(X, U, P, h, n_steps):
         # a block of one steering level runs code for that level only (the commonest case);
         # a block with linear tyres only, the linear tyre's code on its states only
         level = Ps[P_LEVEL, 0]
-        linear = True
+        n_linear = 0
         for j in range(BLOCK):
             if Ps[P_LEVEL, j] != level:
                 level = -1.0
-            if Ps[P_TYRE_MODEL, j] != 0.0:
-                linear = False
-        if not linear:
+            if Ps[P_TYRE_MODEL, j] == 0.0:
+                n_linear += 1
+        if n_linear == 0 and level == 2.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, level, -1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0)
+        elif n_linear == 0 and level == 1.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0)
+        elif n_linear < BLOCK:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0)
         elif level == 0.0:
             for _ in range(n_steps):
                 _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0)

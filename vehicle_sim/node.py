@@ -6,7 +6,8 @@
   loaded with --params-file / -p. A missing or invalid one ends the node with a one-line error
   naming it (exit code 2).
 * Subscriptions (relative names): steering_wheel_angle_cmd, steering_wheel_torque_cmd, speed_cmd,
-  rear_steer_angle_cmd (std_msgs/Float64), disturbance (geometry_msgs/Wrench). Each command is
+  rear_steer_angle_cmd, road_friction_cmd (std_msgs/Float64; the last sets road.friction, a
+  low-mu patch), disturbance (geometry_msgs/Wrench). Each command is
   validated at once and applied at the first physics-step boundary after its arrival.
 * Outputs (see vehicle_sim.messages and docs/node.md), /diagnostics at 1 Hz wall clock, /clock
   when publish_clock, the std_srvs/Trigger service `reset`, `ros2 param set` validated.

@@ -31,6 +31,8 @@ import math
 import numba
 import numpy as np
 
+from .lane_math import atan, cos_sin
+
 # .tir names (lower case) of the coefficients the model uses, in the order of the packed vector
 COEFFICIENTS = ('fnomin', 'unloaded_radius', 'pcy1', 'pdy1', 'pdy2', 'pey1', 'pey2', 'pky1',
                 'pky2', 'qbz1', 'qbz2', 'qbz3', 'qcz1', 'qdz1', 'qdz2', 'qez1', 'qez2', 'qez3',
@@ -86,7 +88,7 @@ def relaxation_length(Fz, c, j, b):
 def _shape(B, C, E, alpha):
     """sin(C atan(B alpha - E (B alpha - atan(B alpha)))): the Magic Formula itself (4.E19)."""
     Ba = B * alpha
-    return math.sin(C * math.atan(Ba - E * (Ba - math.atan(Ba))))
+    return cos_sin(C * atan(Ba - E * (Ba - atan(Ba))))[1]
 
 
 @numba.njit(**_LANE)
@@ -119,10 +121,10 @@ def pneumatic_trail(alpha, Fz, mu, lky, ltr, c, j, b):
     Ct = c[b + C_QCZ1, j]                                                # 4.E41
     Dt = Fz * (c[b + C_QDZ1, j] + c[b + C_QDZ2, j] * dfz) * c[b + C_R0, j] / fz0 * ltr  # 4.E42
     Et = (c[b + C_QEZ1, j] + c[b + C_QEZ2, j] * dfz + c[b + C_QEZ3, j] * dfz * dfz) \
-        * (1.0 + c[b + C_QEZ4, j] * (2.0 / math.pi) * math.atan(Bt * Ct * abs(a)))   # 4.E44
+        * (1.0 + c[b + C_QEZ4, j] * (2.0 / math.pi) * atan(Bt * Ct * abs(a)))   # 4.E44
     Et = min(Et, 1.0)
     Ba = Bt * a
-    return Dt * math.cos(Ct * math.atan(Ba - Et * (Ba - math.atan(Ba)))) * math.cos(a)  # 4.E33
+    return Dt * cos_sin(Ct * atan(Ba - Et * (Ba - atan(Ba))))[0] * cos_sin(a)[0]  # 4.E33
 
 
 @numba.njit(**_LANE)
