@@ -47,6 +47,10 @@ def test_no_config_is_unstable_in_free_control_below_200_kmh(path):
     The config's own steering parameters (assist ratio, inertias, damping) are kept."""
     from vehicle_sim import params
     p = params.load(str(path))
+    if p.tyres.model != 'linear':
+        # nonlinear tyres (config/limit_handling.yaml, issue 10) scaled to match_linear: at
+        # small slip the car is its linear configuration, whose lateral states are these
+        p = p.replace(**{'tyres.model': 'linear'})
     worst = []
     for kmh in range(20, 201, 10):
         lam = free_control_eigenvalues(p, kmh * H.KMH)

@@ -886,12 +886,16 @@ def run(x, U, P, h, n_steps, Y, decimation):
         xs[i, 0] = x[i]
     for i in range(NP):
         Ps[i, 0] = P[i]
-    tyre = 0.0 if P[P_TYRE_MODEL] == 0.0 else 1.0
+    linear = P[P_TYRE_MODEL] == 0.0
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
-        _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, tyre)
+        # the tyre model as a constant: the linear car runs exactly its own code
+        if linear:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0)
+        else:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
