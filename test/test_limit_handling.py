@@ -281,3 +281,30 @@ def test_characteristics_limit_plot(tmp_path, capsys):
                  '--limit-plot', str(out), '--road-friction', '1.0', '0.5']) == 0
     assert out.stat().st_size > 10000
     assert 'default.yaml: not in --limit-plot' in capsys.readouterr().err
+
+
+def test_axle_forces_from_loads_with_transfer_and_aero_lift():
+    # the model's front and rear forces at a given state are the two-tyre axle of tyres.py at
+    # the loads written out by hand: static, - m ax h / l, - lift v^2, +- lambda m ay h / t
+    from vehicle_sim import tyres as T
+    p = LIMIT.replace(**{'vehicle.lift_front': 0.6, 'vehicle.lift_rear': 0.9})
+    P = M.pack(p)
+    c = P[M.P_MF:M.P_MF + T.NC].reshape(-1, 1)
+    v, ax, ay = 40.0, -3.0, 7.0
+    x = M.initial_state(p, v)
+    x[M.X_SLIP_FRONT_LAG], x[M.X_SLIP_REAR_LAG] = 0.05, 0.03
+    x[M.X_LAT_ACC_LAG], x[M.X_LON_ACC_LAG] = ay, ax
+    y = np.zeros(M.NY)
+    M.outputs(x, M.inputs(speed=v), P, y)
+    m, h, l, g = 1700.0, 0.55, 2.8, 9.81
+    FzF = m * g * 1.4 / l - m * ax * h / l - 0.6 * v * v
+    FzR = m * g * 1.4 / l + m * ax * h / l - 0.9 * v * v
+    dF, dR = 0.65 * m * ay * h / 1.55, 0.35 * m * ay * h / 1.55
+    FYF, _ = T.axle(0.05, FzF, dF, 1.0, P[M.P_LKY_F], P[M.P_LTR], c, 0, 0)
+    FYR, _ = T.axle(0.03, FzR, dR, 1.0, P[M.P_LKY_R], P[M.P_LTR], c, 0, 0)
+    assert y[M.Y_FY_FRONT] == pytest.approx(FYF, rel=1e-12)
+    assert y[M.Y_FY_REAR] == pytest.approx(FYR, rel=1e-12)
+    # lift lowers the loads, hence the forces (front lift: the steering goes light, Sect. 5.3)
+    y0 = np.zeros(M.NY)
+    M.outputs(x, M.inputs(speed=v), M.pack(LIMIT), y0)
+    assert y[M.Y_FY_FRONT] < y0[M.Y_FY_FRONT] and y[M.Y_ALIGNING_TORQUE] < y0[M.Y_ALIGNING_TORQUE]
