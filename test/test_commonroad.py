@@ -38,7 +38,7 @@ def test_lateral_and_yaw_derivatives_match_commonroad_std():
     cr = commonroad_vehicle()
     p = our_car(cr)
     P = M.pack(p)
-    c = P[M.P_MF:M.P_MF + T.NC].reshape(-1, 1)
+    c = P[M.P_MF:M.P_MF + T.NPACK].reshape(-1, 1)
     lf, lr = cr.a, cr.b
     rng = np.random.default_rng(10)
     n = 0

@@ -289,7 +289,7 @@ def test_axle_forces_from_loads_with_transfer_and_aero_lift():
     from vehicle_sim import tyres as T
     p = LIMIT.replace(**{'vehicle.lift_front': 0.6, 'vehicle.lift_rear': 0.9})
     P = M.pack(p)
-    c = P[M.P_MF:M.P_MF + T.NC].reshape(-1, 1)
+    c = P[M.P_MF:M.P_MF + T.NPACK].reshape(-1, 1)
     v, ax, ay = 40.0, -3.0, 7.0
     x = M.initial_state(p, v)
     x[M.X_SLIP_FRONT_LAG], x[M.X_SLIP_REAR_LAG] = 0.05, 0.03

@@ -115,7 +115,7 @@ P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
  P_LLT_R, P_INV_TAU_LT, P_LIFT_F, P_LIFT_R, P_INV_SIGMA_F, P_INV_SIGMA_R) = \
     range(P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS, P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS + 16)
 P_MF = P_INV_SIGMA_R + 1
-NP = P_MF + tyres.NC
+NP = P_MF + tyres.NPACK
 GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -223,7 +223,7 @@ def _pack_tyres(P, p: Params) -> None:
     v, t, s = p.vehicle, p.tyres, p.steering
     l = v.cg_to_front_axle + v.cg_to_rear_axle
     c = tyres.coefficients({n: getattr(t, 'magic_formula_' + n) for n in tyres.COEFFICIENTS})
-    P[P_MF:P_MF + tyres.NC] = c[:, 0]
+    P[P_MF:P_MF + tyres.NPACK] = c[:, 0]
     P[P_TYRE_MODEL] = tyres.MODELS[t.model]
     P[P_MU] = p.road.friction
     P[P_CASTER] = s.caster_trail

@@ -40,6 +40,10 @@ COEFFICIENTS = ('fnomin', 'unloaded_radius', 'pcy1', 'pdy1', 'pdy2', 'pey1', 'pe
 (C_FNOMIN, C_R0, C_PCY1, C_PDY1, C_PDY2, C_PEY1, C_PEY2, C_PKY1, C_PKY2, C_QBZ1, C_QBZ2,
  C_QBZ3, C_QCZ1, C_QDZ1, C_QDZ2, C_QEZ1, C_QEZ2, C_QEZ3, C_QEZ4, C_PTY1, C_PTY2) = range(21)
 NC = len(COEFFICIENTS)
+# derived entries packed after them, so that an evaluation divides less (a division costs a
+# dozen multiplications in the batch): 1/Fz0, 1/(PKY2 Fz0), 1/PCY1
+C_INV_FNOMIN, C_INV_PKY2_FNOMIN, C_INV_PCY1 = NC, NC + 1, NC + 2
+NPACK = NC + 3
 
 # Set A of TYRES.md: MSC ADAMS example pac2002_235_60R16.tir (MF 5.2), as shipped by Project
 # Chrono (data/vehicle/hmmwv/pactest.tir); CommonRoad's parameters_tire.yaml is a subset of it.
@@ -57,24 +61,25 @@ _LANE = dict(forceinline=True, error_model='numpy')
 
 
 def coefficients(values: dict) -> np.ndarray:
-    """The packed coefficient vector (NC, 1) of a {name: value} mapping (.tir names)."""
-    return np.array([[float(values[name])] for name in COEFFICIENTS])
+    """The packed coefficient vector (NPACK, 1) of a {name: value} mapping (.tir names)."""
+    c = [float(values[name]) for name in COEFFICIENTS]
+    c += [1.0 / c[C_FNOMIN], 1.0 / (c[C_PKY2] * c[C_FNOMIN]), 1.0 / c[C_PCY1]]
+    return np.array([[x] for x in c])
 
 
 @numba.njit(**_LANE)
 def cornering_stiffness(Fz, c, j, b):
     """Kya = |PKY1| Fz0 sin(2 atan(Fz / (PKY2 Fz0)))   (4.E25, MF 5.2: PKY4 = 2), N/rad;
     sin(2 atan x) = 2x / (1 + x^2). Maximum |PKY1| Fz0 at Fz = PKY2 Fz0 (degressive)."""
-    fz0 = c[b + C_FNOMIN, j]
-    x = Fz / (c[b + C_PKY2, j] * fz0)
-    return abs(c[b + C_PKY1, j]) * fz0 * (2.0 * x / (1.0 + x * x))
+    x = Fz * c[b + C_INV_PKY2_FNOMIN, j]
+    return abs(c[b + C_PKY1, j]) * c[b + C_FNOMIN, j] * (2.0 * x / (1.0 + x * x))
 
 
 @numba.njit(**_LANE)
 def friction_coefficient(Fz, c, j, b):
     """muy = PDY1 + PDY2 dfz, dfz = (Fz - Fz0)/Fz0   (4.E22, 4.E2a, camber 0), in magnitude."""
-    fz0 = c[b + C_FNOMIN, j]
-    return abs(c[b + C_PDY1, j] + c[b + C_PDY2, j] * (Fz - fz0) / fz0)
+    return abs(c[b + C_PDY1, j] + c[b + C_PDY2, j] * (Fz - c[b + C_FNOMIN, j])
+               * c[b + C_INV_FNOMIN, j])
 
 
 @numba.njit(**_LANE)
@@ -97,12 +102,15 @@ def lateral_force(alpha, Fz, mu, lky, c, j, b):
 
     Fz >= 0 (N), mu road friction (LMUY), lky the stiffness scale (LKY)."""
     fz0 = c[b + C_FNOMIN, j]
-    dfz = (Fz - fz0) / fz0                                              # 4.E2a
+    dfz = (Fz - fz0) * c[b + C_INV_FNOMIN, j]                           # 4.E2a
     Cy = c[b + C_PCY1, j]                                               # 4.E21
-    Dy = friction_coefficient(Fz, c, j, b) * mu * Fz                    # 4.E22, 4.E23
-    Ky = cornering_stiffness(Fz, c, j, b) * lky                         # 4.E25
+    Dy = abs(c[b + C_PDY1, j] + c[b + C_PDY2, j] * dfz) * mu * Fz       # 4.E22, 4.E23
+    x = Fz * c[b + C_INV_PKY2_FNOMIN, j]
     Ey = min(c[b + C_PEY1, j] + c[b + C_PEY2, j] * dfz, 1.0)            # 4.E24, Ey <= 1
-    By = Ky / (Cy * max(Dy, 1e-9))                                      # 4.E26 (Dy -> 0: Fy 0)
+    # By = Ky / (Cy Dy) with Ky = |PKY1| Fz0 2x / (1 + x^2) LKY (4.E25, 4.E26), one division;
+    # Dy -> 0 (no load): Fy -> 0
+    By = abs(c[b + C_PKY1, j]) * fz0 * 2.0 * x * lky * c[b + C_INV_PCY1, j] / \
+        ((1.0 + x * x) * max(Dy, 1e-9))
     a = min(max(alpha, -ALPHA_MAX), ALPHA_MAX)
     return Dy * _shape(By, Cy, Ey, a)
 
@@ -114,12 +122,13 @@ def pneumatic_trail(alpha, Fz, mu, lky, ltr, c, j, b):
     The cosine form goes slightly negative beyond its zero crossing, as MF does (the aligning
     torque reverses at large slip); QEZ4's atan is taken of |alpha| (symmetric tyre)."""
     fz0 = c[b + C_FNOMIN, j]
-    dfz = (Fz - fz0) / fz0
+    inv_fz0 = c[b + C_INV_FNOMIN, j]
+    dfz = (Fz - fz0) * inv_fz0
     a = min(max(alpha, -ALPHA_MAX), ALPHA_MAX)
     Bt = (c[b + C_QBZ1, j] + c[b + C_QBZ2, j] * dfz + c[b + C_QBZ3, j] * dfz * dfz) \
         * lky / mu                                                       # 4.E40
     Ct = c[b + C_QCZ1, j]                                                # 4.E41
-    Dt = Fz * (c[b + C_QDZ1, j] + c[b + C_QDZ2, j] * dfz) * c[b + C_R0, j] / fz0 * ltr  # 4.E42
+    Dt = Fz * (c[b + C_QDZ1, j] + c[b + C_QDZ2, j] * dfz) * c[b + C_R0, j] * inv_fz0 * ltr  # 4.E42
     Et = (c[b + C_QEZ1, j] + c[b + C_QEZ2, j] * dfz + c[b + C_QEZ3, j] * dfz * dfz) \
         * (1.0 + c[b + C_QEZ4, j] * (2.0 / math.pi) * atan(Bt * Ct * abs(a)))   # 4.E44
     Et = min(Et, 1.0)
