@@ -392,8 +392,10 @@ def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[fl
 # ----------------------------------------------------------------------------------------------
 
 def analytic_params(p: Params) -> Params:
-    """The same car at the analytic steering level without tyre lag: the closed forms' model."""
-    return p.replace(**{'steering.model': 'analytic', 'tyres.relaxation_length': 0.0})
+    """The same car at the analytic steering level without tyre lag, on its linear tyres (a
+    magic_formula car with match_linear is that car at small slip): the closed forms' model."""
+    return p.replace(**{'steering.model': 'analytic', 'tyres.relaxation_length': 0.0,
+                        'tyres.model': 'linear'})
 
 
 def _settling_duration(p: Params, speed: float) -> float:
@@ -536,7 +538,7 @@ def axle_tyres(p: Params, axle: str) -> AxleTyres:
     P = model.pack(p)
     v = p.vehicle
     l = p.wheelbase
-    c = P[model.P_MF:model.P_MF + model.tyres.NC].reshape(-1, 1)
+    c = P[model.P_MF:model.P_MF + model.tyres.NPACK].reshape(-1, 1)
     if axle == 'front':
         k = P[model.P_LLT_F] / (v.mass * v.cg_to_rear_axle / l)
         return AxleTyres(P[model.P_FZ_F], k, P[model.P_LKY_F], P[model.P_LTR], P[model.P_MU], c)
