@@ -199,3 +199,37 @@ def test_default_sync_is_realtime_and_needs_no_controller(vehicle_sim_node):
     assert sim.diagnostics.value('sync') == 'realtime'
     assert abs(float(sim.diagnostics.value('real_time_factor')) - 1.0) < 0.2
     assert sim.stop() == 0
+
+
+def test_the_bag_is_the_same_under_cpu_load(vehicle_sim_node):
+    import subprocess
+    import sys
+    n = 150
+    quiet, _ = run_closed_loop(vehicle_sim_node, 'quiet', n)
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(3)]
+    try:
+        loaded, _ = run_closed_loop(vehicle_sim_node, 'loaded', n)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert bag_messages(quiet.bag) == bag_messages(loaded.bag)
+
+
+def test_sync_switches_at_run_time_like_ros2_param_set(vehicle_sim_inprocess):
+    from rclpy.parameter import Parameter
+    sim = vehicle_sim_inprocess(overrides={'real_time_factor': 2.0})
+    node, s = sim.node, sim.session
+    wait_for(lambda: s.k > 500, 30.0, 'real-time stepping')
+    result = node.set_parameters([Parameter('simulation.sync', value='lockstep')])[0]
+    assert result.successful
+    wait_for(lambda: node._lockstep.state == 'waiting_for_controllers', 10.0, 'lockstep')
+    k = s.k
+    time.sleep(0.5)
+    assert s.k == k                       # no controller: it waits (and says so)
+    assert 'a publisher on /steering_wheel_angle_cmd' in node._lockstep.waiting_reason
+    bad = node.set_parameters([Parameter('simulation.sync', value='turbo')])[0]
+    assert not bad.successful and "'simulation.sync'" in bad.reason
+    assert node.set_parameters([Parameter('simulation.sync', value='free')])[0].successful
+    wait_for(lambda: s.k > k + 2000, 30.0, 'free stepping again')
+    assert sim.stop() == 0

@@ -119,8 +119,8 @@ def test_csv_paths(tmp_path):
         ReferencePath.from_csv(str(tmp_path / 'missing.csv'))
     with pytest.raises(ParameterError, match='missing.csv'):
         Session(P.replace(**{'reference_path.file': str(tmp_path / 'missing.csv')}))
-    with pytest.raises(ParameterError, match="'reference_path.y' needs one value per"):
-        P.replace(**{'reference_path.x': [0.0, 1.0], 'reference_path.y': [0.0]})
+    with pytest.raises(ParameterError, match="'reference_path.points' needs x, y pairs, got 3"):
+        P.replace(**{'reference_path.points': [0.0, 1.0, 2.0]})
 
 
 class _Recorder:
@@ -140,7 +140,7 @@ def test_the_session_publishes_and_records_the_errors_at_every_publish_boundary(
     from std_msgs.msg import Float64
     from vehicle_sim.messages import CdrCodec
     # a straight path along y = 1 m: the car (at y = 0, yaw 0) is 1 m right of it
-    p = P.replace(**{'reference_path.x': [-10.0, 1000.0], 'reference_path.y': [1.0, 1.0]})
+    p = P.replace(**{'reference_path.points': [-10.0, 1.0, 1000.0, 1.0]})
     rec = _Recorder()
     s = Session(p, codec=CdrCodec(), recorder=rec)
     s.run_to(50)

@@ -52,8 +52,7 @@ from vehicle_sim.testing import read_bag, wait_for
 def test_the_car_returns_to_the_path(vehicle_sim_node):
     # a straight path 1 m to the left of the start: the controller must steer onto it
     sim = vehicle_sim_node(overrides={'simulation.sync': 'lockstep', 'real_time_factor': 0.0,
-                                      'reference_path.x': [-10.0, 5000.0],
-                                      'reference_path.y': [1.0, 1.0]})
+                                      'reference_path.points': [-10.0, 1.0, 5000.0, 1.0]})
     ctl = OffsetController(context=sim.ros.context)
     sim.ros.add(ctl)
     wait_for(lambda: ctl.periods >= 1500, 120.0, '15 s of simulation')

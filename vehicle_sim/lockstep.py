@@ -21,6 +21,7 @@ import threading
 import time
 from typing import Callable, Iterable
 
+OFF = 'off'                   # simulation.sync is not lockstep
 WAITING_FOR_CONTROLLERS = 'waiting_for_controllers'
 WAITING_FOR_COMMANDS = 'waiting_for_commands'
 STEPPING = 'stepping'
@@ -39,8 +40,8 @@ class Lockstep:
         self.timeout = timeout
         self.period_step: int | None = None   # boundary K of the period being answered
         self._answered: set[str] = set()
-        self.state = WAITING_FOR_CONTROLLERS
-        self.waiting_reason = 'not started'
+        self.state = OFF
+        self.waiting_reason = ''
         self.periods = 0            # control periods answered in full
         self.timeouts = 0           # control periods stepped on after a timeout
         self._timeouts_reported = 0

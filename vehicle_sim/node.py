@@ -61,7 +61,8 @@ from nav_msgs.msg import Path  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
-from .lockstep import STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, Lockstep  # noqa
+from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, \
+    Lockstep  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .reference_path import PathError, ReferencePath  # noqa: E402
@@ -342,6 +343,7 @@ class VehicleSimNode(Node):
                 continue
             if lockstep:      # back from lockstep: pace from here
                 lockstep = False
+                self._lockstep.state = OFF
                 self._anchor = (time.monotonic(), s.next_publish_step(), self._pacing_rtf())
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
@@ -442,7 +444,7 @@ class VehicleSimNode(Node):
             n = round(self._latest.simulation.physics_rate_hz / control_rate)
             k = -(-s.next_publish_step() // n) * n
             rtf = s.params.node.real_time_factor
-            if ls.state == WAITING_FOR_CONTROLLERS:
+            if ls.state in (OFF, WAITING_FOR_CONTROLLERS):
                 log.info(f'lockstep: controllers connected, stepping from t = {k * self._h:.6f} s')
                 self._anchor = (time.monotonic(), k, rtf)
             if rtf > 0.0:      # lockstep, and no faster than real_time_factor

@@ -167,12 +167,12 @@ SCHEMA: tuple[Spec, ...] = (
        'lockstep: wall time to wait for the answers of one period before stepping on without '
        'them (reported on /diagnostics)', 0.0, 3600.0, True),
     # --- reference path for path-following controllers (issue 11, vehicle_sim/reference_path.py)
-    Spec('reference_path.x', list, [], 'm', 'x_i', 'lateral errors',
-         'path points, x in the odom frame (with reference_path.y); a closed path repeats its '
-         'first point; empty = none (or the reference_path topic)'),
-    Spec('reference_path.y', list, [], 'm', 'y_i', 'lateral errors', 'path points, y'),
+    Spec('reference_path.points', list, [], 'm', 'x_i, y_i', 'lateral errors',
+         'path points in the odom frame as one list x0, y0, x1, y1, ... (one parameter, so '
+         '`ros2 param set` changes it at once); a closed path repeats its first point; '
+         'empty = none (or the reference_path topic)'),
     Spec('reference_path.file', str, '', '-', '', 'lateral errors',
-         'CSV file of path points x, y (m); overrides reference_path.x/y'),
+         'CSV file of path points x, y (m); overrides reference_path.points'),
     _f('reference_path.preview_distance', 10.0, 'm', 'L_p', 'lateral errors',
        'arc length ahead of the nearest path point for path_curvature_preview', 0.0, INF),
     # --- node (ROS adapter only) ---
@@ -355,10 +355,9 @@ def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
             raise ParameterError(f"{source}: parameter 'simulation.control_rate_hz' = "
                                  f'{control:g} Hz must divide publish_rate_hz = {publish:g} Hz '
                                  '(every control period ends on a published period)')
-    if len(flat['reference_path.x']) != len(flat['reference_path.y']):
-        raise ParameterError(f"{source}: parameter 'reference_path.y' needs one value per "
-                             f"'reference_path.x' entry ({len(flat['reference_path.x'])}), got "
-                             f"{len(flat['reference_path.y'])}")
+    if len(flat['reference_path.points']) % 2:
+        raise ParameterError(f"{source}: parameter 'reference_path.points' needs x, y pairs, "
+                             f"got {len(flat['reference_path.points'])} values")
     if flat['simulation.sync'] == 'lockstep' and not flat['simulation.lockstep_topics']:
         raise ParameterError(f"{source}: parameter 'simulation.lockstep_topics' must name at "
                              'least one command topic when simulation.sync is lockstep')

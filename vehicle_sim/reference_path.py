@@ -169,7 +169,7 @@ def from_params(params) -> ReferencePath | None:
     rp = params.reference_path
     if rp.file:
         return ReferencePath.from_csv(rp.file)
-    if rp.x or rp.y:
-        return ReferencePath(rp.x, rp.y, source="parameters 'reference_path.x', "
-                                                "'reference_path.y'")
+    if rp.points:
+        return ReferencePath(rp.points[0::2], rp.points[1::2],
+                             source="parameter 'reference_path.points'")
     return None
