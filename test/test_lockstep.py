@@ -188,8 +188,9 @@ def test_lockstep_waits_for_controllers_at_start_and_after_one_left(vehicle_sim_
     assert sim.diagnostics.value('lockstep_timeouts') == '0'           # and it is no timeout
     second = PeriodController(sim.ros, 'second', ['odom'], weave, ['steering_wheel_angle_cmd'])
     wait_for(lambda: second.answered >= 30, 60.0, 'the restarted controller to be served')
-    # its first period is the one left open (its outputs were sent again)
-    assert second.stamps[0] == pytest.approx(t_paused, abs=1e-9)
+    # it starts at the period left open (whose outputs were sent again for it), or at the
+    # next one when the first controller's last answer was still on its way
+    assert min(abs(second.stamps[0] - t_paused), abs(second.stamps[0] - t_paused - DT)) < 1e-9
     assert sim.stop() == 0
 
 
@@ -233,3 +234,27 @@ def test_sync_switches_at_run_time_like_ros2_param_set(vehicle_sim_inprocess):
     assert node.set_parameters([Parameter('simulation.sync', value='free')])[0].successful
     wait_for(lambda: s.k > k + 2000, 30.0, 'free stepping again')
     assert sim.stop() == 0
+
+
+def test_a_use_sim_time_controller_sees_the_simulation_time(vehicle_sim_node):
+    from rclpy.parameter import Parameter
+    sim = vehicle_sim_node(params_file=CONFIG / 'default.yaml', bag_name='simtime',
+                           overrides=LOCKSTEP)
+    seen = []
+    holder = {}
+
+    def law(msgs):
+        odom = msgs['odom']
+        stamp = odom.header.stamp.sec + odom.header.stamp.nanosec * 1e-9
+        seen.append((stamp, holder['node'].get_clock().now().nanoseconds * 1e-9))
+        return {'steering_wheel_angle_cmd': 0.0}
+    ctl = PeriodController(sim.ros, 'sim_time_ctl', ['odom'], law, ['steering_wheel_angle_cmd'],
+                           periods=300)
+    holder['node'] = ctl.node
+    ctl.node.set_parameters([Parameter('use_sim_time', value=True)])
+    wait_for(lambda: len(seen) >= 300, 60.0, '300 periods')
+    # the controller's clock is the simulation's: never ahead of the outputs it answers, at
+    # most one period behind (DDS keeps no order across topics; /clock is published first, and
+    # the fixture's executor may run the clock and odom callbacks in parallel)
+    assert all(stamp - DT - 1e-9 <= now <= stamp + 1e-9 for stamp, now in seen[1:]), seen[:20]
+    assert any(abs(now - stamp) < 1e-9 for stamp, now in seen[1:])

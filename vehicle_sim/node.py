@@ -344,6 +344,7 @@ class VehicleSimNode(Node):
             if lockstep:      # back from lockstep: pace from here
                 lockstep = False
                 self._lockstep.state = OFF
+                self._lockstep_open = False
                 self._anchor = (time.monotonic(), s.next_publish_step(), self._pacing_rtf())
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor

@@ -417,13 +417,15 @@ class Session:
                 x[model.X_POS_X], x[model.X_POS_Y], x[model.X_YAW],
                 self.params.reference_path.preview_distance)
         if self.codec is not None and (self.publish is not None or self._recording()):
+            # /clock first: a use_sim_time node's clock has reached t_k when the outputs stamped
+            # t_k arrive (lockstep controllers answer them at once)
+            if self.params.node.publish_clock and self.publish is not None:
+                self.publish('clock', self.codec.clock(t_ns))
             for name, msg in self.codec.outputs(t_ns, self._y, u, self.params):
                 self._emit(name, msg, t_ns)
             if self.reference_path is not None:
                 for name, value in zip(path_mod.OUTPUTS, self.path_errors.values()):
                     self._emit(name, self.codec.scalar(value), t_ns)
-            if self.params.node.publish_clock and self.publish is not None:
-                self.publish('clock', self.codec.clock(t_ns))
         return 1
 
     def _apply_command(self, k: int, t_ns: int, name: str, value: Any, msg: Any) -> None:
