@@ -248,8 +248,9 @@ def test_publish_callback_gets_bytes_when_recording():
                 publish=lambda name, m: got.append((name, m)))
     s.run_to(10)
     names = [n for n, _ in got]
-    assert names == ['applied_inputs', 'yaw_rate', 'odom', 'clock', 'yaw_rate', 'odom', 'clock']
-    assert isinstance(got[1][1], bytes) and got[3][1] == ('clock', 0)
+    # /clock first at a publish boundary (a use_sim_time node's clock reaches t_k first)
+    assert names == ['applied_inputs', 'clock', 'yaw_rate', 'odom', 'clock', 'yaw_rate', 'odom']
+    assert isinstance(got[2][1], bytes) and got[1][1] == ('clock', 0)
     got.clear()
     s = Session(P.replace(publish_clock=False), codec=FakeCodec(),
                 publish=lambda name, m: got.append((name, m)))
