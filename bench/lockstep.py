@@ -7,7 +7,8 @@
 Runs the installed `vehicle_sim_node` as a subprocess (simulation.sync lockstep,
 real_time_factor 0, recording off and on; physics 1 kHz) on a private ROS_DOMAIN_ID, localhost
 only, and a Python controller node in this process over DDS: it subscribes to `yaw_rate` and
-answers every period with a steering_wheel_angle_cmd (SingleThreadedExecutor, spin_once). One
+answers every period with a steering_wheel_angle_cmd (rclpy's SingleThreadedExecutor, and
+rclpy.experimental.EventsExecutor for comparison). One
 round trip = the node publishes period k's outputs (every output topic, /clock), the controller
 receives yaw_rate and publishes, the node receives it and steps the physics to k+1.
 
@@ -33,7 +34,8 @@ sys.path.insert(0, str(ROOT))
 from vehicle_sim.testing.sim import node_executable, private_domain, ros_env  # noqa: E402
 
 
-def measure(domain: int, rate_hz: float, periods: int, record: bool, bag_dir: str) -> dict:
+def measure(domain: int, rate_hz: float, periods: int, record: bool, bag_dir: str,
+            executor: str = 'single') -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
@@ -65,7 +67,11 @@ def measure(domain: int, rate_hz: float, periods: int, record: bool, bag_dir: st
             diag.update({kv.key: kv.value for kv in st.values})
     node.create_subscription(Float64, 'yaw_rate', on_yaw, qos)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, QoSProfile(depth=10))
-    ex = SingleThreadedExecutor(context=ctx)
+    if executor == 'events':
+        from rclpy.experimental import EventsExecutor
+        ex = EventsExecutor(context=ctx)
+    else:
+        ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     end = time.monotonic() + 120.0
     while len(stamps) < periods + 100 and time.monotonic() < end:
@@ -96,15 +102,17 @@ def main() -> int:
     print(f'lockstep round trip, physics 1 kHz, Python controller over DDS; ROS_DOMAIN_ID '
           f'{lock.domain_id}; load average {load[0]:.2f} on {os.cpu_count()} cores'
           + (' (measured under load)' if load[0] > 0.5 * (os.cpu_count() or 1) else ''))
-    print(f'{"control":>8} {"record":>6} {"periods/s":>10} {"x real time":>11} '
-          f'{"wait mean ms":>12} {"wait max ms":>11} {"timeouts":>8}')
+    print(f'{"control":>8} {"record":>6} {"controller executor":>20} {"periods/s":>10} '
+          f'{"x real time":>11} {"wait mean ms":>12} {"wait max ms":>11} {"timeouts":>8}')
     try:
-        for rate in (100.0, 1000.0):
-            for record in (False, True):
-                r = measure(lock.domain_id, rate, args.periods, record, bag_dir)
-                print(f'{rate:>6g}Hz {str(record).lower():>6} {r["rate"]:>10.0f} '
-                      f'{r["rate"] / rate:>11.1f} {r["wait_mean_ms"]:>12} {r["wait_max_ms"]:>11} '
-                      f'{r["timeouts"]:>8}', flush=True)
+        for rate, record, executor in ((100.0, False, 'single'), (100.0, True, 'single'),
+                                       (100.0, True, 'events'), (1000.0, False, 'single'),
+                                       (1000.0, True, 'single'), (1000.0, True, 'events')):
+            r = measure(lock.domain_id, rate, args.periods, record, bag_dir, executor)
+            name = {'single': 'SingleThreaded', 'events': 'EventsExecutor'}[executor]
+            print(f'{rate:>6g}Hz {str(record).lower():>6} {name:>20} {r["rate"]:>10.0f} '
+                  f'{r["rate"] / rate:>11.1f} {r["wait_mean_ms"]:>12} {r["wait_max_ms"]:>11} '
+                  f'{r["timeouts"]:>8}', flush=True)
     finally:
         shutil.rmtree(bag_dir, ignore_errors=True)
         lock.release()
