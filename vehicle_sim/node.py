@@ -589,6 +589,20 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _executor_for(params):
+    """The executor of the node's callbacks. Started in lockstep: rclpy's EventsExecutor, whose
+    C++ event loop takes an answer in a fraction of the SingleThreadedExecutor's Python wait-set
+    rebuild (bench/lockstep.py: about twice the control periods per second); otherwise, and if
+    it is missing, the SingleThreadedExecutor as always (real-time pacing unchanged)."""
+    if params.simulation.sync == 'lockstep':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
+
+
 def run(argv: list[str]) -> int:
     """Run the node until SIGINT/SIGTERM; returns the process exit code."""
     try:
@@ -620,7 +634,7 @@ def run(argv: list[str]) -> int:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))
-        executor = SingleThreadedExecutor()
+        executor = _executor_for(node.params)
         executor.add_node(node)
         node.start()
         node.get_logger().info(
