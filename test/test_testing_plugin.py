@@ -111,3 +111,33 @@ def test_the_in_process_fixture_steps_exactly_the_answered_periods(vehicle_sim_i
     time.sleep(0.5)
     assert sim.session.k == 2000        # waits for the answer to period 200, does not run on
     assert sim.stop() == 0
+
+
+def test_the_helpers_steady_state_sim_time_and_step_response_kpis(vehicle_sim_node):
+    """A 0.01 rad step answered to period 0 (applied at step 1, t = 1 ms) in lockstep: the
+    steady yaw rate is the closed form 5.45, the KPIs on the bag those of analysis.step_response
+    (the offline model, step at t = 0) shifted by the 1 ms."""
+    from conftest import CONFIG, steady_state
+    from vehicle_sim import analysis, params
+    from vehicle_sim.testing import (PeriodController, step_response_kpis, wait_for,
+                                     wait_for_sim_time, wait_for_steady_state)
+    p = params.load(str(CONFIG / 'analytic.yaml'))
+    v = p.simulation.initial_speed
+    sim = vehicle_sim_node(params_file=CONFIG / 'analytic.yaml', overrides={
+        'simulation.sync': 'lockstep', 'real_time_factor': 0.0, 'command_timeout': 0.0})
+    PeriodController(sim.ros, 'stepper', ['yaw_rate'],
+                     lambda m: {'steering_wheel_angle_cmd': 0.01}, ['steering_wheel_angle_cmd'])
+    assert wait_for_sim_time(sim.ros, 1.0) >= 1.0
+    yaw = wait_for_steady_state(sim.ros, 'yaw_rate', tolerance=1e-9, window=1.0)
+    expected_yaw = steady_state(p, v, sw_angle=0.01)[0]
+    assert yaw == pytest.approx(expected_yaw, rel=1e-6)
+    assert sim.stop() == 0
+    kpis = step_response_kpis(sim.bag, step_time=0.0015)
+    ref = analysis.step_response(p, v, amplitude=0.01)
+    # the bag has 100 Hz samples (crossings interpolated over 10 ms), the reference 1 kHz
+    assert kpis.response_time_63 == pytest.approx(ref.response_time_63, abs=2e-3)
+    assert kpis.response_time_90 == pytest.approx(ref.response_time_90, abs=2e-3)
+    assert kpis.yaw_rate_steady == pytest.approx(expected_yaw, rel=1e-6)
+    if ref.peak_time is not None:
+        assert kpis.peak_time == pytest.approx(ref.peak_time, abs=3e-3)
+        assert kpis.overshoot == pytest.approx(ref.overshoot, abs=2e-3)
