@@ -65,8 +65,9 @@ from std_srvs.srv import Trigger  # noqa: E402
 from . import params as params_mod  # noqa: E402
 from . import realtime  # noqa: E402
 from .live.view import LiveView  # noqa: E402
+from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, \
+    Lockstep  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
-from .lockstep import STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, Lockstep  # noqa
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .reference_path import PathError, ReferencePath  # noqa: E402
 from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
@@ -422,6 +423,8 @@ class VehicleSimNode(Node):
                 continue
             if lockstep:      # back from lockstep: pace from here
                 lockstep = False
+                self._lockstep.state = OFF
+                self._lockstep_open = False
                 self._anchor = (time.monotonic(), s.next_publish_step(), self._pacing_rtf())
             target = s.next_publish_step()
             t0, k0, rtf = self._anchor
@@ -523,7 +526,7 @@ class VehicleSimNode(Node):
             n = round(self._latest.simulation.physics_rate_hz / control_rate)
             k = -(-s.next_publish_step() // n) * n
             rtf = s.params.node.real_time_factor
-            if ls.state == WAITING_FOR_CONTROLLERS:
+            if ls.state in (OFF, WAITING_FOR_CONTROLLERS):
                 log.info(f'lockstep: controllers connected, stepping from t = {k * self._h:.6f} s')
                 self._anchor = (time.monotonic(), k, rtf)
             if rtf > 0.0:      # lockstep, and no faster than real_time_factor
@@ -696,6 +699,20 @@ def _wants_help(argv: list[str]) -> bool:
     return False
 
 
+def _executor_for(params):
+    """The executor of the node's callbacks. Started in lockstep: rclpy's EventsExecutor, whose
+    C++ event loop takes an answer in a fraction of the SingleThreadedExecutor's Python wait-set
+    rebuild (bench/lockstep.py: about twice the control periods per second); otherwise, and if
+    it is missing, the SingleThreadedExecutor as always (real-time pacing unchanged)."""
+    if params.simulation.sync == 'lockstep':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
+
+
 def run(argv: list[str]) -> int:
     """Run the node until SIGINT/SIGTERM; returns the process exit code."""
     if _wants_help(argv):
@@ -730,7 +747,7 @@ def run(argv: list[str]) -> int:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))
-        executor = SingleThreadedExecutor()
+        executor = _executor_for(node.params)
         executor.add_node(node)
         node.start()
         node.get_logger().info(
