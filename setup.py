@@ -14,7 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard'],
+    install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard', 'matplotlib'],
     zip_safe=True,
     maintainer='vehicle_sim developers',
     maintainer_email='vehicle-sim@example.org',

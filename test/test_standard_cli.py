@@ -204,3 +204,35 @@ def test_set_overrides_an_option(tmp_path, capsys):
     (r,) = json.loads(out)
     assert r['direction'] == 'right' and r['run']['speed'] == 30.0
     assert np.isclose(r['kpis']['lateral_acceleration_steady'], -2.0, rtol=1e-9)
+
+
+def test_a_run_with_an_input_table_is_kept_as_a_bag(tmp_path, capsys, monkeypatch):
+    """A closed-loop test keeps its applied inputs as extra['input_table']; the CLI records them
+    through Session into a bag that re-simulates bit for bit and evaluates to the run's KPIs."""
+    from vehicle_sim import params as vparams
+    from vehicle_sim.standard_tests import catalogue, simulate
+
+    step = TESTS['iso7401-step']
+
+    def simulate_from_table(p, direction, **overrides):
+        (r,) = step.simulate(p, direction, **overrides)
+        q = simulate.run_params(p, r.extra['open_loop'])
+        U = simulate.input_table(q, r.extra['open_loop'])
+        extra = {'input_table': U, 'params': q}
+        return [catalogue.TestRun('table-step', '', direction, r.run, r.kpis, r.series, extra)]
+
+    fake = catalogue.StandardTest('table-step', 'test', 'input table', step.signals,
+                                  step.defaults, simulate_from_table, step.evaluate)
+    monkeypatch.setitem(TESTS, 'table-step', fake)
+    out = tmp_path / 'o'
+    code, _, err = _main(capsys, 'run', 'table-step', '--params', ANALYTIC, '-o', str(out),
+                         '--no-progress', '--direction', 'left')
+    assert code == 0, err
+    bag = out / 'runs' / '000-analytic-table-step-left'
+    assert bag_cli.main(['check', str(bag)]) == 0
+    s = read(str(bag), ('steering_wheel_angle', 'yaw_rate'))
+    (run,) = step.simulate(vparams.load(ANALYTIC), 'left')
+    # the bag's 100 Hz outputs are the simulation's own samples at those instants, bit for bit
+    k = np.searchsorted(run.series.t, s.t[-1])
+    assert s.yaw_rate[-1] == run.series.yaw_rate[k]
+    capsys.readouterr()

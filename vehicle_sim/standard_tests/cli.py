@@ -24,6 +24,7 @@ import glob
 import json
 import math
 import os
+import shutil
 import sys
 from typing import Optional, Sequence
 
@@ -34,7 +35,7 @@ from . import TESTS, report
 from .catalogue import TestRun
 from .evaluate import SourceError, parse_map, read
 from .kpis import KpiError
-from .simulate import DIRECTIONS, TestOptionError, write_bag
+from .simulate import DIRECTIONS, TestOptionError, record_inputs, write_bag
 
 PROG = 'vehicle_sim_test'
 DEFAULT_DIR = 'standard_tests'
@@ -180,12 +181,14 @@ def cmd_run(args) -> list[TestRun]:
         for r in made:
             r.source = path
             bag = None
-            if not args.no_bags and 'open_loop' in r.extra:
+            if not args.no_bags and ('open_loop' in r.extra or 'input_table' in r.extra):
                 bag = _run_file(args.output, len(runs), r)
                 if os.path.exists(bag):
-                    import shutil
                     shutil.rmtree(bag)
-                write_bag(params, r.extra['open_loop'], bag)
+                if 'open_loop' in r.extra:
+                    write_bag(params, r.extra['open_loop'], bag)
+                else:
+                    record_inputs(r.extra.get('params', params), r.extra['input_table'], bag)
             _save(args.output, len(runs), r, [path], overrides[test.name], bag)
             runs.append(r)
         bar(i + 1)

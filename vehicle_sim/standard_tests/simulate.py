@@ -7,7 +7,8 @@ over the step exactly as the node holds a command: docs/design.md) and integrate
 in one call of the model's kernel `model.run`, keeping the outputs of every step. Left and right
 runs are the same profile mirrored (`direction_sign`).
 
-`write_bag` replays the same input stream through `vehicle_sim.session.Session` into a
+`write_bag` (and `record_inputs`, for any input table) replays the same input stream through
+`vehicle_sim.session.Session` into a
 vehicle_sim bag (one command per change, at the step that applies it), so the bag re-simulates
 bit-identically with `vehicle_sim_bag check` and its outputs equal `simulate`'s at the publish
 boundaries. It imports the ROS message layer lazily; the rest of this module does not need it.
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -190,16 +191,24 @@ def _amplitude(params: Params, speed: float, target: float, settle: float) -> fl
     return a1
 
 
-def write_bag(params: Params, run: OpenLoop, bag: str,
-              progress: Optional[Callable[[float], None]] = None) -> None:
+def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
     """Replay the run's input stream through a Session into the vehicle_sim bag `bag` (a new
     directory), the same bag the node and `vehicle_sim_maneuver --offline` write."""
+    p = run_params(params, run)
+    record_inputs(p, input_table(p, run), bag)
+
+
+def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
+    """Replay an input table U (one row of model inputs per physics step, as model.run takes
+    it; angle or torque mode and speed are recorded as commands) through a Session started from
+    straight running at params' simulation.initial_speed into the bag `bag`. Closed-loop tests
+    keep their applied inputs as TestRun.extra['input_table'] (with extra['params'], the car as
+    the run started it) to be kept as bags the same way."""
     from ..messages import CdrCodec
     from ..recorder import Recorder
     from ..session import Session
 
-    p = run_params(params, run)
-    U = input_table(p, run)
+    p = params.replace(**{'command_timeout': 0.0})
     n = p.node
     recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
                         split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
@@ -227,8 +236,6 @@ def write_bag(params: Params, run: OpenLoop, bag: str,
                 session.run_to(k)
             if k % rate == 0:
                 session.publish_diagnostics()
-                if progress is not None:
-                    progress(k / len(U))
             prev = u
         session.run_to(len(U))
         session.close()
