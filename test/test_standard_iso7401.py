@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from vehicle_sim import analysis, params
+from vehicle_sim import analysis, maneuvers, params
 from vehicle_sim.standard_tests import TESTS, iso7401, kpis
 
 from conftest import CONFIG
@@ -153,15 +153,30 @@ def test_sine_time_lags_follow_the_phase_at_the_test_frequency():
 
 
 def test_random_input_is_seeded_and_band_limited():
-    a = iso7401.RandomInput(0.01, 3.0, 60.0, 1.0, seed=5)
+    a = maneuvers.RandomSteer(0.01, 3.0, 60.0, 1.0, seed=5)
     t = np.arange(0.0, 62.0, 1e-3)
     x = a(t)
-    assert np.array_equal(x, iso7401.RandomInput(0.01, 3.0, 60.0, 1.0, seed=5)(t))
-    assert not np.array_equal(x, iso7401.RandomInput(0.01, 3.0, 60.0, 1.0, seed=6)(t))
+    assert np.array_equal(x, maneuvers.RandomSteer(0.01, 3.0, 60.0, 1.0, seed=5)(t))
+    assert not np.array_equal(x, maneuvers.RandomSteer(0.01, 3.0, 60.0, 1.0, seed=6)(t))
     X = np.abs(np.fft.rfft(x))
     f = np.fft.rfftfreq(len(x), 1e-3)
     assert X[f > 4.0].max() < 0.02 * X[f < 3.0].max()      # only the fades leak
     assert x[0] == 0.0 and x[-1] == 0.0
+    assert np.std(x[(t > 3) & (t < 59)]) == pytest.approx(0.01, rel=0.05)
+
+
+def test_the_iso7401_profiles_are_live_manoeuvres_too():
+    """vehicle_sim_maneuver sends the same random and pulse commands (scalar calls) that the
+    offline test integrates (array calls)."""
+    t = np.arange(0.0, 12.0, 0.01)
+    m = maneuvers.build('random_steer', {'speed': SPEED, 'rms': 0.05, 'length': 10.0,
+                                         'seed': 7401})
+    assert m.duration == pytest.approx(1.0 + 10.0 + maneuvers.SETTLE_TIME)
+    live = np.array([m.command(ti).value for ti in t])
+    assert np.array_equal(live, m.profile(t))
+    p = maneuvers.build('pulse_steer', {'speed': SPEED, 'amplitude': 0.2, 'width': 0.4})
+    assert p.command(1.2).value == pytest.approx(0.2) and p.command(1.5).value == 0.0
+    assert p.command(1.1).value == pytest.approx(0.1)
 
 
 def test_unknown_option_is_one_line():

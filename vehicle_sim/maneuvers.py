@@ -9,8 +9,9 @@ mode with 0 N m (the driver lets go, Fig. 5.17).
 
 The registry ``MANEUVERS`` maps a name (``step_steer``, ...) to a ``ManeuverType`` with typed,
 documented options; ``ManeuverType.build(options)`` checks them and returns a ``Maneuver``.
-The later ISO suite (ISO 4138 steady-state circle, ISO 7401 random input, ...) adds entries
-here; the CLI (vehicle_sim/maneuver.py) and docs/maneuvers.md follow the registry.
+The standard tests (vehicle_sim/standard_tests/) build their open-loop inputs from these
+profiles where they exist; the CLI (vehicle_sim/maneuver.py) and docs/maneuvers.md follow the
+registry.
 
 ``Runner`` is the time-stepping shared by the live publisher and offline runs: it holds the
 profile at t = 0 until the car has reached the manoeuvre speed, then plays it in the
@@ -19,9 +20,12 @@ simulator's time. No ROS in here.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Optional
+
+import numpy as np
 
 ANGLE = 'angle'
 TORQUE = 'torque'
@@ -127,6 +131,64 @@ class Sweep:
     @property
     def constant_after(self) -> float:
         return self.start_time + self._end
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A triangular pulse of peak `amplitude`, `width` s wide from start_time, else 0 (the
+    ISO 7401 pulse input). Called with a time or a numpy array of times."""
+    amplitude: float
+    width: float
+    start_time: float
+
+    def __call__(self, t):
+        tau = (np.asarray(t, dtype=float) - self.start_time) / (0.5 * self.width)
+        value = self.amplitude * np.clip(1.0 - np.abs(tau - 1.0), 0.0, None)
+        return float(value) if np.ndim(value) == 0 else value
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self.width
+
+
+RANDOM_SAMPLE_RATE = 1000.0   # Hz: the random profile's own sample grid (interpolated between)
+
+
+@dataclass(frozen=True)
+class RandomSteer:
+    """Band-limited Gaussian random command, seeded (the ISO 7401 random input): white noise on
+    a 1 kHz grid from numpy's PCG64 with `seed`, cut off above `cutoff` Hz in the frequency
+    domain, scaled to `rms`, faded in and out over `fade` s (raised cosine), `length` s from
+    start_time, linear between grid points. The same seed gives the same command everywhere."""
+    rms: float
+    cutoff: float
+    length: float
+    start_time: float
+    seed: int
+    fade: float = 1.0
+
+    @functools.cached_property
+    def _samples(self) -> np.ndarray:
+        n = int(round(self.length * RANDOM_SAMPLE_RATE))
+        white = np.random.default_rng(int(self.seed)).standard_normal(n)
+        spectrum = np.fft.rfft(white)
+        spectrum[np.fft.rfftfreq(n, 1.0 / RANDOM_SAMPLE_RATE) > self.cutoff] = 0.0
+        x = np.fft.irfft(spectrum, n)
+        x *= self.rms / np.std(x)
+        ramp = np.clip(np.arange(n) / (self.fade * RANDOM_SAMPLE_RATE), 0.0, 1.0)
+        return x * 0.5 * (1.0 - np.cos(math.pi * np.minimum(ramp, ramp[::-1])))
+
+    def __call__(self, t):
+        x = self._samples
+        tau = np.asarray(t, dtype=float) - self.start_time
+        end = (len(x) - 1) / RANDOM_SAMPLE_RATE
+        value = np.where((tau >= 0.0) & (tau <= end),
+                         np.interp(tau * RANDOM_SAMPLE_RATE, np.arange(len(x)), x), 0.0)
+        return float(value) if np.ndim(value) == 0 else value
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self.length
 
 
 Profile = Callable[[float], float]
@@ -308,6 +370,22 @@ MANEUVERS: dict[str, ManeuverType] = {m.name: m for m in (
          Option('start_frequency', 'Hz', 'frequency at the sweep start', 0.1, positive=True),
          Option('end_frequency', 'Hz', 'frequency at sweep_time', 4.0, positive=True),
          Option('sweep_time', 's', 'sweep length', 20.0, positive=True), START_TIME), _sweep),
+    ManeuverType(
+        'pulse_steer', 'ISO 7401 pulse input',
+        'triangular pulse of peak `amplitude`, `width` wide, from `start_time`',
+        (AMPLITUDE, Option('width', 's', 'pulse width (base of the triangle)', 0.4,
+                           positive=True), START_TIME),
+        lambda o: Pulse(o['amplitude'], o['width'], o['start_time'])),
+    ManeuverType(
+        'random_steer', 'ISO 7401 random input',
+        'band-limited Gaussian random command of rms `rms`, cut off above `cutoff`, `length` '
+        'long, seeded by `seed`, faded in and out over 1 s',
+        (Option('rms', 'command', 'rms of the command', required=True, positive=True),
+         Option('cutoff', 'Hz', 'highest frequency in the command', 3.0, positive=True),
+         Option('length', 's', 'length of the random command', 60.0, positive=True),
+         Option('seed', '-', 'random seed (a whole number)', 7401.0), START_TIME),
+        lambda o: RandomSteer(o['rms'], o['cutoff'], o['length'], o['start_time'],
+                              int(o['seed']))),
     ManeuverType(
         'hold', 'constant command (e.g. for ISO 4138 constant steering-wheel angle)',
         'the command `amplitude` from t = 0', (AMPLITUDE,), lambda o: Hold(o['amplitude'])),

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..maneuvers import Pulse, RandomSteer, Sweep
 from ..params import Params
 from . import kpis
 from .catalogue import Series, StandardTest, TestRun
@@ -112,48 +113,8 @@ class SteppedSineInput:
         return out
 
 
-@dataclass(frozen=True)
-class RandomInput:
-    """Clause 12: band-limited Gaussian random angle, seeded: white noise at the sample rate,
-    cut off above `cutoff` Hz in the frequency domain, scaled to `rms` (rad) and faded in and out
-    over `fade` s (raised cosine) so it starts and ends at 0; `length` s long from start_time.
-    The same seed gives the same input on every machine (numpy's PCG64)."""
-    rms: float
-    cutoff: float
-    length: float
-    start_time: float
-    seed: int
-    fade: float = 1.0
-    sample_rate: float = 1000.0
-
-    def _samples(self) -> np.ndarray:
-        n = int(round(self.length * self.sample_rate))
-        white = np.random.default_rng(int(self.seed)).standard_normal(n)
-        spectrum = np.fft.rfft(white)
-        spectrum[np.fft.rfftfreq(n, 1.0 / self.sample_rate) > self.cutoff] = 0.0
-        x = np.fft.irfft(spectrum, n)
-        x *= self.rms / np.std(x)
-        ramp = np.clip(np.arange(n) / (self.fade * self.sample_rate), 0.0, 1.0)
-        window = np.minimum(ramp, ramp[::-1])
-        return x * 0.5 * (1.0 - np.cos(math.pi * window))
-
-    def __call__(self, t):
-        x = self._samples()
-        tau = np.asarray(t) - self.start_time
-        grid = np.arange(len(x)) / self.sample_rate
-        return np.where((tau >= 0.0) & (tau <= grid[-1]), np.interp(tau, grid, x), 0.0)
-
-
-@dataclass(frozen=True)
-class PulseInput:
-    """Clause 13: a triangular pulse of `width` s and peak `amplitude` from start_time, then 0."""
-    amplitude: float
-    width: float
-    start_time: float
-
-    def __call__(self, t):
-        tau = (np.asarray(t) - self.start_time) / (0.5 * self.width)
-        return self.amplitude * np.clip(1.0 - np.abs(tau - 1.0), 0.0, None)
+# clause 12 random input and clause 13 pulse input: vehicle_sim.maneuvers.RandomSteer and Pulse,
+# which `vehicle_sim_maneuver random_steer / pulse_steer` also sends live
 
 
 @dataclass(frozen=True)
@@ -172,7 +133,6 @@ class SweptSineInput:
 
     @property
     def length(self) -> float:
-        from ..maneuvers import Sweep
         return Sweep(self.amplitude, self.start_frequency, self.end_frequency, self.sweep_time,
                      0.0).constant_after
 
@@ -371,9 +331,8 @@ def evaluate_random(series: Series, segment_time: float = 40.96, band=(0.1, 2.5)
 def simulate_random(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso7401-random', RANDOM_DEFAULTS, overrides)
     a = _amplitude(params, o)
-    rate = params.simulation.physics_rate_hz
-    profile = RandomInput(direction_sign(direction) * a * o['rms_fraction'], o['cutoff'],
-                          o['length'], o['start_time'], int(o['seed']), sample_rate=rate)
+    profile = RandomSteer(direction_sign(direction) * a * o['rms_fraction'], o['cutoff'],
+                          o['length'], o['start_time'], int(o['seed']))
     return _run('iso7401-random', params, direction, o, profile,
                 o['start_time'] + o['length'] + o['tail'], evaluate_random,
                 {'rms': a * o['rms_fraction'], 'seed': int(o['seed']), 'cutoff': o['cutoff']},
@@ -402,7 +361,7 @@ def evaluate_pulse(series: Series, band=(0.1, 2.5), _extra: bool = False):
 def simulate_pulse(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso7401-pulse', PULSE_DEFAULTS, overrides)
     a = direction_sign(direction) * _amplitude(params, o)
-    profile = PulseInput(a, o['width'], o['start_time'])
+    profile = Pulse(a, o['width'], o['start_time'])
     return _run('iso7401-pulse', params, direction, o, profile, o['duration'], evaluate_pulse,
                 {'amplitude': abs(a), 'width': o['width']})
 
