@@ -2,7 +2,8 @@
 
 A mapping names where each signal (catalogue.SIGNALS) is: `SIGNAL=TOPIC[:FIELD.PATH]`, the
 field path inside the message as the bag reader flattens it (`angular_velocity.z`,
-`twist.twist.linear.x`; default `data`, the field of std_msgs/Float64). Unmapped signals come
+`twist.twist.linear.x`; default `data`, the field of std_msgs/Float64; `A+B` is the norm
+sqrt(A² + B²) of two fields, e.g. a speed from velocity components). Unmapped signals come
 from vehicle_sim's own topics (DEFAULT_MAP). Time is the log time, in s from the first message of
 the signals used. All signals are put on the time base of the first one the test needs
 (linear interpolation; a vehicle_sim bag stamps them all alike, so nothing moves there).
