@@ -175,12 +175,17 @@ def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, c
     bag = str(step_runs / 'runs' / '002-default-iso7401-step-left')
     out = tmp_path / 'vs'
     code, _, err = _main(capsys, 'run', 'iso7401-step', '--params', ANALYTIC, '-o', str(out),
-                         '--no-bags', '--no-progress', '--measured', bag, '--direction', 'left')
+                         '--no-progress', '--measured', bag, '--direction', 'left')
     assert code == 0, err
     html = (out / 'report.html').read_text()
     assert 'points outside the band' in html or 'points inside the band' in html
     runs = json.loads((out / 'kpis.json').read_text())
     assert [r['source'] for r in runs] == [ANALYTIC, bag]
+    # the measured run is kept too (and the simulated one as a bag): the re-drawn report
+    # overlays them again
+    os.remove(out / 'report.html')
+    assert _main(capsys, 'report', str(out))[0] == 0
+    assert 'the band' in (out / 'report.html').read_text()
 
 
 @pytest.mark.parametrize('argv, message', [

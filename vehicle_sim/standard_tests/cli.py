@@ -196,7 +196,12 @@ def cmd_run(args) -> list[TestRun]:
     if args.measured:
         if len(tests) != 1:
             raise UsageError('--measured needs exactly one TEST')
-        runs.append(_evaluate(tests[0], args.measured, args.map, overrides[tests[0].name]))
+        m = _evaluate(tests[0], args.measured, args.map, overrides[tests[0].name])
+        with open(_run_file(args.output, len(runs), m) + '.json', 'w') as f:
+            json.dump({**report._plain(m.as_json()), 'measured': os.path.abspath(m.source),
+                       'map': list(args.map), 'options': report._plain(overrides[m.test])},
+                      f, indent=1)
+        runs.append(m)
     band = report.Band(*(tuple(getattr(args, f'band_{n}') or d) for n, d in
                          (('ay', report.Band.lateral_acceleration),
                           ('angle', report.Band.steering_wheel_angle),
@@ -231,12 +236,18 @@ def cmd_report(args) -> list[TestRun]:
             saved = json.load(f)
         test = TESTS.get(saved['test'])
         series, extra = None, {}
-        bag = os.path.join(os.path.dirname(path), saved['bag']) if saved.get('bag') else None
+        if saved.get('measured'):
+            bag, mapping = saved['measured'], parse_map(saved.get('map', []))
+            extra['measured'] = True
+        else:
+            bag = os.path.join(os.path.dirname(path), saved['bag']) if saved.get('bag') else None
+            mapping = {}
         if test is not None and bag and os.path.exists(bag):
             try:
-                series = read(bag, test.signals)
+                series = read(bag, test.signals, mapping)
                 if test.details is not None:
-                    _, extra = test.details(series, **saved.get('options', {}))
+                    _, more = test.details(series, **saved.get('options', {}))
+                    extra.update(more)
             except (SourceError, KpiError, TestOptionError) as exc:
                 raise UsageError(f'{bag}: {str(exc).splitlines()[0]}') from None
         runs.append(TestRun(saved['test'], saved['source'], saved['direction'], saved['run'],
