@@ -81,3 +81,23 @@ def test_weave_directions_mirror_and_evaluate_reads_the_same():
         assert right.kpis[k] == pytest.approx(v, rel=1e-6, abs=1e-12), k
     again = TESTS['iso13674-weave'].evaluate(left.series)
     assert again == left.kpis
+
+
+def test_the_kept_bag_evaluates_to_the_run_kpis(tmp_path, capsys):
+    """The weave through vehicle_sim_test run (kept bag, 100 Hz outputs) and evaluate: the
+    loops are sampled 10x more coarsely than in the run, the KPIs agree to 0.1 %."""
+    import json
+
+    from vehicle_sim.standard_tests import cli
+
+    out = tmp_path / 'weave'
+    assert cli.main(['run', 'iso13674-weave', '--params', str(CONFIG / 'complex.yaml'), '-o',
+                     str(out), '--no-progress', '--direction', 'left']) == 0
+    (run,) = json.loads((out / 'kpis.json').read_text())
+    capsys.readouterr()
+    bag = str(out / 'runs' / '000-complex-iso13674-weave-left')
+    assert cli.main(['evaluate', 'iso13674-weave', bag, '--json']) == 0
+    (got,) = json.loads(capsys.readouterr().out)
+    assert got['run']['speed'] == pytest.approx(100 / 3.6, rel=1e-12)
+    for k, v in run['kpis'].items():
+        assert got['kpis'][k] == pytest.approx(v, rel=1e-3), k
