@@ -241,3 +241,20 @@ def test_a_run_with_an_input_table_is_kept_as_a_bag(tmp_path, capsys, monkeypatc
     k = np.searchsorted(run.series.t, s.t[-1])
     assert s.yaw_rate[-1] == run.series.yaw_rate[k]
     capsys.readouterr()
+
+
+def test_report_draws_a_lane_change_path_with_its_cones():
+    from vehicle_sim.standard_tests import catalogue, report
+
+    t = np.linspace(0.0, 5.0, 500)
+    x, y = 20.0 * t, 1.5 * (1.0 - np.cos(np.clip(t / 3.0, 0.0, 1.0) * np.pi))
+    s = catalogue.Series(t=t, steering_wheel_angle=0 * t, yaw_rate=0 * t,
+                         lateral_acceleration=0 * t, x=x, y=y)
+    cones = np.array([(xx, yy) for xx in range(0, 100, 10) for yy in (-1.0, 4.0)])
+    plain = catalogue.TestRun('iso3888-2', 'car.yaml', 'left', {'speed': 20.0},
+                              {'passed': True, 'max_entry_speed': 20.0}, s, {})
+    with_cones = catalogue.TestRun('iso3888-2', 'car.yaml', 'left', {'speed': 20.0},
+                                   plain.kpis, s, {'cones': cones, 'path': np.c_[x, y]})
+    a, b = report.html_report([plain]), report.html_report([with_cones])
+    assert b.count('<img') == a.count('<img') + 1
+    assert '<td>pass</td>' in b and '<td>72</td>' in b          # 20 m/s shown in km/h

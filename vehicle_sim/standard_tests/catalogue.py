@@ -51,10 +51,10 @@ class TestRun:
     kpis: dict[str, Any]         # KPI name -> SI value, bool, or None where undefined
     series: Optional[Series] = None
     extra: dict[str, Any] = field(default_factory=dict)   # plot material (cones, cross plots...)
-    # extra keys the CLI and report read: 'open_loop' (simulate.OpenLoop) or 'input_table' (model
-    # inputs per physics step, with 'params': the car as the run started) to keep the run as a
-    # bag; 'bode' {'f', 'yaw_rate', 'lateral_acceleration'}; 'cones' [(x, y)]; 'measured_mask'
-    # (the samples the cross plots show); 'measured' (True for a recorded run)
+    # extra keys the CLI and report read: 'open_loop' (simulate.OpenLoop) or 'input_table'
+    # (model inputs per physics step, with 'params': the car as the run started) to keep the
+    # run as a bag; 'bode' {'f', 'yaw_rate', 'lateral_acceleration'}; 'cones', 'path' [(x, y)];
+    # 'measured_mask' (the samples the cross plots show); 'measured' (True for a recorded run)
 
     def as_json(self) -> dict[str, Any]:
         return {'test': self.test, 'source': self.source, 'direction': self.direction,

@@ -4,10 +4,10 @@ self-contained report.html (plots inlined as PNG, no external files, no scripts)
 Per test: a KPI table with one column per run (cars side by side, left and right), time
 histories of every run overlaid, the standard's cross plots (δH-ay, MH-ay, MH-δH) where the
 test is a cornering one, Bode plots where the test measured a frequency response, the path with
-the cones of a lane change. A measured run (source a bag, `TestRun.extra['measured']`) is drawn
-over the simulated ones with the ISO 19364-style tolerance band around each simulated cross
-plot (kpis.tolerance_band; offsets and gains are options) and the measured points outside it
-are listed.
+the cones (and the reference path, dotted) of a lane change. A measured run (source a bag,
+`TestRun.extra['measured']`) is drawn over the simulated ones with the ISO 19364-style tolerance
+band around each simulated cross plot (kpis.tolerance_band; offsets and gains are options) and
+the measured points outside it are listed.
 """
 from __future__ import annotations
 
@@ -271,6 +271,9 @@ def path_plot(runs: list[TestRun]) -> str:
     for r in runs:
         s = r.series
         ax.plot(s.x, s.y, lw=1.0, label=_label(r))
+        ref = np.asarray(r.extra.get('path', []), float).reshape(-1, 2)
+        if len(ref):
+            ax.plot(ref[:, 0], ref[:, 1], ':', color='0.4', lw=0.8)
         cones = np.asarray(r.extra.get('cones', []), float).reshape(-1, 2)
         if len(cones):
             ax.plot(cones[:, 0], cones[:, 1], 'o', color='orange', ms=3)
