@@ -184,5 +184,9 @@ def test_unknown_option_is_one_line():
         TESTS['iso7401-step'].simulate(CARS['table52'], 'left', sped=20.0)
     with pytest.raises(ValueError, match="'speed' must be a number"):
         TESTS['iso7401-step'].simulate(CARS['table52'], 'left', speed='fast')
+    with pytest.raises(ValueError, match="'rise_time' = 0 must be > 0"):
+        TESTS['iso7401-step'].simulate(CARS['table52'], 'left', rise_time=0.0)
+    with pytest.raises(ValueError, match="'start_time' = -1 must be >= 0"):
+        TESTS['iso7401-step'].simulate(CARS['table52'], 'left', start_time=-1.0)
     with pytest.raises(kpis.KpiError):
         kpis.step_kpis(np.arange(3.0), np.zeros(3), np.ones(3))

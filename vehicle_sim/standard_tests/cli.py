@@ -33,9 +33,8 @@ import yaml
 from ..params import ParameterError, load
 from . import TESTS, report
 from .catalogue import TestRun
-from .evaluate import SourceError, parse_map, read
-from .kpis import KpiError
-from .simulate import DIRECTIONS, TestOptionError, record_inputs, write_bag
+from .evaluate import parse_map, read
+from .simulate import DIRECTIONS, record_inputs, write_bag
 
 PROG = 'vehicle_sim_test'
 DEFAULT_DIR = 'standard_tests'
@@ -176,8 +175,8 @@ def cmd_run(args) -> list[TestRun]:
     for i, ((path, params), test, direction) in enumerate(jobs):
         try:
             made = test.simulate(params, direction, **overrides[test.name])
-        except (TestOptionError, KpiError) as exc:
-            raise UsageError(f'{test.name} on {path}: {exc}') from None
+        except ValueError as exc:      # TestOptionError, KpiError, and the other modules' own
+            raise UsageError(f'{test.name} on {path}: {str(exc).splitlines()[0]}') from None
         for r in made:
             r.source = path
             bag = None
@@ -213,7 +212,7 @@ def cmd_run(args) -> list[TestRun]:
 def _evaluate(test, path, map_items, overrides) -> TestRun:
     try:
         return evaluate_source(test, path, parse_map(map_items), overrides)
-    except (SourceError, KpiError, TestOptionError) as exc:
+    except ValueError as exc:      # SourceError, KpiError, TestOptionError, ...
         raise UsageError(str(exc).splitlines()[0]) from None
 
 
@@ -248,7 +247,7 @@ def cmd_report(args) -> list[TestRun]:
                 if test.details is not None:
                     _, more = test.details(series, **saved.get('options', {}))
                     extra.update(more)
-            except (SourceError, KpiError, TestOptionError) as exc:
+            except ValueError as exc:
                 raise UsageError(f'{bag}: {str(exc).splitlines()[0]}') from None
         runs.append(TestRun(saved['test'], saved['source'], saved['direction'], saved['run'],
                             saved['kpis'], series, extra))

@@ -45,9 +45,14 @@ def direction_sign(direction: str) -> float:
     return 1.0 if direction == 'left' else -1.0
 
 
+# options that may be 0; every other number whose default is positive (or None) must be > 0
+NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles')
+
+
 def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
-    """The test's options: defaults updated by overrides; unknown names and non-numbers where a
-    number is expected give a one-line TestOptionError naming the option."""
+    """The test's options: defaults updated by overrides; unknown names, non-numbers where a
+    number is expected and values out of range (see NON_NEGATIVE_OPTIONS) give a one-line
+    TestOptionError naming the option."""
     unknown = sorted(set(overrides) - set(defaults))
     if unknown:
         raise TestOptionError(f"{test}: unknown option '{unknown[0]}' "
@@ -64,6 +69,11 @@ def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]
                     or math.isnan(value):
                 raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
             value = float(value)
+            if name in NON_NEGATIVE_OPTIONS and value < 0.0:
+                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be >= 0")
+            if name not in NON_NEGATIVE_OPTIONS and (default is None or default > 0.0) \
+                    and value <= 0.0:
+                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be > 0")
         elif isinstance(default, tuple):
             try:
                 value = tuple(float(v) for v in value)
