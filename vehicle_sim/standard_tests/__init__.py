@@ -14,9 +14,8 @@ def _register(module) -> None:
         TESTS[test.name] = test
 
 
-from . import iso7401  # noqa: E402
+# open-loop ISO 7401 and the ISO 13674-1 weave (helper B1)
+from . import iso7401, iso13674  # noqa: E402
 
 _register(iso7401)
-from . import iso13674  # noqa: E402
-
 _register(iso13674)
