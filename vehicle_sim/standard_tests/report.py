@@ -149,7 +149,32 @@ def _png(plt, fig) -> str:
 
 
 def _label(r: TestRun) -> str:
-    return f'{os.path.basename(r.source) or "sim"} {r.direction}'
+    """Car (or bag) and direction, plus what tells the runs of one test apart (for example the
+    amplitude of each run of an amplitude series: TestRun.extra['label'], set by html_report)."""
+    base = f'{os.path.basename(r.source) or "sim"} {r.direction}'
+    return f'{base} {r.extra["label"]}' if r.extra.get('label') else base
+
+
+def _distinguish(runs: list[TestRun]) -> None:
+    """Where runs of a test share car and direction, label each with the run values that
+    differ between them (e.g. 'amplitude_factor=2.5')."""
+    groups: dict[tuple, list[TestRun]] = {}
+    for r in runs:
+        groups.setdefault((r.source, r.direction), []).append(r)
+    for same in groups.values():
+        if len(same) < 2:
+            continue
+        keys = [k for k in same[0].run if len({repr(r.run.get(k)) for r in same}) > 1]
+        for r in same:
+            r.extra['label'] = ' '.join(f'{k}={_fmt(r.run.get(k), 1.0)}' for k in keys[:2])
+
+
+LEGEND_MAX = 12        # runs; beyond that a legend covers the plot: the KPI table names them
+
+
+def _legend(ax, n_lines: int, **kw) -> None:
+    if 0 < n_lines <= LEGEND_MAX:
+        ax.legend(fontsize=7, **kw)
 
 
 def _decimate(n: int, most: int = 4000) -> slice:
@@ -173,7 +198,7 @@ def time_histories(runs: list[TestRun]) -> str:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel('t [s]')
-    axes[0, 0].legend(fontsize=7, ncol=4)
+    _legend(axes[0, 0], len(runs), ncol=4)
     return _png(plt, fig)
 
 
@@ -233,7 +258,7 @@ def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    _legend(axes[0, 0], len(runs))
     return _png(plt, fig), notes
 
 
@@ -257,7 +282,7 @@ def bode_plots(runs: list[TestRun]) -> str:
         axes[1, col].set_xlabel('f [Hz]')
         for ax in axes[:, col]:
             ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    _legend(axes[0, 0], len(with_bode))
     return _png(plt, fig)
 
 
@@ -280,7 +305,7 @@ def path_plot(runs: list[TestRun]) -> str:
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend(ax, len(runs))
     return _png(plt, fig)
 
 
@@ -310,14 +335,14 @@ def kpi_table(runs: list[TestRun]) -> str:
         _, factor, unit = units(k)
         rows.append(f'<tr><td>{html.escape(k)}</td><td>{html.escape(unit)}</td>'
                     + ''.join(f'<td>{_fmt(r.kpis.get(k), factor)}</td>' for r in runs) + '</tr>')
-    return '<table>' + ''.join(rows) + '</table>'
+    return '<div class="wide"><table>' + ''.join(rows) + '</table></div>'
 
 
 STYLE = ('body{font-family:sans-serif;margin:1.5em;max-width:1000px}'
          'table{border-collapse:collapse;font-size:12px;margin:0.5em 0}'
          'td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}'
          'td:first-child,th:first-child{text-align:left}img.plot{max-width:100%;display:block}'
-         '.note{font-size:12px;color:#a00}')
+         '.note{font-size:12px;color:#a00}.wide{overflow-x:auto}')
 
 
 def html_report(runs: list[TestRun], title: str = 'vehicle_sim standard tests',
@@ -332,6 +357,7 @@ def html_report(runs: list[TestRun], title: str = 'vehicle_sim standard tests',
         by_test.setdefault(r.test, []).append(r)
     from . import TESTS
     for name, group in by_test.items():
+        _distinguish(group)
         t = TESTS.get(name)
         head = f'{name}: {t.standard}, {t.title}' if t else name
         parts.append(f'<section id="{html.escape(name)}"><h2>{html.escape(head)}</h2>')
