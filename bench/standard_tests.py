@@ -8,7 +8,7 @@
    left and right: wall time of simulate + KPIs per test and in total. Target: <= 10 s.
 2. Ten cars (the config's car with the CG moved from lF = 1.0 m to 1.8 m in ten steps: all
    understeering, like the chapter's ten-car studies), the whole catalogue each, both
-   directions. Target: <= 30 s.
+   directions, in one process and over two worker processes (forked, warm). Target: <= 30 s.
 3. With --bags: the same for one car through `vehicle_sim_test run` (every run also recorded
    as a bag through Session + Recorder, and the report drawn), for information.
 
@@ -19,8 +19,10 @@ disturbed). No asserts: this prints.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import contextlib
 import io
+import multiprocessing as mp
 import os
 import platform
 import sys
@@ -45,6 +47,13 @@ def catalogue(p) -> dict[str, float]:
             test.simulate(p, direction)
         out[name] = time.perf_counter() - t0
     return out
+
+
+CARS: list = []
+
+
+def _catalogue_of_car(i: int) -> float:
+    return sum(catalogue(CARS[i]).values())
 
 
 def main() -> int:
@@ -77,6 +86,7 @@ def main() -> int:
     l = car.wheelbase
     cars = [car.replace(**{'vehicle.cg_to_front_axle': a, 'vehicle.cg_to_rear_axle': l - a})
             for a in lf]
+    CARS[:] = cars              # the forked workers inherit them (Params do not pickle)
     totals = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
@@ -85,6 +95,15 @@ def main() -> int:
         totals.append(time.perf_counter() - t0)
     print(f'\n2. whole catalogue, ten cars (lF = 1.0 .. 1.8 m), left and right: '
           f'{min(totals):.2f} s best of {args.repeats} (target <= 30 s)')
+
+    totals = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        with concurrent.futures.ProcessPoolExecutor(2, mp_context=mp.get_context('fork')) as ex:
+            list(ex.map(_catalogue_of_car, range(len(cars))))
+        totals.append(time.perf_counter() - t0)
+    print(f'   the same over 2 worker processes (one car each at a time): {min(totals):.2f} s '
+          f'best of {args.repeats}')
 
     if args.bags:
         totals = []

@@ -258,3 +258,18 @@ def test_report_draws_a_lane_change_path_with_its_cones():
     a, b = report.html_report([plain]), report.html_report([with_cones])
     assert b.count('<img') == a.count('<img') + 1
     assert '<td>pass</td>' in b and '<td>72</td>' in b          # 20 m/s shown in km/h
+
+
+def test_worker_processes_give_the_same_runs(tmp_path, capsys):
+    outs = []
+    for jobs in ('1', '2'):
+        out = tmp_path / f'jobs{jobs}'
+        code, _, err = _main(capsys, 'run', 'iso7401-step', 'iso7401-pulse', '--params', ANALYTIC,
+                             DEFAULT, '-o', str(out), '--no-progress', '--jobs', jobs)
+        assert code == 0, err
+        outs.append(out)
+    assert (outs[0] / 'kpis.json').read_text() == (outs[1] / 'kpis.json').read_text()
+    assert sorted(os.listdir(outs[0] / 'runs')) == sorted(os.listdir(outs[1] / 'runs'))
+    assert len(os.listdir(outs[1] / 'runs')) == 16          # 8 bags and their JSON
+    # step: time histories; pulse: time histories and Bode plots
+    assert [(o / 'report.html').read_text().count('<img') for o in outs] == [3, 3]

@@ -2,7 +2,7 @@
 
     vehicle_sim_test list [--json]
     vehicle_sim_test run TEST [TEST ...] --params FILE [FILE ...] [-o DIR] [--json]
-                     [--direction left|right|both] [--set NAME=VALUE ...] [--no-bags]
+                     [--direction left|right|both] [--set NAME=VALUE ...] [--no-bags] [--jobs N]
                      [--measured BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...]]
                      [--band-ay OFFSET GAIN] [--band-angle OFFSET GAIN] [--band-torque OFFSET GAIN]
     vehicle_sim_test evaluate TEST BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...] [--json] [-o DIR]
@@ -66,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument('--set', dest='overrides', action='append', default=[],
                     metavar='NAME=VALUE', help='override a test option (SI units)')
     sp.add_argument('--no-bags', action='store_true', help='do not keep the runs as bags')
+    sp.add_argument('--jobs', type=int, default=1, metavar='N',
+                    help='run the tests in N worker processes (default 1)')
     sp.add_argument('--measured', metavar='BAG', help='a measured bag (or CSV) of the same '
                     'test, overlaid with the tolerance band')
     sp.add_argument('--map', action='append', default=[], metavar='SIGNAL=TOPIC[:FIELD]',
@@ -142,18 +144,48 @@ def evaluate_source(test, path: str, mapping: dict, overrides: dict) -> TestRun:
                    {**extra, 'measured': True})
 
 
-def _run_file(directory: str, index: int, r: TestRun) -> str:
+def _run_file(directory: str, index: int, r: TestRun, sub: Optional[int] = None) -> str:
     car = os.path.splitext(os.path.basename(r.source))[0]
-    return os.path.join(directory, 'runs', f'{index:03d}-{car}-{r.test}-{r.direction}')
+    tail = '' if sub is None else f'-{sub:02d}'
+    return os.path.join(directory, 'runs', f'{index:03d}-{car}-{r.test}-{r.direction}{tail}')
 
 
-def _save(directory: str, index: int, r: TestRun, params_files: Sequence[str], overrides: dict,
+def _save(base: str, r: TestRun, params_files: Sequence[str], overrides: dict,
           bag: Optional[str]) -> None:
-    base = _run_file(directory, index, r)
     with open(base + '.json', 'w') as f:
         json.dump({**report._plain(r.as_json()), 'bag': bag and os.path.basename(bag),
                    'options': report._plain(overrides), 'params': list(params_files)}, f,
                   indent=1)
+
+
+REPORT_EXTRAS = ('bode', 'cones', 'path', 'measured_mask')   # what report.py draws from extra
+_JOBS: dict = {}       # the run's jobs, set before worker processes fork (Params do not pickle)
+
+
+def _do_job(i: int):
+    """Job i of the run: simulate, keep each run as a bag with its JSON; returns the TestRuns
+    (extra cut to what the report draws, so they pickle) or a one-line error."""
+    (path, params), test, direction = _JOBS['jobs'][i]
+    output, no_bags, overrides = _JOBS['output'], _JOBS['no_bags'], _JOBS['overrides'][test.name]
+    try:
+        made = test.simulate(params, direction, **overrides)
+    except ValueError as exc:      # TestOptionError, KpiError, and the other modules' own
+        return f'{test.name} on {path}: {str(exc).splitlines()[0]}'
+    for k, r in enumerate(made):
+        r.source = path
+        base = _run_file(output, i, r, k if len(made) > 1 else None)
+        bag = None
+        if not no_bags and ('open_loop' in r.extra or 'input_table' in r.extra):
+            bag = base
+            if os.path.exists(bag):
+                shutil.rmtree(bag)
+            if 'open_loop' in r.extra:
+                write_bag(params, r.extra['open_loop'], bag)
+            else:
+                record_inputs(r.extra.get('params', params), r.extra['input_table'], bag)
+        _save(base, r, [path], overrides, bag)
+        r.extra = {k: v for k, v in r.extra.items() if k in REPORT_EXTRAS}
+    return made
 
 
 def cmd_run(args) -> list[TestRun]:
@@ -167,36 +199,37 @@ def cmd_run(args) -> list[TestRun]:
             cars.append((path, load(path)))
         except (ParameterError, OSError) as exc:
             raise UsageError(str(exc).splitlines()[0]) from None
+    if args.jobs < 1:
+        raise UsageError(f'--jobs {args.jobs} must be >= 1')
     directions = DIRECTIONS if args.direction == 'both' else (args.direction,)
     os.makedirs(os.path.join(args.output, 'runs'), exist_ok=True)
     jobs = [(c, t, d) for c in cars for t in tests for d in directions]
+    _JOBS.update(jobs=jobs, output=args.output, no_bags=args.no_bags, overrides=overrides)
     bar = Progress(len(jobs), f'{PROG} run', args.progress)
     runs: list[TestRun] = []
-    for i, ((path, params), test, direction) in enumerate(jobs):
-        try:
-            made = test.simulate(params, direction, **overrides[test.name])
-        except ValueError as exc:      # TestOptionError, KpiError, and the other modules' own
-            raise UsageError(f'{test.name} on {path}: {str(exc).splitlines()[0]}') from None
-        for r in made:
-            r.source = path
-            bag = None
-            if not args.no_bags and ('open_loop' in r.extra or 'input_table' in r.extra):
-                bag = _run_file(args.output, len(runs), r)
-                if os.path.exists(bag):
-                    shutil.rmtree(bag)
-                if 'open_loop' in r.extra:
-                    write_bag(params, r.extra['open_loop'], bag)
-                else:
-                    record_inputs(r.extra.get('params', params), r.extra['input_table'], bag)
-            _save(args.output, len(runs), r, [path], overrides[test.name], bag)
-            runs.append(r)
-        bar(i + 1)
+    if args.jobs == 1 or len(jobs) == 1:
+        results = map(_do_job, range(len(jobs)))
+        pool = None
+    else:
+        import multiprocessing
+        pool = multiprocessing.get_context('fork').Pool(min(args.jobs, len(jobs)))
+        results = pool.imap(_do_job, range(len(jobs)))
+    try:
+        for i, made in enumerate(results):
+            if isinstance(made, str):
+                raise UsageError(made)
+            runs += made
+            bar(i + 1)
+    finally:
+        if pool is not None:
+            pool.terminate()
+        _JOBS.clear()
     bar.finish()
     if args.measured:
         if len(tests) != 1:
             raise UsageError('--measured needs exactly one TEST')
         m = _evaluate(tests[0], args.measured, args.map, overrides[tests[0].name])
-        with open(_run_file(args.output, len(runs), m) + '.json', 'w') as f:
+        with open(_run_file(args.output, len(jobs), m) + '.json', 'w') as f:
             json.dump({**report._plain(m.as_json()), 'measured': os.path.abspath(m.source),
                        'map': list(args.map), 'options': report._plain(overrides[m.test])},
                       f, indent=1)
