@@ -16,7 +16,7 @@ import pytest
 from scipy import signal
 
 from vehicle_sim import analysis, maneuvers, params
-from vehicle_sim.standard_tests import TESTS, iso7401, kpis
+from vehicle_sim.standard_tests import TESTS, kpis
 
 from conftest import CONFIG
 
