@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'pyyaml', 'mcap', 'zstandard', 'scipy',
-                      'pyarrow', 'dask[distributed]'],   # the last two: vehicle_sim_sweep
+                      'matplotlib', 'pyarrow', 'dask[distributed]'],
     extras_require={'live': ['foxglove-sdk']},     # the Foxglove server (foxglove.port > 0)
     zip_safe=True,
     maintainer='vehicle_sim developers',

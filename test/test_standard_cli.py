@@ -175,12 +175,17 @@ def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, c
     bag = str(step_runs / 'runs' / '002-default-iso7401-step-left')
     out = tmp_path / 'vs'
     code, _, err = _main(capsys, 'run', 'iso7401-step', '--params', ANALYTIC, '-o', str(out),
-                         '--no-bags', '--no-progress', '--measured', bag, '--direction', 'left')
+                         '--no-progress', '--measured', bag, '--direction', 'left')
     assert code == 0, err
     html = (out / 'report.html').read_text()
     assert 'points outside the band' in html or 'points inside the band' in html
     runs = json.loads((out / 'kpis.json').read_text())
     assert [r['source'] for r in runs] == [ANALYTIC, bag]
+    # the measured run is kept too (and the simulated one as a bag): the re-drawn report
+    # overlays them again
+    os.remove(out / 'report.html')
+    assert _main(capsys, 'report', str(out))[0] == 0
+    assert 'the band' in (out / 'report.html').read_text()
 
 
 @pytest.mark.parametrize('argv, message', [
@@ -204,3 +209,67 @@ def test_set_overrides_an_option(tmp_path, capsys):
     (r,) = json.loads(out)
     assert r['direction'] == 'right' and r['run']['speed'] == 30.0
     assert np.isclose(r['kpis']['lateral_acceleration_steady'], -2.0, rtol=1e-9)
+
+
+def test_a_run_with_an_input_table_is_kept_as_a_bag(tmp_path, capsys, monkeypatch):
+    """A closed-loop test keeps its applied inputs as extra['input_table']; the CLI records them
+    through Session into a bag that re-simulates bit for bit and evaluates to the run's KPIs."""
+    from vehicle_sim import params as vparams
+    from vehicle_sim.standard_tests import catalogue, simulate
+
+    step = TESTS['iso7401-step']
+
+    def simulate_from_table(p, direction, **overrides):
+        (r,) = step.simulate(p, direction, **overrides)
+        q = simulate.run_params(p, r.extra['open_loop'])
+        U = simulate.input_table(q, r.extra['open_loop'])
+        extra = {'input_table': U, 'params': q}
+        return [catalogue.TestRun('table-step', '', direction, r.run, r.kpis, r.series, extra)]
+
+    fake = catalogue.StandardTest('table-step', 'test', 'input table', step.signals,
+                                  step.defaults, simulate_from_table, step.evaluate)
+    monkeypatch.setitem(TESTS, 'table-step', fake)
+    out = tmp_path / 'o'
+    code, _, err = _main(capsys, 'run', 'table-step', '--params', ANALYTIC, '-o', str(out),
+                         '--no-progress', '--direction', 'left')
+    assert code == 0, err
+    bag = out / 'runs' / '000-analytic-table-step-left'
+    assert bag_cli.main(['check', str(bag)]) == 0
+    s = read(str(bag), ('steering_wheel_angle', 'yaw_rate'))
+    (run,) = step.simulate(vparams.load(ANALYTIC), 'left')
+    # the bag's 100 Hz outputs are the simulation's own samples at those instants, bit for bit
+    k = np.searchsorted(run.series.t, s.t[-1])
+    assert s.yaw_rate[-1] == run.series.yaw_rate[k]
+    capsys.readouterr()
+
+
+def test_report_draws_a_lane_change_path_with_its_cones():
+    from vehicle_sim.standard_tests import catalogue, report
+
+    t = np.linspace(0.0, 5.0, 500)
+    x, y = 20.0 * t, 1.5 * (1.0 - np.cos(np.clip(t / 3.0, 0.0, 1.0) * np.pi))
+    s = catalogue.Series(t=t, steering_wheel_angle=0 * t, yaw_rate=0 * t,
+                         lateral_acceleration=0 * t, x=x, y=y)
+    cones = np.array([(xx, yy) for xx in range(0, 100, 10) for yy in (-1.0, 4.0)])
+    plain = catalogue.TestRun('iso3888-2', 'car.yaml', 'left', {'speed': 20.0},
+                              {'passed': True, 'max_entry_speed': 20.0}, s, {})
+    with_cones = catalogue.TestRun('iso3888-2', 'car.yaml', 'left', {'speed': 20.0},
+                                   plain.kpis, s, {'cones': cones, 'path': np.c_[x, y]})
+    a, b = report.html_report([plain]), report.html_report([with_cones])
+    assert b.count('<img') == a.count('<img') + 1
+    assert '<td>pass</td>' in b and '<td>72</td>' in b          # 20 m/s shown in km/h
+
+
+def test_worker_processes_give_the_same_runs(tmp_path, capsys):
+    outs = []
+    for jobs in ('1', '2'):
+        out = tmp_path / f'jobs{jobs}'
+        code, _, err = _main(capsys, 'run', 'iso7401-step', 'iso7401-pulse', '--params', ANALYTIC,
+                             DEFAULT, '-o', str(out), '--no-progress', '--jobs', jobs)
+        assert code == 0, err
+        outs.append(out)
+    assert (outs[0] / 'kpis.json').read_text() == (outs[1] / 'kpis.json').read_text()
+    assert sorted(os.listdir(outs[0] / 'runs')) == sorted(os.listdir(outs[1] / 'runs'))
+    assert len(os.listdir(outs[1] / 'runs')) == 16          # 8 bags and their JSON
+    # step: time histories; pulse: time histories and Bode plots
+    assert [(o / 'report.html').read_text().count('<img') for o in outs] == [3, 3]
