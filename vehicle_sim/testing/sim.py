@@ -59,20 +59,22 @@ def ros_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, 
 
 
 class RosContext:
-    """An rclpy Context on `domain_id` (None: ROS_DOMAIN_ID) and a MultiThreadedExecutor
-    spinning in a thread."""
+    """An rclpy Context on `domain_id` (None: ROS_DOMAIN_ID) and a SingleThreadedExecutor
+    spinning in a thread. (rclpy's MultiThreadedExecutor busy-loops over its pending futures
+    while messages stream in: a lockstep controller on it managed ~12 control periods per wall
+    second on this 2-core machine, against ~1500 on the single-threaded one.)"""
 
     def __init__(self, domain_id: int | None = None):
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.domain_id = domain_id
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list = []
         self.spin_errors: list[str] = []
         self._thread = threading.Thread(target=self._spin, daemon=True,
