@@ -23,6 +23,7 @@ import threading
 import time
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -364,3 +365,75 @@ def test_foxglove_layout_shows_the_outputs_the_node_serves():
     assert plotted == {'yaw_rate', 'sideslip_angle', 'steering_wheel_angle',
                        'steering_wheel_torque', 'lateral_acceleration'}
     assert panels['3D!vehicle']['topics']['/' + TOPIC]['visible'] is True
+
+
+def read_xy(path) -> list[tuple[float, float]]:
+    """x, y rows of a CSV with a header line, read here with the csv module."""
+    import csv
+    with open(path, newline='') as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ['x', 'y']
+    return [(float(x), float(y)) for x, y in rows[1:]]
+
+
+def test_iso3888_layout_drawn_as_reference_path_and_cones(ros, tmp_path):
+    """`vehicle_sim_test layout` writes the ISO 3888-2 path and cones; a node given them draws
+    both in vehicle_markers (ns reference_path, cones) and reports the lateral errors."""
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64
+    from visualization_msgs.msg import MarkerArray
+    from vehicle_sim.params import load
+    from vehicle_sim.standard_tests.iso3888 import cone_layout
+
+    test_exe = EXE.parent / 'vehicle_sim_test'
+    out = subprocess.run([str(test_exe), 'layout', 'iso3888-2', '--params',
+                          str(ROOT / 'config' / 'default.yaml'), '-o', str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    path_csv, cones_csv = tmp_path / 'iso3888-2_path.csv', tmp_path / 'iso3888-2_cones.csv'
+    car = load(ROOT / 'config' / 'default.yaml')
+    path, cones = cone_layout('iso3888-2', car.vehicle.width, vehicle_length=car.vehicle.length)
+    assert read_xy(path_csv) == [tuple(map(float, p)) for p in path]
+    assert read_xy(cones_csv) == [tuple(map(float, c)) for c in cones]
+
+    got = {'markers': None, 'offset': []}
+    qos = QoSProfile(depth=10)
+    subs = [ros.create_subscription(MarkerArray, '/vehicle_markers',
+                                    lambda m: got.__setitem__('markers', m), qos),
+            ros.create_subscription(Float64, '/lateral_offset',
+                                    lambda m: got['offset'].append(m.data), qos)]
+    proc = start_node('-p', f'reference_path.file:={path_csv}',
+                      '-p', f'reference_path.cones_file:={cones_csv}')
+    try:
+        def drawn():
+            rclpy.spin_once(ros, timeout_sec=0.05)
+            m = got['markers']
+            return m is not None and {'reference_path', 'cones'} <= {k.ns for k in m.markers} \
+                and got['offset']
+        wait_for(drawn, 60.0)
+        by_ns = {m.ns: m for m in got['markers'].markers}
+        assert [(p.x, p.y) for p in by_ns['reference_path'].points] == read_xy(path_csv)
+        assert [(p.x, p.y) for p in by_ns['cones'].points] == read_xy(cones_csv)
+        # the car starts at the origin heading along x; the path is already easing right there
+        # (y_path(0) < 0, the left lane change's pre-positioning), so the car reads left of it
+        # by -y_path(0), to within how far the path's y moves in the first 8 m (< 0.05 m)
+        xs, ys = zip(*read_xy(path_csv))
+        y0 = float(np.interp(0.0, xs, ys))
+        assert y0 < 0.0 and abs(got['offset'][0] + y0) < 0.05, (got['offset'][0], y0)
+    finally:
+        err = stop_node(proc)
+        for sub in subs:
+            ros.destroy_subscription(sub)
+    assert proc.returncode == 0, err
+
+
+def test_layout_of_a_broken_params_file_is_one_line(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    vehicle:\n      mass: -1.0\n')
+    out = subprocess.run([str(EXE.parent / 'vehicle_sim_test'), 'layout', 'iso3888-1',
+                          '--params', str(bad), '-o', str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'vehicle.mass' in lines[0], out.stderr

@@ -250,6 +250,9 @@ SCHEMA: tuple[Spec, ...] = (
          'empty = none (or the reference_path topic)'),
     Spec('reference_path.file', str, '', '-', '', 'lateral errors',
          'CSV file of path points x, y (m); overrides reference_path.points'),
+    Spec('reference_path.cones_file', str, '', '-', '', 'live view',
+         'CSV file of cone positions x, y (m), drawn in vehicle_markers (ns cones); '
+         '`vehicle_sim_test layout iso3888-2 --params CAR` writes the ISO 3888 cones and path'),
     _f('reference_path.preview_distance', 10.0, 'm', 'L_p', 'lateral errors',
        'arc length ahead of the nearest path point for path_curvature_preview', 0.0, INF),
     # --- node (ROS adapter only) ---

@@ -108,30 +108,7 @@ class ReferencePath:
     def from_csv(cls, path: str) -> 'ReferencePath':
         """Two columns x, y (m), comma or whitespace separated; '#' comments and one header
         line allowed."""
-        try:
-            with open(path, encoding='utf-8') as fh:
-                lines = fh.read().splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise PathError(f'{path}: cannot read the path file: '
-                            f'{getattr(exc, "strerror", None) or exc}') from None
-        xs, ys, first = [], [], True
-        for number, line in enumerate(lines, 1):
-            text = line.split('#', 1)[0].replace(',', ' ').split()
-            if not text:
-                continue
-            try:
-                if len(text) != 2:
-                    raise ValueError
-                x, y = float(text[0]), float(text[1])
-            except ValueError:
-                if first:
-                    first = False
-                    continue      # a header line (x, y)
-                raise PathError(f'{path}: line {number}: expected two numbers x, y, got '
-                                f'{line.strip()[:60]!r}') from None
-            first = False
-            xs.append(x)
-            ys.append(y)
+        xs, ys = read_points_csv(path, 'path')
         return cls(xs, ys, source=path)
 
     def _segment_at(self, s: float) -> int:
@@ -162,6 +139,47 @@ class ReferencePath:
             ahead %= self.total_length
         return PathErrors(offset, float(_wrap(yaw - theta)), float(self.curvature[i]),
                           float(self.curvature[self._segment_at(ahead)]), s)
+
+
+def read_points_csv(path: str, what: str = 'path') -> tuple[list[float], list[float]]:
+    """(xs, ys) of a CSV of two columns x, y (m), comma or whitespace separated; '#' comments and
+    one header line allowed. PathError (one line naming the file and line) if unusable."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            lines = fh.read().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PathError(f'{path}: cannot read the {what} file: '
+                        f'{getattr(exc, "strerror", None) or exc}') from None
+    xs, ys, first = [], [], True
+    for number, line in enumerate(lines, 1):
+        text = line.split('#', 1)[0].replace(',', ' ').split()
+        if not text:
+            continue
+        try:
+            if len(text) != 2:
+                raise ValueError
+            x, y = float(text[0]), float(text[1])
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise ValueError
+        except ValueError:
+            if first:
+                first = False
+                continue      # a header line (x, y)
+            raise PathError(f'{path}: line {number}: expected two numbers x, y, got '
+                            f'{line.strip()[:60]!r}') from None
+        first = False
+        xs.append(x)
+        ys.append(y)
+    return xs, ys
+
+
+def cones_from_params(params) -> list[tuple[float, float]]:
+    """The cones of reference_path.cones_file, (x, y) in m (drawn by the live view only)."""
+    name = params.reference_path.cones_file
+    if not name:
+        return []
+    xs, ys = read_points_csv(name, 'cones')
+    return list(zip(xs, ys))
 
 
 def from_params(params) -> ReferencePath | None:

@@ -159,6 +159,7 @@ def step_ns_of(params: Params) -> int:
 def reference_path_of(params: Params) -> path_mod.ReferencePath | None:
     """The reference path of the reference_path.* parameters; ParameterError if unusable."""
     try:
+        path_mod.cones_from_params(params)          # checked here, drawn by the live view
         return path_mod.from_params(params)
     except path_mod.PathError as exc:
         raise ParameterError(str(exc)) from None

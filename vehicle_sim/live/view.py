@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from .. import messages, model
+from .. import messages, model, reference_path
 from ..params import ParameterError
 from . import robot
 from .geometry import Pose2D
@@ -71,6 +71,7 @@ class LiveView:
         self._lock = threading.Lock()
         self._frame = None           # (stamp_ns, x, y, yaw, d, dd, dR, dH, ddH)
         self._drawn_stamp = None
+        self._reference_drawn = (None, '')   # (reference path object, cones file) drawn
         self._path: list[Point] = []
         self._resets_seen = session.resets
         self._output_topics = dict(session.topic_names)
@@ -170,10 +171,26 @@ class LiveView:
         want_markers = self._marker_pub.get_subscription_count() > 0 or (
             fox is not None and fox.wanted(self.topics['markers']))
         if want_markers:
+            self._update_reference()
             array = self.markers.build(stamp, Pose2D(x, y, yaw), d, d_rear, path)
             self._marker_pub.publish(array)
             if fox is not None and fox.wanted(self.topics['markers']):
                 fox.log(self.topics['markers'], serialize_message(array), stamp_ns)
+
+    def _update_reference(self) -> None:
+        """Draw the session's reference path (topic or reference_path.* parameters) and the
+        cones of reference_path.cones_file, whenever either changed."""
+        path = self.session.reference_path
+        cones_file = self.session.params.reference_path.cones_file
+        if path is self._reference_drawn[0] and cones_file == self._reference_drawn[1]:
+            return
+        self._reference_drawn = (path, cones_file)
+        try:
+            cones = reference_path.cones_from_params(self.session.params)
+        except reference_path.PathError as exc:      # checked when set; the file may be gone
+            self.node.get_logger().warning(f'cones not drawn: {exc}')
+            cones = []
+        self.set_reference(list(zip(path.x, path.y)) if path is not None else (), cones)
 
     def set_reference(self, path_xy=(), cones_xy=()) -> None:
         """A reference path and cones to draw ((x, y) in m, odometry frame)."""

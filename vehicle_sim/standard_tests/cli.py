@@ -7,6 +7,7 @@
                      [--band-ay OFFSET GAIN] [--band-angle OFFSET GAIN] [--band-torque OFFSET GAIN]
     vehicle_sim_test evaluate TEST BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...] [--json] [-o DIR]
     vehicle_sim_test report DIR
+    vehicle_sim_test layout iso3888-1|iso3888-2 --params FILE [--direction left|right] [-o DIR]
 
 `run` simulates every TEST (or `all`) on every params file, left and right, keeps each run as a
 vehicle_sim bag under DIR/runs/ with its KPIs beside it (DIR/runs/<run>.json), and writes
@@ -15,7 +16,10 @@ DIR/kpis.json, DIR/kpis.csv and DIR/report.html (several params files: side by s
 it. `--measured BAG` adds a measured run of the (single) TEST to the report, overlaid with the
 tolerance band. `evaluate` reads any ROS 2 bag or CSV (see vehicle_sim/standard_tests/evaluate.py).
 `report DIR` re-draws the report from the runs kept in DIR. `--json` prints the JSON list (one
-object per run: test, source, direction, run, kpis) on stdout. Errors: one line, exit code 2.
+object per run: test, source, direction, run, kpis) on stdout. `layout` writes an ISO 3888
+lane-change layout for the car (vehicle.width, vehicle.length) as DIR/<test>_path.csv (the CG
+reference path the offline driver follows) and DIR/<test>_cones.csv, for a live node's
+`reference_path.file` and `reference_path.cones_file`. Errors: one line, exit code 2.
 """
 from __future__ import annotations
 
@@ -89,6 +93,14 @@ def _parser() -> argparse.ArgumentParser:
                     'report.html there')
     sp = sub.add_parser('report', help='re-draw the report from the runs kept in DIR')
     sp.add_argument('directory', metavar='DIR')
+    sp = sub.add_parser('layout', help='write an ISO 3888 layout (reference path, cones) as CSV')
+    sp.add_argument('test', choices=('iso3888-1', 'iso3888-2'), metavar='TEST',
+                    help='iso3888-1 or iso3888-2')
+    sp.add_argument('--params', required=True, metavar='FILE',
+                    help='the car (vehicle.width and vehicle.length set the lanes)')
+    sp.add_argument('--direction', choices=DIRECTIONS, default='left')
+    sp.add_argument('-o', '--output', default='.', metavar='DIR',
+                    help='output directory (default .)')
     return p
 
 
@@ -256,6 +268,26 @@ def cmd_evaluate(args) -> list[TestRun]:
     return runs
 
 
+def cmd_layout(args) -> list[str]:
+    """Write DIR/<test>_path.csv and DIR/<test>_cones.csv (x, y in m; entry gate at x = 0)."""
+    from .iso3888 import cone_layout
+    try:
+        car = load(args.params)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+    path, cones = cone_layout(args.test, car.vehicle.width, args.direction,
+                              vehicle_length=car.vehicle.length)
+    os.makedirs(args.output, exist_ok=True)
+    written = []
+    for what, points in (('path', path), ('cones', cones)):
+        name = os.path.join(args.output, f'{args.test}_{what}.csv')
+        with open(name, 'w', encoding='utf-8') as f:
+            f.write('x,y\n')
+            f.writelines(f'{float(x)!r},{float(y)!r}\n' for x, y in points)
+        written.append(name)
+    return written
+
+
 def cmd_report(args) -> list[TestRun]:
     """Re-read DIR/runs/*.json and their bags, re-draw the report."""
     files = sorted(glob.glob(os.path.join(args.directory, 'runs', '*.json')))
@@ -321,6 +353,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         args = _parser().parse_args(argv)
         if args.command == 'list':
             cmd_list(args)
+            return 0
+        if args.command == 'layout':
+            path, cones = cmd_layout(args)
+            print(f'{path}\n{cones}\nlive node: -p reference_path.file:={path} '
+                  f'-p reference_path.cones_file:={cones}')
             return 0
         runs = {'run': cmd_run, 'evaluate': cmd_evaluate, 'report': cmd_report}[args.command](args)
     except UsageError as exc:
