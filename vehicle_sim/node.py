@@ -288,7 +288,7 @@ class VehicleSimNode(Node):
         if reason is not None:
             self.get_logger().warning(f'parameter change rejected: {reason}')
             return SetParametersResult(successful=False, reason=reason)
-        self._latest = self._latest.replace(**changes)
+        self._latest = self.session.latest_params   # (a held curve list is not in it yet)
         sim = self._latest.simulation
         self._lockstep.configure(sim.lockstep_topics, sim.lockstep_timeout)
         return SetParametersResult(successful=True)

@@ -32,7 +32,7 @@ RECORD_FAILURE_ACTIONS = ('exit', 'continue')
 SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
-                   'rear_steer_angle_cmd', 'disturbance')
+                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd')
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 

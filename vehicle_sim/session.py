@@ -419,6 +419,13 @@ class Session:
         return None
 
     @property
+    def latest_params(self) -> Params:
+        """The parameters after every accepted change, applied or still queued for the next
+        boundary (held curve lists excluded until their partner arrives)."""
+        with self._lock:
+            return self._latest_params
+
+    @property
     def held_curve_lists(self) -> dict[str, Any]:
         """Curve lists accepted but not applied yet (waiting for their partner list)."""
         with self._lock:
