@@ -11,7 +11,8 @@ Arguments (see `ros2 launch vehicle_sim vehicle_sim.launch.py --show-args`):
   params_file            the car's ROS 2 params file (default: the package's config/default.yaml)
   namespace              namespace of the car's node and topics (default: none, topics /yaw_rate, ...)
   second_car             'true' adds a second simulator (default 'false'); it never publishes /clock
-                         (node.publish_clock false), so one clock drives the graph
+                         (publish_clock false) and the first car always does (publish_clock true,
+                         even in a namespace), so one clock drives the graph
   second_car_namespace   its namespace (default 'car2')
   second_car_params_file its params file (default: params_file)
   maneuver               a vehicle_sim_maneuver name (step_steer, ramp_steer, ...) driven against
@@ -73,7 +74,9 @@ def _nodes(context):
     except ValueError:
         raise ValueError("launch argument 'foxglove_port' must be an integer, "
                          f"not {value['foxglove_port']!r}") from None
-    first = [params_file] + ([{'foxglove.port': port}] if port else [])
+    # the first car owns /clock even when namespaced (a namespaced node leaves /clock to another
+    # unless told: docs/node.md, 'One clock owner by default')
+    first = [params_file, {'publish_clock': True}] + ([{'foxglove.port': port}] if port else [])
     actions = [Node(package=package, executable='vehicle_sim_node', name='vehicle_sim',
                     namespace=value['namespace'], parameters=first, output='screen')]
     if value['second_car'].lower() == 'true':

@@ -82,7 +82,8 @@ def spin_until(node, predicate, timeout):
 
 def test_params_file_namespace_and_second_car_without_clock(receiver, tmp_path):
     doc = yaml.safe_load((ROOT / 'config' / 'default.yaml').read_text())
-    doc['vehicle_sim']['ros__parameters']['frame_id'] = 'odom_from_launch_test'
+    (section,) = doc.values()            # the shipped files use the '/**' section
+    section['ros__parameters']['frame_id'] = 'odom_from_launch_test'
     params_file = tmp_path / 'car.yaml'
     params_file.write_text(yaml.safe_dump(doc))
     ror = ros2_launch(f'params_file:={params_file}', 'namespace:=car1', 'second_car:=true')
