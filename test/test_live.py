@@ -403,8 +403,11 @@ def test_iso3888_layout_drawn_as_reference_path_and_cones(ros, tmp_path):
                                     lambda m: got.__setitem__('markers', m), qos),
             ros.create_subscription(Float64, '/lateral_offset',
                                     lambda m: got['offset'].append(m.data), qos)]
+    # standing at the origin (speed 0), so every offset message sees the same geometry,
+    # whenever discovery lets the first one through
     proc = start_node('-p', f'reference_path.file:={path_csv}',
-                      '-p', f'reference_path.cones_file:={cones_csv}')
+                      '-p', f'reference_path.cones_file:={cones_csv}',
+                      '-p', 'simulation.initial_speed:=0.0')
     try:
         def drawn():
             rclpy.spin_once(ros, timeout_sec=0.05)
@@ -415,12 +418,13 @@ def test_iso3888_layout_drawn_as_reference_path_and_cones(ros, tmp_path):
         by_ns = {m.ns: m for m in got['markers'].markers}
         assert [(p.x, p.y) for p in by_ns['reference_path'].points] == read_xy(path_csv)
         assert [(p.x, p.y) for p in by_ns['cones'].points] == read_xy(cones_csv)
-        # the car starts at the origin heading along x; the path is already easing right there
-        # (y_path(0) < 0, the left lane change's pre-positioning), so the car reads left of it
-        # by -y_path(0), to within how far the path's y moves in the first 8 m (< 0.05 m)
+        # the car stands at the origin heading along x; the path is already easing right there
+        # (y_path(0) < 0, the left lane change's pre-positioning), so the car is left of it by
+        # -y_path(0) times the cosine of the path's slope there (< 0.01 rad: 5e-5 relative)
         xs, ys = zip(*read_xy(path_csv))
         y0 = float(np.interp(0.0, xs, ys))
-        assert y0 < 0.0 and abs(got['offset'][0] + y0) < 0.05, (got['offset'][0], y0)
+        assert y0 < 0.0
+        assert all(abs(e + y0) < 1e-4 for e in got['offset']), (got['offset'][:5], y0)
     finally:
         err = stop_node(proc)
         for sub in subs:
