@@ -32,6 +32,7 @@ import numpy as np
 from .. import model
 from ..params import Params
 from .catalogue import Series
+from .simulate import direction_sign, series_from_outputs  # noqa: F401 (used by the modules)
 
 CONTROL_RATE_HZ = 100.0      # driver decisions per second (a steering robot's loop rate)
 MIN_CURVATURE_SPEED = 1.0    # m/s: below this the measured curvature yaw_rate/speed is not used
@@ -59,13 +60,7 @@ class Run:
 
     def series(self) -> Series:
         """The catalogue's time series (the signals a KPI reads)."""
-        Y = self.Y
-        return Series(t=self.t, steering_wheel_angle=Y[:, model.Y_SW_ANGLE],
-                      steering_wheel_torque=Y[:, model.Y_SW_TORQUE],
-                      yaw_rate=Y[:, model.Y_YAW_RATE],
-                      lateral_acceleration=Y[:, model.Y_LAT_ACC],
-                      sideslip_angle=Y[:, model.Y_SIDESLIP], speed=Y[:, model.Y_SPEED],
-                      x=Y[:, model.Y_POS_X], y=Y[:, model.Y_POS_Y])
+        return series_from_outputs(self.t, self.Y)
 
     @property
     def status(self) -> int:
@@ -80,13 +75,6 @@ def options(test: str, defaults: dict, overrides: dict) -> dict:
         raise ValueError(f"{test}: unknown option '{unknown[0]}' (options: "
                          f"{', '.join(sorted(defaults))})")
     return {**defaults, **overrides}
-
-
-def direction_sign(direction: str) -> float:
-    """+1 for a left turn, -1 for a right one (ISO 8855)."""
-    if direction not in ('left', 'right'):
-        raise ValueError(f"direction must be 'left' or 'right', got {direction!r}")
-    return 1.0 if direction == 'left' else -1.0
 
 
 def _steps_per(rate_hz: float, p: Params, what: str) -> int:

@@ -41,7 +41,7 @@ class TestOptionError(ValueError):
 def direction_sign(direction: str) -> float:
     """+1 for a left turn (ISO 8855: positive steering-wheel angle), -1 for a right turn."""
     if direction not in DIRECTIONS:
-        raise TestOptionError(f"direction {direction!r} is not one of left, right")
+        raise TestOptionError(f"direction must be 'left' or 'right', got {direction!r}")
     return 1.0 if direction == 'left' else -1.0
 
 
