@@ -44,18 +44,26 @@ from time import monotonic as _monotonic
 from typing import Iterable, Mapping
 
 import yaml
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, McapRecord,
+                          Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+from mcap.writer import MCAP0_MAGIC
 
 from . import __version__
 from . import bag_lock, msg_definitions
 
-MAGIC = b'\x89MCAP0\r\n'
+MAGIC = MCAP0_MAGIC
 PROFILE = 'ros2'
 LIBRARY = f'vehicle_sim {__version__}'
 
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
-OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
-OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
-    0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = map(int, (
+    Opcode.HEADER, Opcode.FOOTER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE))
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = map(int, (
+    Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX))
+OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = map(int, (
+    Opcode.STATISTICS, Opcode.METADATA, Opcode.METADATA_INDEX, Opcode.SUMMARY_OFFSET,
+    Opcode.DATA_END))
 
 INT64_MAX = 2 ** 63 - 1
 # rmw's "infinite" duration as rosbag2 stores it (RMW_DURATION_INFINITE = INT64_MAX ns)
@@ -66,48 +74,46 @@ DEFAULT_QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
                'liveliness': 'automatic', 'liveliness_lease_duration': INFINITE,
                'avoid_ros_namespace_conventions': False}
 
+# The two records of the hot path stay hand-written (bench/mcap_writer.py): a Message record
+# packed straight into the open chunk, and the message index entries as packed (time, offset)
+# pairs. mcap's Message.write / MessageIndex.write do the same in ~10 Python calls per message.
 _MSG = struct.Struct('<BQHIQQ')          # opcode, length, channel, sequence, log, publish
-_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
 _REC = struct.Struct('<BQ')
 _IDX = struct.Struct('<QQ')
+_MSG_INDEX_HEAD = struct.Struct('<BQHI')  # opcode, length, channel, entries' byte length
 
 
-# ---------------------------------------------------------------- MCAP record encoding
+# ---------------------------------------------------------------- MCAP records (mcap library)
 
-def _str(s: str) -> bytes:
-    b = s.encode('utf-8')
-    return _U32.pack(len(b)) + b
-
-
-def _bytes32(b: bytes) -> bytes:
-    return _U32.pack(len(b)) + b
-
-
-def _map(m: Mapping[str, str]) -> bytes:
-    body = b''.join(_str(k) + _str(v) for k, v in m.items())
-    return _U32.pack(len(body)) + body
-
-
-def record(opcode: int, body: bytes) -> bytes:
-    return _REC.pack(opcode, len(body)) + body
+def encode(*records: McapRecord) -> bytes:
+    """The bytes of mcap.records objects, serialised by the library."""
+    builder = RecordBuilder()
+    for r in records:
+        r.write(builder)
+    return builder.end()
 
 
 def header_record(profile: str = PROFILE, library: str = LIBRARY) -> bytes:
-    return record(OP_HEADER, _str(profile) + _str(library))
+    return encode(Header(profile=profile, library=library))
 
 
 def schema_record(sid: int, name: str, encoding: str, data: bytes) -> bytes:
-    return record(OP_SCHEMA, _U16.pack(sid) + _str(name) + _str(encoding) + _bytes32(data))
+    return encode(Schema(id=sid, name=name, encoding=encoding, data=data))
 
 
 def channel_record(cid: int, sid: int, topic: str, encoding: str,
                    metadata: Mapping[str, str]) -> bytes:
-    return record(OP_CHANNEL, _U16.pack(cid) + _U16.pack(sid) + _str(topic) + _str(encoding)
-                  + _map(metadata))
+    return encode(Channel(id=cid, schema_id=sid, topic=topic, message_encoding=encoding,
+                          metadata=dict(metadata)))
 
 
 def metadata_record(name: str, metadata: Mapping[str, str]) -> bytes:
-    return record(OP_METADATA, _str(name) + _map(metadata))
+    return encode(Metadata(name=name, metadata=dict(metadata)))
+
+
+def message_index_record(cid: int, entries: bytes) -> bytes:
+    """A MessageIndex record from packed (log_time, offset) pairs (hand-written, see _MSG)."""
+    return _MSG_INDEX_HEAD.pack(OP_MESSAGE_INDEX, 6 + len(entries), cid, len(entries)) + entries
 
 
 # ---------------------------------------------------------------- rosbag2 YAML (yaml-cpp style)
@@ -205,6 +211,36 @@ class _Topic:
         self.count = 0          # messages in closed files (see Recorder.bag_metadata)
 
 
+class ChunkCosts:
+    """What closing chunks cost the writer thread: count, wall and thread-CPU seconds (sum and
+    largest), uncompressed and compressed bytes. Written by the writer thread only."""
+
+    __slots__ = ('chunks', 'wall', 'cpu', 'wall_max', 'cpu_max', 'raw', 'compressed')
+
+    def __init__(self):
+        self.chunks = 0
+        self.wall = self.cpu = self.wall_max = self.cpu_max = 0.0
+        self.raw = self.compressed = 0
+
+    def add(self, wall: float, cpu: float, raw: int, compressed: int) -> None:
+        self.chunks += 1
+        self.wall += wall
+        self.cpu += cpu
+        self.wall_max = max(self.wall_max, wall)
+        self.cpu_max = max(self.cpu_max, cpu)
+        self.raw += raw
+        self.compressed += compressed
+
+    def merge(self, other: 'ChunkCosts') -> None:
+        self.chunks += other.chunks
+        self.wall += other.wall
+        self.cpu += other.cpu
+        self.wall_max = max(self.wall_max, other.wall_max)
+        self.cpu_max = max(self.cpu_max, other.cpu_max)
+        self.raw += other.raw
+        self.compressed += other.compressed
+
+
 QUEUE_DEPTH = 4     # closed chunks waiting for the writer thread; then the caller blocks
 
 
@@ -250,8 +286,9 @@ class McapFileWriter:
         # writer-thread side (the caller reads them only when the queue is drained)
         self.pos = 0
         self._crc = 0
-        self.chunk_indexes: list[bytes] = []
-        self.metadata_indexes: list[bytes] = []
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.metadata_indexes: list[MetadataIndex] = []
+        self.chunk_costs = ChunkCosts()
         # caller side
         self.schemas: dict[int, bytes] = {}         # id -> schema record
         self.channels: dict[int, bytes] = {}        # id -> channel record
@@ -273,6 +310,7 @@ class McapFileWriter:
 
     # -- writer thread
     def _run(self) -> None:
+        _name_os_thread(b'bag_writer')
         while True:
             job = self._queue.get()
             try:
@@ -293,37 +331,36 @@ class McapFileWriter:
     def _write_chunk(self, data: bytearray, chunk_index: dict[int, bytearray], start: int,
                      end: int) -> None:
         """The chunk record, then its message indexes; its chunk index for the summary."""
+        t0, c0 = time.perf_counter(), time.thread_time()
         crc = zlib.crc32(data)
         compressed = self._compress(data)
-        body = (struct.pack('<QQQI', start, end, len(data), crc) + _str(self.compression)
-                + _U64.pack(len(compressed)) + compressed)
-        chunk = record(OP_CHUNK, body)
+        chunk = encode(Chunk(message_start_time=start, message_end_time=end,
+                             uncompressed_size=len(data), uncompressed_crc=crc,
+                             compression=self.compression, data=compressed))
         chunk_offset = self.pos
         parts = [chunk]
-        offsets = []
+        offsets = {}
         at = chunk_offset + len(chunk)
         for cid in sorted(chunk_index):
-            entries = bytes(chunk_index[cid])
-            rec = record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + entries)
-            offsets.append(_U16.pack(cid) + _U64.pack(at))
+            rec = message_index_record(cid, bytes(chunk_index[cid]))
+            offsets[cid] = at
             at += len(rec)
             parts.append(rec)
-        index_length = at - chunk_offset - len(chunk)
-        omap = b''.join(offsets)
-        self.chunk_indexes.append(record(OP_CHUNK_INDEX, struct.pack(
-            '<QQQQ', start, end, chunk_offset, len(chunk)) + _U32.pack(len(omap)) + omap
-            + _U64.pack(index_length) + _str(self.compression)
-            + _U64.pack(len(compressed)) + _U64.pack(len(data))))
+        self.chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
+            chunk_length=len(chunk), message_index_offsets=offsets,
+            message_index_length=at - chunk_offset - len(chunk), compression=self.compression,
+            compressed_size=len(compressed), uncompressed_size=len(data)))
         self._write(b''.join(parts))
         self._fh.flush()
         if self.fsync:
             os.fsync(self._fh.fileno())
+        self.chunk_costs.add(time.perf_counter() - t0, time.thread_time() - c0, len(data),
+                             len(compressed))
 
     def _write_metadata(self, name: str, rec: bytes) -> None:
-        offset = self.pos
+        self.metadata_indexes.append(MetadataIndex(offset=self.pos, length=len(rec), name=name))
         self._write(rec)
-        self.metadata_indexes.append(record(OP_METADATA_INDEX, _U64.pack(offset)
-                                            + _U64.pack(len(rec)) + _str(name)))
         self._fh.flush()
 
     # -- caller thread
@@ -411,35 +448,40 @@ class McapFileWriter:
             self.add_metadata('rosbag2', {'serialized_metadata': rosbag2_metadata})
         self._stop()
         self._check()
-        self._write(record(OP_DATA_END, _U32.pack(self._crc)))
+        self._write(encode(DataEnd(data_section_crc=self._crc)))
         summary_start = self.pos
         groups = []
         out = bytearray()
 
-        def group(opcode, records):
-            if records:
-                groups.append((opcode, summary_start + len(out), sum(len(r) for r in records)))
+        def group(opcode, records: list[bytes]):
+            if records:         # an empty group gets no summary offset (as rosbag2 writes it)
+                groups.append(SummaryOffset(group_opcode=opcode,
+                                            group_start=summary_start + len(out),
+                                            group_length=sum(len(r) for r in records)))
                 for r in records:
                     out.extend(r)
 
         group(OP_SCHEMA, [self.schemas[k] for k in sorted(self.schemas)])
         group(OP_CHANNEL, [self.channels[k] for k in sorted(self.channels)])
-        counts = b''.join(_U16.pack(k) + _U64.pack(v) for k, v in sorted(self.channel_counts.items()))
         has = self.message_count > 0
-        stats = record(OP_STATISTICS, struct.pack(
-            '<QHIIIIQQ', self.message_count, len(self.schemas), len(self.channels), 0,
-            self.metadata_count, len(self.chunk_indexes), self.start if has else 0,
-            self.end if has else 0) + _U32.pack(len(counts)) + counts)
-        group(OP_STATISTICS, [stats])
-        group(OP_CHUNK_INDEX, self.chunk_indexes)
-        group(OP_METADATA_INDEX, self.metadata_indexes)
+        group(OP_STATISTICS, [encode(Statistics(
+            message_count=self.message_count, schema_count=len(self.schemas),
+            channel_count=len(self.channels), attachment_count=0,
+            metadata_count=self.metadata_count, chunk_count=len(self.chunk_indexes),
+            message_start_time=self.start if has else 0, message_end_time=self.end if has else 0,
+            channel_message_counts=dict(sorted(self.channel_counts.items()))))])
+        group(OP_CHUNK_INDEX, [encode(c) for c in self.chunk_indexes])
+        group(OP_METADATA_INDEX, [encode(m) for m in self.metadata_indexes])
         summary_offset_start = summary_start + len(out)
-        for opcode, start, length in groups:
-            out.extend(record(OP_SUMMARY_OFFSET, struct.pack('<BQQ', opcode, start, length)))
-        footer_head = _REC.pack(OP_FOOTER, 20) + _U64.pack(summary_start) \
-            + _U64.pack(summary_offset_start)
-        summary_crc = zlib.crc32(footer_head, zlib.crc32(bytes(out)))
-        self._fh.write(bytes(out) + footer_head + _U32.pack(summary_crc) + MAGIC)
+        out += encode(*groups)
+        # the summary CRC covers the footer up to its own field
+        footer_head = encode(Footer(summary_start=summary_start,
+                                    summary_offset_start=summary_offset_start,
+                                    summary_crc=0))[:-4]
+        footer = encode(Footer(summary_start=summary_start,
+                               summary_offset_start=summary_offset_start,
+                               summary_crc=zlib.crc32(footer_head, zlib.crc32(out))))
+        self._fh.write(bytes(out) + footer + MAGIC)
         self._fh.flush()
         if self.fsync:
             os.fsync(self._fh.fileno())
@@ -453,6 +495,16 @@ class McapFileWriter:
             self._fh.close()
         except OSError:
             pass
+
+
+def _name_os_thread(name: bytes) -> None:
+    """Name the calling thread for the OS (/proc/<pid>/task/<tid>/comm), so its CPU time can be
+    read from outside the process (bench/node.py); best effort, Linux only."""
+    try:
+        import ctypes
+        ctypes.CDLL(None).prctl(15, name, 0, 0, 0)      # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass
 
 
 def _open_new(path: str):
@@ -512,6 +564,7 @@ class Recorder:
         self._writer: McapFileWriter | None = None
         self._file_start = INT64_MAX
         self._lock_fd: int | None = None
+        self._costs = ChunkCosts()           # of closed files; see chunk_costs
         try:
             if os.path.isdir(self.path) and any(
                     f == 'metadata.yaml' or f.endswith('.mcap') for f in os.listdir(self.path)):
@@ -527,6 +580,16 @@ class Recorder:
     def files(self) -> list[str]:
         """Paths of the MCAP files written so far."""
         return [os.path.join(self.path, f['path']) for f in self._files]
+
+    @property
+    def chunk_costs(self) -> ChunkCosts:
+        """What closing chunks has cost the writer threads so far (read after close() for the
+        exact figure: the current file's thread may be busy)."""
+        total = ChunkCosts()
+        total.merge(self._costs)
+        if self._writer is not None:
+            total.merge(self._writer.chunk_costs)
+        return total
 
     def add_topic(self, topic: str, type_name: str, *, qos: Iterable[Mapping] | None = None,
                   type_hash: str | None = None, definition: tuple[str, str] | None = None) -> None:
@@ -693,6 +756,7 @@ class Recorder:
             info['starting_time'] = w.start
             info['duration'] = w.end - w.start
         w.close(to_yaml(self.bag_metadata()))
+        self._costs.merge(w.chunk_costs)
         for t in self._topics.values():
             t.count += w.channel_counts.get(t.id, 0)
         self._writer = None
