@@ -55,18 +55,33 @@ def _type_of(msg) -> str:
     return f'{mod}/msg/{type(msg).__name__}'
 
 
-def bench_writer(tmp: str, n_float: int, n_frames: int) -> None:
+def recorder_at(rev: str):
+    """The Recorder class of vehicle_sim/recorder.py at git revision rev (loaded as a module of
+    the vehicle_sim package, so its relative imports resolve to today's modules)."""
+    import importlib.util
+    src = subprocess.run(['git', '-C', str(ROOT), 'show', f'{rev}:vehicle_sim/recorder.py'],
+                         check=True, capture_output=True, text=True).stdout
+    name = 'vehicle_sim._recorder_' + ''.join(c if c.isalnum() else '_' for c in rev)
+    mod = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
+    mod.__package__ = 'vehicle_sim'
+    exec(compile(src, f'{rev}:vehicle_sim/recorder.py', 'exec'), mod.__dict__)   # noqa: S102
+    sys.modules[name] = mod
+    return mod.Recorder
+
+
+def bench_writer(tmp: str, n_float: int, n_frames: int, recorder=Recorder, label='') -> None:
     from helpers_bag import cdr_float64
+    tmp = tempfile.mkdtemp(dir=tmp)
     bag = os.path.join(tmp, 'w_float')
     data = [cdr_float64(i * 0.001) for i in range(1000)]
-    rec = Recorder(bag)
+    rec = recorder(bag)
     t0, c0 = time.perf_counter(), time.process_time()
     for i in range(n_float):
         rec.write('/yaw_rate', 'std_msgs/msg/Float64', data[i % 1000], i * 1_000_000)
     rec.close()
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     size = sum(os.path.getsize(f) for f in rec.files)
-    print(f'writer, Float64 only:      {n_float / dt:>10,.0f} messages/s wall, '
+    print(f'writer{label}, Float64 only:      {n_float / dt:>10,.0f} messages/s wall, '
           f'{n_float / cpu:,.0f} per CPU second ({n_float:,} messages in {dt:.2f} s, '
           f'{size / 2**20:.1f} MiB on disk)')
     try:
@@ -75,7 +90,7 @@ def bench_writer(tmp: str, n_float: int, n_frames: int) -> None:
         print('writer, node frame mix:    skipped (rclpy not available)')
         return
     bag = os.path.join(tmp, 'w_mix')
-    rec = Recorder(bag)
+    rec = recorder(bag)
     t0, c0 = time.perf_counter(), time.process_time()
     n = 0
     for i in range(n_frames):
@@ -87,7 +102,7 @@ def bench_writer(tmp: str, n_float: int, n_frames: int) -> None:
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     size = sum(os.path.getsize(f) for f in rec.files)
     avg = sum(len(c) for _, _, c in frame) / len(frame)
-    print(f'writer, node frame mix:    {n / dt:>10,.0f} messages/s wall, '
+    print(f'writer{label}, node frame mix:    {n / dt:>10,.0f} messages/s wall, '
           f'{n / cpu:,.0f} per CPU second ({n:,} messages of {avg:.0f} B average in '
           f'{dt:.2f} s, {n * avg / dt / 2**20:.1f} MiB/s in, {size / 2**20:.1f} MiB on disk)')
     assert rec.error is None
@@ -201,14 +216,25 @@ def main() -> int:
     ap.add_argument('--quick', action='store_true', help='small sizes (smoke test)')
     ap.add_argument('--minutes', type=float, default=10.0)
     ap.add_argument('--rate', type=float, default=100.0, help='publish rate of the long bag')
+    ap.add_argument('--old', metavar='REV',
+                    help='writer only: this tree and the Recorder of git revision REV, '
+                         'alternating, --repeat rounds')
+    ap.add_argument('--repeat', type=int, default=3, help='rounds of --old')
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT / 'test'))
     tmp = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
     try:
         print(f'python {sys.version.split()[0]}, {os.cpu_count()} cores, bench/bag.py'
               f'{" --quick" if args.quick else ""}')
-        bench_writer(tmp, 200_000 if args.quick else 2_000_000,
-                     10_000 if args.quick else 100_000)
+        sizes = (200_000, 10_000) if args.quick else (2_000_000, 100_000)
+        if args.old:
+            old = recorder_at(args.old)
+            for r in range(args.repeat):
+                bench_writer(tmp, *sizes, label=' (this tree)')
+                bench_writer(tmp, *sizes, recorder=old, label=f' ({args.old})')
+            print(f'load average {os.getloadavg()[0]:.2f}')
+            return 0
+        bench_writer(tmp, *sizes)
         bench_check(tmp, 0.5 if args.quick else args.minutes, args.rate)
         bench_overhead(tmp, 5.0 if args.quick else 30.0)
     finally:
