@@ -38,7 +38,7 @@ from . import analysis, maneuvers, model
 from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
 from .messages import CdrCodec
 from .params import ParameterError, Params, load
-from .recorder import Recorder
+from .recorder import Recorder, recorder_options
 from .session import MAX_SPEED, Session
 
 PROG = 'vehicle_sim_maneuver'
@@ -250,8 +250,7 @@ def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float,
         raise UsageError(f'--publish-rate-hz = {rate_hz:g} must divide '
                          f'simulation.physics_rate_hz = {rate:g}')
     n = params.node
-    recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
-                        split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+    recorder = Recorder(bag, **recorder_options(n))
     if recorder.error:
         raise UsageError(recorder.error)
     try:

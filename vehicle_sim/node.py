@@ -299,9 +299,8 @@ class VehicleSimNode(Node):
         name = n.bag_name or time.strftime('vehicle_sim_%Y%m%d_%H%M%S')
         path = os.path.join(n.record_dir, name)
         try:
-            from .recorder import Recorder
-            rec = Recorder(path, chunk_duration=n.bag_chunk_duration,
-                           split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+            from .recorder import Recorder, recorder_options
+            rec = Recorder(path, **recorder_options(n))
         except Exception as exc:  # noqa: BLE001 - reported like the recorder's own errors
             return None, recording_stopped(f'cannot record to {path}: {exc}')
         if rec.error:       # the Recorder never raises: an unusable target is its .error

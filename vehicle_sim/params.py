@@ -29,6 +29,8 @@ STEERING_MODELS = ('analytic', 'simple', 'complex')
 TYRE_MODELS = ('linear', 'magic_formula', 'load_linear')
 TIMEOUT_ACTIONS = ('hold', 'release')
 RECORD_FAILURE_ACTIONS = ('exit', 'continue')
+BAG_COMPRESSIONS = ('zstd', 'lz4', 'none')
+WHOLE_NUMBERS = ('bag_compression_level',)      # number parameters that must be integers
 SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
@@ -291,6 +293,14 @@ SCHEMA: tuple[Spec, ...] = (
     _f('bag_chunk_duration', 1.0, 's', '', 'recorder',
        'longest wall-clock time data waits in memory before its chunk is written (what SIGKILL '
        'can lose)', 0.01, 60.0),
+    Spec('bag_compression', str, 'zstd', '-', '', 'recorder',
+         'chunk compression of the bag (zstd, lz4 or none); runs on the recorder\'s writer thread',
+         choices=BAG_COMPRESSIONS),
+    _f('bag_compression_level', 1.0, '-', '', 'recorder',
+       'zstd level of the chunk compression (a whole number; lz4 and none ignore it)', 1.0, 19.0),
+    _f('bag_chunk_size', 1048576.0, 'B', '', 'recorder',
+       'uncompressed bytes after which a chunk is written even before bag_chunk_duration',
+       1024.0, 1073741824.0),
     # --- live view and real-time scheduling (issue 13; ROS adapter only, not physics) ---
     _f('foxglove.port', 0.0, '-', '', 'live view',
        'Foxglove WebSocket server port (a whole number); 0 = no server', 0.0, 65535.0),
@@ -415,6 +425,8 @@ def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
         lo = '(' if spec.low_open else '['
         raise ParameterError(f'{where} = {value:g} {spec.unit} is outside the allowed range '
                              f'{lo}{spec.low:g}, {spec.high:g}]')
+    if name in WHOLE_NUMBERS and value != int(value):
+        raise ParameterError(f'{where} = {value:g} must be a whole number')
     return value
 
 

@@ -265,7 +265,7 @@ class McapFileWriter:
     """
 
     def __init__(self, path: str, *, chunk_size: int = 1 << 20, compression: str = 'zstd',
-                 level: int = 3, fsync: bool = True, opener=None):
+                 level: int = 1, fsync: bool = True, opener=None):
         self.path = path
         self.chunk_size = chunk_size
         self.compression = compression
@@ -525,6 +525,15 @@ def _fsync_dir(path: str) -> None:
         os.close(fd)
 
 
+def recorder_options(node) -> dict:
+    """Recorder keyword arguments from the node's recorder parameters (``Params.node``: the
+    ``bag_*`` names of docs/node.md, validated by vehicle_sim.params)."""
+    return {'chunk_duration': node.bag_chunk_duration, 'split_size': int(node.bag_split_size),
+            'split_duration': node.bag_split_duration, 'chunk_size': int(node.bag_chunk_size),
+            'compression': '' if node.bag_compression == 'none' else node.bag_compression,
+            'compression_level': int(node.bag_compression_level)}
+
+
 class Recorder:
     """Write a rosbag2-compatible MCAP bag directory; see the module docstring.
 
@@ -532,6 +541,8 @@ class Recorder:
     ``<basename(path)>_<i>.mcap``.
     chunk_duration: wall-clock seconds after which an open chunk is written out (bounds what a
     SIGKILL or power loss can lose); chunk_size: uncompressed bytes per chunk.
+    compression: of the chunks, 'zstd', 'lz4' or '' (none); compression_level: zstd's level
+    (lz4 uses lz4.frame's default). Defaults from bench/chunk_sweep.py (docs/bags.md).
     split_size: start a new file once the current one holds this many bytes (0: never).
     split_duration: start a new file when a message's log time is more than this many seconds
     after the current file's first message (0: never).
@@ -539,7 +550,7 @@ class Recorder:
 
     def __init__(self, path: str, *, chunk_duration: float = 1.0, split_size: int = 0,
                  split_duration: float = 0.0, chunk_size: int = 1 << 20,
-                 compression: str = 'zstd', compression_level: int = 3, fsync: bool = True,
+                 compression: str = 'zstd', compression_level: int = 1, fsync: bool = True,
                  ros_distro: str | None = None, custom_data: Mapping[str, str] | None = None):
         self.path = os.path.abspath(path)
         self.name = os.path.basename(self.path.rstrip(os.sep)) or 'bag'

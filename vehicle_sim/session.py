@@ -114,7 +114,8 @@ MAX_YAW_MOMENT = 100000.0     # N m, |disturbance.torque.z|
 # Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
 STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
                 'record_failure_action', 'bag_split_size', 'bag_split_duration',
-                'bag_chunk_duration', 'foxglove.port', 'foxglove.host',
+                'bag_chunk_duration', 'bag_compression', 'bag_compression_level',
+                'bag_chunk_size', 'foxglove.port', 'foxglove.host',
                 'simulation.realtime_priority')
 
 # Lists that form one table (x points, values): set together, validated as a pair.

@@ -215,13 +215,12 @@ def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
     keep their applied inputs as TestRun.extra['input_table'] (with extra['params'], the car as
     the run started it) to be kept as bags the same way."""
     from ..messages import CdrCodec
-    from ..recorder import Recorder
+    from ..recorder import Recorder, recorder_options
     from ..session import Session
 
     p = params.replace(**{'command_timeout': 0.0})
     n = p.node
-    recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
-                        split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
+    recorder = Recorder(bag, **recorder_options(n))
     if recorder.error:
         raise OSError(recorder.error)
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
