@@ -3,6 +3,10 @@
 
     .venv/bin/python bench/node.py                 # 60 s real-time run, recording on, + 10 s free run
     .venv/bin/python bench/node.py --duration 10   # a quick check
+    .venv/bin/python bench/node.py --runs 4 --duration 60 --free-duration 0
+                                    # issue 13's jitter acceptance: 4 one-minute runs, recording on
+    .venv/bin/python bench/node.py --duration 30 -p bag_compression:=lz4 -p bag_chunk_duration:=0.5
+                                    # any node parameter for the real-time runs (repeatable)
 
 Runs the installed `vehicle_sim_node` as a subprocess (its own ROS_DOMAIN_ID, localhost only) and
 measures from a separate process, over DDS, as a client would:
@@ -16,7 +20,8 @@ measures from a separate process, over DDS, as a client would:
   random phase; latency = first steering_wheel_angle output carrying that value minus the
   publish time; p50 (limit one publish period + 1 ms = 11 ms);
 * node CPU: utime + stime of the node process from /proc/<pid>/stat over the run, in % of one
-  core (limit 15 %, with recording on);
+  core (limit 15 %, with recording on); of it, the recorder's writer thread (named bag_writer,
+  /proc/<pid>/task/<tid>/comm: chunk CRC, compression, writes, fsync);
 * free-running (real_time_factor 0): simulation seconds per wall second from the node's 1 Hz
   diagnostics (limit >= 50), and that every 10 ms output period of simulation time was published
   (the node's `publishes` counter against its simulation time). Only /diagnostics is subscribed
@@ -61,6 +66,19 @@ def cpu_seconds(pid: int) -> float:
     with open(f'/proc/{pid}/stat') as fh:
         fields = fh.read().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime, stime
+
+
+def writer_cpu_seconds(pid: int) -> float:
+    """CPU time of the node's threads named bag_writer (the recorder's, one per open file)."""
+    total = 0.0
+    for task in pathlib.Path(f'/proc/{pid}/task').iterdir():
+        try:
+            if (task / 'comm').read_text().strip() == 'bag_writer':
+                fields = (task / 'stat').read_text().rsplit(')', 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / CLK_TCK
+        except OSError:
+            pass
+    return total
 
 
 class Listener:
@@ -141,17 +159,20 @@ def stop_node(proc: subprocess.Popen) -> int:
 
 
 def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str,
-                 realtime_priority: int = 0) -> dict:
+                 realtime_priority: int = 0, params: tuple = (), bag_name: str = 'bench') -> dict:
     args = ['-p', 'real_time_factor:=1.0',
             '-p', f'simulation.realtime_priority:={float(realtime_priority)}']
     if record:
-        args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', 'bag_name:=bench']
+        args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', f'bag_name:={bag_name}']
+    for p in params:
+        args += ['-p', p]
     proc = start_node(*args)
     try:
         wait_clock(listener, proc)
         time.sleep(1.0)                       # let discovery and start-up settle
         listener.reset()
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
+        wcpu0 = writer_cpu_seconds(proc.pid)
         sent: list[tuple[float, float]] = []
         rng = random.Random(1)
         i = 0
@@ -164,6 +185,7 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
             time.sleep(0.05 + rng.uniform(0.0, PERIOD))
         time.sleep(0.1)
         cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
+        wcpu1 = writer_cpu_seconds(proc.pid)
         diag = listener.diag or {}
     finally:
         code = stop_node(proc)
@@ -193,6 +215,9 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
         'latency_p99_ms': np.percentile(lat, 99) * 1e3 if len(lat) else float('nan'),
         'latency_n': f'{len(lat)}/{len(sent)}',
         'cpu_pct': (cpu1 - cpu0) / (wall1 - wall0) * 100,
+        'writer_cpu_pct': (wcpu1 - wcpu0) / (wall1 - wall0) * 100,
+        'bag_bytes': sum(f.stat().st_size for f in pathlib.Path(bag_dir, bag_name).glob('*.mcap'))
+        if record else 0,
         'node_jitter_p99_ms': diag.get('publish_jitter_p99_ms', '?'),
         'node_jitter_max_ms': diag.get('publish_jitter_max_ms', '?'),
         'node_overruns': diag.get('overruns', '?'), 'node_max_lag_ms': diag.get('max_lag_ms', '?'),
@@ -227,34 +252,11 @@ def free_run(context, duration: float) -> dict:
     }
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--duration', type=float, default=60.0, help='real-time run, wall seconds')
-    ap.add_argument('--free-duration', type=float, default=10.0,
-                    help='free-running (real_time_factor 0) run, wall seconds')
-    ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
-    ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
-                    help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
-    args = ap.parse_args()
-    from rclpy.context import Context
-    context = Context()
-    rclpy.init(context=context)
-    listener = Listener(context)
-    bag_dir = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
-    try:
-        print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
-        print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
-              f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
-        rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
-                          args.realtime_priority)
-        listener.close()
-        fr = free_run(context, args.free_duration)
-    finally:
-        context.try_shutdown()
-        shutil.rmtree(bag_dir, ignore_errors=True)
+def report(rt: dict, record: bool) -> None:
     ok = lambda cond: 'ok' if cond else 'FAIL'   # noqa: E731
     print(f"real time, physics 1 kHz / publish 100 Hz, recording "
-          f"{'off' if args.no_record else 'on'} ({rt['recording']}), {rt['duration_s']:.1f} s:")
+          f"{'on' if record else 'off'} ({rt['recording']}), {rt['duration_s']:.1f} s, load "
+          f"average {rt['load']:.2f}:")
     print(f"  real-time factor         {rt['rtf']:.6f}  ({rt['rtf_error_pct']:+.4f} %)   "
           f"limit +-0.1 %   {ok(abs(rt['rtf_error_pct']) <= 0.1)}")
     print(f"  publish jitter p99       {rt['jitter_p99_ms']:.3f} ms (p50 {rt['jitter_p50_ms']:.3f},"
@@ -268,8 +270,59 @@ def main() -> None:
           f"{ok(rt['latency_p50_ms'] <= 11.0)}")
     print(f"  node CPU                 {rt['cpu_pct']:.2f} % of one core   limit 15 %   "
           f"{ok(rt['cpu_pct'] <= 15.0)}")
+    if record:
+        print(f"  of it the bag writer     {rt['writer_cpu_pct']:.2f} % of one core; bag "
+              f"{rt['bag_bytes'] / 1024:.0f} KiB")
     print(f"  node overruns {rt['node_overruns']}, max lag {rt['node_max_lag_ms']} ms, "
           f"recorder error '{rt['recorder_error']}', exit code {rt['exit_code']}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--duration', type=float, default=60.0, help='real-time run, wall seconds')
+    ap.add_argument('--runs', type=int, default=1, help='real-time runs, one node each')
+    ap.add_argument('--free-duration', type=float, default=10.0,
+                    help='free-running (real_time_factor 0) run, wall seconds; 0 = none')
+    ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
+    ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
+                    help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
+    ap.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                    help='a node parameter for the real-time runs (repeatable)')
+    args = ap.parse_args()
+    from rclpy.context import Context
+    context = Context()
+    rclpy.init(context=context)
+    listener = Listener(context)
+    bag_dir = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
+    runs = []
+    try:
+        print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
+        print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
+              f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+        for i in range(args.runs):
+            rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
+                              args.realtime_priority, tuple(args.param), bag_name=f'bench{i}')
+            rt['load'] = os.getloadavg()[0]
+            runs.append(rt)
+            if args.runs > 1:
+                print(f"run {i + 1}/{args.runs}: receiver publish jitter p99 "
+                      f"{rt['jitter_p99_ms']:.3f} ms, node side {rt['node_jitter_p99_ms']} ms, "
+                      f"node CPU {rt['cpu_pct']:.2f} %, load average {rt['load']:.2f}",
+                      flush=True)
+        listener.close()
+        fr = free_run(context, args.free_duration) if args.free_duration > 0 else None
+    finally:
+        context.try_shutdown()
+        shutil.rmtree(bag_dir, ignore_errors=True)
+    for rt in runs:
+        report(rt, not args.no_record)
+    if args.runs > 1:
+        met = sum(rt['jitter_p99_ms'] <= 1.0 for rt in runs)
+        p99s = ', '.join(f"{rt['jitter_p99_ms']:.3f}" for rt in runs)
+        print(f'receiver publish jitter p99 per run: {p99s} ms; <= 1 ms in {met} of {len(runs)}')
+    if fr is None:
+        return
+    ok = lambda cond: 'ok' if cond else 'FAIL'   # noqa: E731
     print(f"free running (real_time_factor 0), {args.free_duration:g} s:")
     print(f"  speed                    {fr['speed_x_real_time']:.1f} x real time   limit >= 50x   "
           f"{ok(fr['speed_x_real_time'] >= 50)}")

@@ -171,10 +171,13 @@ def _check_value(topic, decoded, expect, get):
         assert decoded.status[0].message == expect['msg']
 
 
-def test_round_trip_with_mcap_ros2_and_rosbags(tmp_path):
+@pytest.mark.parametrize('compression,level', [('zstd', 1), ('zstd', 3), ('lz4', 1), ('', 1)])
+def test_round_trip_with_mcap_ros2_and_rosbags(tmp_path, compression, level):
+    """Every chunk compression the node offers (bag_compression) reads back in every reader."""
     msgs = _all_kinds_messages()
     bag = tmp_path / 'rt'
-    rec = Recorder(str(bag), chunk_size=8192)          # several chunks
+    rec = Recorder(str(bag), chunk_size=8192,          # several chunks
+                   compression=compression, compression_level=level)
     rec.write_metadata('vehicle_sim', {'x': '1'})
     for topic, typ, cdr, t, _ in msgs:
         rec.write(topic, typ, cdr, t)
@@ -208,6 +211,24 @@ def test_round_trip_with_mcap_ros2_and_rosbags(tmp_path):
         tab = reader.tables(['/odom'])['/odom']
         assert list(tab.columns['pose.pose.position.x']) == [
             e['x'] for tp, _, _, _, e in msgs if tp == '/odom']
+
+
+def test_recorder_options_from_the_node_parameters():
+    from vehicle_sim import params as prm
+    from vehicle_sim.recorder import recorder_options
+    p = prm.load(str(ROOT / 'config' / 'default.yaml'))
+    assert recorder_options(p.node) == {
+        'chunk_duration': 1.0, 'split_size': 0, 'split_duration': 0.0, 'chunk_size': 1 << 20,
+        'compression': 'zstd', 'compression_level': 1}
+    q = p.replace(bag_compression='none', bag_compression_level=7.0, bag_chunk_size=4096.0,
+                  bag_split_size=1e6)
+    assert recorder_options(q.node) == {
+        'chunk_duration': 1.0, 'split_size': 1_000_000, 'split_duration': 0.0,
+        'chunk_size': 4096, 'compression': '', 'compression_level': 7}
+    with pytest.raises(prm.ParameterError, match="'bag_compression_level' = 2.5 must be a whole"):
+        p.replace(bag_compression_level=2.5)
+    with pytest.raises(prm.ParameterError, match="'bag_compression' = 'gzip' is not one of"):
+        p.replace(bag_compression='gzip')
 
 
 def test_metadata_yaml_parses_with_rosbags_and_matches_mcap_statistics(tmp_path):
