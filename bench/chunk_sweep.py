@@ -15,7 +15,8 @@ perf_counter and thread_time around CRC, compression, record encoding, write and
 
 * the burst of one chunk close: its wall time and its thread CPU time (median and largest);
 * the writer thread's CPU per second of recording (the average load the burst adds);
-* bytes on disk per second of recording, and the compression ratio.
+* bytes on disk per second of recording, and the compression ratio;
+* what the chunk close costs the caller's thread (Recorder.flush(): hand the chunk over).
 
 Thread CPU time counts only this thread's work, so it is far less disturbed by other processes
 than wall time; the wall figures include fsync (the disk) and preemption under load. The same
@@ -61,16 +62,19 @@ def node_messages(tmp: str, seconds: float) -> list:
 
 
 def replay(path: str, msgs, compression: str, level: int, chunk_duration: float):
-    """Returns (per-chunk (wall, cpu) lists via a per-chunk probe, ChunkCosts, bytes)."""
+    """Returns (per chunk close: the writer thread's (wall, cpu) and the caller's wall),
+    ChunkCosts, bytes on disk."""
     rec = Recorder(path, chunk_duration=1e9, compression=compression,
                    compression_level=level or 3, fsync=True)
     step = int(chunk_duration * 1e9)
     next_close = msgs[0][3] + step
-    per_chunk = []
+    per_chunk, caller = [], []
     last = None
     for topic, typ, data, t in msgs:
         if t >= next_close:
-            rec.flush()
+            t0 = time.perf_counter()
+            rec.flush()                  # what the caller's thread spends on a chunk close
+            caller.append(time.perf_counter() - t0)
             rec._writer.drain()          # noqa: SLF001 - one chunk at a time, for its own figure
             c = rec.chunk_costs
             if last is not None:
@@ -80,7 +84,7 @@ def replay(path: str, msgs, compression: str, level: int, chunk_duration: float)
         rec.write(topic, typ, data, t)
     rec.close()
     assert rec.error is None, rec.error
-    return per_chunk, rec.chunk_costs, sum(os.path.getsize(f) for f in rec.files)
+    return per_chunk, caller, rec.chunk_costs, sum(os.path.getsize(f) for f in rec.files)
 
 
 def library_chunk_close(path: str, msgs, chunk_duration: float) -> list:
@@ -123,21 +127,22 @@ def main() -> int:
         print(f'{len(msgs):,} messages in {span:.1f} s of log time ({len(msgs) / span:,.0f}/s, '
               f'{raw / span / 1024:.1f} KiB/s of CDR)')
         print(f'{"setting":8s} {"chunk":>6s} | {"burst wall ms":>17s} | {"burst CPU ms":>17s} | '
-              f'{"writer CPU":>10s} | {"on disk":>9s} | ratio')
+              f'{"writer CPU":>10s} | {"on disk":>9s} | ratio | caller ms')
         print(f'{"":8s} {"s":>6s} | {"median":>8s} {"max":>8s} | {"median":>8s} {"max":>8s} | '
-              f'{"ms per s":>10s} | {"KiB/s":>9s} |')
+              f'{"ms per s":>10s} | {"KiB/s":>9s} |       | median max')
         n = 0
         for duration in DURATIONS:
             for label, comp, level in SETTINGS:
                 n += 1
-                per_chunk, costs, size = replay(os.path.join(tmp, f'r{n}'), msgs, comp, level,
+                per_chunk, caller, costs, size = replay(os.path.join(tmp, f'r{n}'), msgs, comp, level,
                                                 duration)
                 walls = [w for w, _ in per_chunk]
                 cpus = [c for _, c in per_chunk]
                 print(f'{label:8s} {duration:6.2f} | {1e3 * statistics.median(walls):8.2f} '
                       f'{1e3 * max(walls):8.2f} | {1e3 * statistics.median(cpus):8.2f} '
                       f'{1e3 * max(cpus):8.2f} | {1e3 * costs.cpu / span:10.2f} | '
-                      f'{size / span / 1024:9.1f} | {costs.raw / max(1, costs.compressed):5.1f}')
+                      f'{size / span / 1024:9.1f} | {costs.raw / max(1, costs.compressed):5.1f} | '
+                      f'{1e3 * statistics.median(caller):.3f} {1e3 * max(caller):.3f}')
             lib = library_chunk_close(os.path.join(tmp, f'lib{n}.mcap'), msgs, duration)
             print(f'{"mcap.writer.Writer zstd (on the caller thread)":26s} {duration:4.2f} s: '
                   f'median {1e3 * statistics.median(w for w, _ in lib):.2f} ms wall, '
