@@ -17,6 +17,12 @@ name), each with:
 * a summary section: schemas, channels, statistics, chunk indexes, metadata indexes, summary
   offsets; data-section, chunk and summary CRCs.
 
+Every record is built by the mcap library's record classes (``mcap.records``) and serialised by
+its ``RecordBuilder``, except the two of the hot path, the Message records packed into the open
+chunk and each chunk's MessageIndex from packed pairs (8x and ~100x faster than the library's;
+BENCHMARKS.md, bench/mcap_writer.py). ``mcap.writer.Writer`` is not used: it compresses on the
+caller's thread and has no zstd level or chunk age limit.
+
 The caller's thread only appends messages to the open chunk; compression, file writes and fsync
 happen on one writer thread per file (:class:`McapFileWriter`), so a real-time loop does not wait
 for them. Failures (unwritable directory, full disk, ...), on either thread, never raise:
@@ -262,6 +268,8 @@ class McapFileWriter:
     the queue is lost with the process, like the open one; normally the queue is empty (a 1 MiB
     chunk takes a few ms). An exception on the writer thread is kept and raised by the caller's
     next flush_chunk(), add_metadata(), drain() or close(); the thread then writes nothing more.
+    ``chunk_costs`` (:class:`ChunkCosts`) sums what each chunk close cost the writer thread
+    (wall and thread CPU time, bytes in and out): bench/chunk_sweep.py reads it.
     """
 
     def __init__(self, path: str, *, chunk_size: int = 1 << 20, compression: str = 'zstd',
