@@ -1,4 +1,4 @@
-"""metadata.yaml through PyYAML (recorder.to_yaml): the same document, in yaml-cpp's layout.
+"""metadata.yaml through PyYAML (rosbag2_yaml.to_yaml): the same document, in yaml-cpp's layout.
 
 Expectations: the reference bags' metadata.yaml files (committed, written by the hand-written
 yaml-cpp-style emitter this replaced) come out byte for byte; any document of the kinds a bag's
@@ -9,7 +9,7 @@ import pathlib
 import yaml
 from hypothesis import given, settings, strategies as st
 
-from vehicle_sim.recorder import to_yaml
+from vehicle_sim.rosbag2_yaml import to_yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

@@ -18,8 +18,8 @@ import yaml
 
 from . import bag_lock
 from .bag_reader import BagError, McapFile, ScanResult, _split_index, scan
-from .recorder import (INT64_MAX, McapFileWriter, bag_metadata, channel_record, schema_record,
-                       to_yaml, write_metadata_yaml)
+from .recorder import McapFileWriter, channel_record, schema_record
+from .rosbag2_yaml import INT64_MAX, bag_metadata, to_yaml, write_metadata_yaml
 
 
 @dataclass
