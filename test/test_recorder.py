@@ -213,6 +213,35 @@ def test_round_trip_with_mcap_ros2_and_rosbags(tmp_path, compression, level):
             e['x'] for tp, _, _, _, e in msgs if tp == '/odom']
 
 
+def test_hand_packed_hot_path_records_are_the_mcap_librarys_bytes(tmp_path):
+    """The two records Recorder packs by hand (for speed) against mcap.records serialising the
+    same values: a Message in the chunk, and a MessageIndex of two channels' entries."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Message, MessageIndex
+    payload = cdr_float64(0.25)
+    rec = Recorder(str(tmp_path / 'hp'), chunk_duration=1e9)
+    rec.write('/a', F64, payload, 1_000, 2_000)
+    rec.write('/b', F64, payload, 3_000)
+    rec.write('/a', F64, payload, 5_000)
+    w = rec._writer
+    lib = RecordBuilder()
+    offsets = {}
+    for cid, log, pub in ((1, 1_000, 2_000), (2, 3_000, 3_000), (1, 5_000, 5_000)):
+        # a chunk opens with the schema and the channel records of each new topic
+        if cid not in offsets:
+            lib.write(w.schemas[1] if cid == 1 else b'')
+            lib.write(w.channels[cid])
+        offsets.setdefault(cid, []).append((log, lib.count))
+        Message(channel_id=cid, sequence=0, log_time=log, publish_time=pub,
+                data=payload).write(lib)
+    assert bytes(w.buf) == lib.end()
+    for cid, entries in offsets.items():
+        packed = R.message_index_record(cid, bytes(w.chunk_index[cid]))
+        assert packed == R.encode(MessageIndex(channel_id=cid, records=entries))
+    rec.close()
+    assert rec.error is None
+
+
 def test_recorder_options_from_the_node_parameters():
     from vehicle_sim import params as prm
     from vehicle_sim.recorder import recorder_options

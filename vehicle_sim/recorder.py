@@ -83,7 +83,6 @@ DEFAULT_QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
 # packed straight into the open chunk, and the message index entries as packed (time, offset)
 # pairs. mcap's Message.write / MessageIndex.write do the same in ~10 Python calls per message.
 _MSG = struct.Struct('<BQHIQQ')          # opcode, length, channel, sequence, log, publish
-_REC = struct.Struct('<BQ')
 _IDX = struct.Struct('<QQ')
 _MSG_INDEX_HEAD = struct.Struct('<BQHI')  # opcode, length, channel, entries' byte length
 
