@@ -69,6 +69,7 @@ from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLE
     Lockstep  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
+from .publishers import OutputPublishers  # noqa: E402
 from .reference_path import PathError, ReferencePath  # noqa: E402
 from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
                       recording_stopped, step_ns_of)
@@ -132,14 +133,16 @@ class VehicleSimNode(Node):
             if recorder_error:
                 self.get_logger().error(f'{recorder_error}; simulating without a bag '
                                         '(record_failure_action continue)')
-        qos = QoSProfile(depth=10)
-        self._pubs: dict[str, Any] = {}
+        # outputs go out over DDS only while subscribed (vehicle_sim.publishers); the Session
+        # records every one of them regardless
+        self._outputs = OutputPublishers(self, QoSProfile(depth=10))
+        self._pubs: dict[str, Any] = self._outputs.pubs
         topic_names = {}
         for name, (topic, type_name) in OUTPUT_TOPICS.items():
             if name == 'clock' and not self.params.node.publish_clock:
                 continue
-            self._pubs[name] = self.create_publisher(self._msg_class(type_name), topic, qos)
-            topic_names[name] = self._pubs[name].topic_name
+            topic_names[name] = self._outputs.add(name, self._msg_class(type_name),
+                                                  topic).topic_name
         self.session = Session(self.params, codec=CdrCodec(), recorder=self._recorder,
                                publish=self._publish, topic_names=topic_names,
                                status_name=f'{self.get_fully_qualified_name()}: simulation',
@@ -370,13 +373,11 @@ class VehicleSimNode(Node):
         return response
 
     def _publish(self, name: str, msg) -> None:
-        pub = self._pubs.get(name)
-        if pub is None:
+        if not self._outputs.publish(name, msg):
             if name != 'clock':
                 return
-            pub = self._pubs['clock'] = self.create_publisher(
-                self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock', QoSProfile(depth=10))
-        pub.publish(msg)
+            self._outputs.add('clock', self._msg_class(OUTPUT_TOPICS['clock'][1]), '/clock')
+            self._outputs.publish(name, msg)
         self.live.forward(name, msg)
         self._last_msgs[name] = msg
 
@@ -427,7 +428,8 @@ class VehicleSimNode(Node):
                 self._lockstep_open = False
                 self._anchor = (time.monotonic(), s.next_publish_step(), self._pacing_rtf())
             target = s.next_publish_step()
-            t0, k0, rtf = self._anchor
+            self._outputs.refresh()     # who subscribes, before the wait (not between it and
+            t0, k0, rtf = self._anchor  # the publishing)
             if rtf != self._pacing_rtf():
                 rtf = self._pacing_rtf()
                 self.scheduling.update(rtf)
@@ -452,8 +454,9 @@ class VehicleSimNode(Node):
                     if self.lag > MAX_LAG_S:
                         self.time_lost += self.lag
                         self._anchor = (now, target, rtf)
-            else:
-                time.sleep(0)     # as fast as possible, but let the executor thread have the GIL
+            # (rtf 0: as fast as possible, no yield per period: the executor thread gets the GIL
+            # within sys.getswitchinterval() when it wants it; a time.sleep(0) per period cost
+            # ~35 us of CPU per period and, on a loaded machine, a time slice)
             s.run_to(target)
             now = time.monotonic()
             if self.publish_walltimes is not None:
@@ -482,18 +485,19 @@ class VehicleSimNode(Node):
             poll()      # write a chunk that waited bag_chunk_duration
         rtf_measured = (s.k - diag_step) * self._h / max(now - diag_wall, 1e-9)
         self._diag = [now + DIAGNOSTICS_PERIOD_S, now, s.k]
+        self._outputs.refresh(now)     # (a lockstep wait can be long: who listens to /diagnostics)
         self._publish_diagnostics(rtf_measured)
 
     # ----- lockstep (vehicle_sim.lockstep, docs/testing.md) -----
     def _lockstep_unconnected(self) -> str:
         """'' when stepping may go on, else what it waits for: a publisher on every declared
         topic and a subscriber to at least one output (anything but /diagnostics)."""
+        self._outputs.refresh(force=True)     # (also what the period about to start publishes)
         for name in self._lockstep.topics:
             sub = self._subs_by_name[name]
             if sub.get_publisher_count() == 0:
                 return f'a publisher on {sub.topic_name}'
-        if not any(pub.get_subscription_count() > 0 for name, pub in self._pubs.items()
-                   if name != 'diagnostics'):
+        if not self._outputs.any_subscribed(exclude=('diagnostics',)):
             return 'a subscriber to the outputs'
         return ''
 
@@ -519,7 +523,7 @@ class VehicleSimNode(Node):
             # again (not recorded again) so that it can answer them
             for name, msg in list(self._last_msgs.items()):
                 if name != 'diagnostics':
-                    self._pubs[name].publish(msg)
+                    self._outputs.publish(name, msg)
             log.info(f'lockstep: controllers connected, resuming at t = {s.time:.6f} s')
         else:
             control_rate = sim.control_rate_hz or self._latest.node.publish_rate_hz

@@ -9,7 +9,8 @@ The pacing thread only hands over numbers: at each publish boundary (Session.on_
 drawn is copied and the path extended (a point every PATH_SPACING m). Markers, joint_states and
 /tf are built and published by a wall-clock timer at LIVE_RATE_HZ on the executor's thread, each
 stamped with the simulation time of the state it draws, so the live view costs the pacing nothing
-but a copy. Markers are built only while someone subscribes (DDS or Foxglove).
+but a copy. Markers, joint_states and /tf are built only while someone subscribes (DDS or
+Foxglove; /tf goes to every Foxglove client).
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from .. import messages, model, reference_path
+from ..publishers import quiet_publisher
 from ..params import ParameterError
 from . import robot
 from .geometry import Pose2D
@@ -56,14 +58,14 @@ class LiveView:
         self.markers = CarMarkers(self.frame_id, lf, lr)
         self.description = robot.urdf(lf, lr, p.steering.max_wheel_angle / p.steering.ratio)
         qos = QoSProfile(depth=10)
-        self._marker_pub = node.create_publisher(MarkerArray, MARKER_TOPIC, qos)
-        self._joint_pub = node.create_publisher(JointState, 'joint_states', qos)
+        self._marker_pub = quiet_publisher(node, MarkerArray, MARKER_TOPIC, qos)
+        self._joint_pub = quiet_publisher(node, JointState, 'joint_states', qos)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._description_pub = node.create_publisher(String, 'robot_description', latched)
+        self._description_pub = quiet_publisher(node, String, 'robot_description', latched)
         self._description_msg = String(data=self.description)
         self._description_pub.publish(self._description_msg)
         tf_class = _tf_class()
-        self._tf_pub = node.create_publisher(tf_class, '/tf', QoSProfile(depth=100)) \
+        self._tf_pub = quiet_publisher(node, tf_class, '/tf', QoSProfile(depth=100)) \
             if tf_class is not None else None
         self.topics = {
             'markers': self._marker_pub.topic_name, 'joint_states': self._joint_pub.topic_name,
@@ -143,7 +145,7 @@ class LiveView:
     # ----- executor thread -----
     def publish(self) -> None:
         with self._lock:
-            frame, path = self._frame, list(self._path)
+            frame = self._frame
         fox = self.foxglove
         if fox is not None:
             now = time.monotonic()
@@ -153,24 +155,36 @@ class LiveView:
                         serialize_message(self._description_msg), self.session.time_ns)
         if frame is None or frame[0] == self._drawn_stamp:
             return
+        # built only for someone: a DDS subscriber or a Foxglove client (/tf always goes to
+        # Foxglove, the 3D panel needs it); three C calls when nobody watches
+        want_joints = self._joint_pub.get_subscription_count() > 0 or (
+            fox is not None and fox.wanted(self.topics['joint_states']))
+        tf_to_dds = self._tf_pub is not None and self._tf_pub.get_subscription_count() > 0
+        want_markers = self._marker_pub.get_subscription_count() > 0 or (
+            fox is not None and fox.wanted(self.topics['markers']))
+        if not (want_joints or tf_to_dds or want_markers or fox is not None):
+            return          # (not drawn: the next subscriber gets the latest frame at once)
         self._drawn_stamp = frame[0]
         stamp_ns, x, y, yaw, d, dd, d_rear, dh, ddh = frame
         stamp = messages.stamp(stamp_ns)
-        joints = JointState(name=list(robot.JOINTS),
-                            position=robot.joint_positions(d, d_rear, dh),
-                            velocity=[dd, dd, 0.0, 0.0, ddh], effort=[])
-        joints.header.stamp = stamp
-        self._joint_pub.publish(joints)
-        tf_cdr = robot.tf_message_cdr(stamp_ns, self.frame_id, self.child_frame_id, x, y, yaw)
-        if self._tf_pub is not None:
-            self._tf_pub.publish(tf_cdr)      # rclpy publishes serialised bytes as they are
-        if fox is not None:
-            if fox.wanted(self.topics['joint_states']):
+        if want_joints:
+            joints = JointState(name=list(robot.JOINTS),
+                                position=robot.joint_positions(d, d_rear, dh),
+                                velocity=[dd, dd, 0.0, 0.0, ddh], effort=[])
+            joints.header.stamp = stamp
+            self._joint_pub.publish(joints)
+            if fox is not None and fox.wanted(self.topics['joint_states']):
                 fox.log(self.topics['joint_states'], serialize_message(joints), stamp_ns)
-            fox.log('/tf', tf_cdr, stamp_ns)
-        want_markers = self._marker_pub.get_subscription_count() > 0 or (
-            fox is not None and fox.wanted(self.topics['markers']))
+        if tf_to_dds or fox is not None:
+            tf_cdr = robot.tf_message_cdr(stamp_ns, self.frame_id, self.child_frame_id, x, y,
+                                          yaw)
+            if tf_to_dds:
+                self._tf_pub.publish(tf_cdr)      # rclpy publishes serialised bytes as they are
+            if fox is not None:
+                fox.log('/tf', tf_cdr, stamp_ns)
         if want_markers:
+            with self._lock:
+                path = list(self._path)
             self._update_reference()
             array = self.markers.build(stamp, Pose2D(x, y, yaw), d, d_rear, path)
             self._marker_pub.publish(array)
