@@ -45,10 +45,6 @@ from rclpy.qos import QoSProfile  # noqa: E402
 
 from node import Listener, cpu_seconds, stop_node  # noqa: E402  (bench/node.py)
 
-# output topic -> message class, as a subscriber of everything sees them (node started at '/')
-ALL_TOPICS = None
-
-
 def all_topics():
     from vehicle_sim.node import VehicleSimNode
     from vehicle_sim.session import OUTPUT_TOPICS
@@ -59,8 +55,12 @@ def all_topics():
                 VehicleSimNode._msg_class(type_name)
     from sensor_msgs.msg import JointState
     from visualization_msgs.msg import MarkerArray
-    from tf2_msgs.msg import TFMessage
-    out.update({'/joint_states': JointState, '/vehicle_markers': MarkerArray, '/tf': TFMessage})
+    out.update({'/joint_states': JointState, '/vehicle_markers': MarkerArray})
+    try:
+        from tf2_msgs.msg import TFMessage
+        out['/tf'] = TFMessage
+    except ImportError:       # (the node publishes /tf only where tf2_msgs exists)
+        pass
     return out
 
 
@@ -111,7 +111,7 @@ def free_run(context, tree, duration, record, bag_dir):
 
 
 class Everything:
-    """A subscriber to every output (counts messages)."""
+    """A subscriber to every output and live-view topic (counts messages)."""
 
     def __init__(self, context):
         from rclpy.executors import SingleThreadedExecutor
