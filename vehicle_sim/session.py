@@ -200,11 +200,23 @@ class Session:
                  publish: Callable[[str, Any], None] | None = None,
                  on_frame: Callable[[int, int, np.ndarray, np.ndarray], None] | None = None,
                  topic_names: Mapping[str, str] | None = None, status_name: str = 'vehicle_sim',
-                 on_recorder_error: Callable[[str], None] | None = None):
+                 on_recorder_error: Callable[[str], None] | None = None,
+                 initial_state: np.ndarray | None = None):
         self.on_recorder_error = on_recorder_error
         self.h_ns = step_ns_of(params)
         self.decimation = decimation_of(params)
         self.sim = model.Simulator(params)
+        # x_0: straight running at simulation.initial_speed, or the given state (an offline run
+        # that starts mid-manoeuvre, e.g. on the approach to a lane change); a reset returns here
+        self._initial_state = None
+        if initial_state is not None:
+            x0 = np.array(initial_state, dtype=float)
+            if x0.shape != (model.NX,) or not np.all(np.isfinite(x0)):
+                raise ValueError(f'initial_state must be {model.NX} finite numbers, got '
+                                 f'shape {x0.shape}')
+            self._initial_state = x0
+            self.sim.x = x0.copy()
+            self.sim.u = model.inputs(speed=x0[model.X_SPEED])
         self.codec, self.recorder, self.publish, self.on_frame = codec, recorder, publish, on_frame
         self.topic_names = {k: (v[0] if v[0].startswith('/') else '/' + v[0])
                             for k, v in TOPICS.items()}
@@ -620,6 +632,9 @@ class Session:
     def _apply_reset(self, k: int) -> None:
         self._ramp, self._last_angle_k = None, None
         self.sim.reset()
+        if self._initial_state is not None:
+            self.sim.x = self._initial_state.copy()
+            self.sim.u = model.inputs(speed=self._initial_state[model.X_SPEED])
         self.sim.step_index = k
         self._last_steer_k = None
         self.timed_out = False

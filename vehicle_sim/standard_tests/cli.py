@@ -115,8 +115,10 @@ def _test(name: str):
     return TESTS[name]
 
 
-def _overrides(items: Sequence[str], tests) -> dict[str, dict]:
-    """--set NAME=VALUE -> per test name its overrides; a NAME no given test has is an error."""
+def _overrides(items: Sequence[str], tests, check: bool = True) -> dict[str, dict]:
+    """--set NAME=VALUE -> per test name its overrides; a NAME no given test has is an error
+    (check=False: every NAME goes to every test, whose evaluate names an unknown one: the
+    evaluation options of a recording, e.g. the car's dimensions, are not all run options)."""
     per = {t.name: {} for t in tests}
     for item in items:
         name, sep, text = item.partition('=')
@@ -128,7 +130,7 @@ def _overrides(items: Sequence[str], tests) -> dict[str, dict]:
             raise UsageError(f'--set {item!r}: cannot read the value') from None
         if isinstance(value, list):
             value = tuple(value)
-        hit = [t for t in tests if name in t.defaults]
+        hit = [t for t in tests if name in t.defaults or not check]
         if not hit:
             raise UsageError(f"--set {item!r}: no given test has an option '{name}'")
         for t in hit:
@@ -163,10 +165,15 @@ def _run_file(directory: str, index: int, r: TestRun, sub: Optional[int] = None)
 
 def _save(base: str, r: TestRun, params_files: Sequence[str], overrides: dict,
           bag: Optional[str]) -> None:
+    """DIR/runs/<run>.json: the run's KPIs, its bag, the options it ran with and, for the tests
+    that have them, the evaluation options (`vehicle_sim_test evaluate TEST BAG --set ...`)
+    that give its KPIs from the bag (the car's data a recording does not hold)."""
+    saved = {**report._plain(r.as_json()), 'bag': bag and os.path.basename(bag),
+             'options': report._plain(overrides), 'params': list(params_files)}
+    if 'evaluation' in r.extra:
+        saved['evaluation'] = report._plain(r.extra['evaluation'])
     with open(base + '.json', 'w') as f:
-        json.dump({**report._plain(r.as_json()), 'bag': bag and os.path.basename(bag),
-                   'options': report._plain(overrides), 'params': list(params_files)}, f,
-                  indent=1)
+        json.dump(saved, f, indent=1)
 
 
 REPORT_EXTRAS = ('bode', 'cones', 'path', 'measured_mask')   # what report.py draws from extra
@@ -193,7 +200,8 @@ def _do_job(i: int):
             if 'open_loop' in r.extra:
                 write_bag(params, r.extra['open_loop'], bag)
             else:
-                record_inputs(r.extra.get('params', params), r.extra['input_table'], bag)
+                record_inputs(r.extra.get('params') or params, r.extra['input_table'], bag,
+                              r.extra.get('initial_state'))
         _save(base, r, [path], overrides, bag)
         r.extra = {k: v for k, v in r.extra.items() if k in REPORT_EXTRAS}
     return made
@@ -262,7 +270,8 @@ def _evaluate(test, path, map_items, overrides) -> TestRun:
 
 def cmd_evaluate(args) -> list[TestRun]:
     test = _test(args.test)
-    runs = [_evaluate(test, args.bag, args.map, _overrides(args.overrides, [test])[test.name])]
+    runs = [_evaluate(test, args.bag, args.map,
+                      _overrides(args.overrides, [test], check=False)[test.name])]
     if args.output:
         report.write_report(runs, args.output)
     return runs
@@ -309,7 +318,8 @@ def cmd_report(args) -> list[TestRun]:
             try:
                 series = read(bag, test.signals, mapping)
                 if test.details is not None:
-                    _, more = test.details(series, **saved.get('options', {}))
+                    _, more = test.details(series, **saved.get('evaluation',
+                                                               saved.get('options', {})))
                     extra.update(more)
             except ValueError as exc:
                 raise UsageError(f'{bag}: {str(exc).splitlines()[0]}') from None

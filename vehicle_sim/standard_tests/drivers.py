@@ -51,9 +51,21 @@ Driver = Callable[[float, np.ndarray], Optional[Command]]
 
 @dataclass
 class Run:
-    """A simulated run: outputs Y (rows: samples, columns: model.OUTPUT_NAMES) at times t."""
+    """A simulated run: outputs Y (rows: samples, columns: model.OUTPUT_NAMES) at times t;
+    with what replays it: the model inputs applied at every physics step (U, one row per step
+    from t = 0, as model.run takes them), the state it started from and the car."""
     t: np.ndarray
     Y: np.ndarray
+    U: Optional[np.ndarray] = None
+    initial_state: Optional[np.ndarray] = None
+    params: Optional[Params] = None
+
+    def recording(self) -> dict:
+        """The TestRun.extra entries that keep the run as a bag (vehicle_sim_test run records
+        them through Session: simulate.record_inputs): 'input_table', 'initial_state',
+        'params'."""
+        return {'input_table': self.U, 'initial_state': self.initial_state,
+                'params': self.params}
 
     def signal(self, name: str) -> np.ndarray:
         return self.Y[:, model.OUTPUT_NAMES.index(name)]
@@ -109,11 +121,13 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
         raise ValueError(f'log_rate_hz = {log_rate_hz:g} Hz must be a multiple of '
                          f'control_rate_hz = {control_rate_hz:g} Hz')
     P, x, u, y = _start(p, speed, state)
+    x0 = x.copy()
     n_ticks = int(math.ceil(duration * control_rate_hz - 1e-9))
     per_tick = n_tick // dec
     Y = np.empty((1 + n_ticks * per_tick, model.NY))
     Y[0] = y
     U = np.tile(u, (n_tick, 1))
+    applied = []                         # every tick's inputs, kept to replay the run
     ramp = np.arange(1, n_tick + 1) / n_tick
     angle = float(y[model.Y_SW_ANGLE])
     rows = 1
@@ -124,6 +138,9 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
         if cmd.steering_wheel_torque is not None:
             U[:, model.U_MODE] = model.MODE_TORQUE
             U[:, model.U_SW_TORQUE] = cmd.steering_wheel_torque
+            # the angle input holds its last value (unused in torque mode; the Session of a
+            # replay holds it too, so the recorded inputs are these)
+            U[:, model.U_SW_ANGLE] = U[-1, model.U_SW_ANGLE]
         else:
             if U[0, model.U_MODE] == model.MODE_TORQUE:
                 angle = float(y[model.Y_SW_ANGLE])       # take the wheel where it is
@@ -132,10 +149,12 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
             angle = cmd.steering_wheel_angle
         U[:, model.U_SPEED] = cmd.speed
         model.run(x, U, P, h, n_tick, Y[rows:rows + per_tick], dec)
+        applied.append(U.copy())
         rows += per_tick
         y = Y[rows - 1]
     t = np.arange(rows) * (dec * h)
-    return Run(t, Y[:rows].copy())
+    table = np.concatenate(applied) if applied else np.empty((0, model.NU))
+    return Run(t, Y[:rows].copy(), table, x0, p)
 
 
 def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, *,
@@ -147,16 +166,20 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
     n = len(steering_wheel_angle)
     h = 1.0 / p.simulation.physics_rate_hz
     P, x, u, y0 = _start(p, float(speed[0]), state)
+    x0 = x.copy()
     U = np.tile(u, (n, 1))
     U[:, model.U_SW_ANGLE] = steering_wheel_angle
     U[:, model.U_SPEED] = speed
     if torque_from is not None:
         U[torque_from:, model.U_MODE] = model.MODE_TORQUE
         U[torque_from:, model.U_SW_TORQUE] = 0.0
+        # the angle input holds the last commanded one (unused in torque mode), as in a replay
+        U[torque_from:, model.U_SW_ANGLE] = U[torque_from - 1, model.U_SW_ANGLE] \
+            if torque_from > 0 else 0.0
     Y = np.empty((n + 1, model.NY))
     Y[0] = y0
     model.run(x, U, P, h, n, Y[1:], 1)
-    return Run(np.arange(n + 1) * h, Y)
+    return Run(np.arange(n + 1) * h, Y, U, x0, p)
 
 
 # ----------------------------------------------------------------------------------------------

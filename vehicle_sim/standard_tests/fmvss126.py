@@ -290,7 +290,8 @@ def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
         kp = evaluate(series, **ev)
         out.append(TestRun(name, '', direction,
                            {'speed': o['speed'], 'amplitude': Ak, 'amplitude_factor': Ak / A,
-                            'sis_amplitude': A}, kp, series, {'status': run.status}))
+                            'sis_amplitude': A}, kp, series,
+                           {'status': run.status, 'evaluation': dict(ev), **run.recording()}))
     return out
 
 

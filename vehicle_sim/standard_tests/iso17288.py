@@ -184,7 +184,13 @@ def simulate_release(params: Params, direction: str, **overrides) -> list[TestRu
                                                             series.lateral_acceleration))
     return [TestRun(name, '', direction, {'speed': o['speed'],
                                           'lateral_acceleration': o['lateral_acceleration']},
-                    kp, series, {'release_time': t_r, 'status': run.status})]
+                    kp, series, {'release_time': t_r, 'status': run.status,
+                                 'evaluation': _evaluation(o, t_r), **run.recording()})]
+
+
+def _evaluation(o: dict, t_release: float) -> dict:
+    """The options that evaluate a recording of the run to its KPIs (the release instant)."""
+    return {**{k: o[k] for k in EVALUATION}, 'release_time_instant': t_release}
 
 
 def pulse_amplitude(params: Params, o: dict) -> float:
@@ -211,7 +217,8 @@ def simulate_pulse(params: Params, direction: str, **overrides) -> list[TestRun]
     kp = free_oscillation(series, t_r, o['residual_time'], o['peak_floor'], pulse=True)
     return [TestRun(name, '', direction, {'speed': o['speed'], 'amplitude': sign * abs(A),
                                           'pulse_width': o['pulse_width']},
-                    kp, series, {'release_time': t_r, 'status': run.status})]
+                    kp, series, {'release_time': t_r, 'status': run.status,
+                                 'evaluation': _evaluation(o, t_r), **run.recording()})]
 
 
 def release_instant(series: Series, release_torque: float) -> Optional[float]:

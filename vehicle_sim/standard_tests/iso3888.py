@@ -362,28 +362,61 @@ def _simulator(test: str):
         kp['max_entry_speed'] = max_entry_speed(params, test, direction, o)
         track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                       direction)
+        evaluation = {'cg_to_front_axle': params.vehicle.cg_to_front_axle,
+                      'cg_to_rear_axle': params.vehicle.cg_to_rear_axle, 'direction': direction,
+                      **{k: o[k] for k in EVALUATION_KEYS + LAYOUT_KEYS}}
         return [TestRun(test, '', direction, {'speed': o['speed']}, kp, run.series(),
                         {'path': path, 'cones': cones(track, o['cone_spacing']),
-                         'lanes': track, 'yaw': run.signal('yaw'), 'status': run.status})]
+                         'lanes': track, 'yaw': run.signal('yaw'), 'status': run.status,
+                         'evaluation': evaluation, **run.recording()})]
     return simulate
+
+
+# evaluation options: the car's outline and the track (a recording does not know them); the
+# layout keys only shape the reference path a report draws (details)
+LAYOUT_KEYS = ('path_margin', 'approach')
+EVALUATION = {'vehicle_width': SPECS['vehicle.width'].default,
+              'vehicle_length': SPECS['vehicle.length'].default, 'cg_to_front_axle': None,
+              'cg_to_rear_axle': None, 'direction': None, 'side_lane_offset': 3.5,
+              'side_lane_gap': 1.0, 'cone_spacing': 3.0, 'path_margin': 0.15, 'approach': 30.0}
+
+
+def _evaluation_options(test: str, overrides: dict) -> dict:
+    o = drivers.options(test, EVALUATION, overrides)
+    if o['cg_to_front_axle'] is None or o['cg_to_rear_axle'] is None:
+        raise ValueError(f'{test}: evaluation needs the options cg_to_front_axle and '
+                         'cg_to_rear_axle (m; the body is centred on the wheelbase)')
+    return o
 
 
 def _evaluator(test: str):
     def evaluate_series(series: Series, **overrides) -> dict[str, Any]:
-        o = drivers.options(test, {'vehicle_width': SPECS['vehicle.width'].default,
-                                   'vehicle_length': SPECS['vehicle.length'].default,
-                                   'cg_to_front_axle': None, 'cg_to_rear_axle': None,
-                                   'direction': None, 'side_lane_offset': 3.5,
-                                   'side_lane_gap': 1.0, 'cone_spacing': 3.0}, overrides)
-        if o['cg_to_front_axle'] is None or o['cg_to_rear_axle'] is None:
-            raise ValueError(f'{test}: evaluation needs the options cg_to_front_axle and '
-                             'cg_to_rear_axle (m; the body is centred on the wheelbase)')
-        return evaluate(series, test, **o)
+        o = _evaluation_options(test, overrides)
+        return evaluate(series, test, **{k: v for k, v in o.items() if k not in LAYOUT_KEYS})
     return evaluate_series
+
+
+def _details(test: str):
+    def details(series: Series, **overrides) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The KPIs and the layout a report draws with the path driven: the cones and the
+        reference path of the lane change the recording went through."""
+        o = _evaluation_options(test, overrides)
+        kp = evaluate(series, test, **{k: v for k, v in o.items() if k not in LAYOUT_KEYS})
+        direction = o['direction']
+        if direction is None:
+            direction = 'left' if np.max(series.y) >= -np.min(series.y) else 'right'
+        track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
+                      direction)
+        front, rear = body_ends(o['cg_to_front_axle'], o['cg_to_rear_axle'],
+                                o['vehicle_length'])
+        path = reference_path(track, o['vehicle_width'], front, rear, o['path_margin'],
+                              o['approach'])
+        return kp, {'path': path, 'cones': cones(track, o['cone_spacing'])}
+    return details
 
 
 TESTS = tuple(
     StandardTest(name, STANDARDS[name], title, SIGNALS, DEFAULTS[name], _simulator(name),
-                 _evaluator(name))
+                 _evaluator(name), _details(name))
     for name, title in (('iso3888-1', 'severe lane change: double lane change (speed held)'),
                         ('iso3888-2', 'severe lane change: obstacle avoidance (coasting)')))

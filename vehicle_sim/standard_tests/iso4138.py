@@ -154,7 +154,12 @@ def _run(name: str, params: Params, direction: str, o: dict, driver, speed: floa
              'lateral_acceleration_end': float(series.lateral_acceleration[-1])}
     return [TestRun(name, '', direction, ident, kp, series,
                     {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
-                     'status': run.status})]
+                     'status': run.status, 'evaluation': _evaluation(o), **run.recording()})]
+
+
+def _evaluation(o: dict) -> dict:
+    """The options that evaluate a recording of the run to its KPIs (the car's data)."""
+    return {k: o[k] for k in EVALUATION}
 
 
 def _car_options(params: Params, o: dict) -> dict:
@@ -199,9 +204,11 @@ def simulate_constant_radius(params: Params, direction: str, **overrides) -> lis
     kp = evaluate(points, o['fit_range'], o['steering_ratio'], o['wheelbase'], 0.0)
     ident = {'speed': float(speeds[0]), 'radius': R, 'speed_end': float(speeds[-1]),
              'lateral_acceleration_step': step}
+    # a recording evaluates as a continuous run (the step means are this procedure's own)
     return [TestRun(name, '', direction, ident, kp, series,
                     {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
-                     'points': points, 'status': run.status})]
+                     'points': points, 'status': run.status, 'evaluation': _evaluation(o),
+                     **run.recording()})]
 
 
 def simulate_constant_steer(params: Params, direction: str, **overrides) -> list[TestRun]:

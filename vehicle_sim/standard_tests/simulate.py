@@ -208,17 +208,21 @@ def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
     record_inputs(p, input_table(p, run), bag)
 
 
-def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
+def record_inputs(params: Params, U: np.ndarray, bag: str,
+                  initial_state: np.ndarray | None = None) -> None:
     """Replay an input table U (one row of model inputs per physics step, as model.run takes
     it; angle or torque mode and speed are recorded as commands) through a Session started from
-    straight running at params' simulation.initial_speed into the bag `bag`. Closed-loop tests
-    keep their applied inputs as TestRun.extra['input_table'] (with extra['params'], the car as
-    the run started it) to be kept as bags the same way."""
+    `initial_state` (default: straight running at params' simulation.initial_speed) into the
+    bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
+    Closed-loop tests keep their applied inputs as TestRun.extra['input_table'] (with
+    extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
+    bags the same way. The Session applies every command as given (no command timeout, no
+    angle-command interpolation: the table already holds every step's input)."""
     from ..messages import CdrCodec
     from ..recorder import Recorder
     from ..session import Session
 
-    p = params.replace(**{'command_timeout': 0.0})
+    p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
     n = p.node
     recorder = Recorder(bag, chunk_duration=n.bag_chunk_duration,
                         split_size=int(n.bag_split_size), split_duration=n.bag_split_duration)
@@ -227,7 +231,7 @@ def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
              model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd'}
     try:
-        session = Session(p, codec=CdrCodec(), recorder=recorder)
+        session = Session(p, codec=CdrCodec(), recorder=recorder, initial_state=initial_state)
         rate = round(p.simulation.physics_rate_hz)
         prev = None
         for k in range(len(U)):
