@@ -9,8 +9,10 @@
 2. Ten cars (the config's car with the CG moved from lF = 1.0 m to 1.8 m in ten steps: all
    understeering, like the chapter's ten-car studies), the whole catalogue each, both
    directions, in one process and over two worker processes (forked, warm). Target: <= 30 s.
-3. With --bags: the same for one car through `vehicle_sim_test run` (every run also recorded
-   as a bag through Session + Recorder, and the report drawn), for information.
+3. With --bags: one car through `vehicle_sim_test run all` (the report drawn), three ways
+   taken in turn in one process: --no-bags; the open-loop runs' bags only (what the CLI kept
+   before the closed-loop runs kept bags: their extra['input_table'] is dropped); every run
+   kept as a bag through Session + Recorder. The differences are what bags cost.
 
 Warm cache: numba compiles (or loads its cache) and every test runs once before any timing;
 each figure is the best of --repeats (the machine is shared; the minimum is the least
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import contextlib
+import dataclasses
 import io
 import multiprocessing as mp
 import os
@@ -54,6 +57,30 @@ CARS: list = []
 
 def _catalogue_of_car(i: int) -> float:
     return sum(catalogue(CARS[i]).values())
+
+
+@contextlib.contextmanager
+def _open_loop_bags_only(active: bool):
+    """While active, the tests' runs carry no input table (the closed-loop ones then keep no
+    bag, as before they did); the open-loop ones keep theirs (extra['open_loop'])."""
+    if not active:
+        yield
+        return
+    saved = dict(TESTS)
+
+    def strip(simulate_fn):
+        def run(*a, **kw):
+            made = simulate_fn(*a, **kw)
+            for r in made:
+                r.extra.pop('input_table', None)
+            return made
+        return run
+    for name, t in saved.items():
+        TESTS[name] = dataclasses.replace(t, simulate=strip(t.simulate))
+    try:
+        yield
+    finally:
+        TESTS.update(saved)
 
 
 def main() -> int:
@@ -106,15 +133,24 @@ def main() -> int:
           f'best of {args.repeats}')
 
     if args.bags:
-        totals = []
+        ways = {'--no-bags': ['--no-bags'], 'open-loop bags only': [], 'every run a bag': []}
+        best3 = {w: float('inf') for w in ways}
+        sizes = {}
         for _ in range(args.repeats):
-            with tempfile.TemporaryDirectory() as d:
-                t0 = time.perf_counter()
-                with contextlib.redirect_stdout(io.StringIO()):
-                    cli.main(['run', 'all', '--params', args.config, '-o', d, '--no-progress'])
-                totals.append(time.perf_counter() - t0)
-        print(f'\n3. vehicle_sim_test run all, one car, bags + report: {min(totals):.2f} s '
-              f'best of {args.repeats}')
+            for way, extra in ways.items():
+                with tempfile.TemporaryDirectory() as d, _open_loop_bags_only(
+                        way == 'open-loop bags only'):
+                    t0 = time.perf_counter()
+                    with contextlib.redirect_stdout(io.StringIO()):
+                        cli.main(['run', 'all', '--params', args.config, '-o', d,
+                                  '--no-progress', *extra])
+                    best3[way] = min(best3[way], time.perf_counter() - t0)
+                    sizes[way] = sum(os.path.getsize(os.path.join(r, f))
+                                     for r, _, fs in os.walk(d) for f in fs)
+        print(f'\n3. vehicle_sim_test run all, one car, left and right, report drawn '
+              f'(best of {args.repeats}):')
+        for way in ways:
+            print(f'   {way:<22} {best3[way]:6.2f} s   {sizes[way] / 1e6:7.1f} MB written')
     print(f'\nload average after: {os.getloadavg()[0]:.2f}')
     return 0
 

@@ -32,7 +32,7 @@ import numpy as np
 from .. import model
 from ..params import Params
 from .catalogue import Series
-from .simulate import direction_sign, series_from_outputs  # noqa: F401 (used by the modules)
+from .simulate import direction_sign, options, series_from_outputs  # noqa: F401 (the modules')
 
 CONTROL_RATE_HZ = 100.0      # driver decisions per second (a steering robot's loop rate)
 MIN_CURVATURE_SPEED = 1.0    # m/s: below this the measured curvature yaw_rate/speed is not used
@@ -78,15 +78,6 @@ class Run:
     def status(self) -> int:
         """The model status bits, or-ed over the run (model.STATUS_*)."""
         return int(np.bitwise_or.reduce(self.Y[:, model.Y_STATUS].astype(np.int64)))
-
-
-def options(test: str, defaults: dict, overrides: dict) -> dict:
-    """A test's defaults updated by overrides; an unknown key is a one-line error naming it."""
-    unknown = sorted(set(overrides) - set(defaults))
-    if unknown:
-        raise ValueError(f"{test}: unknown option '{unknown[0]}' (options: "
-                         f"{', '.join(sorted(defaults))})")
-    return {**defaults, **overrides}
 
 
 def _steps_per(rate_hz: float, p: Params, what: str) -> int:

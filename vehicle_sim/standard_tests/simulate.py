@@ -45,43 +45,67 @@ def direction_sign(direction: str) -> float:
     return 1.0 if direction == 'left' else -1.0
 
 
-# options that may be 0; every other number whose default is positive (or None) must be > 0
-NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles')
+# Options that may be 0 (every other number whose default is positive or None must be > 0; a
+# default of 0 allows >= 0, a negative default any sign). The closed-loop ones: 0 is no
+# deceleration (coast_deceleration), no integral action (integral_gain), no margin or gap
+# (path_margin, side_lane_gap, min_preview), no floor (peak_floor, peak_threshold,
+# release_torque), no lead (lead_time), a release at the log's start (release_time_instant),
+# no angle floor in the amplitude series (end_angle).
+NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles',
+                        'coast_deceleration', 'integral_gain', 'path_margin', 'side_lane_gap',
+                        'min_preview', 'peak_floor', 'peak_threshold', 'release_torque',
+                        'lead_time', 'release_time_instant', 'end_angle', 'residual_time',
+                        'side_lane_offset')
+# Options whose value is a word: name -> the words allowed (their default is None: inferred)
+WORD_OPTIONS = {'direction': DIRECTIONS}
 
 
 def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
-    """The test's options: defaults updated by overrides; unknown names, non-numbers where a
-    number is expected and values out of range (see NON_NEGATIVE_OPTIONS) give a one-line
-    TestOptionError naming the option."""
+    """The test's options: defaults updated by overrides, checked by the default's kind (one way
+    for every test of the catalogue, open and closed loop): an unknown name; a non-boolean where
+    the default is true/false; a non-number (or NaN) where it is a number or None (a whole
+    number stays an int where the default is one); a number out of range (see
+    NON_NEGATIVE_OPTIONS); a non-list of numbers where it is a list; a word not allowed
+    (WORD_OPTIONS): each a one-line TestOptionError naming the option."""
     unknown = sorted(set(overrides) - set(defaults))
     if unknown:
         raise TestOptionError(f"{test}: unknown option '{unknown[0]}' "
                               f"(options: {', '.join(sorted(defaults))})")
     out = dict(defaults)
     for name, value in overrides.items():
-        default = defaults[name]
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise TestOptionError(f"{test}: option '{name}' must be true or false, "
-                                      f'got {value!r}')
-        elif isinstance(default, (int, float)) or (default is None and value is not None):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or math.isnan(value):
-                raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
-            value = float(value)
-            if name in NON_NEGATIVE_OPTIONS and value < 0.0:
-                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be >= 0")
-            if name not in NON_NEGATIVE_OPTIONS and (default is None or default > 0.0) \
-                    and value <= 0.0:
-                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be > 0")
-        elif isinstance(default, tuple):
-            try:
-                value = tuple(float(v) for v in value)
-            except (TypeError, ValueError):
-                raise TestOptionError(f"{test}: option '{name}' must be a list of numbers, "
-                                      f'got {value!r}') from None
-        out[name] = value
+        out[name] = _option(test, name, defaults[name], value)
     return out
+
+
+def _option(test: str, name: str, default: Any, value: Any) -> Any:
+    if name in WORD_OPTIONS:
+        if value is not None and value not in WORD_OPTIONS[name]:
+            raise TestOptionError(f"{test}: option '{name}' must be one of "
+                                  f"{', '.join(WORD_OPTIONS[name])}, got {value!r}")
+        return value
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise TestOptionError(f"{test}: option '{name}' must be true or false, got {value!r}")
+        return value
+    if isinstance(default, (int, float)) or (default is None and value is not None):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+            raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
+        lowest = 0.0 if name in NON_NEGATIVE_OPTIONS or default == 0 else None
+        if lowest is None and default is not None and default < 0:
+            lowest = -math.inf
+        if lowest is None and value <= 0.0:
+            raise TestOptionError(f"{test}: option '{name}' = {value:g} must be > 0")
+        if lowest is not None and value < lowest:
+            raise TestOptionError(f"{test}: option '{name}' = {value:g} must be >= 0")
+        whole = type(default) is int and float(value).is_integer()
+        return int(value) if whole else float(value)
+    if isinstance(default, tuple):
+        try:
+            return tuple(float(v) for v in value)
+        except (TypeError, ValueError):
+            raise TestOptionError(f"{test}: option '{name}' must be a list of numbers, "
+                                  f'got {value!r}') from None
+    return value
 
 
 @dataclass(frozen=True)
