@@ -21,9 +21,12 @@ for the boundary `max(at_step, next unprocessed boundary)`. The node passes the 
 arrival wall time maps to, so a command is applied at the first step boundary after it arrived.
 `submit` and `set_params` and `request_reset` are thread-safe; `run_to` is called by one thread.
 
-Step index and reset. k counts from 0 at start and keeps counting across a reset (the state goes
-back to x_0 and the inputs to their initial values, but simulation time, /clock and the bag's log
-times stay monotonic); the reset is recorded as metadata `vehicle_sim.reset` with its step.
+Step index and reset. x_0 is straight running at simulation.initial_speed, or the state given as
+`initial_state` (offline runs that start mid-manoeuvre; recorded in the `vehicle_sim` metadata,
+so a bag replays from it). k counts from 0 at start and keeps counting across a reset (the
+state goes back to x_0 and the inputs to their initial values, but simulation time, /clock and
+the bag's log times stay monotonic); the reset is recorded as metadata `vehicle_sim.reset` with
+its step.
 
 Command timeout (simulation time, so it replays exactly): once a steering command (angle or
 torque) has been applied, if no new one is applied for `command_timeout` seconds, `hold` keeps the
