@@ -67,9 +67,13 @@ def test_a_lane_change_bag_starts_where_the_run_started(kept):
     there, not at the origin a default Session starts from."""
     (saved, bag), = [r for r in _runs(kept) if r[0]['test'] == 'iso3888-2']
     with BagReader(bag) as b:
-        x0 = json.loads(b.metadata_named('vehicle_sim')[0]['initial_state'])
+        head = b.metadata_named('vehicle_sim')[0]
+        x0 = json.loads(head['initial_state'])
         odom = b.tables(['/odom'])['/odom']
     assert x0[model.X_POS_X] == -30.0
+    # the bag's parameters start a node at the run's speed (to replay its commands live)
+    flat = vparams.flat_from_yaml_text(head['params_yaml'], source='bag')
+    assert flat['simulation.initial_speed'] == 60.0 / 3.6
     assert x0[model.X_SPEED] == saved['run']['speed'] == 60.0 / 3.6
     assert odom.columns['pose.pose.position.x'][0] == -30.0
 

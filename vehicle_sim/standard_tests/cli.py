@@ -200,7 +200,8 @@ def _do_job(i: int):
             if 'open_loop' in r.extra:
                 write_bag(params, r.extra['open_loop'], bag)
             else:
-                record_inputs(r.extra.get('params') or params, r.extra['input_table'], bag,
+                car = r.extra.get('params')
+                record_inputs(params if car is None else car, r.extra['input_table'], bag,
                               r.extra.get('initial_state'))
         _save(base, r, [path], overrides, bag)
         r.extra = {k: v for k, v in r.extra.items() if k in REPORT_EXTRAS}

@@ -63,9 +63,11 @@ class Run:
     def recording(self) -> dict:
         """The TestRun.extra entries that keep the run as a bag (vehicle_sim_test run records
         them through Session: simulate.record_inputs): 'input_table', 'initial_state',
-        'params'."""
+        'params' (the car, simulation.initial_speed the run's start speed, so a node started
+        from the bag's parameters to replay its commands starts at that speed)."""
+        speed = float(self.initial_state[model.X_SPEED])
         return {'input_table': self.U, 'initial_state': self.initial_state,
-                'params': self.params}
+                'params': self.params.replace(**{'simulation.initial_speed': speed})}
 
     def signal(self, name: str) -> np.ndarray:
         return self.Y[:, model.OUTPUT_NAMES.index(name)]
