@@ -45,43 +45,67 @@ def direction_sign(direction: str) -> float:
     return 1.0 if direction == 'left' else -1.0
 
 
-# options that may be 0; every other number whose default is positive (or None) must be > 0
-NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles')
+# Options that may be 0 (every other number whose default is positive or None must be > 0; a
+# default of 0 allows >= 0, a negative default any sign). The closed-loop ones: 0 is no
+# deceleration (coast_deceleration), no integral action (integral_gain), no margin or gap
+# (path_margin, side_lane_gap, min_preview), no floor (peak_floor, peak_threshold,
+# release_torque), no lead (lead_time), a release at the log's start (release_time_instant),
+# no angle floor in the amplitude series (end_angle).
+NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles',
+                        'coast_deceleration', 'integral_gain', 'path_margin', 'side_lane_gap',
+                        'min_preview', 'peak_floor', 'peak_threshold', 'release_torque',
+                        'lead_time', 'release_time_instant', 'end_angle', 'residual_time',
+                        'side_lane_offset')
+# Options whose value is a word: name -> the words allowed (their default is None: inferred)
+WORD_OPTIONS = {'direction': DIRECTIONS}
 
 
 def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
-    """The test's options: defaults updated by overrides; unknown names, non-numbers where a
-    number is expected and values out of range (see NON_NEGATIVE_OPTIONS) give a one-line
-    TestOptionError naming the option."""
+    """The test's options: defaults updated by overrides, checked by the default's kind (one way
+    for every test of the catalogue, open and closed loop): an unknown name; a non-boolean where
+    the default is true/false; a non-number (or NaN) where it is a number or None (a whole
+    number stays an int where the default is one); a number out of range (see
+    NON_NEGATIVE_OPTIONS); a non-list of numbers where it is a list; a word not allowed
+    (WORD_OPTIONS): each a one-line TestOptionError naming the option."""
     unknown = sorted(set(overrides) - set(defaults))
     if unknown:
         raise TestOptionError(f"{test}: unknown option '{unknown[0]}' "
                               f"(options: {', '.join(sorted(defaults))})")
     out = dict(defaults)
     for name, value in overrides.items():
-        default = defaults[name]
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise TestOptionError(f"{test}: option '{name}' must be true or false, "
-                                      f'got {value!r}')
-        elif isinstance(default, (int, float)) or (default is None and value is not None):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or math.isnan(value):
-                raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
-            value = float(value)
-            if name in NON_NEGATIVE_OPTIONS and value < 0.0:
-                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be >= 0")
-            if name not in NON_NEGATIVE_OPTIONS and (default is None or default > 0.0) \
-                    and value <= 0.0:
-                raise TestOptionError(f"{test}: option '{name}' = {value:g} must be > 0")
-        elif isinstance(default, tuple):
-            try:
-                value = tuple(float(v) for v in value)
-            except (TypeError, ValueError):
-                raise TestOptionError(f"{test}: option '{name}' must be a list of numbers, "
-                                      f'got {value!r}') from None
-        out[name] = value
+        out[name] = _option(test, name, defaults[name], value)
     return out
+
+
+def _option(test: str, name: str, default: Any, value: Any) -> Any:
+    if name in WORD_OPTIONS:
+        if value is not None and value not in WORD_OPTIONS[name]:
+            raise TestOptionError(f"{test}: option '{name}' must be one of "
+                                  f"{', '.join(WORD_OPTIONS[name])}, got {value!r}")
+        return value
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise TestOptionError(f"{test}: option '{name}' must be true or false, got {value!r}")
+        return value
+    if isinstance(default, (int, float)) or (default is None and value is not None):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+            raise TestOptionError(f"{test}: option '{name}' must be a number, got {value!r}")
+        lowest = 0.0 if name in NON_NEGATIVE_OPTIONS or default == 0 else None
+        if lowest is None and default is not None and default < 0:
+            lowest = -math.inf
+        if lowest is None and value <= 0.0:
+            raise TestOptionError(f"{test}: option '{name}' = {value:g} must be > 0")
+        if lowest is not None and value < lowest:
+            raise TestOptionError(f"{test}: option '{name}' = {value:g} must be >= 0")
+        whole = type(default) is int and float(value).is_integer()
+        return int(value) if whole else float(value)
+    if isinstance(default, tuple):
+        try:
+            return tuple(float(v) for v in value)
+        except (TypeError, ValueError):
+            raise TestOptionError(f"{test}: option '{name}' must be a list of numbers, "
+                                  f'got {value!r}') from None
+    return value
 
 
 @dataclass(frozen=True)
@@ -208,17 +232,21 @@ def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
     record_inputs(p, input_table(p, run), bag)
 
 
-def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
+def record_inputs(params: Params, U: np.ndarray, bag: str,
+                  initial_state: np.ndarray | None = None) -> None:
     """Replay an input table U (one row of model inputs per physics step, as model.run takes
     it; angle or torque mode and speed are recorded as commands) through a Session started from
-    straight running at params' simulation.initial_speed into the bag `bag`. Closed-loop tests
-    keep their applied inputs as TestRun.extra['input_table'] (with extra['params'], the car as
-    the run started it) to be kept as bags the same way."""
+    `initial_state` (default: straight running at params' simulation.initial_speed) into the
+    bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
+    Closed-loop tests keep their applied inputs as TestRun.extra['input_table'] (with
+    extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
+    bags the same way. The Session applies every command as given (no command timeout, no
+    angle-command interpolation: the table already holds every step's input)."""
     from ..messages import CdrCodec
     from ..recorder import Recorder, recorder_options
     from ..session import Session
 
-    p = params.replace(**{'command_timeout': 0.0})
+    p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
     n = p.node
     recorder = Recorder(bag, **recorder_options(n))
     if recorder.error:
@@ -226,7 +254,7 @@ def record_inputs(params: Params, U: np.ndarray, bag: str) -> None:
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
              model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd'}
     try:
-        session = Session(p, codec=CdrCodec(), recorder=recorder)
+        session = Session(p, codec=CdrCodec(), recorder=recorder, initial_state=initial_state)
         rate = round(p.simulation.physics_rate_hz)
         prev = None
         for k in range(len(U)):
