@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
-"""The linear tyre's speed, this tree against another checkout, side by side in one process.
+"""The model's speed, this tree against another checkout, side by side in one process.
 
     git worktree add /tmp/base <commit>   (or: git archive <commit> | tar -x -C /tmp/base)
     .venv/bin/python bench/linear_side_by_side.py --base /tmp/base [--repeats 7]
+    .venv/bin/python bench/linear_side_by_side.py --base /tmp/base \
+        --configs limit_handling.yaml complex.yaml       # MF 5.2 tyres (issue 10) and linear
 
 Loads the other checkout's vehicle_sim as a second package (its own numba cache), then times the
 same runs alternately in both (one vehicle, model.run, 10 s at 1 kHz; a batch of 10,000 for 200
-steps; config/complex.yaml and config/default.yaml): best of --repeats, so a shared machine
-disturbs both alike. Also checks that both give bit-identical states. No asserts: this prints.
+steps; by default config/complex.yaml and config/default.yaml, the linear tyre): best of
+--repeats, so a shared machine disturbs both alike; the load average is printed. Also checks
+whether both give bit-identical states (all NX of them). No asserts: this prints.
 """
 from __future__ import annotations
 
@@ -52,12 +55,12 @@ def cases(M, prm, config):
     def single():
         x = M.initial_state(p)
         M.run(x, U, P, h, n, none, 1)
-        out['single'] = x[:15].copy()
+        out['single'] = x.copy()
 
     def batch():
         X = X0.copy()
         M.run_batch(X, UB, PB, h, 200)
-        out['batch'] = X[:, :15].copy()
+        out['batch'] = X.copy()
 
     return single, batch, out
 
@@ -66,11 +69,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--base', required=True, help='the other checkout (its root directory)')
     ap.add_argument('--repeats', type=int, default=7)
+    ap.add_argument('--configs', nargs='+', default=['complex.yaml', 'default.yaml'],
+                    help='files in config/ to run')
     a = ap.parse_args(argv)
     Mb, pb = load_package(a.base, 'vehicle_sim_base')
-    print(f'linear tyres: this tree vs {a.base}, best of {a.repeats} (alternating), '
-          f'{os.cpu_count()} CPUs')
-    for config in ('complex.yaml', 'default.yaml'):
+    print(f'this tree vs {a.base}, best of {a.repeats} (alternating), '
+          f'{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}')
+    for config in a.configs:
         runs = {'this': cases(model, params, config), 'base': cases(Mb, pb, config)}
         for which in runs.values():              # compile / load caches
             which[0]()
@@ -84,12 +89,14 @@ def main(argv=None):
                     t0 = time.perf_counter()
                     fn()
                     best[w, k] = min(best[w, k], time.perf_counter() - t0)
-        print(f'  {config}: states bit-identical: {same}')
+        print(f'  {config}: states bit-identical: {same}; load average {os.getloadavg()[0]:.2f}')
         for k, steps, unit in (('single', 10000, 'us/step'), ('batch', 2e6, 'M vehicle-steps/s')):
             vals = {w: (best[w, k] / steps * 1e6 if k == 'single' else steps / best[w, k] / 1e6)
                     for w in runs}
+            rtf = f"  ({1e3 / vals['this']:.0f}x vs {1e3 / vals['base']:.0f}x real time at 1 kHz)" \
+                if k == 'single' else ''
             print(f"    {k:7s} this {vals['this']:8.3f}  base {vals['base']:8.3f}  {unit}  "
-                  f"(this/base {vals['this'] / vals['base']:.3f})")
+                  f"(this/base {vals['this'] / vals['base']:.3f}){rtf}", flush=True)
     return 0
 
 

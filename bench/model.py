@@ -18,7 +18,8 @@
    Target: >= 20 million.
 3. Nonlinear tyres (issue 10), --tyres-config (default config/limit_handling.yaml, MF 5.2, two
    tyres per axle, complex steering): one vehicle through model.run, and the batch.
-   Targets: >= 3000x real time, >= 12 million vehicle-steps/s.
+   Targets: >= 3000x real time, >= 12 million vehicle-steps/s. Also whether the batch's loop
+   over lanes compiled to SIMD (its packed vs scalar divisions; x86-64 only).
 
 Numba compiles (or loads its cache) before any timing; every figure is the best of --repeats
 runs (the machine is shared, the minimum is the least disturbed).  No asserts: this prints.
@@ -180,6 +181,37 @@ def main(argv=None):
     return nonlinear_tyres(a)
 
 
+def lane_loop_simd(p, tyre):
+    """Whether one RK4 stage's loop over a run_batch block's lanes compiled to SIMD: the packed
+    and scalar divisions in its machine code (x86-64; a block of BLOCK lanes at p's level).
+    A branch around loads in any inlined lane function (e.g. `if ...: x = P[...]`) is enough to
+    keep LLVM from vectorising the whole loop; the single run is unaffected, the batch ~3x."""
+    import re
+    import numba
+
+    level = float(model.LEVELS[p.steering.model])
+
+    @numba.njit(error_model='numpy')
+    def stage(column):
+        S = np.empty((model.L_ROWS, model.BLOCK))
+        xs, us, Ps, k1, k2, k3, k4, xt, aux = model._lane_views(S)
+        for j in range(model.BLOCK):
+            for i in range(model.L_ROWS):
+                S[i, j] = column[i]
+        model._evaluate(xs, us, Ps, k1, aux, model.BLOCK, level, tyre)
+        return S[model.L_K, 0]
+
+    column = np.zeros(model.L_ROWS)
+    column[:model.NX] = model.initial_state(p)
+    column[model.NX:model.NX + model.NU] = model.inputs(speed=p.simulation.initial_speed)
+    column[model.NX + model.NU:model.L_K] = model.pack(p)
+    stage(column)
+    asm = '\n'.join(stage.inspect_asm().values())
+    packed = len(re.findall(r'\bv?divpd\s', asm))
+    scalar = len(re.findall(r'\bv?divsd\s', asm))
+    return packed, scalar
+
+
 def nonlinear_tyres(a):
     p = params.load(a.tyres_config)
     print()
@@ -198,6 +230,10 @@ def nonlinear_tyres(a):
     print(f'  CPU time {cpu / steps * 1e9:.0f} ns per vehicle-step (all threads)')
     if np.any(X[:, model.X_DIVERGED] != 0.0) or x[model.X_DIVERGED] != 0.0:
         print('  (some vehicles diverged!)')
+    if platform.machine() in ('x86_64', 'AMD64'):
+        packed, scalar = lane_loop_simd(p, 1.0)
+        print(f'  batch lane loop (one RK4 stage): {packed} packed, {scalar} scalar divisions in '
+              f'its machine code: {"SIMD" if packed > scalar else "NOT vectorised"}')
     return 0
 
 

@@ -3,6 +3,7 @@
 
     .venv/bin/python bench/node.py                 # 60 s real-time run, recording on, + 10 s free run
     .venv/bin/python bench/node.py --duration 10   # a quick check
+    .venv/bin/python bench/node.py --params-file config/limit_handling.yaml [--param tyres.model:=linear]
 
 Runs the installed `vehicle_sim_node` as a subprocess (its own ROS_DOMAIN_ID, localhost only) and
 measures from a separate process, over DDS, as a client would:
@@ -114,9 +115,14 @@ class Listener:
         self.node.destroy_node()
 
 
+PARAMS_FILE = [str(ROOT / 'config' / 'default.yaml')]   # --params-file
+EXTRA_PARAMS: list[str] = []                             # --param KEY:=VALUE, as given
+
+
 def start_node(*args: str) -> subprocess.Popen:
-    cmd = [exe(), '--ros-args', '--params-file', str(ROOT / 'config' / 'default.yaml'),
-           '-p', 'command_timeout:=0.0', '-p', 'publish_clock:=true', *args]
+    cmd = [exe(), '--ros-args', '--params-file', PARAMS_FILE[0],
+           '-p', 'command_timeout:=0.0', '-p', 'publish_clock:=true',
+           *[a for kv in EXTRA_PARAMS for a in ('-p', kv)], *args]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -235,7 +241,13 @@ def main() -> None:
     ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
     ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
                     help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
+    ap.add_argument('--params-file', default=PARAMS_FILE[0],
+                    help='the node\'s parameter file (e.g. config/limit_handling.yaml for MF tyres)')
+    ap.add_argument('--param', action='append', default=[], metavar='KEY:=VALUE',
+                    help='a further node parameter (repeatable), e.g. tyres.model:=linear')
     args = ap.parse_args()
+    PARAMS_FILE[0] = args.params_file
+    EXTRA_PARAMS.extend(args.param)
     from rclpy.context import Context
     context = Context()
     rclpy.init(context=context)
@@ -245,6 +257,7 @@ def main() -> None:
         print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
         print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
               f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+        print(f'node parameters: {os.path.relpath(PARAMS_FILE[0], ROOT)} {" ".join(EXTRA_PARAMS)}')
         rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
                           args.realtime_priority)
         listener.close()
