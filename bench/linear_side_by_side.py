@@ -83,12 +83,14 @@ def main(argv=None):
         same = all(np.array_equal(runs['this'][2][k], runs['base'][2][k])
                    for k in ('single', 'batch'))
         best = {(w, k): np.inf for w in runs for k in ('single', 'batch')}
+        cpu = dict(best)          # process CPU time (all threads): robust against a loaded machine
         for _ in range(a.repeats):
             for w, (single, batch, _) in runs.items():
                 for k, fn in (('single', single), ('batch', batch)):
-                    t0 = time.perf_counter()
+                    c0, t0 = time.process_time(), time.perf_counter()
                     fn()
                     best[w, k] = min(best[w, k], time.perf_counter() - t0)
+                    cpu[w, k] = min(cpu[w, k], time.process_time() - c0)
         print(f'  {config}: states bit-identical: {same}; load average {os.getloadavg()[0]:.2f}')
         for k, steps, unit in (('single', 10000, 'us/step'), ('batch', 2e6, 'M vehicle-steps/s')):
             vals = {w: (best[w, k] / steps * 1e6 if k == 'single' else steps / best[w, k] / 1e6)
@@ -97,6 +99,9 @@ def main(argv=None):
                 if k == 'single' else ''
             print(f"    {k:7s} this {vals['this']:8.3f}  base {vals['base']:8.3f}  {unit}  "
                   f"(this/base {vals['this'] / vals['base']:.3f}){rtf}", flush=True)
+            ns = {w: cpu[w, k] / steps * 1e9 for w in runs}
+            print(f"            CPU time per step: this {ns['this']:.0f} ns, base {ns['base']:.0f} ns "
+                  f"(this/base {ns['this'] / ns['base']:.3f})", flush=True)
     return 0
 
 

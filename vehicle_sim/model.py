@@ -336,16 +336,15 @@ def _assist_torque(MT, v, P, j, level):
     """Assist torque MA at the pinion; rack torque is iS (MT + MA) (5.22 with AS = 1 + MA/MT)."""
     MA = (P[P_AS, j] - 1.0) * MT
     complex_level = level == 2.0
-    # both curves are evaluated and selected, not branched around: a branch around loads keeps
-    # the loop over lanes from vectorising (a constant level drops the dead code)
-    a = abs(MT)
-    # beyond the table the curve continues with its last slope
-    MA_curve = _interp(a, P, j, P_BOOST_TORQUE, P_BOOST_ASSIST, P_BOOST_ASSIST_SLOPE) + \
-        P[P_BOOST_TAIL_SLOPE, j] * max(a - P[P_BOOST_TORQUE + MAX_CURVE_POINTS - 1, j], 0.0)
-    MA_curve = MA_curve if MT >= 0.0 else -MA_curve
-    MA = MA_curve if complex_level and P[P_N_BOOST, j] >= 2 else MA
-    factor = _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
-    return MA * factor if complex_level and P[P_N_BOOST_SPEED, j] >= 1 else MA
+    if complex_level and P[P_N_BOOST, j] >= 2:
+        a = abs(MT)
+        # beyond the table the curve continues with its last slope
+        MA_curve = _interp(a, P, j, P_BOOST_TORQUE, P_BOOST_ASSIST, P_BOOST_ASSIST_SLOPE) + \
+            P[P_BOOST_TAIL_SLOPE, j] * max(a - P[P_BOOST_TORQUE + MAX_CURVE_POINTS - 1, j], 0.0)
+        MA = MA_curve if MT >= 0.0 else -MA_curve
+    if complex_level and P[P_N_BOOST_SPEED, j] >= 1:
+        MA *= _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
+    return MA
 
 
 @numba.njit(**_LANE)
@@ -560,17 +559,16 @@ def _check_vectors(x, u, P):
 @numba.njit(**_LANE)
 def _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc):
     """(beta_dot, yaw_acc) blended below v_kin with the kinematic single-track model."""
-    # kinematic single-track model for standstill and very low speed; computed in every lane
-    # and selected (no branch around loads: the loop over lanes vectorises)
-    lF, lR = P[P_LF, j], P[P_LR, j]
-    beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
-    inv_l = P[P_INV_WHEELBASE, j]
-    beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
-    yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
-    blend = w_dyn < 1.0
-    beta_dot_b = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
-    yaw_acc_b = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
-    return (beta_dot_b if blend else beta_dot), (yaw_acc_b if blend else yaw_acc)
+    if w_dyn < 1.0:
+        # kinematic single-track model for standstill and very low speed
+        lF, lR = P[P_LF, j], P[P_LR, j]
+        beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
+        inv_l = P[P_INV_WHEELBASE, j]
+        beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
+        yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
+        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
+        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
+    return beta_dot, yaw_acc
 
 
 @numba.njit(**_LANE)
@@ -601,11 +599,11 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
     Fx = m * a_x - FYF * sin_d
     Fy = FYF * cos_d + FYR + u[U_FY_AERO, j]
     v_dot = (Fx * cos_b + Fy * sin_b) * inv_m
-    dynamic = w_dyn > 0.0               # selects, not branches (the lane loop vectorises)
-    beta_dot = (Fy * cos_b - Fx * sin_b) * inv_m * inv_v - yaw_rate
-    yaw_acc = (FYF * cos_d * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
-    beta_dot = beta_dot if dynamic else 0.0
-    yaw_acc = yaw_acc if dynamic else 0.0
+    beta_dot = 0.0
+    yaw_acc = 0.0
+    if w_dyn > 0.0:
+        beta_dot = (Fy * cos_b - Fx * sin_b) * inv_m * inv_v - yaw_rate
+        yaw_acc = (FYF * cos_d * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
     beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
     v_dot = w_dyn * v_dot + (1.0 - w_dyn) * a_t
     half = 0.5 * P[P_V_KIN, j]
