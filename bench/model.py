@@ -184,8 +184,10 @@ def main(argv=None):
 def lane_loop_simd(p, tyre):
     """Whether one RK4 stage's loop over a run_batch block's lanes compiled to SIMD: the packed
     and scalar divisions in its machine code (x86-64; a block of BLOCK lanes at p's level).
-    A branch around loads in any inlined lane function (e.g. `if ...: x = P[...]`) is enough to
-    keep LLVM from vectorising the whole loop; the single run is unaffected, the batch ~3x."""
+    A branch around loads in any inlined lane function (e.g. `if ...: x = P[...]`, as in
+    _assist_torque) is enough to keep LLVM from vectorising the whole loop (its remark: "control
+    flow cannot be substituted for a select"). This compiles the stage on its own; whether
+    run_batch's copy vectorises too is not shown (BENCHMARKS.md, issue 10 tyres session)."""
     import re
     import numba
 
