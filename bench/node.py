@@ -7,6 +7,8 @@
                                     # issue 13's jitter acceptance: 4 one-minute runs, recording on
     .venv/bin/python bench/node.py --duration 30 -p bag_compression:=lz4 -p bag_chunk_duration:=0.5
                                     # any node parameter for the real-time runs (repeatable)
+    .venv/bin/python bench/node.py --params-file config/limit_handling.yaml -p tyres.model:=linear
+                                    # another car (e.g. Magic Formula tyres against linear)
 
 Runs the installed `vehicle_sim_node` as a subprocess (its own ROS_DOMAIN_ID, localhost only) and
 measures from a separate process, over DDS, as a client would:
@@ -132,8 +134,11 @@ class Listener:
         self.node.destroy_node()
 
 
+PARAMS_FILE = [str(ROOT / 'config' / 'default.yaml')]   # --params-file
+
+
 def start_node(*args: str) -> subprocess.Popen:
-    cmd = [exe(), '--ros-args', '--params-file', str(ROOT / 'config' / 'default.yaml'),
+    cmd = [exe(), '--ros-args', '--params-file', PARAMS_FILE[0],
            '-p', 'command_timeout:=0.0', '-p', 'publish_clock:=true', *args]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
@@ -288,7 +293,10 @@ def main() -> None:
                     help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
     ap.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
                     help='a node parameter for the real-time runs (repeatable)')
+    ap.add_argument('--params-file', default=PARAMS_FILE[0],
+                    help="the node's parameter file (e.g. config/limit_handling.yaml for MF tyres)")
     args = ap.parse_args()
+    PARAMS_FILE[0] = args.params_file
     from rclpy.context import Context
     context = Context()
     rclpy.init(context=context)
@@ -299,6 +307,7 @@ def main() -> None:
         print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
         print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
               f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+        print(f'node parameters: {os.path.relpath(PARAMS_FILE[0], ROOT)} {" ".join(args.param)}')
         for i in range(args.runs):
             rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
                               args.realtime_priority, tuple(args.param), bag_name=f'bench{i}')
