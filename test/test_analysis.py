@@ -274,6 +274,41 @@ def test_measures_of_an_underdamped_second_order_response_and_sign():
                                             abs=1e-6)
 
 
+def test_batch_measures_equal_the_single_measures_bit_for_bit():
+    """step_response_measures_batch over many series (the sweep's step steer) gives each row
+    exactly step_response_measures of that row (None as NaN): a ramp input at either sign,
+    under- and overdamped responses, a response that peaks at the last interior sample, one
+    whose steady value is 0 (no measures), one that reaches its levels at the first sample,
+    and noisy ones with many local maxima."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 301) * 0.01
+    ramp = np.clip((t - 0.5) / 0.03, 0.0, 1.0)
+    series = []
+    for D in (0.2, 0.5, 0.9, 1.5):
+        wn = float(rng.uniform(4, 14))
+        _, y, _ = signal.lsim(([wn * wn], [1.0, 2.0 * D * wn, wn * wn]), ramp, t)
+        for sign in (1.0, -1.0):
+            series.append((sign * 0.05 * ramp, sign * 0.2 * y))
+    series.append((0.05 * ramp, 0.2 * np.minimum(t, t[-2]) / t[-2] * (1 + (t == t[-2]))))
+    series.append((0.05 * ramp, 0.0 * t))                     # no yaw response
+    series.append((0.05 * np.ones_like(t), 0.1 * np.ones_like(t)))   # levels at t[0]
+    for _ in range(6):
+        series.append((0.05 * ramp, 0.2 * ramp + rng.normal(0, 0.01, t.size)))
+    sw = np.array([s for s, _ in series])
+    yaw = np.array([y for _, y in series])
+    batch = analysis.step_response_measures_batch(t, sw, yaw)
+    for j in range(len(series)):
+        m = analysis.step_response_measures(t, sw[j], yaw[j])
+        single = (m.response_time_63, m.response_time_90, m.peak_time, m.overshoot,
+                  m.yaw_rate_steady)
+        for k, value in enumerate(single):
+            expected = np.nan if value is None else value
+            np.testing.assert_array_equal(batch[k][j], expected, err_msg=f'series {j}, {k}')
+    # not trivial: overshoot found in some rows, not in others, and one row without measures
+    assert np.sum(np.isfinite(batch[2])) >= 4 and np.sum(np.isnan(batch[2])) >= 2
+    assert np.isnan(batch[0][9]) and batch[3][9] == 0.0
+
+
 def scipy_step(p, CF, CR, v):
     """Ideal step (t = 0) of the 2x2 system with scipy.signal, on a 20 us grid: yaw rate.
 

@@ -197,3 +197,127 @@ def test_single_kernels_reject_short_arrays(kernel):
             M.outputs(x, u, P, np.zeros(3))
         else:
             M.derivatives(x, u[:3].copy(), P, np.zeros(M.NX))
+
+
+# --------------------------------------------------------------------------------------------
+# run_batch_outputs: the recording batch (issue 14): per car the outputs of a single model.run
+# with outputs every `decimation` steps and its inputs per step, bit for bit
+# --------------------------------------------------------------------------------------------
+def _commands(n_steps):
+    """A steering-wheel angle profile shared by all cars: zero, a ramp over 7 steps, a hold,
+    a step back; and a driver torque that steps twice (it drives the torque-mode cars)."""
+    k = np.arange(n_steps)
+    sw = np.clip((k - 40) / 7.0, 0.0, 1.0) * 0.05 - 0.08 * (k >= 600)
+    torque = 0.8 * (k >= 100) - 2.0 * (k >= 450)
+    return np.column_stack([sw, torque])
+
+
+def _single_recorded(p, x0, u, n_steps, decimation, commands=None):
+    """One car through model.run with one input row per step (the commands replacing its
+    steering-wheel angle and torque), outputs every `decimation` steps."""
+    U = np.tile(u, (n_steps, 1))
+    if commands is not None:
+        U[:, M.U_SW_ANGLE], U[:, M.U_SW_TORQUE] = commands[:, 0], commands[:, 1]
+    x = x0.copy()
+    Y = np.full((n_steps // decimation, M.NY), np.nan)
+    rows = M.run(x, U, M.pack(p), H_STEP, n_steps, Y, decimation)
+    assert rows == n_steps // decimation
+    return x, Y
+
+
+def _recorded_batch(items, n_steps, decimation, outputs, commands=None, rows=None):
+    X = np.array([x for _, x, _ in items])
+    U = np.array([u for _, _, u in items])
+    P = np.array([M.pack(p) for p, _, _ in items])
+    U0 = U.copy()
+    outputs = np.asarray(outputs, dtype=np.int64)
+    rows = n_steps // decimation if rows is None else rows
+    Y = np.full((len(items), rows, len(outputs)), np.nan)
+    if commands is None:
+        commanded, commands = np.zeros(0, np.int64), np.zeros((0, 0))
+    else:
+        commanded = np.array([M.U_SW_ANGLE, M.U_SW_TORQUE], np.int64)
+    written = M.run_batch_outputs(X, U, P, H_STEP, n_steps, Y, decimation, outputs, commands,
+                                  commanded)
+    np.testing.assert_array_equal(U, U0)                  # U is not changed
+    return X, Y, written
+
+
+@pytest.mark.parametrize('decimation', [1, 7, 10])
+def test_recording_batch_equals_single_runs_outputs_bit_for_bit(decimation):
+    """Every car of the spread (every level, both modes, a diverging car), all NY outputs, with
+    a shared command profile: each car's rows and final state equal its single run's."""
+    items = variants()
+    n = 800
+    commands = _commands(n)
+    X, Y, written = _recorded_batch(items, n, decimation, np.arange(M.NY), commands)
+    assert written == n // decimation
+    for j, (p, x0, u) in enumerate(items):
+        x, Ys = _single_recorded(p, x0, u, n, decimation, commands)
+        np.testing.assert_array_equal(X[j], x, err_msg=f'vehicle {j}')
+        np.testing.assert_array_equal(Y[j], Ys, err_msg=f'vehicle {j}')
+    # not trivial: the series move, and the commands reached the cars
+    assert len(np.unique(Y[:, -1, M.Y_YAW_RATE])) == len(items)
+    j_angle = next(j for j, (_, _, u) in enumerate(items) if u[M.U_MODE] == M.MODE_ANGLE)
+    assert Y[j_angle, -1, M.Y_SW_ANGLE] == commands[-1, 0]
+
+
+def test_recording_batch_without_commands_equals_run_batch():
+    """Constant inputs (no commands): the final states are run_batch's, bit for bit, and the
+    rows those of single runs (a diverging car's too); a selection of outputs is those columns
+    of the full record."""
+    items = variants()
+    n = 3000
+    X_plain = _batch(items, n)
+    assert X_plain[-1, M.X_DIVERGED] == 1.0               # the oversteering car (state held)
+    sel = [M.Y_STATUS, M.Y_YAW_RATE, M.Y_SW_TORQUE, M.Y_YAW_RATE]
+    X, Y, written = _recorded_batch(items, n, 10, sel)
+    np.testing.assert_array_equal(X, X_plain)
+    _, Y_all, _ = _recorded_batch(items, n, 10, np.arange(M.NY))
+    np.testing.assert_array_equal(Y, Y_all[:, :, sel])
+    for j, (p, x0, u) in enumerate(items):
+        np.testing.assert_array_equal(Y_all[j], _single_recorded(p, x0, u, n, 10)[1])
+
+
+def test_recording_batch_of_many_cars_in_blocks():
+    """More cars than a block, an odd count, mixed levels: spot checks equal their single
+    runs; fewer rows than samples: the first rows only, like run."""
+    rng = np.random.default_rng(7)
+    base = H.load('complex.yaml')
+    items = []
+    for k in range(2 * M.BLOCK + 5):
+        p = base.replace(**{'steering.model': ('analytic', 'simple', 'complex')[k % 3],
+                            'vehicle.mass': float(rng.uniform(1000, 2500))})
+        v = float(rng.uniform(5, 45))
+        items.append((p, M.initial_state(p, v), M.inputs(M.MODE_ANGLE, speed=v)))
+    n = 300
+    commands = _commands(n)
+    X, Y, written = _recorded_batch(items, n, 10, [M.Y_YAW_RATE, M.Y_LAT_ACC], commands,
+                                    rows=12)
+    assert written == 12 and Y.shape[1] == 12
+    for j in range(0, len(items), 9):
+        p, x0, u = items[j]
+        x, Ys = _single_recorded(p, x0, u, n, 10, commands)
+        np.testing.assert_array_equal(X[j], x, err_msg=f'vehicle {j}')
+        np.testing.assert_array_equal(Y[j], Ys[:12][:, [M.Y_YAW_RATE, M.Y_LAT_ACC]],
+                                      err_msg=f'vehicle {j}')
+
+
+@pytest.mark.parametrize('what', ['Y', 'decimation', 'outputs', 'commands', 'commanded'])
+def test_recording_batch_rejects_wrong_shapes(what):
+    x, u, P = _arrays()
+    X, U, PP = np.tile(x, (3, 1)), np.tile(u, (3, 1)), np.tile(P, (3, 1))
+    Y, dec, outs = np.zeros((3, 2, 2)), 1, np.array([0, 1], np.int64)
+    cmds, cmd = np.zeros((2, 1)), np.array([M.U_SW_ANGLE], np.int64)
+    if what == 'Y':
+        Y = np.zeros((2, 2, 2))
+    elif what == 'decimation':
+        dec = 0
+    elif what == 'outputs':
+        outs = np.array([0, M.NY], np.int64)
+    elif what == 'commands':
+        cmds = np.zeros((1, 1))                   # fewer rows than steps
+    else:
+        cmd = np.array([M.NU], np.int64)
+    with pytest.raises(ValueError):
+        M.run_batch_outputs(X, U, PP, H_STEP, 2, Y, dec, outs, cmds, cmd)

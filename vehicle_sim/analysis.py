@@ -387,6 +387,68 @@ def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[fl
     return StepResponse(between(FRACTION_63), between(FRACTION_90), peak_time, overshoot, yaw_ss)
 
 
+def _crossings(t: np.ndarray, y: np.ndarray, level: float) -> np.ndarray:
+    """_crossing of every row of y (N, n) over t (n): NaN where a row never reaches level."""
+    above = y >= level
+    i = np.argmax(above, axis=1)
+    i0 = np.maximum(i - 1, 0)
+    rows = np.arange(y.shape[0])
+    y0, y1 = y[rows, i0], y[rows, i]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        value = t[i0] + (t[i] - t[i0]) * (level - y0) / (y1 - y0)
+    value = np.where(i == 0, t[0], value)
+    return np.where(above[rows, i], value, np.nan)
+
+
+def _first_peaks(t, swn, yn, peak_tolerance, t_ref):
+    """(peak time, overshoot) of step_response_measures for every row: NaN and 0.0 where a
+    row has no yaw-rate maximum above its steady value (or no steering-wheel 50 % instant)."""
+    if yn.shape[1] < 3:
+        return np.full(yn.shape[0], np.nan), np.zeros(yn.shape[0])
+    # first local maximum that lies above the steady value (sample i = 1 .. n-2)
+    rising = np.diff(yn, axis=1) > 0.0
+    candidates = rising[:, :-1] & ~rising[:, 1:] & (yn[:, 1:-1] > 1.0 + peak_tolerance)
+    has_peak = candidates.any(axis=1) & (swn >= 0.5).any(axis=1)
+    rows = np.arange(yn.shape[0])
+    i = np.argmax(candidates, axis=1) + 1
+    i_right = i + 1
+    y0, y1, y2 = yn[rows, i - 1], yn[rows, i], yn[rows, i_right]
+    denom = y0 - 2.0 * y1 + y2
+    with np.errstate(divide='ignore', invalid='ignore'):
+        shift = np.where(denom < 0.0, 0.5 * (y0 - y2) / denom, 0.0)
+    h_left, h_right = t[i] - t[i - 1], t[i_right] - t[i]
+    t_peak = t[i] + shift * np.where(shift > 0.0, h_right, h_left)
+    y_peak = y1 - 0.25 * (y0 - y2) * shift
+    peak_time = np.where(has_peak, t_peak - t_ref, np.nan)
+    overshoot = np.where(has_peak, y_peak - 1.0, 0.0)
+    return peak_time, overshoot
+
+
+def step_response_measures_batch(t: Sequence[float], steering_wheel_angle: np.ndarray,
+                                 yaw_rate: np.ndarray, peak_tolerance: float = 1e-9):
+    """step_response_measures of many series at once (steady values the last samples).
+
+    t (n) ascending, steering_wheel_angle and yaw_rate (N, n): one series per row. Returns the
+    arrays (response_time_63, response_time_90, peak_time, overshoot, yaw_rate_steady), each of
+    N, NaN where step_response_measures gives None. Every entry equals step_response_measures'
+    of that row bit for bit: the same IEEE operations in the same order, element by element."""
+    t = np.asarray(t, dtype=float)
+    sw = np.asarray(steering_wheel_angle, dtype=float)
+    yaw = np.asarray(yaw_rate, dtype=float)
+    sw_ss, yaw_ss = sw[:, -1], yaw[:, -1]
+    ok = (sw_ss != 0.0) & (yaw_ss != 0.0) & np.isfinite(sw_ss) & np.isfinite(yaw_ss)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        swn = sw / sw_ss[:, None]
+        yn = yaw / yaw_ss[:, None]
+    t_ref = _crossings(t, swn, 0.5)
+    rt63 = _crossings(t, yn, FRACTION_63) - _crossings(t, swn, FRACTION_63)
+    rt90 = _crossings(t, yn, FRACTION_90) - _crossings(t, swn, FRACTION_90)
+    peak_time, overshoot = _first_peaks(t, swn, yn, peak_tolerance, t_ref)
+    nan = np.full(len(ok), np.nan)
+    return (np.where(ok, rt63, nan), np.where(ok, rt90, nan), np.where(ok, peak_time, nan),
+            np.where(ok, overshoot, 0.0), yaw_ss.copy())
+
+
 # ----------------------------------------------------------------------------------------------
 # step response: simulated with the model
 # ----------------------------------------------------------------------------------------------

@@ -247,60 +247,71 @@ def step_steer_schedule(options: Mapping[str, float], h: float):
     return n_steps, decimation, commands
 
 
+# the outputs the step steer records at every sample: the series of the step-response measures
+# (steering-wheel angle, yaw rate) and, read at the last sample, the steady values and status
+STEP_STEER_OUTPUTS = ('steering_wheel_angle', 'yaw_rate', 'sideslip_angle',
+                      'lateral_acceleration', 'steering_wheel_torque', 'status')
+
+
 def _step_steer(cars, speeds, options) -> list[list[dict]]:
-    """All rows of the batch in model.run_batch, grouped by physics rate."""
+    """All rows of the batch in one model.run_batch_outputs call per physics rate: the
+    steering-wheel angle command per step shared by all cars, outputs every d steps."""
     from .. import model
     results: list[list[dict] | None] = [_invalid(p) for p in cars]
     groups: dict[float, list[int]] = {}
     for i, p in enumerate(cars):
         if results[i] is None:
             groups.setdefault(1.0 / p.simulation.physics_rate_hz, []).append(i)
+    outputs = np.array([model.OUTPUT_NAMES.index(n) for n in STEP_STEER_OUTPUTS], np.int64)
     for h, rows in groups.items():
         n_steps, d, commands = step_steer_schedule(options, h)
         P = np.array([model.pack(cars[i]) for i in rows])
         X = np.array([model.initial_state(cars[i], speeds[i]) for i in rows])
         U = np.array([model.inputs(mode=model.MODE_ANGLE, speed=speeds[i]) for i in rows])
         n_samples = n_steps // d + 1
+        Y = np.empty((len(rows), n_samples - 1, len(outputs)))
         sw = np.empty((len(rows), n_samples))
         yaw = np.empty((len(rows), n_samples))
         sw[:, 0], yaw[:, 0] = X[:, model.X_SW_ANGLE], X[:, model.X_YAW_RATE]
-        for s in range(1, n_samples):
-            k0 = (s - 1) * d
-            chunk = commands[k0:k0 + d]
-            if np.all(chunk == chunk[0]):
-                U[:, model.U_SW_ANGLE] = chunk[0]
-                model.run_batch(X, U, P, h, d)
-            else:
-                for u in chunk:
-                    U[:, model.U_SW_ANGLE] = u
-                    model.run_batch(X, U, P, h, 1)
-            sw[:, s], yaw[:, s] = X[:, model.X_SW_ANGLE], X[:, model.X_YAW_RATE]
+        model.run_batch_outputs(X, U, P, h, n_steps, Y, d, outputs,
+                                np.ascontiguousarray(commands.reshape(-1, 1)),
+                                np.array([model.U_SW_ANGLE], np.int64))
+        sw[:, 1:], yaw[:, 1:] = Y[:, :, 0], Y[:, :, 1]
         t = np.arange(n_samples) * (d * h)
-        y = np.empty(model.NY)
-        for j, i in enumerate(rows):
-            model.outputs(X[j], U[j], P[j], y)
-            results[i] = [step_steer_kpis(t, sw[j], yaw[j], y, options['amplitude'])]
+        for i, row in zip(rows, step_steer_rows(t, sw, yaw, Y[:, -1, 2:], options['amplitude'])):
+            results[i] = [row]
     return results
 
 
-def step_steer_kpis(t, sw, yaw, y, amplitude: float) -> dict:
-    """The step steer's row: step-response measures of the sampled series (t, δH, ψ̇) and the
-    outputs y (model.NY) at the end of the run as steady values and gains per rad of δH."""
+def step_steer_rows(t, sw, yaw, steady, amplitude: float) -> list[dict]:
+    """The step steer's rows, one per car: step-response measures of the sampled series t (n),
+    sw = δH and yaw = ψ̇ (N, n), and `steady` (N, 4: sideslip angle, lateral acceleration,
+    steering-wheel torque, status at the end of the run) as steady values and gains per rad of
+    δH. Over all cars at once (analysis.step_response_measures_batch: equal to the single
+    analysis bit for bit)."""
     from .. import analysis, model
-    status = int(y[model.Y_STATUS])
-    if status & model.STATUS_DIVERGED:
-        return {'status': 'diverged', 'message': 'the model left its range (state held)'}
-    sr = analysis.step_response_measures(t, sw, yaw)
-    row = {'status': 'unstable' if status & model.STATUS_ABOVE_CRITICAL_SPEED else 'ok',
-           'message': '',
-           'response_time_63': sr.response_time_63, 'response_time_90': sr.response_time_90,
-           'peak_time': sr.peak_time, 'overshoot': sr.overshoot,
-           'yaw_rate_steady': y[model.Y_YAW_RATE],
-           'sideslip_angle_steady': y[model.Y_SIDESLIP],
-           'lateral_acceleration_steady': y[model.Y_LAT_ACC],
-           'steering_wheel_torque_steady': y[model.Y_SW_TORQUE],
-           'yaw_gain': y[model.Y_YAW_RATE] / amplitude,
-           'lateral_acceleration_gain': y[model.Y_LAT_ACC] / amplitude,
-           'sideslip_gain': y[model.Y_SIDESLIP] / amplitude,
-           'steering_torque_gain': y[model.Y_SW_TORQUE] / amplitude}
-    return {k: (_number(v) if k not in ('status', 'message') else v) for k, v in row.items()}
+    rt63, rt90, peak, overshoot, _ = analysis.step_response_measures_batch(t, sw, yaw)
+    status = steady[:, 3].astype(np.int64)
+    yaw_ss = yaw[:, -1]
+    columns = {'response_time_63': rt63, 'response_time_90': rt90, 'peak_time': peak,
+               'overshoot': overshoot, 'yaw_rate_steady': yaw_ss,
+               'sideslip_angle_steady': steady[:, 0],
+               'lateral_acceleration_steady': steady[:, 1],
+               'steering_wheel_torque_steady': steady[:, 2],
+               'yaw_gain': yaw_ss / amplitude,
+               'lateral_acceleration_gain': steady[:, 1] / amplitude,
+               'sideslip_gain': steady[:, 0] / amplitude,
+               'steering_torque_gain': steady[:, 2] / amplitude}
+    # NaN and inf are None (undefined), as _number makes them
+    lists = [[v if math.isfinite(v) else None for v in col.tolist()]
+             for col in columns.values()]
+    rows = []
+    for j, values in enumerate(zip(*lists)):
+        if status[j] & model.STATUS_DIVERGED:
+            rows.append({'status': 'diverged', 'message': 'the model left its range (state held)'})
+            continue
+        row = {'status': 'unstable' if status[j] & model.STATUS_ABOVE_CRITICAL_SPEED else 'ok',
+               'message': ''}
+        row.update(zip(STEP_STEER_KPIS, values))
+        rows.append(row)
+    return rows
