@@ -279,6 +279,25 @@ def test_recording_batch_without_commands_equals_run_batch():
         np.testing.assert_array_equal(Y_all[j], _single_recorded(p, x0, u, n, 10)[1])
 
 
+def test_recording_batch_of_state_outputs_equals_single_runs():
+    """Outputs that are states (the kernel copies them from its lanes, computing the others):
+    the same rows as the single runs, an analytic car in torque mode (its steering-wheel angle
+    and rate are computed, 5.26) included."""
+    items = variants()
+    p = items[0][0].replace(**{'steering.model': 'analytic'})
+    items.append((p, M.initial_state(p, 25.0), M.inputs(M.MODE_TORQUE, speed=25.0)))
+    n = 500
+    commands = _commands(n)
+    sel = [M.Y_SW_ANGLE, M.Y_YAW_RATE, M.Y_SW_RATE, M.Y_POS_Y, M.Y_SIDESLIP]
+    X, Y, _ = _recorded_batch(items, n, 10, sel, commands)
+    for j, (p, x0, u) in enumerate(items):
+        x, Ys = _single_recorded(p, x0, u, n, 10, commands)
+        np.testing.assert_array_equal(X[j], x, err_msg=f'vehicle {j}')
+        np.testing.assert_array_equal(Y[j], Ys[:, sel], err_msg=f'vehicle {j}')
+    # the torque-mode analytic car's wheel rate is computed, not its state (held at 0)
+    assert X[-1, M.X_SW_RATE] == 0.0 and Y[-1, -1, 2] != 0.0
+
+
 def test_recording_batch_of_many_cars_in_blocks():
     """More cars than a block, an odd count, mixed levels: spot checks equal their single
     runs; fewer rows than samples: the first rows only, like run."""

@@ -1011,6 +1011,16 @@ def run_batch(X, U, P, h, n_steps):
         S_owner[0, 0] = 0.0                                 # keeps the buffer alive to here
 
 
+# the outputs _outputs() copies from a state (-1: computed); the steering-wheel angle and rate
+# are computed at the analytic level in torque mode (5.26), where run_batch_outputs computes them
+_OUTPUT_STATE = np.full(NY, -1, dtype=np.int64)
+for _y, _x in ((Y_YAW_RATE, X_YAW_RATE), (Y_SIDESLIP, X_SIDESLIP), (Y_SW_ANGLE, X_SW_ANGLE),
+               (Y_SW_RATE, X_SW_RATE), (Y_SPEED, X_SPEED), (Y_POS_X, X_POS_X),
+               (Y_POS_Y, X_POS_Y), (Y_YAW, X_YAW)):
+    _OUTPUT_STATE[_y] = _x
+del _y, _x
+
+
 @numba.njit(cache=True, parallel=True, error_model='numpy')
 def run_batch_outputs(X, U, P, h, n_steps, Y, decimation, outputs, commands, commanded):
     """run_batch that records outputs as run does for one car, and takes commands per step.
@@ -1043,6 +1053,12 @@ def run_batch_outputs(X, U, P, h, n_steps, Y, decimation, outputs, commands, com
         if commanded[i] < 0 or commanded[i] >= NU:
             raise ValueError('model.run_batch_outputs: commanded must be U_* indices (0 .. NU-1)')
     rows = min(n_steps // decimation, Y.shape[1]) if n_out > 0 else 0
+    # outputs that are states are copied from the lanes (the full outputs cost about as much as
+    # 2 steps of a car: at every 10th step, 13 % of the run)
+    direct = True
+    for i in range(n_out):
+        if _OUTPUT_STATE[outputs[i]] < 0:
+            direct = False
     X, U, P, Y = _unowned(X), _unowned(U), _unowned(P), _unowned(Y)
     outputs, commands, commanded = _unowned(outputs), _unowned(commands), _unowned(commanded)
     for b in numba.prange((n + BLOCK - 1) // BLOCK):
@@ -1076,9 +1092,13 @@ def run_batch_outputs(X, U, P, h, n_steps, Y, decimation, outputs, commands, com
             k += m
             if row < rows and k % decimation == 0:
                 for j in range(lanes):
-                    _outputs(xs[:, j:j + 1], us[:, j:j + 1], Ps[:, j:j + 1], y)
-                    for i in range(n_out):
-                        Y[j0 + j, row, i] = y[outputs[i]]
+                    if direct and not (Ps[P_LEVEL, j] == 0.0 and us[U_MODE, j] == MODE_TORQUE):
+                        for i in range(n_out):
+                            Y[j0 + j, row, i] = xs[_OUTPUT_STATE[outputs[i]], j]
+                    else:
+                        _outputs(xs[:, j:j + 1], us[:, j:j + 1], Ps[:, j:j + 1], y)
+                        for i in range(n_out):
+                            Y[j0 + j, row, i] = y[outputs[i]]
                 row += 1
         _store_block(S, X, j0, lanes)
         S_owner[0, 0] = 0.0                                 # keeps the buffers alive to here

@@ -247,10 +247,8 @@ def step_steer_schedule(options: Mapping[str, float], h: float):
     return n_steps, decimation, commands
 
 
-# the outputs the step steer records at every sample: the series of the step-response measures
-# (steering-wheel angle, yaw rate) and, read at the last sample, the steady values and status
-STEP_STEER_OUTPUTS = ('steering_wheel_angle', 'yaw_rate', 'sideslip_angle',
-                      'lateral_acceleration', 'steering_wheel_torque', 'status')
+# the outputs the step steer records at every sample (states: run_batch_outputs copies them)
+STEP_STEER_SERIES = ('steering_wheel_angle', 'yaw_rate')
 
 
 def _step_steer(cars, speeds, options) -> list[list[dict]]:
@@ -262,7 +260,7 @@ def _step_steer(cars, speeds, options) -> list[list[dict]]:
     for i, p in enumerate(cars):
         if results[i] is None:
             groups.setdefault(1.0 / p.simulation.physics_rate_hz, []).append(i)
-    outputs = np.array([model.OUTPUT_NAMES.index(n) for n in STEP_STEER_OUTPUTS], np.int64)
+    outputs = np.array([model.OUTPUT_NAMES.index(n) for n in STEP_STEER_SERIES], np.int64)
     for h, rows in groups.items():
         n_steps, d, commands = step_steer_schedule(options, h)
         P = np.array([model.pack(cars[i]) for i in rows])
@@ -277,34 +275,31 @@ def _step_steer(cars, speeds, options) -> list[list[dict]]:
                                 np.ascontiguousarray(commands.reshape(-1, 1)),
                                 np.array([model.U_SW_ANGLE], np.int64))
         sw[:, 1:], yaw[:, 1:] = Y[:, :, 0], Y[:, :, 1]
+        # the outputs at the end of the run, under the last command
+        U[:, model.U_SW_ANGLE] = commands[-1]
+        y_end = np.empty((len(rows), model.NY))
+        for j in range(len(rows)):
+            model.outputs(X[j], U[j], P[j], y_end[j])
         t = np.arange(n_samples) * (d * h)
-        for i, row in zip(rows, step_steer_rows(t, sw, yaw, Y[:, -1, 2:], options['amplitude'])):
+        for i, row in zip(rows, step_steer_rows(t, sw, yaw, y_end, options['amplitude'])):
             results[i] = [row]
     return results
 
 
-def step_steer_rows(t, sw, yaw, steady, amplitude: float) -> list[dict]:
+def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
     """The step steer's rows, one per car: step-response measures of the sampled series t (n),
-    sw = δH and yaw = ψ̇ (N, n), and `steady` (N, 4: sideslip angle, lateral acceleration,
-    steering-wheel torque, status at the end of the run) as steady values and gains per rad of
-    δH. Over all cars at once (analysis.step_response_measures_batch: equal to the single
-    analysis bit for bit)."""
+    sw = δH and yaw = ψ̇ (N, n), and the outputs y_end (N, model.NY) at the end of the run as
+    steady values and gains per rad of δH. Over all cars at once
+    (analysis.step_response_measures_batch: equal to the single analysis bit for bit)."""
     from .. import analysis, model
     rt63, rt90, peak, overshoot, _ = analysis.step_response_measures_batch(t, sw, yaw)
-    status = steady[:, 3].astype(np.int64)
-    yaw_ss = yaw[:, -1]
-    columns = {'response_time_63': rt63, 'response_time_90': rt90, 'peak_time': peak,
-               'overshoot': overshoot, 'yaw_rate_steady': yaw_ss,
-               'sideslip_angle_steady': steady[:, 0],
-               'lateral_acceleration_steady': steady[:, 1],
-               'steering_wheel_torque_steady': steady[:, 2],
-               'yaw_gain': yaw_ss / amplitude,
-               'lateral_acceleration_gain': steady[:, 1] / amplitude,
-               'sideslip_gain': steady[:, 0] / amplitude,
-               'steering_torque_gain': steady[:, 2] / amplitude}
-    # NaN and inf are None (undefined), as _number makes them
-    lists = [[v if math.isfinite(v) else None for v in col.tolist()]
-             for col in columns.values()]
+    status = y_end[:, model.Y_STATUS].astype(np.int64)
+    yaw_ss, beta_ss = y_end[:, model.Y_YAW_RATE], y_end[:, model.Y_SIDESLIP]
+    ay_ss, torque_ss = y_end[:, model.Y_LAT_ACC], y_end[:, model.Y_SW_TORQUE]
+    columns = (rt63, rt90, peak, overshoot, yaw_ss, beta_ss, ay_ss, torque_ss,
+               yaw_ss / amplitude, ay_ss / amplitude, beta_ss / amplitude, torque_ss / amplitude)
+    # in the order of STEP_STEER_KPIS; NaN and inf are None (undefined), as _number makes them
+    lists = [[v if math.isfinite(v) else None for v in col.tolist()] for col in columns]
     rows = []
     for j, values in enumerate(zip(*lists)):
         if status[j] & model.STATUS_DIVERGED:
