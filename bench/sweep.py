@@ -51,7 +51,8 @@ def study_doc(cars: int, duration: float, start_time: float = 0.5) -> dict:
     return doc
 
 
-def raw(study, duration: float, repeats: int, threads: int = 0) -> tuple[float, int]:
+def raw(study, duration: float, repeats: int, threads: int = 0,
+        clock=time.perf_counter) -> tuple[float, int]:
     """Best wall time of run_batch over every car of the study, one call of duration s
     (threads: numba threads, 0 = all)."""
     import numba
@@ -76,21 +77,21 @@ def raw(study, duration: float, repeats: int, threads: int = 0) -> tuple[float, 
     best = np.inf
     for _ in range(repeats):
         X = X0.copy()
-        t0 = time.perf_counter()
+        t0 = clock()
         model.run_batch(X, U, P, h, n)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     numba.set_num_threads(all_threads)
     return best, n
 
 
-def timed_study(study, repeats, **kw) -> float:
+def timed_study(study, repeats, clock=time.perf_counter, **kw) -> float:
     best = np.inf
     for _ in range(repeats):
         out = tempfile.mkdtemp(prefix='bench_sweep_')
         try:
-            t0 = time.perf_counter()
+            t0 = clock()
             run_study(study, out, progress=False, plots=False, **kw)
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, clock() - t0)
         finally:
             shutil.rmtree(out, ignore_errors=True)
     return best
@@ -128,12 +129,85 @@ def _warm(_):
     return os.getpid()
 
 
+def _set_legacy(path: str | None) -> None:
+    """Run the step steer of procedures file `path` (None: the current one) here and in the
+    processes spawned from now on (bench/sweep_legacy/sitecustomize.py)."""
+    from vehicle_sim.sweep import procedures
+    if not hasattr(_set_legacy, 'current'):
+        _set_legacy.current = procedures._step_steer
+    site = os.path.join(ROOT, 'bench', 'sweep_legacy')
+    paths = [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p and p != site]
+    if path is None:
+        os.environ.pop('VEHICLE_SIM_BENCH_LEGACY', None)
+        procedures._step_steer = _set_legacy.current
+    else:
+        os.environ['VEHICLE_SIM_BENCH_LEGACY'] = path
+        paths.insert(0, site)
+        import importlib.util
+        spec = importlib.util.spec_from_file_location('_sweep_legacy_site',
+                                                      os.path.join(site, 'sitecustomize.py'))
+        legacy_site = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(legacy_site)
+        legacy_site.install(path)
+    os.environ['PYTHONPATH'] = os.pathsep.join(paths)
+
+
+def _duration(study) -> float:
+    return study.tests[0].options['duration']
+
+
+def compare(study, commit: str, repeats: int, workers: int, t_raw: float, vs: float,
+            cpu_only: bool = False) -> None:
+    """The study with the step steer of `commit` and the current one, alternating."""
+    import subprocess
+    src = subprocess.run(['git', '-C', ROOT, 'show', f'{commit}:vehicle_sim/sweep/procedures.py'],
+                         check=True, capture_output=True, text=True).stdout
+    fd, path = tempfile.mkstemp(prefix='legacy_procedures_', suffix='.py')
+    with os.fdopen(fd, 'w') as fh:
+        fh.write(src)
+    label = {None: 'this commit', path: commit}
+    print(f'   one core, CPU seconds of this process (workers=1; less sensitive to load than '
+          f'wall time), old and new alternating with run_batch raw on one thread:')
+    try:
+        for r in range(repeats):
+            c_raw = raw(study, _duration(study), 1, threads=1, clock=time.process_time)[0]
+            for which in (path, None):
+                _set_legacy(which)
+                c = timed_study(study, 1, workers=1, clock=time.process_time)
+                print(f'   {label[which]:>12s} #{r + 1}: {c:6.2f} s CPU against {c_raw:6.2f} s '
+                      f'raw ({100 * c_raw / c:5.1f} %)  load {os.getloadavg()[0]:.2f}')
+    finally:
+        _set_legacy(None)
+    if cpu_only:
+        os.unlink(path)
+        return
+    print(f'   old ({commit}) and new (this commit) alternating, {repeats} each, '
+          f'load average {os.getloadavg()[0]:.2f}:')
+    try:
+        for r in range(repeats):
+            for which in (path, None):
+                _set_legacy(which)
+                t_run = timed_study(study, 1, workers=workers)
+                t_pool = warm_pool_study(study, workers)
+                print(f'   {label[which]:>12s} #{r + 1}: as run {t_run:6.2f} s '
+                      f'({100 * t_raw / t_run:5.1f} %), started pool {t_pool:6.2f} s '
+                      f'({100 * t_raw / t_pool:5.1f} %)  load {os.getloadavg()[0]:.2f}')
+    finally:
+        _set_legacy(None)
+        os.unlink(path)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--cars', type=int, default=10000)
     ap.add_argument('--duration', type=float, default=5.0)
     ap.add_argument('--repeats', type=int, default=2)
     ap.add_argument('--no-cluster', action='store_true')
+    ap.add_argument('--compare', metavar='COMMIT',
+                    help='also run the step steer of this commit (its sweep/procedures.py), '
+                    'alternating with the current one, --repeats times each')
+    ap.add_argument('--cpu-only', action='store_true',
+                    help='with --compare: only the one-core CPU-time comparison')
     args = ap.parse_args()
     print(f'vehicle_sim bench/sweep.py: {platform.python_version()}, {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.2f} at start')
@@ -141,6 +215,9 @@ def main() -> int:
     study = parse_study(study_doc(args.cars, args.duration), src)
     batches, _, _ = execute.make_batches(study)
     n_batches = len(batches)
+    if args.cpu_only:
+        compare(study, args.compare, args.repeats, 0, 0.0, 0.0, True)
+        return 0
     t_raw, n = raw(study, args.duration, args.repeats)
     vs = args.cars * n
     print(f'\n1. {args.cars} cars x {args.duration:g} s step steer at 1 kHz (complex level), '
@@ -156,6 +233,8 @@ def main() -> int:
              warm_pool_study(study, workers))]
     for label, t in rows:
         print(f'   {label:<58s} {t:7.2f} s  {vs / t / 1e6:6.1f} M  ({100 * t_raw / t:5.1f} %)')
+    if args.compare:
+        compare(study, args.compare, args.repeats, workers, t_raw, vs, args.cpu_only)
     t_raw1, _ = raw(study, args.duration, args.repeats, threads=1)
     t_one = timed_study(study, args.repeats, workers=1)
     print(f'   one core each: run_batch raw, 1 thread {t_raw1:7.2f} s  {vs / t_raw1 / 1e6:6.1f} M'
