@@ -928,13 +928,15 @@ def run(x, U, P, h, n_steps, Y, decimation):
     return rows
 
 
-@numba.njit(**_NJIT)
+@numba.njit(**_LOOP)
 def _advance_block(S, h, n_steps):
     """Advance the BLOCK lanes of lane buffer S (L_ROWS, BLOCK) by n_steps under their inputs.
 
     A block of one steering level runs code for that level only (the commonest case); a block
-    with linear tyres only, the linear tyre's code on its states only. Shared by run_batch and
-    run_batch_outputs (one compiled copy of each variant for both)."""
+    with linear tyres only, the linear tyre's code on its states only. Inlined by numba into
+    run_batch and run_batch_outputs: there S's shape is the constant of its np.empty, which
+    LLVM needs to vectorise the lanes (as a compiled function of its own, with S's shape a
+    run-time value, run_batch ran 3.7 times slower)."""
     xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
     level = Ps[P_LEVEL, 0]
     n_linear = 0
