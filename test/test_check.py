@@ -129,6 +129,67 @@ def test_check_of_a_session_run_with_parameter_change_and_reset(tmp_path):
     assert all(x.max_error == 0.0 for x in result.signals)
 
 
+def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path):
+    """Issue 12: the EPS motor command (with dead time, lag and rate limit, whose discrete
+    states are part of x), the hands-on driver and the four stamped JointState outputs
+    re-simulate bit for bit, across a parameter change and a reset."""
+    pytest.importorskip('rclpy')
+    from vehicle_sim.messages import Codec
+    from vehicle_sim.session import Session
+    p = default_params(**{'steering.model': 'complex', 'steering.eps_dead_time_steps': 3.0,
+                          'steering.eps_bandwidth': 30.0, 'steering.eps_max_torque_rate': 200.0,
+                          'steering.driver_model': 'hands_on'})
+    rec = Recorder(str(tmp_path / 'eps'))
+    s = Session(p, codec=Codec(), recorder=rec)
+    s.submit('steering_wheel_torque_cmd', 0.0, at_step=0)        # the hands-on driver holds
+    s.submit('eps_motor_torque_cmd', 0.3, at_step=200)           # lane-keeping overlay
+    s.run_to(1200)
+    s.submit('eps_motor_torque_cmd', -0.2)
+    s.run_to(1800)
+    assert s.set_params({'steering.assist_source': 'external', 'steering.eps_type': 'rack',
+                         'steering.eps_ratio': 2500.0}) is None
+    s.run_to(2500)
+    s.request_reset()                                   # the motor's register starts empty
+    s.run_to(2600)
+    s.submit('eps_motor_torque_cmd', 0.1)
+    s.submit('steering_wheel_angle_cmd', 0.05)
+    s.run_to(3200)
+    rec.close()
+    with BagReader(str(tmp_path / 'eps')) as bag:
+        result = check(bag)
+    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
+    names = {x.name for x in result.signals}
+    assert {'/torsion_bar_torque effort[0]', '/torsion_bar_torque position[0]',
+            '/motor_torque effort[0]', '/motor_torque velocity[0]', '/rack_force effort[0]',
+            '/rack_force position[0]', '/steering_wheel_rate velocity[0]',
+            '/steering_wheel_rate effort[0]', '/motor_torque header.stamp'} <= names
+    assert all(x.max_error == 0.0 for x in result.signals)
+    motor = next(x for x in result.signals if x.name == '/motor_torque effort[0]')
+    assert motor.peak > 0.1                              # the motor did act
+
+
+def test_check_of_a_bag_from_before_the_eps_motor(tmp_path):
+    """A bag of the previous model version (7 inputs per applied_inputs record, 19 states)
+    re-simulates with the motor command and states at 0."""
+    p = default_params()
+    sim = model.Simulator(p)
+    rec = Recorder(str(tmp_path / 'old'))
+    rec.write_metadata('vehicle_sim', {'params_yaml': params_yaml(p),
+                                       'initial_state': json.dumps(sim.x[:model.NX_RK].tolist()),
+                                       'start_step': '0', 'physics_rate_hz': '1000.0'})
+    from helpers_bag import cdr_float64_array
+    sim.set_inputs(steering_wheel_angle=0.2)
+    rec.write('/applied_inputs', 'std_msgs/msg/Float64MultiArray',
+              cdr_float64_array([0, *sim.u[:model.NU_BEFORE_EPS]]), 0)
+    for k in range(0, 1001, 10):
+        rec.write('/yaw_rate', F64, cdr_float64(sim.output('yaw_rate')), k * 1_000_000)
+        sim.advance(10)
+    rec.close()
+    with BagReader(str(tmp_path / 'old')) as bag:
+        result = check(bag)
+    assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
+
+
 def test_check_of_an_offline_manoeuvre_run(tmp_path):
     """The manoeuvre engineer's offline runner writes bags that check re-simulates exactly."""
     pytest.importorskip('rclpy')

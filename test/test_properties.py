@@ -31,12 +31,15 @@ LATERAL_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in (
     'yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
     'steering_wheel_rate', 'steering_wheel_torque', 'road_wheel_angle', 'road_wheel_rate',
     'aligning_torque', 'torsion_bar_torque', 'assist_torque', 'lateral_force_front',
-    'lateral_force_rear', 'slip_angle_front', 'slip_angle_rear', 'y', 'yaw', 'yaw_acceleration')]
+    'lateral_force_rear', 'slip_angle_front', 'slip_angle_rear', 'y', 'yaw', 'yaw_acceleration',
+    'motor_torque', 'motor_angle', 'motor_rate', 'torsion_bar_twist', 'torsion_bar_twist_rate',
+    'rack_travel', 'rack_velocity', 'rack_force')]
 EVEN_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in ('speed', 'longitudinal_acceleration', 'x',
                                                   'status')]
 assert sorted(LATERAL_OUTPUTS + EVEN_OUTPUTS) == list(range(M.NY))
 # the lateral inputs; mode and speed are even
-LATERAL_INPUTS = [M.U_SW_ANGLE, M.U_SW_TORQUE, M.U_REAR_STEER, M.U_FY_AERO, M.U_MZ_AERO]
+LATERAL_INPUTS = [M.U_SW_ANGLE, M.U_SW_TORQUE, M.U_REAR_STEER, M.U_FY_AERO, M.U_MZ_AERO,
+                  M.U_EPS_MOTOR_TORQUE]
 
 _PACKED = {}
 

@@ -16,8 +16,11 @@ fraction of a second to re-simulate.
 Compared signals (every one the bag has): the Float64 output topics named after
 ``model.OUTPUT_NAMES`` (yaw_rate, sideslip_angle, steering_wheel_torque, steering_wheel_angle,
 lateral_acceleration, ...), and the numeric fields of odom (nav_msgs/Odometry), imu
-(sensor_msgs/Imu) and steering/joint_states (sensor_msgs/JointState) as vehicle_sim.messages
-fills them, plus their header stamps against the log times.
+(sensor_msgs/Imu), steering/joint_states and the EPS controller's one-joint states
+torsion_bar_torque, motor_torque, rack_force, steering_wheel_rate (sensor_msgs/JointState,
+session.JOINT_TOPICS) as vehicle_sim.messages fills them, plus their header stamps against the
+log times. Bags from before the EPS motor (7 inputs, 15 or 19 states) re-simulate with its
+command and states at 0.
 
 Tolerance: a signal passes when max|recorded - re-simulated| <= RTOL * max|recorded| (RTOL = 1e-9,
 i.e. relative to the signal's peak, so zero crossings do not blow up the ratio); a signal that
@@ -36,6 +39,7 @@ import numpy as np
 from . import model
 from .bag_reader import BagError, BagReader, Table
 from .params import ParameterError, Params, flat_from_yaml_text, from_flat
+from .session import JOINT_TOPICS
 
 RTOL = 1e-9
 APPLIED_INPUTS = 'applied_inputs'
@@ -85,9 +89,10 @@ def _state(text: str, where: str) -> np.ndarray:
         x = np.array(json.loads(text), dtype=float)
     except (ValueError, TypeError):
         raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
-    if x.shape == (model.NX_LINEAR,):
-        # a bag from before the nonlinear tyres' states (issue 10): they start at 0
-        x = np.concatenate([x, np.zeros(model.NX - model.NX_LINEAR)])
+    if x.shape in ((model.NX_LINEAR,), (model.NX_RK,)):
+        # a bag from before the nonlinear tyres' states (issue 10) or the EPS motor's (issue
+        # 12): they start at 0 (the actuator at rest)
+        x = np.concatenate([x, np.zeros(model.NX - x.size)])
     if x.shape != (model.NX,):
         raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
                        'states (bag from another model version?)')
@@ -140,6 +145,11 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
     last = start
     if inputs is not None and len(inputs.times):
         cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
+        if cols[1 + model.NU_BEFORE_EPS] is None and \
+                all(c is not None for c in cols[:1 + model.NU_BEFORE_EPS]):
+            # a bag from before the EPS motor input (issue 12): its command was 0
+            cols[1 + model.NU_BEFORE_EPS:] = [np.zeros(len(inputs.times))] * \
+                (model.NU - model.NU_BEFORE_EPS)
         if any(c is None for c in cols):
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} messages do not hold [k, u_0 .. '
                            f'u_{model.NU - 1}]')
@@ -222,8 +232,9 @@ def resimulate(run: Run, steps: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- signal map
 
-def _expected(type_name: str, field_name: str, Y: np.ndarray):
-    """The model-side value of one message field (vehicle_sim.messages), or None if unknown."""
+def _expected(type_name: str, field_name: str, Y: np.ndarray, base: str = 'joint_states'):
+    """The model-side value of one message field (vehicle_sim.messages), or None if unknown;
+    base: the topic's last name component (which JointState it is)."""
     yaw = Y[:, model.Y_YAW]
     v, beta = Y[:, model.Y_SPEED], Y[:, model.Y_SIDESLIP]
     if type_name == 'nav_msgs/msg/Odometry':
@@ -245,6 +256,11 @@ def _expected(type_name: str, field_name: str, Y: np.ndarray):
             'linear_acceleration.x': lambda: a_t - (a_y - a_t * beta) * beta,
             'linear_acceleration.y': lambda: a_y,
         }.get(field_name)
+    joint = next((fields for topic, fields in JOINT_TOPICS.values() if topic == base), None)
+    if type_name == 'sensor_msgs/msg/JointState' and joint is not None:
+        # the EPS controller's one-joint states (session.JOINT_TOPICS)
+        i = {'position[0]': 0, 'velocity[0]': 1, 'effort[0]': 2}.get(field_name)
+        return None if i is None else (lambda: Y[:, model.OUTPUT_NAMES.index(joint[i])])
     if type_name == 'sensor_msgs/msg/JointState':
         return {
             'position[0]': lambda: Y[:, model.Y_SW_ANGLE],
@@ -324,7 +340,7 @@ def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
             result.signals.append(_compare(f'{topic} header.stamp', tab.times,
                                            stamp.astype(float), tab.times.astype(float), 0.0))
         for fname, col in tab.columns.items():
-            fn = _expected(tab.type, fname, Yt)
+            fn = _expected(tab.type, fname, Yt, posixpath.basename(topic))
             if fn is None or col.dtype.kind not in 'fiu':
                 continue
             result.signals.append(_compare(f'{topic} {fname}', tab.times, col, fn(), rtol))
@@ -344,6 +360,10 @@ def signal_unit(name: str) -> str:
     base = posixpath.basename(topic)
     if not field and base in model.OUTPUT_NAMES:
         return model.OUTPUT_UNITS[model.OUTPUT_NAMES.index(base)]
+    for joint_topic, fields in JOINT_TOPICS.values():
+        for key, output in zip(('position[0]', 'velocity[0]', 'effort[0]'), fields):
+            if base == joint_topic and field == key:
+                return model.OUTPUT_UNITS[model.OUTPUT_NAMES.index(output)]
     for key, unit in _FIELD_UNITS:
         if key in field:
             return unit

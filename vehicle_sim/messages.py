@@ -21,6 +21,11 @@ acceleration are positive in a left turn. SI units everywhere.
   steering axes (5.21, N m)].
 * Float64: yaw_rate (rad/s), sideslip_angle (rad), steering_wheel_torque (N m, the torque the driver
   applies; positive turns the wheel left), steering_wheel_angle (rad), lateral_acceleration (m/s^2).
+* torsion_bar_torque, motor_torque, rack_force, steering_wheel_rate (sensor_msgs/JointState,
+  session.JOINT_TOPICS; docs/steering_interfaces.md): one joint each, stamped with simulation
+  time: torsion_bar (twist rad, twist rate rad/s, torsion-bar torque N m), eps_motor (motor
+  angle rad, rate rad/s, applied motor torque N m), rack (travel m, velocity m/s, tie-rod force
+  N), steering_wheel (angle rad, rate rad/s, driver torque N m).
 * Float64 (SI units, session.SIGNAL_TOPICS): steering/torsion_bar_torque, steering/assist_torque
   (N m), steering/road_wheel_angle (rad), steering/road_wheel_rate (rad/s),
   tyres/lateral_force_front, tyres/lateral_force_rear (N, axle), tyres/slip_angle_front,
@@ -29,7 +34,7 @@ acceleration are positive in a left turn. SI units everywhere.
   linear range, 8 low-speed blend, 16 unstable in free control).
 * applied_inputs (std_msgs/Float64MultiArray): data = [k, u_0 .. u_{NU-1}] (model.U_* order:
   mode (0 angle, 1 torque), steering-wheel angle, steering-wheel torque, speed command, rear steer
-  angle, side force, yaw moment).
+  angle, side force, yaw moment, EPS motor torque command).
 """
 from __future__ import annotations
 
@@ -46,7 +51,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, UInt32
 
 from . import model
-from .session import FLOAT_OUTPUTS, SIGNAL_TOPICS
+from .session import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
 
 GRAVITY = 9.80665
 JOINT_NAMES = ['steering_wheel', 'road_wheel']
@@ -115,6 +120,22 @@ def joint_states(t_ns: int, y, msg: JointState | None = None) -> JointState:
     return msg
 
 
+# joint name -> the output indices of its position, velocity, effort
+JOINT_INDEX = {name: tuple(model.OUTPUT_NAMES.index(n) for n in fields)
+               for name, (_, fields) in JOINT_TOPICS.items()}
+
+
+def joint(t_ns: int, y, name: str, msg: JointState | None = None) -> JointState:
+    """One of the EPS controller's JointState outputs (session.JOINT_TOPICS)."""
+    msg = msg or JointState()
+    stamp(t_ns, msg.header.stamp)
+    msg.name = [name]
+    i_pos, i_vel, i_eff = JOINT_INDEX[name]
+    msg.position, msg.velocity, msg.effort = [float(y[i_pos])], [float(y[i_vel])], \
+        [float(y[i_eff])]
+    return msg
+
+
 def applied_inputs(k: int, u, msg: Float64MultiArray | None = None) -> Float64MultiArray:
     if msg is None:
         msg = Float64MultiArray()
@@ -161,6 +182,7 @@ class Codec:
                          for name in SIGNAL_TOPICS]
         self._status = UInt32()
         self._odom, self._imu, self._joints = Odometry(), Imu(), JointState()
+        self._joint_msgs = [(name, JointState()) for name in JOINT_TOPICS]
         self._applied = applied_inputs(0, [0.0] * model.NU)
         self._clock = Clock()
 
@@ -174,6 +196,8 @@ class Codec:
         out.append(('odom', odometry(t_ns, y, frame, child, self._odom)))
         out.append(('imu', imu(t_ns, y, child, self._imu)))
         out.append(('joint_states', joint_states(t_ns, y, self._joints)))
+        for name, msg in self._joint_msgs:
+            out.append((name, joint(t_ns, y, name, msg)))
         for name, index, msg in self._signals:
             msg.data = float(y[index])
             out.append((name, msg))
@@ -325,6 +349,12 @@ class CdrCodec(Codec):
         sent = _sentinels(6)
         j.position, j.velocity, j.effort = sent[0:2], sent[2:4], sent[4:6]
         self._joints_t = _Template(j, sent, j.header.stamp)
+        self._joint_t = []
+        for name in JOINT_TOPICS:
+            j = JointState(name=[name])
+            sent = _sentinels(3)
+            j.position, j.velocity, j.effort = sent[0:1], sent[1:2], sent[2:3]
+            self._joint_t.append((name, JOINT_INDEX[name], _Template(j, sent, j.header.stamp)))
         a = applied_inputs(0, [0.0] * model.NU)
         a.data = _sentinels(1 + model.NU)
         self._applied_t = _Template(a, list(a.data))
@@ -373,6 +403,8 @@ class CdrCodec(Codec):
             ('joint_states', self._joints_t.encode(
                 (yl[model.Y_SW_ANGLE], yl[model.Y_RW_ANGLE], yl[model.Y_SW_RATE],
                  yl[model.Y_RW_RATE], yl[model.Y_SW_TORQUE], yl[model.Y_ALIGNING_TORQUE]), t_ns)),
+            *[(name, tmpl.encode((yl[i], yl[v], yl[e]), t_ns))
+              for name, (i, v, e), tmpl in self._joint_t],
             *[(name, fl((yl[i],))) for name, i in self._signal_index],
             ('status', _UINT32_CDR + _U32.pack(int(yl[model.Y_STATUS]))),
         ]

@@ -51,6 +51,8 @@ from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import populate_array as _populate_array
 
 from . import tyres
+from .steering import driver as _driver
+from .steering import eps as _eps
 from .lane_math import atan as _atan
 from .lane_math import cos_sin as _cos_sin
 from .params import MAX_CURVE_POINTS, Params
@@ -77,7 +79,13 @@ X_SLIP_FRONT_LAG = 15  # rad, front tyres' slip angle after relaxation (feeds fo
 X_SLIP_REAR_LAG = 16   # rad, rear tyres' slip angle after relaxation
 X_LAT_ACC_LAG = 17     # m/s^2, lateral acceleration that transfers load, after its lag
 X_LON_ACC_LAG = 18     # m/s^2, longitudinal acceleration that transfers load, after its lag
-NX = 19
+NX_RK = 19             # the states RK4 integrates (those after it are updated once per step)
+# EPS motor (issue 12; vehicle_sim/steering/eps.py), discrete: outside RK4, held over a step.
+# Old bags' shorter initial states are padded with zeros (the actuator at rest).
+X_MOTOR_TORQUE = 19    # N m, applied EPS motor torque (after dead time, limit, lag, rate limit)
+X_MOTOR_SETTLED = 20   # 1.0 while the motor actuator is at rest (its update is skipped)
+X_MOTOR_DELAY = 21     # N m, dead-time register: the last commands, newest first
+NX = X_MOTOR_DELAY + _eps.MAX_DEAD_TIME_STEPS
 NX_LINEAR = 15         # the states the linear tyre uses (the others stay 0)
 
 # --- inputs (held over a step) ---
@@ -88,7 +96,9 @@ U_SPEED = 3          # m/s, commanded speed
 U_REAR_STEER = 4     # rad, rear-axle steer angle dR
 U_FY_AERO = 5        # N, aerodynamic side force FYa at the CG (e.g. a crosswind gust)
 U_MZ_AERO = 6        # N m, aerodynamic yaw moment MZa
-NU = 7
+U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd; issue 12)
+NU = 8
+NU_BEFORE_EPS = 7        # old bags' applied_inputs hold this many (the EPS command is 0)
 MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
 
@@ -116,7 +126,14 @@ P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
     range(P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS, P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS + 16)
 P_MF = P_INV_SIGMA_R + 1
 P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
-NP = P_MAX_SW_RATE + 1
+# EPS motor and hands-on driver (issue 12): 1 = internal assist on (0: external), motor
+# torque -> torque about the steering axes (= motor angle per rack angle d*), motor limit, lag
+# factor, max change per step, dead time (steps), rack travel per d*; hands-on driver on (1),
+# arm stiffness, damping, target angle
+(P_ASSIST_ON, P_EPS_GAIN, P_EPS_MAX, P_EPS_LAG, P_EPS_STEP, P_EPS_DEAD, P_RACK_TRAVEL,
+ P_DRIVER_ON, P_DRIVER_K, P_DRIVER_D, P_DRIVER_TARGET) = range(P_MAX_SW_RATE + 1,
+                                                             P_MAX_SW_RATE + 12)
+NP = P_DRIVER_TARGET + 1
 GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -124,15 +141,23 @@ LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 (Y_YAW_RATE, Y_SIDESLIP, Y_LAT_ACC, Y_SW_ANGLE, Y_SW_RATE, Y_SW_TORQUE, Y_RW_ANGLE, Y_RW_RATE,
  Y_ALIGNING_TORQUE, Y_TORSION_BAR_TORQUE, Y_ASSIST_TORQUE, Y_FY_FRONT, Y_FY_REAR, Y_SLIP_FRONT,
  Y_SLIP_REAR, Y_SPEED, Y_LON_ACC, Y_POS_X, Y_POS_Y, Y_YAW, Y_YAW_ACC, Y_STATUS) = range(22)
-NY = 22
+# EPS controller's signals (issue 12, docs/steering_interfaces.md): motor torque, angle, rate
+# at the motor; torsion-bar twist dH - iS d* and its rate; rack travel c_R d*, its velocity,
+# and the tie-rod force on the rack MS / c_R (5.24)
+(Y_MOTOR_TORQUE, Y_MOTOR_ANGLE, Y_MOTOR_RATE, Y_TWIST, Y_TWIST_RATE, Y_RACK_TRAVEL,
+ Y_RACK_VELOCITY, Y_RACK_FORCE) = range(22, 30)
+NY = 30
 OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
                 'steering_wheel_rate', 'steering_wheel_torque', 'road_wheel_angle',
                 'road_wheel_rate', 'aligning_torque', 'torsion_bar_torque', 'assist_torque',
                 'lateral_force_front', 'lateral_force_rear', 'slip_angle_front',
                 'slip_angle_rear', 'speed', 'longitudinal_acceleration', 'x', 'y', 'yaw',
-                'yaw_acceleration', 'status')
+                'yaw_acceleration', 'status', 'motor_torque', 'motor_angle', 'motor_rate',
+                'torsion_bar_twist', 'torsion_bar_twist_rate', 'rack_travel', 'rack_velocity',
+                'rack_force')
 OUTPUT_UNITS = ('rad/s', 'rad', 'm/s^2', 'rad', 'rad/s', 'N m', 'rad', 'rad/s', 'N m', 'N m',
-                'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-')
+                'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-',
+                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N')
 
 # --- status bits (Y_STATUS) ---
 STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5.42): unstable
@@ -223,7 +248,27 @@ def pack(p: Params) -> np.ndarray:
     _pack_table(P, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE, s.boost_speed,
                 s.boost_speed_factor)
     _pack_tyres(P, p)
+    _pack_eps(P, p)
     return P
+
+
+def _pack_eps(P, p: Params) -> None:
+    """The EPS motor's and hands-on driver's part of P (vehicle_sim/steering/)."""
+    s = p.steering
+    h = 1.0 / p.simulation.physics_rate_hz
+    P[P_ASSIST_ON] = 1.0 if s.assist_source == 'internal' else 0.0
+    # column: i_M at the pinion, iS i_M about the steering axes; rack: i_M c_R (N m per N m)
+    P[P_EPS_GAIN] = s.eps_ratio * (s.ratio if s.eps_type == 'column' else s.rack_travel_ratio)
+    P[P_EPS_MAX] = s.eps_max_torque
+    P[P_EPS_LAG] = _eps.lag_factor(s.eps_bandwidth, h)
+    P[P_EPS_STEP] = _eps.rate_step(s.eps_max_torque_rate, h)
+    P[P_EPS_DEAD] = s.eps_dead_time_steps
+    P[P_RACK_TRAVEL] = s.rack_travel_ratio
+    if s.driver_model == 'hands_on':
+        P[P_DRIVER_ON] = 1.0
+        P[P_DRIVER_K], P[P_DRIVER_D] = s.driver_arm_stiffness, s.driver_arm_damping
+        P[P_DRIVER_TARGET] = s.driver_target_angle
+        P[P_INV_JH] = 1.0 / (s.wheel_inertia + s.driver_arm_inertia)   # the arms move with it
 
 
 def _pack_tyres(P, p: Params) -> None:
@@ -278,9 +323,11 @@ def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
 
 def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
            steering_wheel_torque: float = 0.0, speed: float = 0.0, rear_steer_angle: float = 0.0,
-           side_force: float = 0.0, yaw_moment: float = 0.0) -> np.ndarray:
+           side_force: float = 0.0, yaw_moment: float = 0.0,
+           eps_motor_torque: float = 0.0) -> np.ndarray:
     """An input vector; speed is the commanded speed in m/s."""
     u = np.zeros(NU)
+    u[U_EPS_MOTOR_TORQUE] = eps_motor_torque
     u[U_MODE], u[U_SW_ANGLE], u[U_SW_TORQUE], u[U_SPEED] = (mode, steering_wheel_angle,
                                                             steering_wheel_torque, speed)
     u[U_REAR_STEER], u[U_FY_AERO], u[U_MZ_AERO] = rear_steer_angle, side_force, yaw_moment
@@ -344,7 +391,7 @@ def _assist_torque(MT, v, P, j, level):
         MA = MA_curve if MT >= 0.0 else -MA_curve
     if complex_level and P[P_N_BOOST_SPEED, j] >= 1:
         MA *= _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
-    return MA
+    return MA * P[P_ASSIST_ON, j]           # steering.assist_source external: 0 (exact 1 else)
 
 
 @numba.njit(**_LANE)
@@ -354,6 +401,9 @@ def _steering_torques(x, u, P, j, level, v, sw, rack):
     MA = _assist_torque(MT, v, P, j, level)
     if u[U_MODE, j] == MODE_TORQUE:
         MH = u[U_SW_TORQUE, j]
+        if P[P_DRIVER_ON, j] != 0.0:
+            MH = _driver.hands_on_torque(MH, sw, x[X_SW_RATE, j], P[P_DRIVER_K, j],
+                                         P[P_DRIVER_D, j], P[P_DRIVER_TARGET, j])
     else:
         # torque the driver needs: the wheel moves at constant rate within a step
         MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
@@ -651,7 +701,7 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
         beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
         if tyre != 0.0:
-            for i in range(NX_LINEAR, NX):
+            for i in range(NX_LINEAR, NX_RK):
                 dx[i, j] = 0.0
     # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
     # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
@@ -709,8 +759,9 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
         if excess * rack_rate > 0.0:
             F_stop += P[P_C_STOP, j] * rack_rate
         dx[X_RACK_ANGLE, j] = rack_rate
-        dx[X_RACK_RATE, j] = (iS * (MT + MA) - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
-            * P[P_INV_JR, j]
+        # the EPS motor torque (held over the step, 0 when unused) about the steering axes
+        dx[X_RACK_RATE, j] = (iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j] - MS
+                              - P[P_DR, j] * rack_rate - F_rack - F_stop) * P[P_INV_JR, j]
     return a_t
 
 
@@ -753,8 +804,15 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
     passes a constant for blocks of one level, so the other levels' code drops out.
     tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
     if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL)."""
-    nx = NX_LINEAR if tyre == 0.0 else NX
+    nx = NX_LINEAR if tyre == 0.0 else NX_RK
     for j in range(lanes):
+        if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
+                                        or x[X_MOTOR_SETTLED, j] == 0.0):
+            # the EPS motor's torque for this step (vehicle_sim/steering/eps.py)
+            _eps.actuator_update(x, j, u[U_EPS_MOTOR_TORQUE, j], X_MOTOR_TORQUE, X_MOTOR_DELAY,
+                                 X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
+                                 P[P_EPS_LAG, j], P[P_EPS_STEP, j])
+        xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
             # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
             # end of the step, at constant rate; aux[5] keeps that target for the commit
@@ -840,19 +898,21 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
             x[X_DIVERGED, j] = 1.0
 
 
-# lane buffer rows: x, u, P, then k1..k4 and the RK4 stage state xt, then aux (course0, cos0,
-# sin0, the new state's ok flag, diverged before the step, the angle-mode wheel target)
+# lane buffer rows: x, u, P, then k1..k4 (the NX_RK integrated states) and the RK4 stage state
+# xt, then aux (course0, cos0, sin0, the new state's ok flag, diverged before the step, the
+# angle-mode wheel target)
 L_K = NX + NU + NP
-L_ROWS = L_K + 5 * NX + 6
+L_XT = L_K + 4 * NX_RK
+L_ROWS = L_XT + NX + 6
 
 
 @numba.njit(**_LOOP)
 def _lane_views(S):
     """x, u, P, k1, k2, k3, k4, xt, aux: the rows of a lane buffer (see L_ROWS)."""
     return (S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP],
-            S[L_K:L_K + NX], S[L_K + NX:L_K + 2 * NX], S[L_K + 2 * NX:L_K + 3 * NX],
-            S[L_K + 3 * NX:L_K + 4 * NX], S[L_K + 4 * NX:L_K + 5 * NX],
-            S[L_K + 5 * NX:L_ROWS])
+            S[L_K:L_K + NX_RK], S[L_K + NX_RK:L_K + 2 * NX_RK],
+            S[L_K + 2 * NX_RK:L_K + 3 * NX_RK], S[L_K + 3 * NX_RK:L_XT], S[L_XT:L_XT + NX],
+            S[L_XT + NX:L_ROWS])
 
 
 @numba.njit(**_LOOP)
@@ -870,8 +930,8 @@ def derivatives(x, u, P, dx):
     _check_vectors(x, u, P)
     if dx.shape[0] != NX:
         raise ValueError('model: derivative vector must have NX entries')
-    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.empty((NX, 1))
-    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])
+    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.zeros((NX, 1))
+    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])      # (discrete states: 0)
     for i in range(NX):
         dx[i] = dxs[i, 0]
     return a_t
@@ -994,7 +1054,7 @@ def _outputs(x, u, P, y):
     """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
     level, tyre = P[P_LEVEL, 0], P[P_TYRE_MODEL, 0]
     d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre)
-    dx = np.empty((NX, 1))
+    dx = np.zeros((NX, 1))
     a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
     v = x[X_SPEED, 0]
     lF, lR = P[P_LF, 0], P[P_LR, 0]
@@ -1039,6 +1099,27 @@ def _outputs(x, u, P, y):
     y[Y_POS_Y] = x[X_POS_Y, 0]
     y[Y_YAW] = x[X_YAW, 0]
     y[Y_YAW_ACC] = dx[X_YAW_RATE, 0]
+    # the EPS controller's signals (issue 12): at the analytic level the algebraic angles'
+    # rates by the same central difference as the road-wheel rate
+    iS, c_R = P[P_RATIO, 0], P[P_RACK_TRAVEL, 0]
+    rack = x[X_RACK_ANGLE, 0]
+    if level == 0.0:
+        twist = MT / P[P_CT, 0]                                         # 5.23
+        twist_rate = (fp[4] - fm[4]) / (2.0 * RATE_DIFFERENCE_STEP * P[P_CT, 0])
+        rack_rate = y[Y_RW_RATE] + (fp[3] - fm[3]) / (2.0 * RATE_DIFFERENCE_STEP) \
+            * P[P_INV_CR_AXLE, 0]                                       # 5.24: d* = d + MS/CR
+    else:
+        twist = y[Y_SW_ANGLE] - iS * rack                               # 5.23
+        rack_rate = x[X_RACK_RATE, 0]
+        twist_rate = x[X_SW_RATE, 0] - iS * rack_rate
+    y[Y_MOTOR_TORQUE] = x[X_MOTOR_TORQUE, 0]
+    y[Y_MOTOR_ANGLE] = P[P_EPS_GAIN, 0] * rack
+    y[Y_MOTOR_RATE] = P[P_EPS_GAIN, 0] * rack_rate
+    y[Y_TWIST] = twist
+    y[Y_TWIST_RATE] = twist_rate
+    y[Y_RACK_TRAVEL] = c_R * rack
+    y[Y_RACK_VELOCITY] = c_R * rack_rate
+    y[Y_RACK_FORCE] = MS / c_R                                          # 5.24: CR (d* - d) / c_R
     status = 0
     m, CRt, CF = P[P_MASS, 0], P[P_CR_TYRE, 0], P[P_CF, 0]
     Cfe = 1.0 / (1.0 / CF + P[P_TRAIL, 0] / P[P_CS, 0])              # 5.28
@@ -1101,11 +1182,11 @@ class Simulator:
 
     def set_inputs(self, **kw: float) -> None:
         """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
-        rear_steer_angle, side_force, yaw_moment. They hold until changed."""
+        rear_steer_angle, side_force, yaw_moment, eps_motor_torque. They hold until changed."""
         index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
                  'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
                  'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
-                 'yaw_moment': U_MZ_AERO}
+                 'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE}
         for key, value in kw.items():
             self.u[index[key]] = value
 

@@ -32,7 +32,12 @@ RECORD_FAILURE_ACTIONS = ('exit', 'continue')
 SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
-                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd')
+                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
+                   'eps_motor_torque_cmd')
+ASSIST_SOURCES = ('internal', 'external')
+EPS_TYPES = ('column', 'rack')
+DRIVER_MODELS = ('hands_off', 'hands_on')
+MAX_DEAD_TIME_STEPS = 16  # actuator dead-time register length (vehicle_sim.steering.eps)
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
@@ -224,6 +229,45 @@ SCHEMA: tuple[Spec, ...] = (
        'the closed forms and the step-response KPIs assume', 0.0, 1000.0),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
        'steering-wheel torque command limit; larger commands saturate at it', 0.0, 1000.0, True),
+    # --- steering: EPS motor, hands-on driver (issue 12, docs/steering_interfaces.md) ---
+    Spec('steering.assist_source', str, 'internal', '-', '', 'Sect. 5.3',
+         'internal: the model\'s assist (AS or the boost curve) acts; external: it is off and '
+         'only eps_motor_torque_cmd assists (a user\'s assist law); simple and complex levels',
+         choices=ASSIST_SOURCES),
+    Spec('steering.eps_type', str, 'column', '-', '', 'Sect. 5.3',
+         'where the EPS motor acts: column (on the pinion side of the torsion bar, through '
+         'eps_ratio) or rack (on the rack, through eps_ratio and rack_travel_ratio)',
+         choices=EPS_TYPES),
+    _f('steering.eps_ratio', 18.0, '-', 'i_M', 'Sect. 5.3',
+       'EPS gear: column type, column torque per motor torque (N m/N m, a worm gear); rack '
+       'type, rack force per motor torque (N/(N m) = rad/m, ball screw and belt)', 0.0, 1e5,
+       True),
+    _f('steering.eps_max_torque', 6.0, 'N m', 'T_M,max', 'Sect. 5.3',
+       'EPS motor torque limit (at the motor); larger commands saturate at it', 0.0, 1e4, True),
+    _f('steering.eps_max_torque_rate', 0.0, 'N m/s', 'dT_M,max', 'Sect. 5.3',
+       'EPS motor torque rate limit; 0 = no limit', 0.0, 1e7),
+    _f('steering.eps_bandwidth', 0.0, 'Hz', 'f_M', 'Sect. 5.3',
+       'EPS motor current-loop bandwidth as a first-order lag, time constant 1/(2 pi f_M); '
+       '0 = no lag', 0.0, 1e5),
+    _f('steering.eps_dead_time_steps', 0.0, 'steps', 'n_M', 'Sect. 5.3',
+       'EPS motor dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    _f('steering.rack_travel_ratio', 0.12, 'm/rad', 'c_R', 'Sect. 5.3',
+       'rack travel per road-wheel steer angle (the steering arm): the rack outputs in m and N '
+       'and the rack-type EPS gear use it', 0.0, 1.0, True),
+    Spec('steering.driver_model', str, 'hands_off', '-', '', 'Fig. 5.17',
+         'torque mode: hands_off = the torque command alone drives the wheel (0 = free '
+         'control); hands_on = a driver\'s arms hold driver_target_angle with '
+         'driver_arm_stiffness/damping/inertia, the torque command adds to them; simple and '
+         'complex levels', choices=DRIVER_MODELS),
+    _f('steering.driver_arm_inertia', 0.05, 'kg m^2', 'J_d', 'hands-on driver',
+       "the driver's arms' inertia about the steering-wheel axis (adds to wheel_inertia)",
+       0.0, 1.0),
+    _f('steering.driver_arm_stiffness', 10.0, 'N m/rad', 'k_d', 'hands-on driver',
+       "the driver's arms' stiffness about the target angle", 0.0, 1000.0),
+    _f('steering.driver_arm_damping', 1.0, 'N m s/rad', 'd_d', 'hands-on driver',
+       "the driver's arms' damping", 0.0, 50.0),
+    _f('steering.driver_target_angle', 0.0, 'rad', 'dH_d', 'hands-on driver',
+       'the steering-wheel angle the hands-on driver holds', -50.0, 50.0),
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
@@ -432,6 +476,17 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
     if 0.0 < sigma < 0.05:
         raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
                              '0 (off) or at least 0.05 m')
+    if flat['steering.model'] == 'analytic':
+        for name, value in (('steering.assist_source', 'external'),
+                            ('steering.driver_model', 'hands_on')):
+            if flat[name] == value:
+                raise ParameterError(f"{source}: parameter '{name}' = {value!r} needs "
+                                     'steering.model simple or complex (the analytic level has '
+                                     'no steering dynamics)')
+    n_dead = flat['steering.eps_dead_time_steps']
+    if n_dead != int(n_dead):
+        raise ParameterError(f"{source}: parameter 'steering.eps_dead_time_steps' = {n_dead:g} "
+                             'must be a whole number of steps')
     if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
         raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
                              "steering.model simple or complex (the analytic level's closed "

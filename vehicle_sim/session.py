@@ -73,6 +73,8 @@ COMMAND_TOPICS = {
     'disturbance': ('disturbance', 'geometry_msgs/msg/Wrench'),
     # road.friction from a topic (a low-mu patch); applied and recorded as a parameter change
     'road_friction_cmd': ('road_friction_cmd', 'std_msgs/msg/Float64'),
+    # EPS motor torque at the motor, N m (docs/steering_interfaces.md)
+    'eps_motor_torque_cmd': ('eps_motor_torque_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -88,6 +90,19 @@ SIGNAL_TOPICS = {
     'slip_angle_front': 'tyres/slip_angle_front',             # rad, alpha_F (5.8)
     'slip_angle_rear': 'tyres/slip_angle_rear',               # rad, alpha_R (5.9)
 }
+# The EPS controller's signals (issue 12, docs/steering_interfaces.md): one sensor_msgs/JointState
+# per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,
+# the model.OUTPUT_NAMES of its position, velocity and effort).
+JOINT_TOPICS = {
+    'torsion_bar': ('torsion_bar_torque',      # twist rad, rad/s; MT N m (5.23)
+                    ('torsion_bar_twist', 'torsion_bar_twist_rate', 'torsion_bar_torque')),
+    'eps_motor': ('motor_torque',              # at the motor: rad, rad/s, applied torque N m
+                  ('motor_angle', 'motor_rate', 'motor_torque')),
+    'rack': ('rack_force',                     # rack travel m, m/s; tie-rod force N (5.24)
+             ('rack_travel', 'rack_velocity', 'rack_force')),
+    'steering_wheel': ('steering_wheel_rate',  # dH rad, rad/s; driver torque MH N m
+                       ('steering_wheel_angle', 'steering_wheel_rate', 'steering_wheel_torque')),
+}
 OUTPUT_TOPICS = {
     **{name: (name, 'std_msgs/msg/Float64') for name in FLOAT_OUTPUTS},
     **{name: (topic, 'std_msgs/msg/Float64') for name, topic in SIGNAL_TOPICS.items()},
@@ -95,6 +110,7 @@ OUTPUT_TOPICS = {
     'odom': ('odom', 'nav_msgs/msg/Odometry'),
     'imu': ('imu', 'sensor_msgs/msg/Imu'),
     'joint_states': ('steering/joint_states', 'sensor_msgs/msg/JointState'),
+    **{name: (topic, 'sensor_msgs/msg/JointState') for name, (topic, _) in JOINT_TOPICS.items()},
     'applied_inputs': ('applied_inputs', 'std_msgs/msg/Float64MultiArray'),
     # lateral errors to the reference path (vehicle_sim.reference_path), when there is one
     **{name: (name, 'std_msgs/msg/Float64') for name in path_mod.OUTPUTS},
@@ -330,6 +346,9 @@ class Session:
                 check_value('road.friction', value, 'road_friction_cmd')
             except ParameterError as exc:
                 return str(exc)
+        if name == 'eps_motor_torque_cmd' and p.steering.model == 'analytic':
+            return ('eps_motor_torque_cmd: steering.model analytic has no rack dynamics for the '
+                    'motor to act on (use simple or complex)')
         return None
 
     def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
@@ -588,6 +607,8 @@ class Session:
             u[model.U_SPEED] = value
         elif name == 'rear_steer_angle_cmd':
             u[model.U_REAR_STEER] = value
+        elif name == 'eps_motor_torque_cmd':
+            u[model.U_EPS_MOTOR_TORQUE] = value      # the motor's limits act in the model
         elif name == 'road_friction_cmd':
             with self._lock:
                 self._latest_params = self._latest_params.replace(**{'road.friction': value})
