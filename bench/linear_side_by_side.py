@@ -62,6 +62,31 @@ def cases(M, prm, config):
     return single, batch, out
 
 
+def side_by_side(cases_of, configs, Mb, pb, repeats):
+    """Time cases_of(model, params, config) -> (single, batch, out) in this tree and the base
+    alternately, best of `repeats`, and print the figures and whether the states agree."""
+    for config in configs:
+        runs = {'this': cases_of(model, params, config), 'base': cases_of(Mb, pb, config)}
+        for which in runs.values():              # compile / load caches
+            which[0]()
+            which[1]()
+        same = all(np.array_equal(runs['this'][2][k], runs['base'][2][k])
+                   for k in ('single', 'batch'))
+        best = {(w, k): np.inf for w in runs for k in ('single', 'batch')}
+        for _ in range(repeats):
+            for w, (single, batch, _) in runs.items():
+                for k, fn in (('single', single), ('batch', batch)):
+                    t0 = time.perf_counter()
+                    fn()
+                    best[w, k] = min(best[w, k], time.perf_counter() - t0)
+        print(f'  {config}: states bit-identical: {same}  (load {os.getloadavg()[0]:.2f})')
+        for k, steps, unit in (('single', 10000, 'us/step'), ('batch', 2e6, 'M vehicle-steps/s')):
+            vals = {w: (best[w, k] / steps * 1e6 if k == 'single' else steps / best[w, k] / 1e6)
+                    for w in runs}
+            print(f"    {k:7s} this {vals['this']:8.3f}  base {vals['base']:8.3f}  {unit}  "
+                  f"(this/base {vals['this'] / vals['base']:.3f})")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--base', required=True, help='the other checkout (its root directory)')
@@ -70,26 +95,7 @@ def main(argv=None):
     Mb, pb = load_package(a.base, 'vehicle_sim_base')
     print(f'linear tyres: this tree vs {a.base}, best of {a.repeats} (alternating), '
           f'{os.cpu_count()} CPUs')
-    for config in ('complex.yaml', 'default.yaml'):
-        runs = {'this': cases(model, params, config), 'base': cases(Mb, pb, config)}
-        for which in runs.values():              # compile / load caches
-            which[0]()
-            which[1]()
-        same = all(np.array_equal(runs['this'][2][k], runs['base'][2][k])
-                   for k in ('single', 'batch'))
-        best = {(w, k): np.inf for w in runs for k in ('single', 'batch')}
-        for _ in range(a.repeats):
-            for w, (single, batch, _) in runs.items():
-                for k, fn in (('single', single), ('batch', batch)):
-                    t0 = time.perf_counter()
-                    fn()
-                    best[w, k] = min(best[w, k], time.perf_counter() - t0)
-        print(f'  {config}: states bit-identical: {same}')
-        for k, steps, unit in (('single', 10000, 'us/step'), ('batch', 2e6, 'M vehicle-steps/s')):
-            vals = {w: (best[w, k] / steps * 1e6 if k == 'single' else steps / best[w, k] / 1e6)
-                    for w in runs}
-            print(f"    {k:7s} this {vals['this']:8.3f}  base {vals['base']:8.3f}  {unit}  "
-                  f"(this/base {vals['this'] / vals['base']:.3f})")
+    side_by_side(cases, ('complex.yaml', 'default.yaml'), Mb, pb, a.repeats)
     return 0
 
 

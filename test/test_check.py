@@ -168,6 +168,39 @@ def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path)
     assert motor.peak > 0.1                              # the motor did act
 
 
+def test_check_of_a_steer_by_wire_session_run(tmp_path):
+    """Steer-by-wire: the rack reference's and the feedback actuator's registers and the
+    rack loop re-simulate bit for bit, with the new signals and a switch back to mechanical."""
+    pytest.importorskip('rclpy')
+    from vehicle_sim.messages import Codec
+    from vehicle_sim.session import Session
+    p = default_params(**{'steering.system': 'steer_by_wire',
+                          'steering.rack_actuator_dead_time_steps': 4.0,
+                          'steering.rack_actuator_max_rate': 0.3,
+                          'steering.feedback_dead_time_steps': 2.0,
+                          'steering.feedback_bandwidth': 20.0})
+    rec = Recorder(str(tmp_path / 'sbw'))
+    s = Session(p, codec=Codec(), recorder=rec)
+    s.submit('steering_wheel_torque_cmd', 0.0, at_step=0)
+    s.submit('road_wheel_angle_cmd', 0.01, at_step=100)
+    s.run_to(800)
+    s.submit('feedback_torque_cmd', -1.5)
+    s.submit('road_wheel_angle_cmd', -0.004)
+    s.run_to(1600)
+    assert s.set_params({'steering.system': 'mechanical'}) is None
+    s.run_to(2200)
+    rec.close()
+    with BagReader(str(tmp_path / 'sbw')) as bag:
+        result = check(bag)
+    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
+    names = {x.name for x in result.signals}
+    assert {'/steering/rack_actuator_force', '/steering/road_wheel_angle_reference',
+            '/steering/feedback_torque', '/rack_force effort[0]'} <= names
+    assert all(x.max_error == 0.0 for x in result.signals)
+    peak = {x.name: x.peak for x in result.signals}
+    assert peak['/steering/rack_actuator_force'] > 10.0 and peak['/steering/feedback_torque'] > 1.0
+
+
 def test_check_of_a_bag_from_before_the_eps_motor(tmp_path):
     """A bag of the previous model version (7 inputs per applied_inputs record, 19 states)
     re-simulates with the motor command and states at 0."""

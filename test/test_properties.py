@@ -33,13 +33,14 @@ LATERAL_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in (
     'aligning_torque', 'torsion_bar_torque', 'assist_torque', 'lateral_force_front',
     'lateral_force_rear', 'slip_angle_front', 'slip_angle_rear', 'y', 'yaw', 'yaw_acceleration',
     'motor_torque', 'motor_angle', 'motor_rate', 'torsion_bar_twist', 'torsion_bar_twist_rate',
-    'rack_travel', 'rack_velocity', 'rack_force')]
+    'rack_travel', 'rack_velocity', 'rack_force', 'rack_actuator_force',
+    'road_wheel_angle_reference', 'feedback_torque')]
 EVEN_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in ('speed', 'longitudinal_acceleration', 'x',
                                                   'status')]
 assert sorted(LATERAL_OUTPUTS + EVEN_OUTPUTS) == list(range(M.NY))
 # the lateral inputs; mode and speed are even
 LATERAL_INPUTS = [M.U_SW_ANGLE, M.U_SW_TORQUE, M.U_REAR_STEER, M.U_FY_AERO, M.U_MZ_AERO,
-                  M.U_EPS_MOTOR_TORQUE]
+                  M.U_EPS_MOTOR_TORQUE, M.U_RW_ANGLE_CMD, M.U_FEEDBACK_TORQUE]
 
 _PACKED = {}
 

@@ -223,3 +223,130 @@ def test_session_rejects_motor_torque_at_the_analytic_level():
     reason = s.submit('eps_motor_torque_cmd', 1.0)
     assert reason and reason.startswith('eps_motor_torque_cmd:') and 'analytic' in reason
     assert s.submit('eps_motor_torque_cmd', float('nan')) is not None
+
+
+# ------------------------------------------------------------------------------ steer-by-wire
+
+def _sbw(**flat):
+    return H.load('complex.yaml', **{'steering.model': 'simple',
+                                     'steering.system': 'steer_by_wire', **flat})
+
+
+def _rack_step(p, A=0.05, k0=10, n_steps=400):
+    """Rack angle d* and actuator force at boundaries 0..n_steps for a road-wheel angle command
+    step A at boundary k0, the car at standstill (v = 0: no tyre force, MS = 0)."""
+    sim = M.Simulator(p)
+    rack, force = [], []
+    for k in range(n_steps + 1):
+        if k == k0:
+            sim.set_inputs(road_wheel_angle=A)
+        rack.append(sim.x[M.X_RACK_ANGLE])
+        force.append(sim.outputs()[M.Y_RACK_ACTUATOR_FORCE])
+        sim.advance(1)
+    return np.arange(n_steps + 1), np.array(rack), np.array(force)
+
+
+def test_steer_by_wire_rack_follows_a_step_with_the_actuator_dynamics():
+    """Standstill (MS = 0), simple level, no saturation: the position loop with feedforward
+    (steer_by_wire.py) makes JR d*'' = JR (w^2 (d_ref - d*) - 2 zeta w d*'), so with zeta = 1
+    the response to a reference step A at t0 is critically damped:
+        d*(t) = A (1 - (1 + w (t - t0)) exp(-w (t - t0))),  t0 = t_{k0 + n}
+    (the reference follows the command after the dead time of n steps, held over a step as the
+    motor torque is). RK4 at w h = 0.031 is exact to ~1e-9 A; tolerance 1e-7 A."""
+    f, n, A, k0, h = 5.0, 3, 0.05, 10, 1e-3
+    p = _sbw(**{'simulation.initial_speed': 0.0, 'steering.rack_actuator_bandwidth': f,
+                'steering.rack_actuator_dead_time_steps': float(n)})
+    k, rack, _ = _rack_step(p, A, k0)
+    w = 2.0 * math.pi * f
+    tau = np.maximum(k - k0 - n, 0) * h
+    expected = A * (1.0 - (1.0 + w * tau) * np.exp(-w * tau))
+    assert np.abs(rack - expected).max() < 1e-7 * A
+    assert rack[k0 + n] == 0.0 and rack[k0 + n + 1] > 0.0
+
+
+def test_steer_by_wire_rack_force_limit_and_rate_limit():
+    """Force limit F_max = 1000 N at the rack (c_R F_max = 120 N m about the steering axes):
+    the first demand JR w^2 A = 16 (2 pi 10)^2 0.05 = 3158 N m saturates, and while saturated
+    JR d*'' = c_R F_max - dR d*' (MS = 0, standstill), so
+        d*(t) = (F/dR) (t - (JR/dR) (1 - exp(-dR t / JR))),  F = c_R F_max;
+    the published actuator force is F_max. Tolerance 1e-6 of the travel: RK4's truncation error
+    for the rack's own mode dR/JR = 69 1/s, (69 h)^4 / 120 = 2e-7 per unit. Rate limit R on the
+    reference: d_ref = R h (k - k0)."""
+    p = _sbw(**{'simulation.initial_speed': 0.0, 'steering.rack_actuator_max_force': 1000.0})
+    k, rack, force = _rack_step(p, 0.05, 10, 60)
+    s = p.steering
+    F, JR, dR, h = 1000.0 * s.rack_travel_ratio, s.rack_inertia, s.rack_damping, 1e-3
+    t = np.maximum(k - 10, 0) * h
+    expected = F / dR * (t - JR / dR * (1.0 - np.exp(-dR * t / JR)))
+    early = slice(0, 31)                                 # 20 ms of saturation
+    assert np.abs(rack[early] - expected[early]).max() < 1e-6 * expected[30]
+    assert force[11:31] == pytest.approx(1000.0, rel=1e-12)
+    p = _sbw(**{'simulation.initial_speed': 0.0, 'steering.rack_actuator_max_rate': 0.5})
+    sim = M.Simulator(p)
+    sim.set_inputs(road_wheel_angle=0.05)
+    refs = []
+    for _ in range(120):
+        sim.advance(1)
+        refs.append(sim.outputs()[M.Y_RW_ANGLE_REF])
+    assert refs[:100] == pytest.approx([0.5e-3 * (i + 1) for i in range(100)], rel=1e-12)
+    assert refs[100:] == [0.05] * 20
+
+
+def test_steer_by_wire_steady_yaw_rate_is_that_of_rigid_steering():
+    """80 km/h, road-wheel angle command d = 0.005 rad: in steady state the loop puts the road
+    wheels exactly at d (its reference includes the axle compliance MS/CR), so the yaw rate is
+    the closed form of the road-wheel angle with the tyres' own stiffnesses (rigid steering,
+    CaF,eff = CaF): r = v d / (l (1 + K v^2)), K = m (CaR lR - CaF lF) / (CaF CaR l^2) (5.42,
+    5.45 with iS = 1). Tolerance 1e-6: settled (last second constant to 1e-8)."""
+    d = 0.005
+    p = _sbw()
+    m, lF, lR, CF, CR = 1700.0, 1.4, 1.4, 220000.0, 220000.0
+    l = lF + lR
+    K = m * (CR * lR - CF * lF) / (CF * CR * l * l)
+    expected = V80 * d / (l * (1.0 + K * V80 ** 2))
+    sim = M.Simulator(p)
+    sim.set_inputs(road_wheel_angle=d, mode=M.MODE_TORQUE)
+    sim.advance(4000)
+    before = sim.output('yaw_rate')
+    sim.advance(1000)
+    assert sim.output('yaw_rate') == pytest.approx(before, rel=1e-8)
+    assert sim.output('yaw_rate') == pytest.approx(expected, rel=1e-6)
+    assert sim.output('road_wheel_angle') == pytest.approx(d, rel=1e-9)
+    # the mechanical car with the same road-wheel angle would need CaF,eff < CaF: no effect
+    # here, and the tie-rod force is published for the user's feedback law (MS / c_R > 0)
+    assert sim.output('rack_force') > 0.0 and sim.output('torsion_bar_torque') == 0.0
+
+
+def test_steer_by_wire_wheel_stays_where_the_feedback_torque_puts_it():
+    """The steering wheel is decoupled: with a hands-on driver (k_d, target 0) and a feedback
+    torque T_fb its steady angle is T_fb / k_d, whatever the road wheels do (the aligning
+    torque reaches the driver only through T_fb): the wheel's trajectory is bit-identical for
+    two road-wheel commands. Hands off with T_fb = 0 the wheel stays at 0 while cornering."""
+    k_d, T_fb = 10.0, 0.5
+    p = _sbw(**{'steering.driver_model': 'hands_on', 'steering.driver_arm_stiffness': k_d})
+    wheels = []
+    for d in (0.0, 0.005):
+        sim = M.Simulator(p)
+        sim.set_inputs(mode=M.MODE_TORQUE, road_wheel_angle=d, feedback_torque=T_fb)
+        trace = []
+        for _ in range(60):
+            sim.advance(100)
+            trace.append(sim.output('steering_wheel_angle'))
+        wheels.append(trace)
+        assert trace[-1] == pytest.approx(T_fb / k_d, rel=1e-9)
+    assert wheels[0] == wheels[1]
+    free = M.Simulator(_sbw())
+    free.set_inputs(mode=M.MODE_TORQUE, road_wheel_angle=0.005)
+    free.advance(3000)
+    assert free.output('steering_wheel_angle') == 0.0 and free.output('yaw_rate') > 0.01
+
+
+def test_session_accepts_steer_by_wire_commands_only_in_steer_by_wire():
+    from vehicle_sim.session import Session
+    s = Session(H.load('complex.yaml'))
+    for name in ('road_wheel_angle_cmd', 'feedback_torque_cmd'):
+        reason = s.submit(name, 0.01)
+        assert reason and reason.startswith(name) and 'steer_by_wire' in reason
+    s = Session(_sbw())
+    assert s.submit('road_wheel_angle_cmd', 0.01) is None
+    assert s.submit('feedback_torque_cmd', 1.0) is None

@@ -34,7 +34,8 @@ acceleration are positive in a left turn. SI units everywhere.
   linear range, 8 low-speed blend, 16 unstable in free control).
 * applied_inputs (std_msgs/Float64MultiArray): data = [k, u_0 .. u_{NU-1}] (model.U_* order:
   mode (0 angle, 1 torque), steering-wheel angle, steering-wheel torque, speed command, rear steer
-  angle, side force, yaw moment, EPS motor torque command).
+  angle, side force, yaw moment, EPS motor torque, road-wheel angle and feedback torque
+  commands).
 """
 from __future__ import annotations
 

@@ -53,6 +53,7 @@ from numba.np.arrayobj import populate_array as _populate_array
 from . import tyres
 from .steering import driver as _driver
 from .steering import eps as _eps
+from .steering import steer_by_wire as _sbw
 from .lane_math import atan as _atan
 from .lane_math import cos_sin as _cos_sin
 from .params import MAX_CURVE_POINTS, Params
@@ -85,7 +86,15 @@ NX_RK = 19             # the states RK4 integrates (those after it are updated o
 X_MOTOR_TORQUE = 19    # N m, applied EPS motor torque (after dead time, limit, lag, rate limit)
 X_MOTOR_SETTLED = 20   # 1.0 while the motor actuator is at rest (its update is skipped)
 X_MOTOR_DELAY = 21     # N m, dead-time register: the last commands, newest first
-NX = X_MOTOR_DELAY + _eps.MAX_DEAD_TIME_STEPS
+# steer-by-wire (steer_by_wire.py): the rack actuator's road-wheel angle reference and the
+# hand-wheel feedback actuator's torque, each with its flag and dead-time register as above
+X_RACK_REF = X_MOTOR_DELAY + _eps.MAX_DEAD_TIME_STEPS   # rad, road-wheel angle reference
+X_RACK_REF_SETTLED = X_RACK_REF + 1
+X_RACK_REF_DELAY = X_RACK_REF + 2
+X_FEEDBACK_TORQUE = X_RACK_REF_DELAY + _eps.MAX_DEAD_TIME_STEPS   # N m at the steering wheel
+X_FEEDBACK_SETTLED = X_FEEDBACK_TORQUE + 1
+X_FEEDBACK_DELAY = X_FEEDBACK_TORQUE + 2
+NX = X_FEEDBACK_DELAY + _eps.MAX_DEAD_TIME_STEPS
 NX_LINEAR = 15         # the states the linear tyre uses (the others stay 0)
 
 # --- inputs (held over a step) ---
@@ -97,7 +106,9 @@ U_REAR_STEER = 4     # rad, rear-axle steer angle dR
 U_FY_AERO = 5        # N, aerodynamic side force FYa at the CG (e.g. a crosswind gust)
 U_MZ_AERO = 6        # N m, aerodynamic yaw moment MZa
 U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd; issue 12)
-NU = 8
+U_RW_ANGLE_CMD = 8       # rad, steer-by-wire road-wheel angle command (road_wheel_angle_cmd)
+U_FEEDBACK_TORQUE = 9    # N m, steer-by-wire feedback torque on the wheel (feedback_torque_cmd)
+NU = 10
 NU_BEFORE_EPS = 7        # old bags' applied_inputs hold this many (the EPS command is 0)
 MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
@@ -133,7 +144,12 @@ P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
 (P_ASSIST_ON, P_EPS_GAIN, P_EPS_MAX, P_EPS_LAG, P_EPS_STEP, P_EPS_DEAD, P_RACK_TRAVEL,
  P_DRIVER_ON, P_DRIVER_K, P_DRIVER_D, P_DRIVER_TARGET) = range(P_MAX_SW_RATE + 1,
                                                              P_MAX_SW_RATE + 12)
-NP = P_DRIVER_TARGET + 1
+# steer-by-wire (steer_by_wire.py): on (1), rack loop stiffness JR w^2 and damping 2 zeta w JR,
+# force limit about the steering axes, reference limit (the lock), reference step limit, dead
+# time; feedback actuator limit, lag factor, step limit, dead time
+(P_SBW_ON, P_RACK_K, P_RACK_C, P_RACK_FMAX, P_RACK_REF_MAX, P_RACK_REF_STEP, P_RACK_DEAD,
+ P_FB_MAX, P_FB_LAG, P_FB_STEP, P_FB_DEAD) = range(P_DRIVER_TARGET + 1, P_DRIVER_TARGET + 12)
+NP = P_FB_DEAD + 1
 GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -143,10 +159,12 @@ LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
  Y_SLIP_REAR, Y_SPEED, Y_LON_ACC, Y_POS_X, Y_POS_Y, Y_YAW, Y_YAW_ACC, Y_STATUS) = range(22)
 # EPS controller's signals (issue 12, docs/steering_interfaces.md): motor torque, angle, rate
 # at the motor; torsion-bar twist dH - iS d* and its rate; rack travel c_R d*, its velocity,
-# and the tie-rod force on the rack MS / c_R (5.24)
+# and the tie-rod force on the rack MS / c_R (5.24); steer-by-wire: the rack actuator's force
+# (N, at the rack), its road-wheel angle reference, the applied feedback torque
 (Y_MOTOR_TORQUE, Y_MOTOR_ANGLE, Y_MOTOR_RATE, Y_TWIST, Y_TWIST_RATE, Y_RACK_TRAVEL,
- Y_RACK_VELOCITY, Y_RACK_FORCE) = range(22, 30)
-NY = 30
+ Y_RACK_VELOCITY, Y_RACK_FORCE, Y_RACK_ACTUATOR_FORCE, Y_RW_ANGLE_REF,
+ Y_FEEDBACK_TORQUE) = range(22, 33)
+NY = 33
 OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
                 'steering_wheel_rate', 'steering_wheel_torque', 'road_wheel_angle',
                 'road_wheel_rate', 'aligning_torque', 'torsion_bar_torque', 'assist_torque',
@@ -154,10 +172,11 @@ OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_
                 'slip_angle_rear', 'speed', 'longitudinal_acceleration', 'x', 'y', 'yaw',
                 'yaw_acceleration', 'status', 'motor_torque', 'motor_angle', 'motor_rate',
                 'torsion_bar_twist', 'torsion_bar_twist_rate', 'rack_travel', 'rack_velocity',
-                'rack_force')
+                'rack_force', 'rack_actuator_force', 'road_wheel_angle_reference',
+                'feedback_torque')
 OUTPUT_UNITS = ('rad/s', 'rad', 'm/s^2', 'rad', 'rad/s', 'N m', 'rad', 'rad/s', 'N m', 'N m',
                 'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-',
-                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N')
+                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N', 'N', 'rad', 'N m')
 
 # --- status bits (Y_STATUS) ---
 STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5.42): unstable
@@ -269,6 +288,18 @@ def _pack_eps(P, p: Params) -> None:
         P[P_DRIVER_K], P[P_DRIVER_D] = s.driver_arm_stiffness, s.driver_arm_damping
         P[P_DRIVER_TARGET] = s.driver_target_angle
         P[P_INV_JH] = 1.0 / (s.wheel_inertia + s.driver_arm_inertia)   # the arms move with it
+    P[P_SBW_ON] = 1.0 if s.system == 'steer_by_wire' else 0.0
+    w = 2.0 * math.pi * s.rack_actuator_bandwidth
+    P[P_RACK_K] = s.rack_inertia * w * w
+    P[P_RACK_C] = 2.0 * s.rack_actuator_damping_ratio * w * s.rack_inertia
+    P[P_RACK_FMAX] = s.rack_actuator_max_force * s.rack_travel_ratio
+    P[P_RACK_REF_MAX] = s.max_wheel_angle / s.ratio
+    P[P_RACK_REF_STEP] = _eps.rate_step(s.rack_actuator_max_rate, h)
+    P[P_RACK_DEAD] = s.rack_actuator_dead_time_steps
+    P[P_FB_MAX] = s.feedback_max_torque
+    P[P_FB_LAG] = _eps.lag_factor(s.feedback_bandwidth, h)
+    P[P_FB_STEP] = _eps.rate_step(s.feedback_max_torque_rate, h)
+    P[P_FB_DEAD] = s.feedback_dead_time_steps
 
 
 def _pack_tyres(P, p: Params) -> None:
@@ -324,10 +355,12 @@ def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
 def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
            steering_wheel_torque: float = 0.0, speed: float = 0.0, rear_steer_angle: float = 0.0,
            side_force: float = 0.0, yaw_moment: float = 0.0,
-           eps_motor_torque: float = 0.0) -> np.ndarray:
+           eps_motor_torque: float = 0.0, road_wheel_angle: float = 0.0,
+           feedback_torque: float = 0.0) -> np.ndarray:
     """An input vector; speed is the commanded speed in m/s."""
     u = np.zeros(NU)
     u[U_EPS_MOTOR_TORQUE] = eps_motor_torque
+    u[U_RW_ANGLE_CMD], u[U_FEEDBACK_TORQUE] = road_wheel_angle, feedback_torque
     u[U_MODE], u[U_SW_ANGLE], u[U_SW_TORQUE], u[U_SPEED] = (mode, steering_wheel_angle,
                                                             steering_wheel_torque, speed)
     u[U_REAR_STEER], u[U_FY_AERO], u[U_MZ_AERO] = rear_steer_angle, side_force, yaw_moment
@@ -399,14 +432,18 @@ def _steering_torques(x, u, P, j, level, v, sw, rack):
     """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque."""
     MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
     MA = _assist_torque(MT, v, P, j, level)
+    if P[P_SBW_ON, j] != 0.0:
+        MT = 0.0                                     # steer-by-wire: wheel and rack decoupled
+        MA = 0.0
     if u[U_MODE, j] == MODE_TORQUE:
         MH = u[U_SW_TORQUE, j]
         if P[P_DRIVER_ON, j] != 0.0:
             MH = _driver.hands_on_torque(MH, sw, x[X_SW_RATE, j], P[P_DRIVER_K, j],
                                          P[P_DRIVER_D, j], P[P_DRIVER_TARGET, j])
     else:
-        # torque the driver needs: the wheel moves at constant rate within a step
-        MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
+        # torque the driver needs: the wheel moves at constant rate within a step (against the
+        # steer-by-wire feedback torque, 0 in a mechanical system)
+        MH = MT - P[P_SBW_ON, j] * x[X_FEEDBACK_TORQUE, j] + P[P_DH, j] * x[X_SW_RATE, j]
         if level == 2.0:
             MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
                             P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
@@ -751,7 +788,9 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             dx[X_Z_COLUMN, j] = _friction_rate(x[X_Z_COLUMN, j], sw_rate, P[P_INV_Z_COLUMN, j])
             dx[X_Z_RACK, j] = _friction_rate(x[X_Z_RACK, j], rack_rate, P[P_INV_Z_RACK, j])
         if u[U_MODE, j] == MODE_TORQUE:
-            dx[X_SW_RATE, j] = (MH - MT - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
+            # (+ the steer-by-wire feedback torque: 0 in a mechanical system)
+            dx[X_SW_RATE, j] = (MH - MT + P[P_SBW_ON, j] * x[X_FEEDBACK_TORQUE, j]
+                                - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
         # steering lock: the rack's end stop at +-max_wheel_angle / iS (damped while pressing in)
         rack_lock = P[P_SW_LOCK, j] * P[P_INV_RATIO, j]
         excess = x[X_RACK_ANGLE, j] - min(max(x[X_RACK_ANGLE, j], -rack_lock), rack_lock)
@@ -760,9 +799,20 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             F_stop += P[P_C_STOP, j] * rack_rate
         dx[X_RACK_ANGLE, j] = rack_rate
         # the EPS motor torque (held over the step, 0 when unused) about the steering axes
-        dx[X_RACK_RATE, j] = (iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j] - MS
-                              - P[P_DR, j] * rack_rate - F_rack - F_stop) * P[P_INV_JR, j]
+        drive = iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j]
+        if P[P_SBW_ON, j] != 0.0:
+            drive += _rack_actuator(x, P, j, MS)                 # MT = MA = 0 (steer-by-wire)
+        dx[X_RACK_RATE, j] = (drive - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
+            * P[P_INV_JR, j]
     return a_t
+
+
+@numba.njit(**_LANE)
+def _rack_actuator(x, P, j, MS):
+    """Steer-by-wire rack actuator torque about the steering axes (steer_by_wire.py)."""
+    return _sbw.rack_actuator_torque(x[X_RACK_REF, j], x[X_RACK_ANGLE, j], x[X_RACK_RATE, j], MS,
+                                     P[P_INV_CR_AXLE, j], P[P_DR, j], P[P_RACK_K, j],
+                                     P[P_RACK_C, j], P[P_RACK_FMAX, j])
 
 
 @numba.njit(**_LANE)
@@ -813,6 +863,19 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
                                  X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
                                  P[P_EPS_LAG, j], P[P_EPS_STEP, j])
         xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
+        if x[X_DIVERGED, j] == 0.0 and (u[U_RW_ANGLE_CMD, j] != 0.0
+                                        or x[X_RACK_REF_SETTLED, j] == 0.0):
+            # steer-by-wire rack reference: dead time, lock, rate limit (no lag)
+            _eps.actuator_update(x, j, u[U_RW_ANGLE_CMD, j], X_RACK_REF, X_RACK_REF_DELAY,
+                                 X_RACK_REF_SETTLED, P[P_RACK_DEAD, j], P[P_RACK_REF_MAX, j], 1.0,
+                                 P[P_RACK_REF_STEP, j])
+        if x[X_DIVERGED, j] == 0.0 and (u[U_FEEDBACK_TORQUE, j] != 0.0
+                                        or x[X_FEEDBACK_SETTLED, j] == 0.0):
+            _eps.actuator_update(x, j, u[U_FEEDBACK_TORQUE, j], X_FEEDBACK_TORQUE,
+                                 X_FEEDBACK_DELAY, X_FEEDBACK_SETTLED, P[P_FB_DEAD, j],
+                                 P[P_FB_MAX, j], P[P_FB_LAG, j], P[P_FB_STEP, j])
+        xt[X_RACK_REF, j] = x[X_RACK_REF, j]
+        xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
             # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
             # end of the step, at constant rate; aux[5] keeps that target for the commit
@@ -1112,6 +1175,13 @@ def _outputs(x, u, P, y):
         twist = y[Y_SW_ANGLE] - iS * rack                               # 5.23
         rack_rate = x[X_RACK_RATE, 0]
         twist_rate = x[X_SW_RATE, 0] - iS * rack_rate
+    y[Y_RACK_ACTUATOR_FORCE] = 0.0
+    if P[P_SBW_ON, 0] != 0.0:
+        twist = 0.0                                   # steer-by-wire: no torsion-bar path
+        twist_rate = 0.0
+        y[Y_RACK_ACTUATOR_FORCE] = _rack_actuator(x, P, 0, MS) / c_R
+    y[Y_RW_ANGLE_REF] = x[X_RACK_REF, 0]
+    y[Y_FEEDBACK_TORQUE] = x[X_FEEDBACK_TORQUE, 0]
     y[Y_MOTOR_TORQUE] = x[X_MOTOR_TORQUE, 0]
     y[Y_MOTOR_ANGLE] = P[P_EPS_GAIN, 0] * rack
     y[Y_MOTOR_RATE] = P[P_EPS_GAIN, 0] * rack_rate
@@ -1182,11 +1252,13 @@ class Simulator:
 
     def set_inputs(self, **kw: float) -> None:
         """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
-        rear_steer_angle, side_force, yaw_moment, eps_motor_torque. They hold until changed."""
+        rear_steer_angle, side_force, yaw_moment, eps_motor_torque, road_wheel_angle,
+        feedback_torque. They hold until changed."""
         index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
                  'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
                  'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
-                 'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE}
+                 'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE,
+                 'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE}
         for key, value in kw.items():
             self.u[index[key]] = value
 

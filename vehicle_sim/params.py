@@ -33,8 +33,9 @@ SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
                    'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
-                   'eps_motor_torque_cmd')
+                   'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd')
 ASSIST_SOURCES = ('internal', 'external')
+STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
 MAX_DEAD_TIME_STEPS = 16  # actuator dead-time register length (vehicle_sim.steering.eps)
@@ -67,6 +68,21 @@ class Spec:
 
 def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=False):
     return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
+
+
+def _torque_actuator(prefix: str, what: str, symbol: str, max_torque: float) -> list[Spec]:
+    """The four parameters of a torque actuator (vehicle_sim.steering.eps.actuator_update)."""
+    return [
+        _f(f'{prefix}_max_torque', max_torque, 'N m', f'T_{symbol},max', 'Sect. 5.3',
+           f'{what} torque limit; larger commands saturate at it', 0.0, 1e4, True),
+        _f(f'{prefix}_max_torque_rate', 0.0, 'N m/s', f'dT_{symbol},max', 'Sect. 5.3',
+           f'{what} torque rate limit; 0 = no limit', 0.0, 1e7),
+        _f(f'{prefix}_bandwidth', 0.0, 'Hz', f'f_{symbol}', 'Sect. 5.3',
+           f'{what} current-loop bandwidth as a first-order lag, time constant 1/(2 pi f); '
+           '0 = no lag', 0.0, 1e5),
+        _f(f'{prefix}_dead_time_steps', 0.0, 'steps', f'n_{symbol}', 'Sect. 5.3',
+           f'{what} dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    ]
 
 
 # MF 5.2 coefficients (.tir names, lower case): default value (set A), unit, meaning
@@ -242,15 +258,7 @@ SCHEMA: tuple[Spec, ...] = (
        'EPS gear: column type, column torque per motor torque (N m/N m, a worm gear); rack '
        'type, rack force per motor torque (N/(N m) = rad/m, ball screw and belt)', 0.0, 1e5,
        True),
-    _f('steering.eps_max_torque', 6.0, 'N m', 'T_M,max', 'Sect. 5.3',
-       'EPS motor torque limit (at the motor); larger commands saturate at it', 0.0, 1e4, True),
-    _f('steering.eps_max_torque_rate', 0.0, 'N m/s', 'dT_M,max', 'Sect. 5.3',
-       'EPS motor torque rate limit; 0 = no limit', 0.0, 1e7),
-    _f('steering.eps_bandwidth', 0.0, 'Hz', 'f_M', 'Sect. 5.3',
-       'EPS motor current-loop bandwidth as a first-order lag, time constant 1/(2 pi f_M); '
-       '0 = no lag', 0.0, 1e5),
-    _f('steering.eps_dead_time_steps', 0.0, 'steps', 'n_M', 'Sect. 5.3',
-       'EPS motor dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    *_torque_actuator('steering.eps', 'EPS motor (at the motor)', 'M', 6.0),
     _f('steering.rack_travel_ratio', 0.12, 'm/rad', 'c_R', 'Sect. 5.3',
        'rack travel per road-wheel steer angle (the steering arm): the rack outputs in m and N '
        'and the rack-type EPS gear use it', 0.0, 1.0, True),
@@ -268,6 +276,25 @@ SCHEMA: tuple[Spec, ...] = (
        "the driver's arms' damping", 0.0, 50.0),
     _f('steering.driver_target_angle', 0.0, 'rad', 'dH_d', 'hands-on driver',
        'the steering-wheel angle the hands-on driver holds', -50.0, 50.0),
+    # --- steering: steer-by-wire (issue 12, vehicle_sim/steering/steer_by_wire.py) ---
+    Spec('steering.system', str, 'mechanical', '-', '', 'Sect. 5.3',
+         'mechanical: steering wheel and rack coupled by the torsion bar; steer_by_wire: '
+         'decoupled, the rack follows road_wheel_angle_cmd through the rack actuator and the '
+         'wheel feels feedback_torque_cmd only; simple and complex levels',
+         choices=STEERING_SYSTEMS),
+    _f('steering.rack_actuator_bandwidth', 10.0, 'Hz', 'f_act', 'steer-by-wire',
+       'natural frequency of the rack position loop (second order)', 0.0, 50.0, True),
+    _f('steering.rack_actuator_damping_ratio', 1.0, '-', 'zeta_act', 'steer-by-wire',
+       'damping ratio of the rack position loop (1 = critically damped)', 0.1, 2.0),
+    _f('steering.rack_actuator_max_force', 20000.0, 'N', 'F_act,max', 'steer-by-wire',
+       'rack actuator force limit (at the rack; rack_travel_ratio refers it to the steering '
+       'axes)', 0.0, 1e6, True),
+    _f('steering.rack_actuator_max_rate', 0.0, 'rad/s', 'd_ref,rate', 'steer-by-wire',
+       'rate limit of the road-wheel angle reference; 0 = no limit', 0.0, 100.0),
+    _f('steering.rack_actuator_dead_time_steps', 0.0, 'steps', 'n_act', 'steer-by-wire',
+       'rack actuator dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    *_torque_actuator('steering.feedback', 'hand-wheel feedback actuator (at the wheel)', 'fb',
+                      15.0),
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
@@ -478,15 +505,17 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
                              '0 (off) or at least 0.05 m')
     if flat['steering.model'] == 'analytic':
         for name, value in (('steering.assist_source', 'external'),
-                            ('steering.driver_model', 'hands_on')):
+                            ('steering.driver_model', 'hands_on'),
+                            ('steering.system', 'steer_by_wire')):
             if flat[name] == value:
                 raise ParameterError(f"{source}: parameter '{name}' = {value!r} needs "
                                      'steering.model simple or complex (the analytic level has '
                                      'no steering dynamics)')
-    n_dead = flat['steering.eps_dead_time_steps']
-    if n_dead != int(n_dead):
-        raise ParameterError(f"{source}: parameter 'steering.eps_dead_time_steps' = {n_dead:g} "
-                             'must be a whole number of steps')
+    for name in ('steering.eps_dead_time_steps', 'steering.rack_actuator_dead_time_steps',
+                 'steering.feedback_dead_time_steps'):
+        if flat[name] != int(flat[name]):
+            raise ParameterError(f"{source}: parameter '{name}' = {flat[name]:g} must be a "
+                                 'whole number of steps')
     if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
         raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
                              "steering.model simple or complex (the analytic level's closed "
@@ -573,6 +602,14 @@ def _check_integrator_stability(flat: Mapping[str, Any], source: str,
         rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
         rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
             1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
+        if flat['steering.driver_model'] == 'hands_on':
+            J = JH + flat['steering.driver_arm_inertia']
+            column = (flat['steering.wheel_damping'] + flat['steering.driver_arm_damping']
+                      + 2.0 * zeta * math.sqrt(s0H * J)) / J + \
+                math.sqrt((CT + s0H + flat['steering.driver_arm_stiffness']) / J)
+        if flat['steering.system'] == 'steer_by_wire':
+            w = 2.0 * math.pi * flat['steering.rack_actuator_bandwidth']   # the position loop
+            rack += 2.0 * flat['steering.rack_actuator_damping_ratio'] * w + w
         modes += [('steering.wheel_inertia', column, ('steering.',)),
                   ('steering.rack_inertia', rack, ('steering.',))]
     sigma = flat['tyres.relaxation_length']

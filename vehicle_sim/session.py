@@ -75,6 +75,9 @@ COMMAND_TOPICS = {
     'road_friction_cmd': ('road_friction_cmd', 'std_msgs/msg/Float64'),
     # EPS motor torque at the motor, N m (docs/steering_interfaces.md)
     'eps_motor_torque_cmd': ('eps_motor_torque_cmd', 'std_msgs/msg/Float64'),
+    # steer-by-wire: road-wheel angle (rad) and hand-wheel feedback torque (N m) commands
+    'road_wheel_angle_cmd': ('road_wheel_angle_cmd', 'std_msgs/msg/Float64'),
+    'feedback_torque_cmd': ('feedback_torque_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -89,6 +92,10 @@ SIGNAL_TOPICS = {
     'lateral_force_rear': 'tyres/lateral_force_rear',         # N, FYR
     'slip_angle_front': 'tyres/slip_angle_front',             # rad, alpha_F (5.8)
     'slip_angle_rear': 'tyres/slip_angle_rear',               # rad, alpha_R (5.9)
+    # steer-by-wire (docs/steering_interfaces.md)
+    'rack_actuator_force': 'steering/rack_actuator_force',    # N, at the rack
+    'road_wheel_angle_reference': 'steering/road_wheel_angle_reference',  # rad
+    'feedback_torque': 'steering/feedback_torque',            # N m, applied at the wheel
 }
 # The EPS controller's signals (issue 12, docs/steering_interfaces.md): one sensor_msgs/JointState
 # per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,
@@ -349,6 +356,9 @@ class Session:
         if name == 'eps_motor_torque_cmd' and p.steering.model == 'analytic':
             return ('eps_motor_torque_cmd: steering.model analytic has no rack dynamics for the '
                     'motor to act on (use simple or complex)')
+        if name in ('road_wheel_angle_cmd', 'feedback_torque_cmd') and \
+                p.steering.system != 'steer_by_wire':
+            return f'{name}: needs steering.system steer_by_wire (it is {p.steering.system})'
         return None
 
     def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
@@ -609,6 +619,10 @@ class Session:
             u[model.U_REAR_STEER] = value
         elif name == 'eps_motor_torque_cmd':
             u[model.U_EPS_MOTOR_TORQUE] = value      # the motor's limits act in the model
+        elif name == 'road_wheel_angle_cmd':
+            u[model.U_RW_ANGLE_CMD] = value          # the rack actuator's limits act in the model
+        elif name == 'feedback_torque_cmd':
+            u[model.U_FEEDBACK_TORQUE] = value
         elif name == 'road_friction_cmd':
             with self._lock:
                 self._latest_params = self._latest_params.replace(**{'road.friction': value})
