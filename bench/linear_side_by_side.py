@@ -35,7 +35,9 @@ def load_package(path: str, name: str):
     return importlib.import_module(name + '.model'), importlib.import_module(name + '.params')
 
 
-def cases(M, prm, config):
+def cases(M, prm, config, n_states=15):
+    """(single, batch, out): one vehicle for 10 s, a batch of 10,000 for 200 steps; out keeps
+    the first n_states states of each."""
     p = prm.load(os.path.join(ROOT, 'config', config))
     P = M.pack(p)
     h = 1.0 / p.simulation.physics_rate_hz
@@ -52,12 +54,12 @@ def cases(M, prm, config):
     def single():
         x = M.initial_state(p)
         M.run(x, U, P, h, n, none, 1)
-        out['single'] = x[:15].copy()
+        out['single'] = x[:n_states].copy()
 
     def batch():
         X = X0.copy()
         M.run_batch(X, UB, PB, h, 200)
-        out['batch'] = X[:, :15].copy()
+        out['batch'] = X[:, :n_states].copy()
 
     return single, batch, out
 
