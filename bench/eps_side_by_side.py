@@ -6,8 +6,8 @@ side in one process.
     .venv/bin/python bench/eps_side_by_side.py --base /tmp/base [--repeats 5]
 
 Like bench/linear_side_by_side.py (whose loader, cases and timing loop it uses), for
-config/complex.yaml,
-config/default.yaml (linear tyres) and config/limit_handling.yaml (Magic Formula): one vehicle
+config/complex.yaml, config/default.yaml (linear tyres) and config/limit_handling.yaml (Magic
+Formula): one vehicle
 through model.run (10 s at 1 kHz) and a batch of 10,000 for 200 steps, best of --repeats,
 alternating between the trees. Checks that both give bit-identical states (the first 19, the
 RK4-integrated ones both trees have). No asserts: this prints.
