@@ -195,7 +195,9 @@ def cmd_check(args) -> int:
 # ---------------------------------------------------------------- export
 
 APPLIED_COLUMNS = ('k', 'mode', 'steering_wheel_angle', 'steering_wheel_torque', 'speed',
-                   'rear_steer_angle', 'side_force', 'yaw_moment')
+                   'rear_steer_angle', 'side_force', 'yaw_moment', 'eps_motor_torque',
+                   'road_wheel_angle', 'feedback_torque')
+APPLIED_COLUMNS_BEFORE_EPS = 8       # bags from before issue 12 hold the first 8
 
 
 def cmd_export(args) -> int:
@@ -215,9 +217,10 @@ def cmd_export(args) -> int:
             base += total
             cols = dict(tab.columns)
             if posixpath.basename(topic) == 'applied_inputs' and all(
-                    f'data[{i}]' in cols for i in range(len(APPLIED_COLUMNS))):
+                    f'data[{i}]' in cols for i in range(APPLIED_COLUMNS_BEFORE_EPS)):
                 for i, name in enumerate(APPLIED_COLUMNS):
-                    cols[name] = cols.pop(f'data[{i}]')
+                    if f'data[{i}]' in cols:
+                        cols[name] = cols.pop(f'data[{i}]')
                 cols['k'] = np.rint(cols['k']).astype(np.int64)
             fname = topic.strip('/').replace('/', '__') or 'root'
             path = os.path.join(args.csv, fname + '.csv')
