@@ -263,6 +263,7 @@ def test_cdr_codec_equals_message_codec():
     s.run_to(3000)
     for trial in range(3):
         y = s.outputs.copy() if trial == 0 else rng.normal(size=model.NY)
+        y[model.Y_STATUS] = abs(round(y[model.Y_STATUS] * 10))    # a bit mask: an integer >= 0
         u = s.u.copy() if trial == 0 else rng.normal(size=model.NU)
         t_ns = 1_234_567_890_123 + trial
         p = P if trial < 2 else P.replace(frame_id='map', child_frame_id='car')
