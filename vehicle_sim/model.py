@@ -428,22 +428,27 @@ def _assist_torque(MT, v, P, j, level):
 
 
 @numba.njit(**_LANE)
-def _steering_torques(x, u, P, j, level, v, sw, rack):
-    """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque."""
+def _steering_torques(x, u, P, j, level, v, sw, rack, ext=-1.0):
+    """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque.
+
+    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver (a constant: their code drops
+    out of run_batch's SIMD blocks), -1.0 to read it per lane."""
     MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
     MA = _assist_torque(MT, v, P, j, level)
-    if P[P_SBW_ON, j] != 0.0:
+    if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
         MT = 0.0                                     # steer-by-wire: wheel and rack decoupled
         MA = 0.0
     if u[U_MODE, j] == MODE_TORQUE:
         MH = u[U_SW_TORQUE, j]
-        if P[P_DRIVER_ON, j] != 0.0:
+        if ext != 0.0 and P[P_DRIVER_ON, j] != 0.0:
             MH = _driver.hands_on_torque(MH, sw, x[X_SW_RATE, j], P[P_DRIVER_K, j],
                                          P[P_DRIVER_D, j], P[P_DRIVER_TARGET, j])
     else:
         # torque the driver needs: the wheel moves at constant rate within a step (against the
         # steer-by-wire feedback torque, 0 in a mechanical system)
-        MH = MT - P[P_SBW_ON, j] * x[X_FEEDBACK_TORQUE, j] + P[P_DH, j] * x[X_SW_RATE, j]
+        MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
+        if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+            MH -= x[X_FEEDBACK_TORQUE, j]
         if level == 2.0:
             MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
                             P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
@@ -499,7 +504,7 @@ def _forces_nonlinear(x, u, P, j, level):
 
 
 @numba.njit(**_LANE)
-def _forces(x, u, P, j, level, tyre):
+def _forces(x, u, P, j, level, tyre, ext):
     """Algebraic quantities of the current state of lane j, steering level `level` (P_LEVEL).
 
     Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw):
@@ -509,7 +514,7 @@ def _forces(x, u, P, j, level, tyre):
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
     tyre: 0.0 if the lane's tyres are linear, 1.0 if they are not (constants: the other code
-    drops out), -1.0 to read it per lane (P_TYRE_MODEL).
+    drops out), -1.0 to read it per lane (P_TYRE_MODEL). ext: see _steering_torques.
 
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
     centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
@@ -586,7 +591,7 @@ def _forces(x, u, P, j, level, tyre):
                 (CR + r * w_dyn * CF)
             FYF = w_dyn * CF * (d - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin
         MS = FYF * r
-        MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack)
+        MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack, ext)
     if lag:
         FYR = x[X_FY_REAR, j]
     else:
@@ -710,13 +715,14 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
 
 
 @numba.njit(**_LANE)
-def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
-    """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces);
-    returns the longitudinal acceleration. cos and sin of the course angle
-    are known at a nearby course0; the position rates are right for |course - course0| < 0.01
-    rad (one step's change), _course_fixup() corrects the rare lanes beyond."""
+def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
+    """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces),
+    extensions `ext` (see _steering_torques); returns the longitudinal acceleration. cos and sin
+    of the course angle are known at a nearby course0; the position rates are right for
+    |course - course0| < 0.01 rad (one step's change), _course_fixup() corrects the rare lanes
+    beyond."""
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre, ext)
     v = x[X_SPEED, j]
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     # longitudinal (5.11): net force per mass follows the speed command
@@ -788,9 +794,10 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             dx[X_Z_COLUMN, j] = _friction_rate(x[X_Z_COLUMN, j], sw_rate, P[P_INV_Z_COLUMN, j])
             dx[X_Z_RACK, j] = _friction_rate(x[X_Z_RACK, j], rack_rate, P[P_INV_Z_RACK, j])
         if u[U_MODE, j] == MODE_TORQUE:
-            # (+ the steer-by-wire feedback torque: 0 in a mechanical system)
-            dx[X_SW_RATE, j] = (MH - MT + P[P_SBW_ON, j] * x[X_FEEDBACK_TORQUE, j]
-                                - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
+            M_wheel = MH - MT
+            if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+                M_wheel += x[X_FEEDBACK_TORQUE, j]       # steer-by-wire feedback torque
+            dx[X_SW_RATE, j] = (M_wheel - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
         # steering lock: the rack's end stop at +-max_wheel_angle / iS (damped while pressing in)
         rack_lock = P[P_SW_LOCK, j] * P[P_INV_RATIO, j]
         excess = x[X_RACK_ANGLE, j] - min(max(x[X_RACK_ANGLE, j], -rack_lock), rack_lock)
@@ -800,7 +807,7 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
         dx[X_RACK_ANGLE, j] = rack_rate
         # the EPS motor torque (held over the step, 0 when unused) about the steering axes
         drive = iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j]
-        if P[P_SBW_ON, j] != 0.0:
+        if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
             drive += _rack_actuator(x, P, j, MS)                 # MT = MA = 0 (steer-by-wire)
         dx[X_RACK_RATE, j] = (drive - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
             * P[P_INV_JR, j]
@@ -832,28 +839,29 @@ def _derivatives_at_rest(x, u, P, dx, j, level):
     angle, so the series is exact (delta = 0) and no fix-up is needed."""
     course = x[X_YAW, j] + x[X_SIDESLIP, j]
     cos0, sin0 = _cos_sin(course)
-    return _derivatives(x, u, P, dx, j, level, 0.0 if P[P_TYRE_MODEL, j] == 0.0 else 1.0, course,
-                        cos0, sin0)
+    return _derivatives(x, u, P, dx, j, level, 0.0 if P[P_TYRE_MODEL, j] == 0.0 else 1.0, -1.0,
+                        course, cos0, sin0)
 
 
 @numba.njit(**_LOOP)
-def _evaluate(x, u, P, dx, aux, lanes, level, tyre):
+def _evaluate(x, u, P, dx, aux, lanes, level, tyre, ext):
     """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
     for j in range(lanes):
-        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre,
+        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre, ext,
                      aux[0, j], aux[1, j], aux[2, j])
     for j in range(lanes):
         _course_fixup(x, dx, j, aux[0, j], aux[1, j], aux[2, j])
 
 
 @numba.njit(**_LOOP)
-def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
 
     level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
     passes a constant for blocks of one level, so the other levels' code drops out.
     tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
-    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL)."""
+    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
+    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver, -1.0 to read it per lane."""
     nx = NX_LINEAR if tyre == 0.0 else NX_RK
     for j in range(lanes):
         if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
@@ -886,19 +894,19 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
         course = x[X_YAW, j] + x[X_SIDESLIP, j]
         aux[0, j] = course
         aux[1, j], aux[2, j] = _cos_sin(course)
-    _evaluate(x, u, P, k1, aux, lanes, level, tyre)
+    _evaluate(x, u, P, k1, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
-    _evaluate(xt, u, P, k2, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k2, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
-    _evaluate(xt, u, P, k3, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k3, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h * k3[i, j]
-    _evaluate(xt, u, P, k4, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k4, aux, lanes, level, tyre, ext)
     # the new state, in xt until it is committed
     for i in range(nx):
         for j in range(lanes):
@@ -923,7 +931,8 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
             if P[P_LEVEL, j] == 0.0:
                 # quasi-static steering: keep the algebraic angles in the state for outputs and
                 # restarts
-                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0)
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0,
+                                                                        0.0)
                 xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
                 if u[U_MODE, j] != MODE_ANGLE:
                     xt[X_SW_ANGLE, j] = sw                                   # 5.26
@@ -1032,15 +1041,19 @@ def run(x, U, P, h, n_steps, Y, decimation):
     for i in range(NP):
         Ps[i, 0] = P[i]
     linear = P[P_TYRE_MODEL] == 0.0
+    # issue 12's steer-by-wire and hands-on driver code only where they are on
+    plain = P[P_SBW_ON] == 0.0 and P[P_DRIVER_ON] == 0.0
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
         # the tyre model as a constant: the linear car runs exactly its own code
-        if linear:
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0)
+        if linear and plain:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, 0.0)
+        elif linear:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, -1.0)
         else:
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0, -1.0)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
@@ -1080,32 +1093,39 @@ def run_batch(X, U, P, h, n_steps):
         # a block with linear tyres only, the linear tyre's code on its states only
         level = Ps[P_LEVEL, 0]
         n_linear = 0
+        n_ext = 0
         for j in range(BLOCK):
             if Ps[P_LEVEL, j] != level:
                 level = -1.0
             if Ps[P_TYRE_MODEL, j] == 0.0:
                 n_linear += 1
-        if n_linear == 0 and level == 2.0:
+            if Ps[P_SBW_ON, j] != 0.0 or Ps[P_DRIVER_ON, j] != 0.0:
+                n_ext += 1
+        if n_ext > 0:
+            # steer-by-wire or a hands-on driver in the block (issue 12): everything per lane
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
+        elif n_linear == 0 and level == 2.0:
+            for _ in range(n_steps):
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0, 0.0)
         elif n_linear == 0 and level == 1.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0, 0.0)
         elif n_linear < BLOCK:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, 0.0)
         elif level == 0.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0, 0.0)
         elif level == 1.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0, 0.0)
         elif level == 2.0:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0, 0.0)
         else:
             for _ in range(n_steps):
-                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0)
+                _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0, 0.0)
         for j in range(lanes):
             for i in range(NX):
                 X[j0 + j, i] = xs[i, j]
@@ -1116,7 +1136,7 @@ def run_batch(X, U, P, h, n_steps):
 def _outputs(x, u, P, y):
     """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
     level, tyre = P[P_LEVEL, 0], P[P_TYRE_MODEL, 0]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre, -1.0)
     dx = np.zeros((NX, 1))
     a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
     v = x[X_SPEED, 0]
@@ -1134,8 +1154,8 @@ def _outputs(x, u, P, y):
     # to rounding where the relations are linear)
     xp = x + RATE_DIFFERENCE_STEP * dx
     xm = x - RATE_DIFFERENCE_STEP * dx
-    fp = _forces(xp, u, P, 0, level, tyre)
-    fm = _forces(xm, u, P, 0, level, tyre)
+    fp = _forces(xp, u, P, 0, level, tyre, -1.0)
+    fm = _forces(xm, u, P, 0, level, tyre, -1.0)
     y[Y_RW_RATE] = (fp[0] - fm[0]) / (2.0 * RATE_DIFFERENCE_STEP)
     if level == 0.0 and u[U_MODE, 0] == MODE_TORQUE:
         y[Y_SW_ANGLE] = sw
