@@ -51,6 +51,9 @@ from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import populate_array as _populate_array
 
 from . import tyres
+from .steering import driver as _driver
+from .steering import eps as _eps
+from .steering import steer_by_wire as _sbw
 from .lane_math import atan as _atan
 from .lane_math import cos_sin as _cos_sin
 from .params import MAX_CURVE_POINTS, Params
@@ -77,7 +80,21 @@ X_SLIP_FRONT_LAG = 15  # rad, front tyres' slip angle after relaxation (feeds fo
 X_SLIP_REAR_LAG = 16   # rad, rear tyres' slip angle after relaxation
 X_LAT_ACC_LAG = 17     # m/s^2, lateral acceleration that transfers load, after its lag
 X_LON_ACC_LAG = 18     # m/s^2, longitudinal acceleration that transfers load, after its lag
-NX = 19
+NX_RK = 19             # the states RK4 integrates (those after it are updated once per step)
+# EPS motor (issue 12; vehicle_sim/steering/eps.py), discrete: outside RK4, held over a step.
+# Old bags' shorter initial states are padded with zeros (the actuator at rest).
+X_MOTOR_TORQUE = 19    # N m, applied EPS motor torque (after dead time, limit, lag, rate limit)
+X_MOTOR_SETTLED = 20   # 1.0 while the motor actuator is at rest (its update is skipped)
+X_MOTOR_DELAY = 21     # N m, dead-time register: the last commands, newest first
+# steer-by-wire (steer_by_wire.py): the rack actuator's road-wheel angle reference and the
+# hand-wheel feedback actuator's torque, each with its flag and dead-time register as above
+X_RACK_REF = X_MOTOR_DELAY + _eps.MAX_DEAD_TIME_STEPS   # rad, road-wheel angle reference
+X_RACK_REF_SETTLED = X_RACK_REF + 1
+X_RACK_REF_DELAY = X_RACK_REF + 2
+X_FEEDBACK_TORQUE = X_RACK_REF_DELAY + _eps.MAX_DEAD_TIME_STEPS   # N m at the steering wheel
+X_FEEDBACK_SETTLED = X_FEEDBACK_TORQUE + 1
+X_FEEDBACK_DELAY = X_FEEDBACK_TORQUE + 2
+NX = X_FEEDBACK_DELAY + _eps.MAX_DEAD_TIME_STEPS
 NX_LINEAR = 15         # the states the linear tyre uses (the others stay 0)
 
 # --- inputs (held over a step) ---
@@ -88,7 +105,11 @@ U_SPEED = 3          # m/s, commanded speed
 U_REAR_STEER = 4     # rad, rear-axle steer angle dR
 U_FY_AERO = 5        # N, aerodynamic side force FYa at the CG (e.g. a crosswind gust)
 U_MZ_AERO = 6        # N m, aerodynamic yaw moment MZa
-NU = 7
+U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd; issue 12)
+U_RW_ANGLE_CMD = 8       # rad, steer-by-wire road-wheel angle command (road_wheel_angle_cmd)
+U_FEEDBACK_TORQUE = 9    # N m, steer-by-wire feedback torque on the wheel (feedback_torque_cmd)
+NU = 10
+NU_BEFORE_EPS = 7        # old bags' applied_inputs hold this many (the EPS command is 0)
 MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
 
@@ -116,7 +137,19 @@ P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
     range(P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS, P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS + 16)
 P_MF = P_INV_SIGMA_R + 1
 P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
-NP = P_MAX_SW_RATE + 1
+# EPS motor and hands-on driver (issue 12): 1 = internal assist on (0: external), motor
+# torque -> torque about the steering axes (= motor angle per rack angle d*), motor limit, lag
+# factor, max change per step, dead time (steps), rack travel per d*; hands-on driver on (1),
+# arm stiffness, damping, target angle
+(P_ASSIST_ON, P_EPS_GAIN, P_EPS_MAX, P_EPS_LAG, P_EPS_STEP, P_EPS_DEAD, P_RACK_TRAVEL,
+ P_DRIVER_ON, P_DRIVER_K, P_DRIVER_D, P_DRIVER_TARGET) = range(P_MAX_SW_RATE + 1,
+                                                             P_MAX_SW_RATE + 12)
+# steer-by-wire (steer_by_wire.py): on (1), rack loop stiffness JR w^2 and damping 2 zeta w JR,
+# force limit about the steering axes, reference limit (the lock), reference step limit, dead
+# time; feedback actuator limit, lag factor, step limit, dead time
+(P_SBW_ON, P_RACK_K, P_RACK_C, P_RACK_FMAX, P_RACK_REF_MAX, P_RACK_REF_STEP, P_RACK_DEAD,
+ P_FB_MAX, P_FB_LAG, P_FB_STEP, P_FB_DEAD) = range(P_DRIVER_TARGET + 1, P_DRIVER_TARGET + 12)
+NP = P_FB_DEAD + 1
 GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -124,15 +157,26 @@ LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 (Y_YAW_RATE, Y_SIDESLIP, Y_LAT_ACC, Y_SW_ANGLE, Y_SW_RATE, Y_SW_TORQUE, Y_RW_ANGLE, Y_RW_RATE,
  Y_ALIGNING_TORQUE, Y_TORSION_BAR_TORQUE, Y_ASSIST_TORQUE, Y_FY_FRONT, Y_FY_REAR, Y_SLIP_FRONT,
  Y_SLIP_REAR, Y_SPEED, Y_LON_ACC, Y_POS_X, Y_POS_Y, Y_YAW, Y_YAW_ACC, Y_STATUS) = range(22)
-NY = 22
+# EPS controller's signals (issue 12, docs/steering_interfaces.md): motor torque, angle, rate
+# at the motor; torsion-bar twist dH - iS d* and its rate; rack travel c_R d*, its velocity,
+# and the tie-rod force on the rack MS / c_R (5.24); steer-by-wire: the rack actuator's force
+# (N, at the rack), its road-wheel angle reference, the applied feedback torque
+(Y_MOTOR_TORQUE, Y_MOTOR_ANGLE, Y_MOTOR_RATE, Y_TWIST, Y_TWIST_RATE, Y_RACK_TRAVEL,
+ Y_RACK_VELOCITY, Y_RACK_FORCE, Y_RACK_ACTUATOR_FORCE, Y_RW_ANGLE_REF,
+ Y_FEEDBACK_TORQUE) = range(22, 33)
+NY = 33
 OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
                 'steering_wheel_rate', 'steering_wheel_torque', 'road_wheel_angle',
                 'road_wheel_rate', 'aligning_torque', 'torsion_bar_torque', 'assist_torque',
                 'lateral_force_front', 'lateral_force_rear', 'slip_angle_front',
                 'slip_angle_rear', 'speed', 'longitudinal_acceleration', 'x', 'y', 'yaw',
-                'yaw_acceleration', 'status')
+                'yaw_acceleration', 'status', 'motor_torque', 'motor_angle', 'motor_rate',
+                'torsion_bar_twist', 'torsion_bar_twist_rate', 'rack_travel', 'rack_velocity',
+                'rack_force', 'rack_actuator_force', 'road_wheel_angle_reference',
+                'feedback_torque')
 OUTPUT_UNITS = ('rad/s', 'rad', 'm/s^2', 'rad', 'rad/s', 'N m', 'rad', 'rad/s', 'N m', 'N m',
-                'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-')
+                'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-',
+                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N', 'N', 'rad', 'N m')
 
 # --- status bits (Y_STATUS) ---
 STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5.42): unstable
@@ -223,7 +267,39 @@ def pack(p: Params) -> np.ndarray:
     _pack_table(P, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE, s.boost_speed,
                 s.boost_speed_factor)
     _pack_tyres(P, p)
+    _pack_eps(P, p)
     return P
+
+
+def _pack_eps(P, p: Params) -> None:
+    """The EPS motor's and hands-on driver's part of P (vehicle_sim/steering/)."""
+    s = p.steering
+    h = 1.0 / p.simulation.physics_rate_hz
+    P[P_ASSIST_ON] = 1.0 if s.assist_source == 'internal' else 0.0
+    # column: i_M at the pinion, iS i_M about the steering axes; rack: i_M c_R (N m per N m)
+    P[P_EPS_GAIN] = s.eps_ratio * (s.ratio if s.eps_type == 'column' else s.rack_travel_ratio)
+    P[P_EPS_MAX] = s.eps_max_torque
+    P[P_EPS_LAG] = _eps.lag_factor(s.eps_bandwidth, h)
+    P[P_EPS_STEP] = _eps.rate_step(s.eps_max_torque_rate, h)
+    P[P_EPS_DEAD] = s.eps_dead_time_steps
+    P[P_RACK_TRAVEL] = s.rack_travel_ratio
+    if s.driver_model == 'hands_on':
+        P[P_DRIVER_ON] = 1.0
+        P[P_DRIVER_K], P[P_DRIVER_D] = s.driver_arm_stiffness, s.driver_arm_damping
+        P[P_DRIVER_TARGET] = s.driver_target_angle
+        P[P_INV_JH] = 1.0 / (s.wheel_inertia + s.driver_arm_inertia)   # the arms move with it
+    P[P_SBW_ON] = 1.0 if s.system == 'steer_by_wire' else 0.0
+    w = 2.0 * math.pi * s.rack_actuator_bandwidth
+    P[P_RACK_K] = s.rack_inertia * w * w
+    P[P_RACK_C] = 2.0 * s.rack_actuator_damping_ratio * w * s.rack_inertia
+    P[P_RACK_FMAX] = s.rack_actuator_max_force * s.rack_travel_ratio
+    P[P_RACK_REF_MAX] = s.max_wheel_angle / s.ratio
+    P[P_RACK_REF_STEP] = _eps.rate_step(s.rack_actuator_max_rate, h)
+    P[P_RACK_DEAD] = s.rack_actuator_dead_time_steps
+    P[P_FB_MAX] = s.feedback_max_torque
+    P[P_FB_LAG] = _eps.lag_factor(s.feedback_bandwidth, h)
+    P[P_FB_STEP] = _eps.rate_step(s.feedback_max_torque_rate, h)
+    P[P_FB_DEAD] = s.feedback_dead_time_steps
 
 
 def _pack_tyres(P, p: Params) -> None:
@@ -278,9 +354,13 @@ def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
 
 def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
            steering_wheel_torque: float = 0.0, speed: float = 0.0, rear_steer_angle: float = 0.0,
-           side_force: float = 0.0, yaw_moment: float = 0.0) -> np.ndarray:
+           side_force: float = 0.0, yaw_moment: float = 0.0,
+           eps_motor_torque: float = 0.0, road_wheel_angle: float = 0.0,
+           feedback_torque: float = 0.0) -> np.ndarray:
     """An input vector; speed is the commanded speed in m/s."""
     u = np.zeros(NU)
+    u[U_EPS_MOTOR_TORQUE] = eps_motor_torque
+    u[U_RW_ANGLE_CMD], u[U_FEEDBACK_TORQUE] = road_wheel_angle, feedback_torque
     u[U_MODE], u[U_SW_ANGLE], u[U_SW_TORQUE], u[U_SPEED] = (mode, steering_wheel_angle,
                                                             steering_wheel_torque, speed)
     u[U_REAR_STEER], u[U_FY_AERO], u[U_MZ_AERO] = rear_steer_angle, side_force, yaw_moment
@@ -344,19 +424,31 @@ def _assist_torque(MT, v, P, j, level):
         MA = MA_curve if MT >= 0.0 else -MA_curve
     if complex_level and P[P_N_BOOST_SPEED, j] >= 1:
         MA *= _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
-    return MA
+    return MA * P[P_ASSIST_ON, j]           # steering.assist_source external: 0 (exact 1 else)
 
 
 @numba.njit(**_LANE)
-def _steering_torques(x, u, P, j, level, v, sw, rack):
-    """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque."""
+def _steering_torques(x, u, P, j, level, v, sw, rack, ext=-1.0):
+    """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque.
+
+    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver (a constant: their code drops
+    out of run_batch's SIMD blocks), -1.0 to read it per lane."""
     MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
     MA = _assist_torque(MT, v, P, j, level)
+    if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+        MT = 0.0                                     # steer-by-wire: wheel and rack decoupled
+        MA = 0.0
     if u[U_MODE, j] == MODE_TORQUE:
         MH = u[U_SW_TORQUE, j]
+        if ext != 0.0 and P[P_DRIVER_ON, j] != 0.0:
+            MH = _driver.hands_on_torque(MH, sw, x[X_SW_RATE, j], P[P_DRIVER_K, j],
+                                         P[P_DRIVER_D, j], P[P_DRIVER_TARGET, j])
     else:
-        # torque the driver needs: the wheel moves at constant rate within a step
+        # torque the driver needs: the wheel moves at constant rate within a step (against the
+        # steer-by-wire feedback torque, 0 in a mechanical system)
         MH = MT + P[P_DH, j] * x[X_SW_RATE, j]
+        if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+            MH -= x[X_FEEDBACK_TORQUE, j]
         if level == 2.0:
             MH += _friction(x[X_Z_COLUMN, j], x[X_SW_RATE, j], P[P_SIGMA0_COLUMN, j],
                             P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j], P[P_SIGMA1_COLUMN, j])
@@ -412,7 +504,7 @@ def _forces_nonlinear(x, u, P, j, level):
 
 
 @numba.njit(**_LANE)
-def _forces(x, u, P, j, level, tyre):
+def _forces(x, u, P, j, level, tyre, ext):
     """Algebraic quantities of the current state of lane j, steering level `level` (P_LEVEL).
 
     Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw):
@@ -422,7 +514,7 @@ def _forces(x, u, P, j, level, tyre):
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
     tyre: 0.0 if the lane's tyres are linear, 1.0 if they are not (constants: the other code
-    drops out), -1.0 to read it per lane (P_TYRE_MODEL).
+    drops out), -1.0 to read it per lane (P_TYRE_MODEL). ext: see _steering_torques.
 
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
     centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
@@ -499,7 +591,7 @@ def _forces(x, u, P, j, level, tyre):
                 (CR + r * w_dyn * CF)
             FYF = w_dyn * CF * (d - alpha_kin_f) + (1.0 - w_dyn) * FYF_kin
         MS = FYF * r
-        MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack)
+        MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack, ext)
     if lag:
         FYR = x[X_FY_REAR, j]
     else:
@@ -623,13 +715,14 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
 
 
 @numba.njit(**_LANE)
-def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
-    """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces);
-    returns the longitudinal acceleration. cos and sin of the course angle
-    are known at a nearby course0; the position rates are right for |course - course0| < 0.01
-    rad (one step's change), _course_fixup() corrects the rare lanes beyond."""
+def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
+    """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces),
+    extensions `ext` (see _steering_torques); returns the longitudinal acceleration. cos and sin
+    of the course angle are known at a nearby course0; the position rates are right for
+    |course - course0| < 0.01 rad (one step's change), _course_fixup() corrects the rare lanes
+    beyond."""
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre, ext)
     v = x[X_SPEED, j]
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     # longitudinal (5.11): net force per mass follows the speed command
@@ -651,7 +744,7 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             yaw_acc = (FYF * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
         beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
         if tyre != 0.0:
-            for i in range(NX_LINEAR, NX):
+            for i in range(NX_LINEAR, NX_RK):
                 dx[i, j] = 0.0
     # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
     # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
@@ -701,7 +794,10 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
             dx[X_Z_COLUMN, j] = _friction_rate(x[X_Z_COLUMN, j], sw_rate, P[P_INV_Z_COLUMN, j])
             dx[X_Z_RACK, j] = _friction_rate(x[X_Z_RACK, j], rack_rate, P[P_INV_Z_RACK, j])
         if u[U_MODE, j] == MODE_TORQUE:
-            dx[X_SW_RATE, j] = (MH - MT - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
+            M_wheel = MH - MT
+            if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+                M_wheel += x[X_FEEDBACK_TORQUE, j]       # steer-by-wire feedback torque
+            dx[X_SW_RATE, j] = (M_wheel - P[P_DH, j] * sw_rate - F_column) * P[P_INV_JH, j]
         # steering lock: the rack's end stop at +-max_wheel_angle / iS (damped while pressing in)
         rack_lock = P[P_SW_LOCK, j] * P[P_INV_RATIO, j]
         excess = x[X_RACK_ANGLE, j] - min(max(x[X_RACK_ANGLE, j], -rack_lock), rack_lock)
@@ -709,9 +805,21 @@ def _derivatives(x, u, P, dx, j, level, tyre, course0, cos0, sin0):
         if excess * rack_rate > 0.0:
             F_stop += P[P_C_STOP, j] * rack_rate
         dx[X_RACK_ANGLE, j] = rack_rate
-        dx[X_RACK_RATE, j] = (iS * (MT + MA) - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
+        # the EPS motor torque (held over the step, 0 when unused) about the steering axes
+        drive = iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j]
+        if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
+            drive += _rack_actuator(x, P, j, MS)                 # MT = MA = 0 (steer-by-wire)
+        dx[X_RACK_RATE, j] = (drive - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \
             * P[P_INV_JR, j]
     return a_t
+
+
+@numba.njit(**_LANE)
+def _rack_actuator(x, P, j, MS):
+    """Steer-by-wire rack actuator torque about the steering axes (steer_by_wire.py)."""
+    return _sbw.rack_actuator_torque(x[X_RACK_REF, j], x[X_RACK_ANGLE, j], x[X_RACK_RATE, j], MS,
+                                     P[P_INV_CR_AXLE, j], P[P_DR, j], P[P_RACK_K, j],
+                                     P[P_RACK_C, j], P[P_RACK_FMAX, j])
 
 
 @numba.njit(**_LANE)
@@ -731,30 +839,51 @@ def _derivatives_at_rest(x, u, P, dx, j, level):
     angle, so the series is exact (delta = 0) and no fix-up is needed."""
     course = x[X_YAW, j] + x[X_SIDESLIP, j]
     cos0, sin0 = _cos_sin(course)
-    return _derivatives(x, u, P, dx, j, level, 0.0 if P[P_TYRE_MODEL, j] == 0.0 else 1.0, course,
-                        cos0, sin0)
+    return _derivatives(x, u, P, dx, j, level, 0.0 if P[P_TYRE_MODEL, j] == 0.0 else 1.0, -1.0,
+                        course, cos0, sin0)
 
 
 @numba.njit(**_LOOP)
-def _evaluate(x, u, P, dx, aux, lanes, level, tyre):
+def _evaluate(x, u, P, dx, aux, lanes, level, tyre, ext):
     """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
     for j in range(lanes):
-        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre,
+        _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre, ext,
                      aux[0, j], aux[1, j], aux[2, j])
     for j in range(lanes):
         _course_fixup(x, dx, j, aux[0, j], aux[1, j], aux[2, j])
 
 
 @numba.njit(**_LOOP)
-def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
 
     level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
     passes a constant for blocks of one level, so the other levels' code drops out.
     tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
-    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL)."""
-    nx = NX_LINEAR if tyre == 0.0 else NX
+    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
+    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver, -1.0 to read it per lane."""
+    nx = NX_LINEAR if tyre == 0.0 else NX_RK
     for j in range(lanes):
+        if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
+                                        or x[X_MOTOR_SETTLED, j] == 0.0):
+            # the EPS motor's torque for this step (vehicle_sim/steering/eps.py)
+            _eps.actuator_update(x, j, u[U_EPS_MOTOR_TORQUE, j], X_MOTOR_TORQUE, X_MOTOR_DELAY,
+                                 X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
+                                 P[P_EPS_LAG, j], P[P_EPS_STEP, j])
+        xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
+        if x[X_DIVERGED, j] == 0.0 and (u[U_RW_ANGLE_CMD, j] != 0.0
+                                        or x[X_RACK_REF_SETTLED, j] == 0.0):
+            # steer-by-wire rack reference: dead time, lock, rate limit (no lag)
+            _eps.actuator_update(x, j, u[U_RW_ANGLE_CMD, j], X_RACK_REF, X_RACK_REF_DELAY,
+                                 X_RACK_REF_SETTLED, P[P_RACK_DEAD, j], P[P_RACK_REF_MAX, j], 1.0,
+                                 P[P_RACK_REF_STEP, j])
+        if x[X_DIVERGED, j] == 0.0 and (u[U_FEEDBACK_TORQUE, j] != 0.0
+                                        or x[X_FEEDBACK_SETTLED, j] == 0.0):
+            _eps.actuator_update(x, j, u[U_FEEDBACK_TORQUE, j], X_FEEDBACK_TORQUE,
+                                 X_FEEDBACK_DELAY, X_FEEDBACK_SETTLED, P[P_FB_DEAD, j],
+                                 P[P_FB_MAX, j], P[P_FB_LAG, j], P[P_FB_STEP, j])
+        xt[X_RACK_REF, j] = x[X_RACK_REF, j]
+        xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
             # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
             # end of the step, at constant rate; aux[5] keeps that target for the commit
@@ -765,19 +894,19 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
         course = x[X_YAW, j] + x[X_SIDESLIP, j]
         aux[0, j] = course
         aux[1, j], aux[2, j] = _cos_sin(course)
-    _evaluate(x, u, P, k1, aux, lanes, level, tyre)
+    _evaluate(x, u, P, k1, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
-    _evaluate(xt, u, P, k2, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k2, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
-    _evaluate(xt, u, P, k3, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k3, aux, lanes, level, tyre, ext)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h * k3[i, j]
-    _evaluate(xt, u, P, k4, aux, lanes, level, tyre)
+    _evaluate(xt, u, P, k4, aux, lanes, level, tyre, ext)
     # the new state, in xt until it is committed
     for i in range(nx):
         for j in range(lanes):
@@ -802,7 +931,8 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
             if P[P_LEVEL, j] == 0.0:
                 # quasi-static steering: keep the algebraic angles in the state for outputs and
                 # restarts
-                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0)
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0,
+                                                                        0.0)
                 xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
                 if u[U_MODE, j] != MODE_ANGLE:
                     xt[X_SW_ANGLE, j] = sw                                   # 5.26
@@ -840,19 +970,21 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre):
             x[X_DIVERGED, j] = 1.0
 
 
-# lane buffer rows: x, u, P, then k1..k4 and the RK4 stage state xt, then aux (course0, cos0,
-# sin0, the new state's ok flag, diverged before the step, the angle-mode wheel target)
+# lane buffer rows: x, u, P, then k1..k4 (the NX_RK integrated states) and the RK4 stage state
+# xt, then aux (course0, cos0, sin0, the new state's ok flag, diverged before the step, the
+# angle-mode wheel target)
 L_K = NX + NU + NP
-L_ROWS = L_K + 5 * NX + 6
+L_XT = L_K + 4 * NX_RK
+L_ROWS = L_XT + NX + 6
 
 
 @numba.njit(**_LOOP)
 def _lane_views(S):
     """x, u, P, k1, k2, k3, k4, xt, aux: the rows of a lane buffer (see L_ROWS)."""
     return (S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP],
-            S[L_K:L_K + NX], S[L_K + NX:L_K + 2 * NX], S[L_K + 2 * NX:L_K + 3 * NX],
-            S[L_K + 3 * NX:L_K + 4 * NX], S[L_K + 4 * NX:L_K + 5 * NX],
-            S[L_K + 5 * NX:L_ROWS])
+            S[L_K:L_K + NX_RK], S[L_K + NX_RK:L_K + 2 * NX_RK],
+            S[L_K + 2 * NX_RK:L_K + 3 * NX_RK], S[L_K + 3 * NX_RK:L_XT], S[L_XT:L_XT + NX],
+            S[L_XT + NX:L_ROWS])
 
 
 @numba.njit(**_LOOP)
@@ -870,8 +1002,8 @@ def derivatives(x, u, P, dx):
     _check_vectors(x, u, P)
     if dx.shape[0] != NX:
         raise ValueError('model: derivative vector must have NX entries')
-    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.empty((NX, 1))
-    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])
+    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.zeros((NX, 1))
+    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])      # (discrete states: 0)
     for i in range(NX):
         dx[i] = dxs[i, 0]
     return a_t
@@ -909,15 +1041,19 @@ def run(x, U, P, h, n_steps, Y, decimation):
     for i in range(NP):
         Ps[i, 0] = P[i]
     linear = P[P_TYRE_MODEL] == 0.0
+    # issue 12's steer-by-wire and hands-on driver code only where they are on
+    plain = P[P_SBW_ON] == 0.0 and P[P_DRIVER_ON] == 0.0
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
         # the tyre model as a constant: the linear car runs exactly its own code
-        if linear:
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0)
+        if linear and plain:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, 0.0)
+        elif linear:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, -1.0)
         else:
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0, -1.0)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
@@ -940,32 +1076,39 @@ def _advance_block(S, h, n_steps):
     xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
     level = Ps[P_LEVEL, 0]
     n_linear = 0
+    n_ext = 0
     for j in range(BLOCK):
         if Ps[P_LEVEL, j] != level:
             level = -1.0
         if Ps[P_TYRE_MODEL, j] == 0.0:
             n_linear += 1
-    if n_linear == 0 and level == 2.0:
+        if Ps[P_SBW_ON, j] != 0.0 or Ps[P_DRIVER_ON, j] != 0.0:
+            n_ext += 1
+    if n_ext > 0:
+        # steer-by-wire or a hands-on driver in the block (issue 12): everything per lane
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
+    elif n_linear == 0 and level == 2.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0, 0.0)
     elif n_linear == 0 and level == 1.0:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0, 0.0)
     elif n_linear < BLOCK:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, 0.0)
     elif level == 0.0:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0, 0.0)
     elif level == 1.0:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0, 0.0)
     elif level == 2.0:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0, 0.0)
     else:
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0, 0.0)
 
 
 @numba.njit(**_LOOP)
@@ -1112,8 +1255,8 @@ def run_batch_outputs(X, U, P, h, n_steps, Y, decimation, outputs, commands, com
 def _outputs(x, u, P, y):
     """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
     level, tyre = P[P_LEVEL, 0], P[P_TYRE_MODEL, 0]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre)
-    dx = np.empty((NX, 1))
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre, -1.0)
+    dx = np.zeros((NX, 1))
     a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
     v = x[X_SPEED, 0]
     lF, lR = P[P_LF, 0], P[P_LR, 0]
@@ -1130,8 +1273,8 @@ def _outputs(x, u, P, y):
     # to rounding where the relations are linear)
     xp = x + RATE_DIFFERENCE_STEP * dx
     xm = x - RATE_DIFFERENCE_STEP * dx
-    fp = _forces(xp, u, P, 0, level, tyre)
-    fm = _forces(xm, u, P, 0, level, tyre)
+    fp = _forces(xp, u, P, 0, level, tyre, -1.0)
+    fm = _forces(xm, u, P, 0, level, tyre, -1.0)
     y[Y_RW_RATE] = (fp[0] - fm[0]) / (2.0 * RATE_DIFFERENCE_STEP)
     if level == 0.0 and u[U_MODE, 0] == MODE_TORQUE:
         y[Y_SW_ANGLE] = sw
@@ -1158,6 +1301,34 @@ def _outputs(x, u, P, y):
     y[Y_POS_Y] = x[X_POS_Y, 0]
     y[Y_YAW] = x[X_YAW, 0]
     y[Y_YAW_ACC] = dx[X_YAW_RATE, 0]
+    # the EPS controller's signals (issue 12): at the analytic level the algebraic angles'
+    # rates by the same central difference as the road-wheel rate
+    iS, c_R = P[P_RATIO, 0], P[P_RACK_TRAVEL, 0]
+    rack = x[X_RACK_ANGLE, 0]
+    if level == 0.0:
+        twist = MT / P[P_CT, 0]                                         # 5.23
+        twist_rate = (fp[4] - fm[4]) / (2.0 * RATE_DIFFERENCE_STEP * P[P_CT, 0])
+        rack_rate = y[Y_RW_RATE] + (fp[3] - fm[3]) / (2.0 * RATE_DIFFERENCE_STEP) \
+            * P[P_INV_CR_AXLE, 0]                                       # 5.24: d* = d + MS/CR
+    else:
+        twist = y[Y_SW_ANGLE] - iS * rack                               # 5.23
+        rack_rate = x[X_RACK_RATE, 0]
+        twist_rate = x[X_SW_RATE, 0] - iS * rack_rate
+    y[Y_RACK_ACTUATOR_FORCE] = 0.0
+    if P[P_SBW_ON, 0] != 0.0:
+        twist = 0.0                                   # steer-by-wire: no torsion-bar path
+        twist_rate = 0.0
+        y[Y_RACK_ACTUATOR_FORCE] = _rack_actuator(x, P, 0, MS) / c_R
+    y[Y_RW_ANGLE_REF] = x[X_RACK_REF, 0]
+    y[Y_FEEDBACK_TORQUE] = x[X_FEEDBACK_TORQUE, 0]
+    y[Y_MOTOR_TORQUE] = x[X_MOTOR_TORQUE, 0]
+    y[Y_MOTOR_ANGLE] = P[P_EPS_GAIN, 0] * rack
+    y[Y_MOTOR_RATE] = P[P_EPS_GAIN, 0] * rack_rate
+    y[Y_TWIST] = twist
+    y[Y_TWIST_RATE] = twist_rate
+    y[Y_RACK_TRAVEL] = c_R * rack
+    y[Y_RACK_VELOCITY] = c_R * rack_rate
+    y[Y_RACK_FORCE] = MS / c_R                                          # 5.24: CR (d* - d) / c_R
     status = 0
     m, CRt, CF = P[P_MASS, 0], P[P_CR_TYRE, 0], P[P_CF, 0]
     Cfe = 1.0 / (1.0 / CF + P[P_TRAIL, 0] / P[P_CS, 0])              # 5.28
@@ -1220,11 +1391,13 @@ class Simulator:
 
     def set_inputs(self, **kw: float) -> None:
         """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
-        rear_steer_angle, side_force, yaw_moment. They hold until changed."""
+        rear_steer_angle, side_force, yaw_moment, eps_motor_torque, road_wheel_angle,
+        feedback_torque. They hold until changed."""
         index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
                  'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
                  'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
-                 'yaw_moment': U_MZ_AERO}
+                 'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE,
+                 'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE}
         for key, value in kw.items():
             self.u[index[key]] = value
 

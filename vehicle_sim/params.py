@@ -34,7 +34,13 @@ WHOLE_NUMBERS = ('bag_compression_level',)      # number parameters that must be
 SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
-                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd')
+                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
+                   'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd')
+ASSIST_SOURCES = ('internal', 'external')
+STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
+EPS_TYPES = ('column', 'rack')
+DRIVER_MODELS = ('hands_off', 'hands_on')
+MAX_DEAD_TIME_STEPS = 16  # actuator dead-time register length (vehicle_sim.steering.eps)
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
@@ -64,6 +70,21 @@ class Spec:
 
 def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=False):
     return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
+
+
+def _torque_actuator(prefix: str, what: str, symbol: str, max_torque: float) -> list[Spec]:
+    """The four parameters of a torque actuator (vehicle_sim.steering.eps.actuator_update)."""
+    return [
+        _f(f'{prefix}_max_torque', max_torque, 'N m', f'T_{symbol},max', 'Sect. 5.3',
+           f'{what} torque limit; larger commands saturate at it', 0.0, 1e4, True),
+        _f(f'{prefix}_max_torque_rate', 0.0, 'N m/s', f'dT_{symbol},max', 'Sect. 5.3',
+           f'{what} torque rate limit; 0 = no limit', 0.0, 1e7),
+        _f(f'{prefix}_bandwidth', 0.0, 'Hz', f'f_{symbol}', 'Sect. 5.3',
+           f'{what} current-loop bandwidth as a first-order lag, time constant 1/(2 pi f); '
+           '0 = no lag', 0.0, 1e5),
+        _f(f'{prefix}_dead_time_steps', 0.0, 'steps', f'n_{symbol}', 'Sect. 5.3',
+           f'{what} dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    ]
 
 
 # MF 5.2 coefficients (.tir names, lower case): default value (set A), unit, meaning
@@ -226,6 +247,56 @@ SCHEMA: tuple[Spec, ...] = (
        'the closed forms and the step-response KPIs assume', 0.0, 1000.0),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
        'steering-wheel torque command limit; larger commands saturate at it', 0.0, 1000.0, True),
+    # --- steering: EPS motor, hands-on driver (issue 12, docs/steering_interfaces.md) ---
+    Spec('steering.assist_source', str, 'internal', '-', '', 'Sect. 5.3',
+         'internal: the model\'s assist (AS or the boost curve) acts; external: it is off and '
+         'only eps_motor_torque_cmd assists (a user\'s assist law); simple and complex levels',
+         choices=ASSIST_SOURCES),
+    Spec('steering.eps_type', str, 'column', '-', '', 'Sect. 5.3',
+         'where the EPS motor acts: column (on the pinion side of the torsion bar, through '
+         'eps_ratio) or rack (on the rack, through eps_ratio and rack_travel_ratio)',
+         choices=EPS_TYPES),
+    _f('steering.eps_ratio', 18.0, '-', 'i_M', 'Sect. 5.3',
+       'EPS gear: column type, column torque per motor torque (N m/N m, a worm gear); rack '
+       'type, rack force per motor torque (N/(N m) = rad/m, ball screw and belt)', 0.0, 1e5,
+       True),
+    *_torque_actuator('steering.eps', 'EPS motor (at the motor)', 'M', 6.0),
+    _f('steering.rack_travel_ratio', 0.12, 'm/rad', 'c_R', 'Sect. 5.3',
+       'rack travel per road-wheel steer angle (the steering arm): the rack outputs in m and N '
+       'and the rack-type EPS gear use it', 0.0, 1.0, True),
+    Spec('steering.driver_model', str, 'hands_off', '-', '', 'Fig. 5.17',
+         'torque mode: hands_off = the torque command alone drives the wheel (0 = free '
+         'control); hands_on = a driver\'s arms hold driver_target_angle with '
+         'driver_arm_stiffness/damping/inertia, the torque command adds to them; simple and '
+         'complex levels', choices=DRIVER_MODELS),
+    _f('steering.driver_arm_inertia', 0.05, 'kg m^2', 'J_d', 'hands-on driver',
+       "the driver's arms' inertia about the steering-wheel axis (adds to wheel_inertia)",
+       0.0, 1.0),
+    _f('steering.driver_arm_stiffness', 10.0, 'N m/rad', 'k_d', 'hands-on driver',
+       "the driver's arms' stiffness about the target angle", 0.0, 1000.0),
+    _f('steering.driver_arm_damping', 1.0, 'N m s/rad', 'd_d', 'hands-on driver',
+       "the driver's arms' damping", 0.0, 50.0),
+    _f('steering.driver_target_angle', 0.0, 'rad', 'dH_d', 'hands-on driver',
+       'the steering-wheel angle the hands-on driver holds', -50.0, 50.0),
+    # --- steering: steer-by-wire (issue 12, vehicle_sim/steering/steer_by_wire.py) ---
+    Spec('steering.system', str, 'mechanical', '-', '', 'Sect. 5.3',
+         'mechanical: steering wheel and rack coupled by the torsion bar; steer_by_wire: '
+         'decoupled, the rack follows road_wheel_angle_cmd through the rack actuator and the '
+         'wheel feels feedback_torque_cmd only; simple and complex levels',
+         choices=STEERING_SYSTEMS),
+    _f('steering.rack_actuator_bandwidth', 10.0, 'Hz', 'f_act', 'steer-by-wire',
+       'natural frequency of the rack position loop (second order)', 0.0, 50.0, True),
+    _f('steering.rack_actuator_damping_ratio', 1.0, '-', 'zeta_act', 'steer-by-wire',
+       'damping ratio of the rack position loop (1 = critically damped)', 0.1, 2.0),
+    _f('steering.rack_actuator_max_force', 20000.0, 'N', 'F_act,max', 'steer-by-wire',
+       'rack actuator force limit (at the rack; rack_travel_ratio refers it to the steering '
+       'axes)', 0.0, 1e6, True),
+    _f('steering.rack_actuator_max_rate', 0.0, 'rad/s', 'd_ref,rate', 'steer-by-wire',
+       'rate limit of the road-wheel angle reference; 0 = no limit', 0.0, 100.0),
+    _f('steering.rack_actuator_dead_time_steps', 0.0, 'steps', 'n_act', 'steer-by-wire',
+       'rack actuator dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
+    *_torque_actuator('steering.feedback', 'hand-wheel feedback actuator (at the wheel)', 'fb',
+                      15.0),
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
@@ -444,6 +515,19 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
     if 0.0 < sigma < 0.05:
         raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
                              '0 (off) or at least 0.05 m')
+    if flat['steering.model'] == 'analytic':
+        for name, value in (('steering.assist_source', 'external'),
+                            ('steering.driver_model', 'hands_on'),
+                            ('steering.system', 'steer_by_wire')):
+            if flat[name] == value:
+                raise ParameterError(f"{source}: parameter '{name}' = {value!r} needs "
+                                     'steering.model simple or complex (the analytic level has '
+                                     'no steering dynamics)')
+    for name in ('steering.eps_dead_time_steps', 'steering.rack_actuator_dead_time_steps',
+                 'steering.feedback_dead_time_steps'):
+        if flat[name] != int(flat[name]):
+            raise ParameterError(f"{source}: parameter '{name}' = {flat[name]:g} must be a "
+                                 'whole number of steps')
     if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
         raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
                              "steering.model simple or complex (the analytic level's closed "
@@ -530,6 +614,14 @@ def _check_integrator_stability(flat: Mapping[str, Any], source: str,
         rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
         rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
             1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
+        if flat['steering.driver_model'] == 'hands_on':
+            J = JH + flat['steering.driver_arm_inertia']
+            column = (flat['steering.wheel_damping'] + flat['steering.driver_arm_damping']
+                      + 2.0 * zeta * math.sqrt(s0H * J)) / J + \
+                math.sqrt((CT + s0H + flat['steering.driver_arm_stiffness']) / J)
+        if flat['steering.system'] == 'steer_by_wire':
+            w = 2.0 * math.pi * flat['steering.rack_actuator_bandwidth']   # the position loop
+            rack += 2.0 * flat['steering.rack_actuator_damping_ratio'] * w + w
         modes += [('steering.wheel_inertia', column, ('steering.',)),
                   ('steering.rack_inertia', rack, ('steering.',))]
     sigma = flat['tyres.relaxation_length']
