@@ -643,28 +643,49 @@ def from_flat(flat: Mapping[str, Any], source: str = 'parameters',
               changed: tuple[str, ...] = ()) -> Params:
     """Build Params from dotted names; missing names take their defaults. changed: the names
     the caller just set (a rejection for a relation names one of them)."""
-    values = {s.name: (list(s.default) if s.kind is list else s.default) for s in SCHEMA}
+    return from_checked(checked_values(flat, source), source, changed)
+
+
+def checked_values(flat: Mapping[str, Any], source: str = 'parameters') -> dict[str, Any]:
+    """Every parameter's checked value by dotted name: flat's (each through check_value), the
+    defaults for the others. Lists become tuples. Relations between values are not checked yet
+    (from_checked does), so a caller that varies a few values checks the rest once."""
+    values = dict(_DEFAULTS)
     for name, value in flat.items():
-        values[name] = check_value(name, value, source)
+        value = check_value(name, value, source)
+        values[name] = tuple(value) if isinstance(value, list) else value
     for name, value in values.items():
         if value is None:
             raise ParameterError(f"{source}: required parameter '{name}' is missing")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return values
+
+
+def from_checked(values: Mapping[str, Any], source: str = 'parameters',
+                 changed: tuple[str, ...] = ()) -> Params:
+    """Params from checked_values' dict (every name, each value checked alone): checks the
+    relations between them and the integrator's stability, then builds the groups."""
     _check_relations(values, source)
     _check_integrator_stability(values, source, changed)
     groups: dict[str, dict[str, Any]] = {g: {} for g in GROUPS}
     node = {}
-    for name, value in values.items():
-        if '.' in name:
-            groups[name.split('.', 1)[0]][_attr(name)] = value
+    for name, group, attr in _FIELDS:
+        if group is None:
+            node[attr] = values[name]
         else:
-            node[name] = value
+            groups[group][attr] = values[name]
     return Params(vehicle=VehicleParams(**groups['vehicle']), tyres=TyreParams(**groups['tyres']),
                   steering=SteeringParams(**groups['steering']),
                   simulation=SimulationParams(**groups['simulation']),
                   road=RoadParams(**groups['road']), node=NodeParams(**node),
                   foxglove=FoxgloveParams(**groups['foxglove']),
                   reference_path=ReferencePathParams(**groups['reference_path']))
+
+
+# every parameter's default (lists as tuples) and where from_checked puts it: (name, group or
+# None for the node's own, attribute)
+_DEFAULTS = {s.name: (tuple(s.default) if s.kind is list else s.default) for s in SCHEMA}
+_FIELDS = tuple((s.name, s.name.split('.', 1)[0] if '.' in s.name else None, _attr(s.name))
+                for s in SCHEMA)
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: str) -> None:

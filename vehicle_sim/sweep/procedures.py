@@ -123,17 +123,26 @@ def _number(value):
 
 
 def _car_params(batch: Mapping[str, Any]):
-    """Params (or the ParameterError's message) per row; a car's rows share one object."""
+    """Params (or the ParameterError's message) per row; a car's rows share one object. The
+    base is checked once per batch, each car's varied values alone, then the relations between
+    all (params.from_checked): the same Params and messages as from_flat of the merged dict."""
     base, columns = batch['base'], batch['columns']
+    try:
+        base_values = params_mod.checked_values(base, source='base')
+    except params_mod.ParameterError as exc:
+        return [str(exc)] * len(batch['car'])
     out, cache = [], {}
     for i, car in enumerate(batch['car']):
         if car not in cache:
-            flat = dict(base)
-            for name, col in columns.items():
-                value = col[i]
-                flat[name] = value if isinstance(value, str) else float(value)
+            source = f'car {car}'
+            values = dict(base_values)
             try:
-                cache[car] = params_mod.from_flat(flat, source=f'car {car}')
+                for name, col in columns.items():
+                    value = col[i]
+                    value = params_mod.check_value(
+                        name, value if isinstance(value, str) else float(value), source)
+                    values[name] = tuple(value) if isinstance(value, list) else value
+                cache[car] = params_mod.from_checked(values, source)
             except params_mod.ParameterError as exc:
                 cache[car] = str(exc)
         out.append(cache[car])
