@@ -24,6 +24,10 @@ measures from a separate process, over DDS, as a client would:
 * node CPU: utime + stime of the node process from /proc/<pid>/stat over the run, in % of one
   core (limit 15 %, with recording on); of it, the recorder's writer thread (named bag_writer,
   /proc/<pid>/task/<tid>/comm: chunk CRC, compression, writes, fsync);
+* with --floor: before each real-time run, the same receiver and command loop against a minimal
+  rclpy process that does nothing but sleep to an absolute 10 ms schedule and publish /clock
+  (floor_publisher below). Its receiver jitter is what this machine's scheduler and DDS allow
+  with no simulation at all: the floor under the node's figure;
 * free-running (real_time_factor 0): simulation seconds per wall second from the node's 1 Hz
   diagnostics (limit >= 50), and that every 10 ms output period of simulation time was published
   (the node's `publishes` counter against its simulation time). Only /diagnostics is subscribed
@@ -163,15 +167,43 @@ def stop_node(proc: subprocess.Popen) -> int:
         return proc.wait()
 
 
+def floor_publisher() -> None:
+    """The jitter floor (--floor): sleep to an absolute 10 ms schedule, publish /clock, nothing
+    else (a steering_wheel_angle_cmd subscription, unused, so wait_clock sees a peer)."""
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('vehicle_sim_bench_floor')
+    pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+    node.create_subscription(Float64, 'steering_wheel_angle_cmd', lambda msg: None, 10)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                     for _ in iter(stop.is_set, True)], daemon=True).start()
+    t0, k, msg = time.monotonic(), 0, Clock()
+    while not stop.is_set():
+        k += 1
+        remaining = t0 + k * PERIOD - time.monotonic()
+        if remaining > 0:
+            time.sleep(remaining)
+        msg.clock.sec, msg.clock.nanosec = divmod(k * 10_000_000, 1_000_000_000)
+        pub.publish(msg)
+    os._exit(0)
+
+
 def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str,
-                 realtime_priority: int = 0, params: tuple = (), bag_name: str = 'bench') -> dict:
+                 realtime_priority: int = 0, params: tuple = (), bag_name: str = 'bench',
+                 floor: bool = False) -> dict:
     args = ['-p', 'real_time_factor:=1.0',
             '-p', f'simulation.realtime_priority:={float(realtime_priority)}']
     if record:
         args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', f'bag_name:={bag_name}']
     for p in params:
         args += ['-p', p]
-    proc = start_node(*args)
+    proc = subprocess.Popen([sys.executable, __file__, '--floor-publisher'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) \
+        if floor else start_node(*args)
     try:
         wait_clock(listener, proc)
         time.sleep(1.0)                       # let discovery and start-up settle
@@ -222,7 +254,7 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
         'cpu_pct': (cpu1 - cpu0) / (wall1 - wall0) * 100,
         'writer_cpu_pct': (wcpu1 - wcpu0) / (wall1 - wall0) * 100,
         'bag_bytes': sum(f.stat().st_size for f in pathlib.Path(bag_dir, bag_name).glob('*.mcap'))
-        if record else 0,
+        if record and not floor else 0,
         'node_jitter_p99_ms': diag.get('publish_jitter_p99_ms', '?'),
         'node_jitter_max_ms': diag.get('publish_jitter_max_ms', '?'),
         'node_overruns': diag.get('overruns', '?'), 'node_max_lag_ms': diag.get('max_lag_ms', '?'),
@@ -291,24 +323,36 @@ def main() -> None:
     ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
     ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
                     help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
+    ap.add_argument('--floor', action='store_true',
+                    help='before each real-time run, measure the jitter floor (floor_publisher)')
+    ap.add_argument('--floor-publisher', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
                     help='a node parameter for the real-time runs (repeatable)')
     ap.add_argument('--params-file', default=PARAMS_FILE[0],
                     help="the node's parameter file (e.g. config/limit_handling.yaml for MF tyres)")
     args = ap.parse_args()
+    if args.floor_publisher:
+        return floor_publisher()
     PARAMS_FILE[0] = args.params_file
     from rclpy.context import Context
     context = Context()
     rclpy.init(context=context)
     listener = Listener(context)
     bag_dir = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
-    runs = []
+    runs, floors = [], []
     try:
         print(f'command: {" ".join([os.path.relpath(sys.executable), *sys.argv])}')
         print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; '
               f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
         print(f'node parameters: {os.path.relpath(PARAMS_FILE[0], ROOT)} {" ".join(args.param)}')
         for i in range(args.runs):
+            if args.floor:
+                fl = realtime_run(listener, args.duration, False, bag_dir, floor=True)
+                fl['load'] = os.getloadavg()[0]
+                floors.append(fl)
+                print(f"run {i + 1}/{args.runs}: floor (sleep + publish /clock only): receiver "
+                      f"jitter p99 {fl['jitter_p99_ms']:.3f} ms, CPU {fl['cpu_pct']:.2f} %, "
+                      f"load average {fl['load']:.2f}", flush=True)
             rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
                               args.realtime_priority, tuple(args.param), bag_name=f'bench{i}')
             rt['load'] = os.getloadavg()[0]
@@ -329,6 +373,11 @@ def main() -> None:
         met = sum(rt['jitter_p99_ms'] <= 1.0 for rt in runs)
         p99s = ', '.join(f"{rt['jitter_p99_ms']:.3f}" for rt in runs)
         print(f'receiver publish jitter p99 per run: {p99s} ms; <= 1 ms in {met} of {len(runs)}')
+    if floors:
+        p99s = ', '.join(f"{fl['jitter_p99_ms']:.3f}" for fl in floors)
+        met = sum(fl['jitter_p99_ms'] <= 1.0 for fl in floors)
+        print(f'floor (no simulation) receiver jitter p99 per run: {p99s} ms; <= 1 ms in {met} '
+              f'of {len(floors)}')
     if fr is None:
         return
     ok = lambda cond: 'ok' if cond else 'FAIL'   # noqa: E731

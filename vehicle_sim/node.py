@@ -702,18 +702,18 @@ def _wants_help(argv: list[str]) -> bool:
     return False
 
 
-def _executor_for(params):
-    """The executor of the node's callbacks. Started in lockstep: rclpy's EventsExecutor, whose
-    C++ event loop takes an answer in a fraction of the SingleThreadedExecutor's Python wait-set
-    rebuild (bench/lockstep.py: about twice the control periods per second); otherwise, and if
-    it is missing, the SingleThreadedExecutor as always (real-time pacing unchanged)."""
-    if params.simulation.sync == 'lockstep':
-        try:
-            from rclpy.experimental import EventsExecutor
-            return EventsExecutor()
-        except ImportError:
-            pass
-    return SingleThreadedExecutor()
+def _executor_for():
+    """The executor of the node's callbacks: rclpy's EventsExecutor, whose C++ event loop takes
+    an event in a fraction of the SingleThreadedExecutor's Python wait-set rebuild. In lockstep
+    that is about twice the control periods per second (bench/lockstep.py); at real time it is
+    about 2 points less node CPU (bench/node.py, 15 s runs alternating on a quiet machine:
+    12.7 and 13.9 % against 15.4 and 15.4 %), as the executor thread wakes ~40 times a second
+    for commands and its own timeout. Where it is missing, the SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:
+        return SingleThreadedExecutor()
 
 
 def run(argv: list[str]) -> int:
@@ -750,7 +750,7 @@ def run(argv: list[str]) -> int:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))
-        executor = _executor_for(node.params)
+        executor = _executor_for()
         executor.add_node(node)
         node.start()
         node.get_logger().info(
