@@ -24,6 +24,10 @@ measures from a separate process, over DDS, as a client would:
 * node CPU: utime + stime of the node process from /proc/<pid>/stat over the run, in % of one
   core (limit 15 %, with recording on); of it, the recorder's writer thread (named bag_writer,
   /proc/<pid>/task/<tid>/comm: chunk CRC, compression, writes, fsync);
+* with --eps-command on: the receiver answers every /clock with an eps_motor_torque_cmd
+  (issue 12: an EPS controller at the 100 Hz output rate, a new value each period, so the node
+  applies and records a new input every period); `alternate` runs without and with it in turn,
+  for issue 12's "node at 1 kHz with EPS input within 1 point of CPU";
 * with --floor: before each real-time run, the same receiver and command loop against a minimal
   rclpy process that does nothing but sleep to an absolute 10 ms schedule and publish /clock
   (floor_publisher below). Its receiver jitter is what this machine's scheduler and DDS allow
@@ -36,6 +40,7 @@ measures from a separate process, over DDS, as a client would:
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import random
@@ -101,6 +106,9 @@ class Listener:
         self.diags: list[tuple[float, dict]] = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
         self.pub = self.node.create_publisher(Float64, 'steering_wheel_angle_cmd', 10)
+        self.eps_pub = self.node.create_publisher(Float64, 'eps_motor_torque_cmd', 10)
+        self.eps_command = False      # answer every /clock with an EPS motor torque command
+        self._eps_msg = Float64()
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.running = True
@@ -113,8 +121,12 @@ class Listener:
 
     def _on_clock(self, msg):
         now = time.monotonic()
+        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         with self.lock:
-            self.clock.append((now, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec))
+            self.clock.append((now, t_ns))
+        if self.eps_command:          # a small torque, new each period (N m at the motor)
+            self._eps_msg.data = 0.2 * math.sin(2.0 * math.pi * 0.5 * t_ns * 1e-9)
+            self.eps_pub.publish(self._eps_msg)
 
     def _on_angle(self, msg):
         now = time.monotonic()
@@ -323,6 +335,8 @@ def main() -> None:
     ap.add_argument('--no-record', action='store_true', help='real-time run without recording')
     ap.add_argument('--realtime-priority', type=int, default=0, metavar='N',
                     help='simulation.realtime_priority of the node (SCHED_FIFO N; 0 = off)')
+    ap.add_argument('--eps-command', choices=('off', 'on', 'alternate'), default='off',
+                    help='answer every /clock with eps_motor_torque_cmd (alternate: off, on, ...)')
     ap.add_argument('--floor', action='store_true',
                     help='before each real-time run, measure the jitter floor (floor_publisher)')
     ap.add_argument('--floor-publisher', action='store_true', help=argparse.SUPPRESS)
@@ -353,12 +367,16 @@ def main() -> None:
                 print(f"run {i + 1}/{args.runs}: floor (sleep + publish /clock only): receiver "
                       f"jitter p99 {fl['jitter_p99_ms']:.3f} ms, CPU {fl['cpu_pct']:.2f} %, "
                       f"load average {fl['load']:.2f}", flush=True)
+            listener.eps_command = args.eps_command == 'on' or \
+                (args.eps_command == 'alternate' and i % 2 == 1)
             rt = realtime_run(listener, args.duration, not args.no_record, bag_dir,
                               args.realtime_priority, tuple(args.param), bag_name=f'bench{i}')
             rt['load'] = os.getloadavg()[0]
+            rt['eps_command'] = listener.eps_command
             runs.append(rt)
             if args.runs > 1:
-                print(f"run {i + 1}/{args.runs}: receiver publish jitter p99 "
+                print(f"run {i + 1}/{args.runs}{' (EPS command)' if rt['eps_command'] else ''}: "
+                      f"receiver publish jitter p99 "
                       f"{rt['jitter_p99_ms']:.3f} ms, node side {rt['node_jitter_p99_ms']} ms, "
                       f"node CPU {rt['cpu_pct']:.2f} %, load average {rt['load']:.2f}",
                       flush=True)
@@ -373,6 +391,12 @@ def main() -> None:
         met = sum(rt['jitter_p99_ms'] <= 1.0 for rt in runs)
         p99s = ', '.join(f"{rt['jitter_p99_ms']:.3f}" for rt in runs)
         print(f'receiver publish jitter p99 per run: {p99s} ms; <= 1 ms in {met} of {len(runs)}')
+    if args.eps_command == 'alternate':
+        for flag in (False, True):
+            cpus = [rt['cpu_pct'] for rt in runs if rt['eps_command'] == flag]
+            print(f"node CPU {'with' if flag else 'without'} the EPS command every period: "
+                  + ', '.join(f'{c:.2f}' for c in cpus)
+                  + (f' % (median {np.median(cpus):.2f} %)' if cpus else ''))
     if floors:
         p99s = ', '.join(f"{fl['jitter_p99_ms']:.3f}" for fl in floors)
         met = sum(fl['jitter_p99_ms'] <= 1.0 for fl in floors)
