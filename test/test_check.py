@@ -21,6 +21,16 @@ from vehicle_sim.recorder import Recorder
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+def checked_bit_for_bit(bag, expected_signals):
+    """check(bag): every signal re-simulated with error exactly 0, expected_signals among them;
+    returns {signal name: peak}."""
+    result = check(bag)
+    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
+    assert set(expected_signals) <= {x.name for x in result.signals}
+    assert all(x.max_error == 0.0 for x in result.signals)
+    return {x.name: x.peak for x in result.signals}
+
+
 def run_cli(*args):
     return subprocess.run([sys.executable, '-m', 'vehicle_sim.bag_cli', *map(str, args)],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
@@ -121,12 +131,9 @@ def test_check_of_a_session_run_with_parameter_change_and_reset(tmp_path):
     with BagReader(str(tmp_path / 's')) as bag:
         assert len(bag.metadata_named('vehicle_sim.params_change')) == 1
         assert len(bag.metadata_named('vehicle_sim.reset')) == 1
-        result = check(bag)
-    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
-    names = {x.name for x in result.signals}
-    assert {'/yaw_rate', '/odom pose.pose.position.x', '/imu linear_acceleration.y',
-            '/steering/joint_states effort[1]', '/odom header.stamp'} <= names
-    assert all(x.max_error == 0.0 for x in result.signals)
+        checked_bit_for_bit(bag, {'/yaw_rate', '/odom pose.pose.position.x',
+                                  '/imu linear_acceleration.y',
+                                  '/steering/joint_states effort[1]', '/odom header.stamp'})
 
 
 def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path):
@@ -156,16 +163,12 @@ def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path)
     s.run_to(3200)
     rec.close()
     with BagReader(str(tmp_path / 'eps')) as bag:
-        result = check(bag)
-    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
-    names = {x.name for x in result.signals}
-    assert {'/torsion_bar_torque effort[0]', '/torsion_bar_torque position[0]',
+        peak = checked_bit_for_bit(bag, {
+            '/torsion_bar_torque effort[0]', '/torsion_bar_torque position[0]',
             '/motor_torque effort[0]', '/motor_torque velocity[0]', '/rack_force effort[0]',
             '/rack_force position[0]', '/steering_wheel_rate velocity[0]',
-            '/steering_wheel_rate effort[0]', '/motor_torque header.stamp'} <= names
-    assert all(x.max_error == 0.0 for x in result.signals)
-    motor = next(x for x in result.signals if x.name == '/motor_torque effort[0]')
-    assert motor.peak > 0.1                              # the motor did act
+            '/steering_wheel_rate effort[0]', '/motor_torque header.stamp'})
+    assert peak['/motor_torque effort[0]'] > 0.1          # the motor did act
 
 
 def test_check_of_a_steer_by_wire_session_run(tmp_path):
@@ -191,13 +194,9 @@ def test_check_of_a_steer_by_wire_session_run(tmp_path):
     s.run_to(2200)
     rec.close()
     with BagReader(str(tmp_path / 'sbw')) as bag:
-        result = check(bag)
-    assert result.ok, [(x.name, x.max_error) for x in result.signals if not x.ok]
-    names = {x.name for x in result.signals}
-    assert {'/steering/rack_actuator_force', '/steering/road_wheel_angle_reference',
-            '/steering/feedback_torque', '/rack_force effort[0]'} <= names
-    assert all(x.max_error == 0.0 for x in result.signals)
-    peak = {x.name: x.peak for x in result.signals}
+        peak = checked_bit_for_bit(bag, {
+            '/steering/rack_actuator_force', '/steering/road_wheel_angle_reference',
+            '/steering/feedback_torque', '/rack_force effort[0]'})
     assert peak['/steering/rack_actuator_force'] > 10.0 and peak['/steering/feedback_torque'] > 1.0
 
 
