@@ -123,11 +123,14 @@ def test_tf_over_dds_is_the_odom_pose_at_sim_time(tf2_msgs, vehicle_sim_node, ve
     assert info.topic_type == 'tf2_msgs/msg/TFMessage'
     assert rihs01(info.topic_type_hash) == msg_definitions.HASHES['tf2_msgs/msg/TFMessage']
 
-    def matched():
+    def enough():
+        """>= 20 transforms with an /odom of the same stamp, the car turned in >= 10 of them
+        (so the comparison below is not of constants)"""
         with lock:
-            return sum(stamp_ns(m.transforms[0].header) in odom for m in tfs) >= 20
+            common = [m.transforms[0] for m in tfs if stamp_ns(m.transforms[0].header) in odom]
+        return len(common) >= 20 and len({tf.transform.rotation.z for tf in common}) >= 10
     t_end = time.monotonic() + 60.0
-    while not matched():        # a steering wheel that keeps moving: yaw and position vary
+    while not enough():        # a steering wheel that keeps moving: yaw and position vary
         assert time.monotonic() < t_end, f'/tf: {len(tfs)}, /odom: {len(odom)}\n{sim.log()}'
         cmd.publish(Float64(data=0.3 * math.sin(2.0 * time.monotonic())))
         time.sleep(0.02)
