@@ -33,6 +33,7 @@ import platform
 import sys
 import time
 
+import numba
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -145,8 +146,8 @@ def main(argv=None):
           f'(steering.model {p.steering.model}), {p.simulation.physics_rate_hz:g} Hz, '
           f'{a.seconds:g} s simulated per run, best of {a.repeats}')
     print(f'  python {platform.python_version()}, numpy {np.__version__}, '
-          f'numba {model.numba.__version__}, {os.cpu_count()} CPUs, '
-          f'numba threads {model.numba.get_num_threads()}')
+          f'numba {numba.__version__}, {os.cpu_count()} CPUs, '
+          f'numba threads {numba.get_num_threads()}')
     rows = []
     n, h, t_min, t_med, cpu, x = single(p, a.seconds, a.repeats)
     rows.append(('model.run (one call)', n, h, t_min, t_med, cpu, x))
@@ -189,18 +190,19 @@ def lane_loop_simd(p, tyre):
     flow cannot be substituted for a select"). This compiles the stage on its own; whether
     run_batch's copy vectorises too is not shown (BENCHMARKS.md, issue 10 tyres session)."""
     import re
-    import numba
+
+    from vehicle_sim.model import dynamics, integrate
 
     level = float(model.LEVELS[p.steering.model])
 
     @numba.njit(error_model='numpy')
     def stage(column):
         S = np.empty((model.L_ROWS, model.BLOCK))
-        xs, us, Ps, k1, k2, k3, k4, xt, aux = model._lane_views(S)
+        xs, us, Ps, k1, k2, k3, k4, xt, aux = integrate._lane_views(S)
         for j in range(model.BLOCK):
             for i in range(model.L_ROWS):
                 S[i, j] = column[i]
-        model._evaluate(xs, us, Ps, k1, aux, model.BLOCK, level, tyre)
+        dynamics._evaluate(xs, us, Ps, k1, aux, model.BLOCK, level, tyre, 0.0)   # ext: plain
         return S[model.L_K, 0]
 
     column = np.zeros(model.L_ROWS)

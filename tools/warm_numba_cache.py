@@ -4,10 +4,10 @@
 Run by tools/bootstrap.sh (so by CI and ./run.sh) after the editable install:
     .venv/bin/python tools/warm_numba_cache.py
 
-numba keys its cache (vehicle_sim/__pycache__/*.nbi, *.nbc) to the source file's path, size and
-mtime, and to the CPU: a fresh clone gets new mtimes, so the cache is always filled *after* the
-checkout, here; an edit of model.py invalidates it and bootstrap fills it again (its stamp covers
-the sources' mtimes). Kernels only tests and batch studies use (run_batch) compile on first use.
+numba keys its cache (vehicle_sim/model/__pycache__/*.nbi, *.nbc) to the CPU and to a hash of
+the sources the kernels compile (vehicle_sim/model/kernel_cache.py): an edit of any of them
+invalidates it and bootstrap fills it again (its stamp covers the sources' mtimes). Kernels
+only tests and batch studies use (run_batch) compile on first use.
 """
 from __future__ import annotations
 

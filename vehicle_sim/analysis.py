@@ -596,11 +596,11 @@ class AxleTyres:
 
 def axle_tyres(p: Params, axle: str) -> AxleTyres:
     """The front ('front') or rear ('rear') axle's tyres of a magic_formula parameter set."""
-    from . import model
+    from . import model, tyres
     P = model.pack(p)
     v = p.vehicle
     l = p.wheelbase
-    c = P[model.P_MF:model.P_MF + model.tyres.NPACK].reshape(-1, 1)
+    c = P[model.P_MF:model.P_MF + tyres.NPACK].reshape(-1, 1)
     if axle == 'front':
         k = P[model.P_LLT_F] / (v.mass * v.cg_to_rear_axle / l)
         return AxleTyres(P[model.P_FZ_F], k, P[model.P_LKY_F], P[model.P_LTR], P[model.P_MU], c)

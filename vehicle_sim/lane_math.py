@@ -1,4 +1,4 @@
-"""Elementary functions for the lane kernels (model.py, tyres.py), written so that LLVM
+"""Elementary functions for the lane kernels (model/, tyres.py), written so that LLVM
 vectorises the loops over vehicles that call them (libm's calls do not vectorise): branch-free,
 no exceptions, plain IEEE arithmetic, so a batch still equals its single runs bit for bit.
 """

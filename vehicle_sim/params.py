@@ -574,7 +574,7 @@ def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
 
 
 RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 real, 2.83 imaginary)
-END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model.py)
+END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model/layout.py)
 
 
 def _check_integrator_stability(flat: Mapping[str, Any], source: str,

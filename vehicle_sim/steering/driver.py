@@ -1,7 +1,7 @@
 """Hands-on driver: the driver's arms as a spring-damper holding a target steering-wheel angle.
 
     M_driver = M_cmd + k_d (dH_target - dH) - d_d dH/dt                  (issue 12)
-    (JH + J_d) d2H/dt2 = M_driver - MT - dH_col dH/dt - F_column          (model.py, 5.23)
+    (JH + J_d) d2H/dt2 = M_driver - MT - dH_col dH/dt - F_column          (model/dynamics.py, 5.23)
 
 M_cmd is the steering_wheel_torque_cmd (the driver's own extra effort, 0 = just holding); J_d,
 k_d, d_d are the arm inertia, stiffness and damping (steering.driver_arm_*), and the arm inertia

@@ -9,7 +9,7 @@ feedback_torque_cmd), and the road wheels are positioned by a rack actuator:
                  (max_wheel_angle / iS) and rate-limited (eps.actuator_update, no lag)
     actuator     F_act = MS + dR d*' + JR (w^2 (d_ref + MS/CR - d*) - 2 zeta w d*'),
                  |F_act| <= F_max c_R                 (torque about the steering axes)
-    rack         JR d*'' = F_act - MS - dR d*' - F_rack - F_stop        (model.py)
+    rack         JR d*'' = F_act - MS - dR d*' - F_rack - F_stop        (model/dynamics)
 
 w = 2 pi f_act, zeta the loop's damping ratio. The actuator is a position loop on the road-wheel
 angle d = d* - MS/CR (5.24) with feedforward of the tie-rod load MS and of the rack damping (what

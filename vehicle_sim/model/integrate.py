@@ -1,0 +1,528 @@
+"""The model's time stepping and its entry points: the discrete once-per-step update (EPS and
+steer-by-wire actuators, angle-mode wheel target) with the RK4 step around dynamics.py's
+derivatives, the lane buffer, derivatives(), step(), run(), run_batch(), run_batch_outputs(),
+outputs() and the Simulator class.
+
+A single run is one lane; run_batch runs blocks of BLOCK lanes, whose loops LLVM compiles to
+SIMD instructions across vehicles, with the very same per-lane code (so a batch equals its
+single runs bit for bit). One step of the complex level costs ~0.15 us alone and ~0.05 us per
+vehicle in a batch (BENCHMARKS.md).
+
+Integrator: classic 4th-order Runge-Kutta at a fixed step h (default 1 ms); local error O(h^5),
+global O(h^4). For the linear levels the RK4 fixed point equals the exact equilibrium, so steady
+states match the closed forms to rounding. The friction deflections z are then set exactly from
+each step's displacement (the element is rate-independent), which keeps them in |z| <= z_pre
+however fast the motion; their RK4 stage values only shape the force within the step.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba.core import types as _nbtypes
+from numba.extending import intrinsic as _intrinsic
+from numba.np.arrayobj import populate_array as _populate_array
+
+from ..lane_math import cos_sin as _cos_sin
+from ..params import Params
+from ..steering import eps as _eps
+from .dynamics import (_LANE, _LOOP, _derivatives_at_rest, _evaluate, _forces,
+                       _outputs, _presliding_update, _wheel_target)
+from .layout import *  # noqa: F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, limits)
+
+
+@_intrinsic
+def _unowned(typingctx, arr):
+    """A view of arr without its owner reference (meminfo NULL), so that handing it from kernel
+    to kernel costs no atomic reference-count updates (numba increfs/decrefs every array at
+    every call and inlined call: two locked instructions each, most of a step's time otherwise).
+    Performance only; the caller keeps the owning array alive while the view is in use."""
+    if not isinstance(arr, _nbtypes.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        src = context.make_array(sig.args[0])(context, builder, value=args[0])
+        dst = context.make_array(sig.return_type)(context, builder)
+        _populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                        itemsize=src.itemsize, meminfo=None)
+        return dst._getvalue()
+
+    return arr(arr), codegen
+
+
+BLOCK = 64                        # vehicles per block in run_batch (its rows stay in L1/L2)
+_NJIT = dict(cache=True, error_model='numpy')          # entry points: compiled once, cached
+
+
+@numba.njit(**_LANE)
+def _check_vectors(x, u, P):
+    """numba does no bounds checking: a short array would be read or written past its end."""
+    if x.shape[0] != NX:
+        raise ValueError('model: state vector must have NX entries')
+    if u.shape[0] != NU:
+        raise ValueError('model: input vector must have NU entries')
+    if P.shape[0] != NP:
+        raise ValueError('model: parameter vector must have NP entries (see pack())')
+
+
+@numba.njit(**_LOOP)
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
+    """Advance every lane of x by one step h under inputs u held constant (RK4).
+
+    level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
+    passes a constant for blocks of one level, so the other levels' code drops out.
+    tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
+    if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
+    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver, -1.0 to read it per lane."""
+    nx = NX_LINEAR if tyre == 0.0 else NX_RK
+    for j in range(lanes):
+        if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
+                                        or x[X_MOTOR_SETTLED, j] == 0.0):
+            # the EPS motor's torque for this step (vehicle_sim/steering/eps.py)
+            _eps.actuator_update(x, j, u[U_EPS_MOTOR_TORQUE, j], X_MOTOR_TORQUE, X_MOTOR_DELAY,
+                                 X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
+                                 P[P_EPS_LAG, j], P[P_EPS_STEP, j])
+        xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
+        if x[X_DIVERGED, j] == 0.0 and (u[U_RW_ANGLE_CMD, j] != 0.0
+                                        or x[X_RACK_REF_SETTLED, j] == 0.0):
+            # steer-by-wire rack reference: dead time, lock, rate limit (no lag)
+            _eps.actuator_update(x, j, u[U_RW_ANGLE_CMD, j], X_RACK_REF, X_RACK_REF_DELAY,
+                                 X_RACK_REF_SETTLED, P[P_RACK_DEAD, j], P[P_RACK_REF_MAX, j], 1.0,
+                                 P[P_RACK_REF_STEP, j])
+        if x[X_DIVERGED, j] == 0.0 and (u[U_FEEDBACK_TORQUE, j] != 0.0
+                                        or x[X_FEEDBACK_SETTLED, j] == 0.0):
+            _eps.actuator_update(x, j, u[U_FEEDBACK_TORQUE, j], X_FEEDBACK_TORQUE,
+                                 X_FEEDBACK_DELAY, X_FEEDBACK_SETTLED, P[P_FB_DEAD, j],
+                                 P[P_FB_MAX, j], P[P_FB_LAG, j], P[P_FB_STEP, j])
+        xt[X_RACK_REF, j] = x[X_RACK_REF, j]
+        xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
+        if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
+            # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
+            # end of the step, at constant rate; aux[5] keeps that target for the commit
+            aux[5, j] = _wheel_target(u[U_SW_ANGLE, j], x[X_SW_ANGLE, j], h, P[P_MAX_SW_RATE, j])
+            x[X_SW_RATE, j] = (aux[5, j] - x[X_SW_ANGLE, j]) / h
+        elif u[U_MODE, j] == MODE_ANGLE:
+            aux[5, j] = _wheel_target(u[U_SW_ANGLE, j], x[X_SW_ANGLE, j], h, P[P_MAX_SW_RATE, j])
+        course = x[X_YAW, j] + x[X_SIDESLIP, j]
+        aux[0, j] = course
+        aux[1, j], aux[2, j] = _cos_sin(course)
+    _evaluate(x, u, P, k1, aux, lanes, level, tyre, ext)
+    for i in range(nx):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
+    _evaluate(xt, u, P, k2, aux, lanes, level, tyre, ext)
+    for i in range(nx):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
+    _evaluate(xt, u, P, k3, aux, lanes, level, tyre, ext)
+    for i in range(nx):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + h * k3[i, j]
+    _evaluate(xt, u, P, k4, aux, lanes, level, tyre, ext)
+    # the new state, in xt until it is committed
+    for i in range(nx):
+        for j in range(lanes):
+            xt[i, j] = x[i, j] + h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+    for j in range(lanes):
+        if u[U_MODE, j] == MODE_ANGLE:
+            xt[X_SW_ANGLE, j] = aux[5, j]
+        if xt[X_SPEED, j] < 0.0:
+            xt[X_SPEED, j] = 0.0
+    if level < 0.0 or level == 2.0:
+        for j in range(lanes):
+            if P[P_LEVEL, j] == 2.0:
+                # pre-sliding deflections from the step's displacements, exactly
+                xt[X_Z_COLUMN, j] = _presliding_update(x[X_Z_COLUMN, j],
+                                                       xt[X_SW_ANGLE, j] - x[X_SW_ANGLE, j],
+                                                       P[P_Z_COLUMN, j], P[P_INV_Z_COLUMN, j])
+                xt[X_Z_RACK, j] = _presliding_update(x[X_Z_RACK, j],
+                                                     xt[X_RACK_ANGLE, j] - x[X_RACK_ANGLE, j],
+                                                     P[P_Z_RACK, j], P[P_INV_Z_RACK, j])
+    if level < 0.0 or level == 0.0:
+        for j in range(lanes):
+            if P[P_LEVEL, j] == 0.0:
+                # quasi-static steering: keep the algebraic angles in the state for outputs and
+                # restarts
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0,
+                                                                        0.0)
+                xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
+                if u[U_MODE, j] != MODE_ANGLE:
+                    xt[X_SW_ANGLE, j] = sw                                   # 5.26
+                    xt[X_SW_RATE, j] = 0.0       # quasi-static; outputs() differentiates 5.26
+                    if P[P_SIGMA, j] > 0.0 and abs(sw) < P[P_SW_LOCK, j]:
+                        # the torque fixes the front force (5.21, 5.22): keep the lag state on
+                        # it, so a switch to angle mode starts from the force the car has
+                        xt[X_FY_FRONT, j] = FYF
+    # commit, unless the lane had diverged before (its state is held); a lane whose states leave
+    # the model's range (or are not finite: set to 0) is marked diverged
+    for j in range(lanes):
+        beta_limit, yaw_rate_limit = DIVERGED_SIDESLIP, DIVERGED_YAW_RATE
+        if tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0):
+            # nonlinear tyres: valid at any sideslip (wrapped to [-pi, pi]), so a car spins
+            beta = xt[X_SIDESLIP, j]
+            xt[X_SIDESLIP, j] = beta - 2.0 * math.pi * math.floor((beta + math.pi)
+                                                                  / (2.0 * math.pi))
+            beta_limit, yaw_rate_limit = math.inf, NONLINEAR_DIVERGED_YAW_RATE
+        ok = (abs(xt[X_SIDESLIP, j]) <= beta_limit
+              and abs(xt[X_YAW_RATE, j]) <= yaw_rate_limit
+              and abs(xt[X_SW_ANGLE, j]) <= DIVERGED_SW_ANGLE
+              and abs(xt[X_RACK_ANGLE, j]) <= 1.0)
+        aux[3, j] = 1.0 if ok else 0.0
+        aux[4, j] = x[X_DIVERGED, j]
+    for i in range(nx):
+        for j in range(lanes):
+            value = xt[i, j]
+            finite = math.isfinite(value)
+            if not finite:
+                aux[3, j] = 0.0
+            if aux[4, j] == 0.0:
+                x[i, j] = value if finite else 0.0
+    for j in range(lanes):
+        if aux[4, j] == 0.0 and aux[3, j] == 0.0:
+            x[X_DIVERGED, j] = 1.0
+
+
+# lane buffer rows: x, u, P, then k1..k4 (the NX_RK integrated states) and the RK4 stage state
+# xt, then aux (course0, cos0, sin0, the new state's ok flag, diverged before the step, the
+# angle-mode wheel target)
+L_K = NX + NU + NP
+L_XT = L_K + 4 * NX_RK
+L_ROWS = L_XT + NX + 6
+
+
+@numba.njit(**_LOOP)
+def _lane_views(S):
+    """x, u, P, k1, k2, k3, k4, xt, aux: the rows of a lane buffer (see L_ROWS)."""
+    return (S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP],
+            S[L_K:L_K + NX_RK], S[L_K + NX_RK:L_K + 2 * NX_RK],
+            S[L_K + 2 * NX_RK:L_K + 3 * NX_RK], S[L_K + 3 * NX_RK:L_XT], S[L_XT:L_XT + NX],
+            S[L_XT + NX:L_ROWS])
+
+
+@numba.njit(**_LOOP)
+def _column(a):
+    """A copy of vector a as a one-lane (len, 1) array."""
+    c = np.empty((a.shape[0], 1))
+    for i in range(a.shape[0]):
+        c[i, 0] = a[i]
+    return c
+
+
+@numba.njit(**_NJIT)
+def derivatives(x, u, P, dx):
+    """dx/dt for state x under inputs u; fills dx and returns the longitudinal acceleration."""
+    _check_vectors(x, u, P)
+    if dx.shape[0] != NX:
+        raise ValueError('model: derivative vector must have NX entries')
+    xs, us, Ps, dxs = _column(x), _column(u), _column(P), np.zeros((NX, 1))
+    a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])      # (discrete states: 0)
+    for i in range(NX):
+        dx[i] = dxs[i, 0]
+    return a_t
+
+
+@numba.njit(**_NJIT)
+def step(x, u, P, h):
+    """Advance state x in place by one step h under inputs u held constant (RK4)."""
+    _check_vectors(x, u, P)
+    run(x, u.reshape((1, NU)), P, h, 1, np.empty((0, NY)), 1)
+
+
+@numba.njit(**_NJIT)
+def run(x, U, P, h, n_steps, Y, decimation):
+    """Advance x in place n_steps times; U is (n_steps, NU) or (1, NU) for constant inputs.
+
+    Writes outputs after every `decimation`-th step into Y (rows as needed; pass an empty
+    (0, NY) array to skip outputs). Returns the number of rows written.
+    """
+    if U.shape[0] == 0 or (U.shape[0] != 1 and U.shape[0] < n_steps):
+        raise ValueError('model.run: U needs one row per step (or a single row)')
+    _check_vectors(x, U[0], P)
+    if Y.shape[0] > 0 and (Y.shape[1] != NY or decimation < 1):
+        raise ValueError('model.run: Y must be (rows, NY) and decimation >= 1')
+    rows = 0
+    S_owner = np.empty((L_ROWS, 1))
+    y_owner = np.empty(NY)
+    # unowned views in the loop (see _unowned); the arguments are owned by the caller, the two
+    # buffers are kept alive by their use after the loop
+    x, U, P, Y = _unowned(x), _unowned(U), _unowned(P), _unowned(Y)
+    S, y = _unowned(S_owner), _unowned(y_owner)
+    xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
+    for i in range(NX):
+        xs[i, 0] = x[i]
+    for i in range(NP):
+        Ps[i, 0] = P[i]
+    linear = P[P_TYRE_MODEL] == 0.0
+    # issue 12's steer-by-wire and hands-on driver code only where they are on
+    plain = P[P_SBW_ON] == 0.0 and P[P_DRIVER_ON] == 0.0
+    for k in range(n_steps):
+        if k == 0 or U.shape[0] > 1:
+            for i in range(NU):
+                us[i, 0] = U[k, i]
+        # the tyre model as a constant: the linear car runs exactly its own code
+        if linear and plain:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, 0.0)
+        elif linear:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, -1.0)
+        else:
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0, -1.0)
+        if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
+            _outputs(xs, us, Ps, y)
+            Y[rows, :] = y
+            rows += 1
+    for i in range(NX):
+        x[i] = xs[i, 0]
+    y_owner[0] = S_owner[0, 0]
+    return rows
+
+
+@numba.njit(**_LOOP)
+def _advance_block(S, h, n_steps):
+    """Advance the BLOCK lanes of lane buffer S (L_ROWS, BLOCK) by n_steps under their inputs.
+
+    A block of one steering level runs code for that level only (the commonest case); a block
+    with linear tyres only, the linear tyre's code on its states only. Inlined by numba into
+    run_batch and run_batch_outputs: there S's shape is the constant of its np.empty, which
+    LLVM needs to vectorise the lanes (as a compiled function of its own, with S's shape a
+    run-time value, run_batch ran 3.7 times slower)."""
+    xs, us, Ps, k1, k2, k3, k4, xt, aux = _lane_views(S)
+    level = Ps[P_LEVEL, 0]
+    n_linear = 0
+    n_ext = 0
+    for j in range(BLOCK):
+        if Ps[P_LEVEL, j] != level:
+            level = -1.0
+        if Ps[P_TYRE_MODEL, j] == 0.0:
+            n_linear += 1
+        if Ps[P_SBW_ON, j] != 0.0 or Ps[P_DRIVER_ON, j] != 0.0:
+            n_ext += 1
+    if n_ext > 0:
+        # steer-by-wire or a hands-on driver in the block (issue 12): everything per lane
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
+    elif n_linear == 0 and level == 2.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0, 0.0)
+    elif n_linear == 0 and level == 1.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 1.0, 0.0)
+    elif n_linear < BLOCK:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, 0.0)
+    elif level == 0.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 0.0, 0.0, 0.0)
+    elif level == 1.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 1.0, 0.0, 0.0)
+    elif level == 2.0:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 0.0, 0.0)
+    else:
+        for _ in range(n_steps):
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0, 0.0)
+
+
+@numba.njit(**_LOOP)
+def _load_block(S, X, U, P, j0, lanes):
+    """Copy vehicles j0 .. j0 + lanes - 1 into the lanes of S; the block's last lanes, where
+    there are fewer than BLOCK vehicles, repeat its first vehicle (their results are dropped)."""
+    xs, us, Ps = S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP]
+    for j in range(BLOCK):
+        src = j0 + j if j < lanes else j0
+        for i in range(NX):
+            xs[i, j] = X[src, i]
+        for i in range(NU):
+            us[i, j] = U[src, i]
+        for i in range(NP):
+            Ps[i, j] = P[src, i]
+
+
+@numba.njit(**_LOOP)
+def _store_block(S, X, j0, lanes):
+    """Copy the states of the block's vehicles back into X."""
+    for j in range(lanes):
+        for i in range(NX):
+            X[j0 + j, i] = S[i, j]
+
+
+@numba.njit(cache=True, parallel=True, error_model='numpy')
+def run_batch(X, U, P, h, n_steps):
+    """Advance N vehicles X (N, NX) in place by n_steps, inputs U (N, NU), parameters P (N, NP).
+
+    The vehicles run in blocks of BLOCK lanes (both cores share the blocks); a block's last
+    lanes, where N is not a multiple of BLOCK, repeat its first vehicle and are discarded."""
+    if X.shape[1] != NX or U.shape[1] != NU or P.shape[1] != NP or U.shape[0] != X.shape[0] \
+            or P.shape[0] != X.shape[0]:
+        raise ValueError('model.run_batch: X, U, P must be (N, NX), (N, NU), (N, NP)')
+    n = X.shape[0]
+    X, U, P = _unowned(X), _unowned(U), _unowned(P)        # see _unowned; caller owns them
+    for b in numba.prange((n + BLOCK - 1) // BLOCK):
+        j0 = b * BLOCK
+        lanes = min(BLOCK, n - j0)
+        S_owner = np.empty((L_ROWS, BLOCK))
+        S = _unowned(S_owner)
+        _load_block(S, X, U, P, j0, lanes)
+        _advance_block(S, h, n_steps)
+        _store_block(S, X, j0, lanes)
+        S_owner[0, 0] = 0.0                                 # keeps the buffer alive to here
+
+
+# the outputs _outputs() copies from a state (-1: computed); the steering-wheel angle and rate
+# are computed at the analytic level in torque mode (5.26), where run_batch_outputs computes them
+_OUTPUT_STATE = np.full(NY, -1, dtype=np.int64)
+for _y, _x in ((Y_YAW_RATE, X_YAW_RATE), (Y_SIDESLIP, X_SIDESLIP), (Y_SW_ANGLE, X_SW_ANGLE),
+               (Y_SW_RATE, X_SW_RATE), (Y_SPEED, X_SPEED), (Y_POS_X, X_POS_X),
+               (Y_POS_Y, X_POS_Y), (Y_YAW, X_YAW)):
+    _OUTPUT_STATE[_y] = _x
+del _y, _x
+
+
+@numba.njit(cache=True, parallel=True, error_model='numpy')
+def run_batch_outputs(X, U, P, h, n_steps, Y, decimation, outputs, commands, commanded):
+    """run_batch that records outputs as run does for one car, and takes commands per step.
+
+    X (N, NX), U (N, NU), P (N, NP) as in run_batch (X advanced in place, U not changed).
+    Outputs: after every `decimation`-th step, output outputs[i] (a Y_* index) of vehicle j goes
+    to Y[j, row, i], for as many rows as Y (N, rows, len(outputs)) has (an empty outputs array
+    or rows = 0 records nothing). Returns the number of rows written: min(n_steps //
+    decimation, rows).
+    Commands: step k runs with U[j, commanded[i]] replaced by commands[k, i] in every vehicle
+    (commands (n_steps, len(commanded)), shared by all vehicles: a manoeuvre's steering profile
+    over cars that differ in speed and parameters); an empty `commanded` holds U over the call.
+    Per vehicle the states and every row of Y equal, bit for bit, those of a single
+    run(x, U_j, p, h, n_steps, Y_j, decimation) with U_j its inputs per step: each block keeps
+    its lanes in its buffer over the whole call and records from there."""
+    if X.shape[1] != NX or U.shape[1] != NU or P.shape[1] != NP or U.shape[0] != X.shape[0] \
+            or P.shape[0] != X.shape[0]:
+        raise ValueError('model.run_batch_outputs: X, U, P must be (N, NX), (N, NU), (N, NP)')
+    n, n_out = X.shape[0], outputs.shape[0]
+    if Y.shape[0] != n or Y.shape[2] != n_out or decimation < 1:
+        raise ValueError('model.run_batch_outputs: Y must be (N, rows, len(outputs)) and '
+                         'decimation >= 1')
+    for i in range(n_out):
+        if outputs[i] < 0 or outputs[i] >= NY:
+            raise ValueError('model.run_batch_outputs: outputs must be Y_* indices (0 .. NY-1)')
+    n_cmd = commanded.shape[0]
+    if n_cmd > 0 and (commands.shape[1] != n_cmd or commands.shape[0] < n_steps):
+        raise ValueError('model.run_batch_outputs: commands must be (n_steps, len(commanded))')
+    for i in range(n_cmd):
+        if commanded[i] < 0 or commanded[i] >= NU:
+            raise ValueError('model.run_batch_outputs: commanded must be U_* indices (0 .. NU-1)')
+    rows = min(n_steps // decimation, Y.shape[1]) if n_out > 0 else 0
+    # outputs that are states are copied from the lanes (the full outputs cost about as much as
+    # 2 steps of a car: at every 10th step, 13 % of the run)
+    direct = True
+    for i in range(n_out):
+        if _OUTPUT_STATE[outputs[i]] < 0:
+            direct = False
+    X, U, P, Y = _unowned(X), _unowned(U), _unowned(P), _unowned(Y)
+    outputs, commands, commanded = _unowned(outputs), _unowned(commands), _unowned(commanded)
+    for b in numba.prange((n + BLOCK - 1) // BLOCK):
+        j0 = b * BLOCK
+        lanes = min(BLOCK, n - j0)
+        S_owner = np.empty((L_ROWS, BLOCK))
+        y_owner = np.empty(NY)
+        S, y = _unowned(S_owner), _unowned(y_owner)
+        _load_block(S, X, U, P, j0, lanes)
+        xs, us, Ps = S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP]
+        k, row = 0, 0
+        while k < n_steps:
+            # run to the next recording or the next change of the commands, whichever is first
+            stop = (k // decimation + 1) * decimation if row < rows else n_steps
+            stop = min(stop, n_steps)
+            m = 1
+            if n_cmd > 0:
+                for i in range(n_cmd):
+                    for j in range(BLOCK):
+                        us[commanded[i], j] = commands[k, i]
+                same = True
+                while same and k + m < stop:
+                    for i in range(n_cmd):
+                        if commands[k + m, i] != commands[k, i]:
+                            same = False
+                    if same:
+                        m += 1
+            else:
+                m = stop - k
+            _advance_block(S, h, m)
+            k += m
+            if row < rows and k % decimation == 0:
+                for j in range(lanes):
+                    if direct and not (Ps[P_LEVEL, j] == 0.0 and us[U_MODE, j] == MODE_TORQUE):
+                        for i in range(n_out):
+                            Y[j0 + j, row, i] = xs[_OUTPUT_STATE[outputs[i]], j]
+                    else:
+                        _outputs(xs[:, j:j + 1], us[:, j:j + 1], Ps[:, j:j + 1], y)
+                        for i in range(n_out):
+                            Y[j0 + j, row, i] = y[outputs[i]]
+                row += 1
+        _store_block(S, X, j0, lanes)
+        S_owner[0, 0] = 0.0                                 # keeps the buffers alive to here
+        y_owner[0] = 0.0
+    return rows
+
+
+@numba.njit(**_NJIT)
+def outputs(x, u, P, y):
+    """Fill y (NY) with the outputs of state x under inputs u (see OUTPUT_NAMES, SI units)."""
+    if y.shape[0] != NY:
+        raise ValueError('model.outputs: output vector must have NY entries')
+    _check_vectors(x, u, P)
+    _outputs(_column(x), _column(u), _column(P), y)
+
+
+class Simulator:
+    """One vehicle, stepped at a fixed rate: the object the node and offline tools drive.
+
+    >>> sim = Simulator(params.load('config/default.yaml'))
+    >>> sim.set_inputs(steering_wheel_angle=0.1)
+    >>> sim.advance(1000)       # one second
+    >>> sim.output('yaw_rate')
+    """
+
+    def __init__(self, params: Params):
+        self.params = params
+        self.P = pack(params)
+        self.h = 1.0 / params.simulation.physics_rate_hz
+        self.reset()
+
+    def reset(self, speed: float | None = None) -> None:
+        self.x = initial_state(self.params, speed)
+        self.u = inputs(speed=self.x[X_SPEED])
+        self.step_index = 0
+        self._y = np.empty(NY)
+        self._no_rows = np.empty((0, NY))
+
+    def set_params(self, params: Params) -> None:
+        """New parameters from the next step on; the state is kept (the rate too)."""
+        self.params = params
+        self.P = pack(params)
+
+    def set_inputs(self, **kw: float) -> None:
+        """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
+        rear_steer_angle, side_force, yaw_moment, eps_motor_torque, road_wheel_angle,
+        feedback_torque. They hold until changed."""
+        index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
+                 'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
+                 'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
+                 'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE,
+                 'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE}
+        for key, value in kw.items():
+            self.u[index[key]] = value
+
+    def advance(self, n_steps: int = 1) -> None:
+        run(self.x, self.u.reshape(1, NU), self.P, self.h, n_steps, self._no_rows, 1)
+        self.step_index += n_steps
+
+    @property
+    def time(self) -> float:
+        return self.step_index * self.h
+
+    def outputs(self) -> np.ndarray:
+        outputs(self.x, self.u, self.P, self._y)
+        return self._y.copy()
+
+    def output(self, name: str) -> float:
+        return float(self.outputs()[OUTPUT_NAMES.index(name)])
