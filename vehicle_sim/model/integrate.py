@@ -66,6 +66,41 @@ def _check_vectors(x, u, P):
         raise ValueError('model: parameter vector must have NP entries (see pack())')
 
 
+@numba.njit(**_LANE)
+def _actuators_busy(x, u, j):
+    """Whether one of lane j's discrete actuators has work this step: a command, or its output
+    or dead-time register not yet at rest (without short-circuits: no branch around loads)."""
+    running = x[X_DIVERGED, j] == 0.0
+    motor = (u[U_EPS_MOTOR_TORQUE, j] != 0.0) | (x[X_MOTOR_SETTLED, j] == 0.0)
+    rack = (u[U_RW_ANGLE_CMD, j] != 0.0) | (x[X_RACK_REF_SETTLED, j] == 0.0)
+    feedback = (u[U_FEEDBACK_TORQUE, j] != 0.0) | (x[X_FEEDBACK_SETTLED, j] == 0.0)
+    return running & (motor | rack | feedback)
+
+
+@numba.njit(**_LANE)
+def _update_actuators(x, u, P, j):
+    """The discrete actuators of lane j for this step (vehicle_sim/steering/eps.py), each only
+    when it is not at rest; their outputs are held over the step."""
+    if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
+                                    or x[X_MOTOR_SETTLED, j] == 0.0):
+        # the EPS motor's torque for this step
+        _eps.actuator_update(x, j, u[U_EPS_MOTOR_TORQUE, j], X_MOTOR_TORQUE, X_MOTOR_DELAY,
+                             X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
+                             P[P_EPS_LAG, j], P[P_EPS_STEP, j])
+    if x[X_DIVERGED, j] == 0.0 and (u[U_RW_ANGLE_CMD, j] != 0.0
+                                    or x[X_RACK_REF_SETTLED, j] == 0.0):
+        # steer-by-wire rack reference: dead time, lock, rate limit (no lag)
+        _eps.actuator_update(x, j, u[U_RW_ANGLE_CMD, j], X_RACK_REF, X_RACK_REF_DELAY,
+                             X_RACK_REF_SETTLED, P[P_RACK_DEAD, j], P[P_RACK_REF_MAX, j], 1.0,
+                             P[P_RACK_REF_STEP, j])
+    if x[X_DIVERGED, j] == 0.0 and (u[U_FEEDBACK_TORQUE, j] != 0.0
+                                    or x[X_FEEDBACK_SETTLED, j] == 0.0):
+        # steer-by-wire feedback torque on the steering wheel
+        _eps.actuator_update(x, j, u[U_FEEDBACK_TORQUE, j], X_FEEDBACK_TORQUE,
+                             X_FEEDBACK_DELAY, X_FEEDBACK_SETTLED, P[P_FB_DEAD, j],
+                             P[P_FB_MAX, j], P[P_FB_LAG, j], P[P_FB_STEP, j])
+
+
 @numba.njit(**_LOOP)
 def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
@@ -76,25 +111,17 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
     ext: 0.0 if no lane runs steer-by-wire or a hands-on driver, -1.0 to read it per lane."""
     nx = NX_LINEAR if tyre == 0.0 else NX_RK
+    # the discrete actuators (issue 12: EPS motor, steer-by-wire rack reference and feedback
+    # torque) in a loop of their own, run only in a step in which one of them is not at rest in
+    # some lane: their branches and dead-time registers kept the loop below from vectorising
+    n_busy = 0
     for j in range(lanes):
-        if x[X_DIVERGED, j] == 0.0 and (u[U_EPS_MOTOR_TORQUE, j] != 0.0
-                                        or x[X_MOTOR_SETTLED, j] == 0.0):
-            # the EPS motor's torque for this step (vehicle_sim/steering/eps.py)
-            _eps.actuator_update(x, j, u[U_EPS_MOTOR_TORQUE, j], X_MOTOR_TORQUE, X_MOTOR_DELAY,
-                                 X_MOTOR_SETTLED, P[P_EPS_DEAD, j], P[P_EPS_MAX, j],
-                                 P[P_EPS_LAG, j], P[P_EPS_STEP, j])
+        n_busy += 1 if _actuators_busy(x, u, j) else 0
+    if n_busy > 0:
+        for j in range(lanes):
+            _update_actuators(x, u, P, j)
+    for j in range(lanes):
         xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
-        if x[X_DIVERGED, j] == 0.0 and (u[U_RW_ANGLE_CMD, j] != 0.0
-                                        or x[X_RACK_REF_SETTLED, j] == 0.0):
-            # steer-by-wire rack reference: dead time, lock, rate limit (no lag)
-            _eps.actuator_update(x, j, u[U_RW_ANGLE_CMD, j], X_RACK_REF, X_RACK_REF_DELAY,
-                                 X_RACK_REF_SETTLED, P[P_RACK_DEAD, j], P[P_RACK_REF_MAX, j], 1.0,
-                                 P[P_RACK_REF_STEP, j])
-        if x[X_DIVERGED, j] == 0.0 and (u[U_FEEDBACK_TORQUE, j] != 0.0
-                                        or x[X_FEEDBACK_SETTLED, j] == 0.0):
-            _eps.actuator_update(x, j, u[U_FEEDBACK_TORQUE, j], X_FEEDBACK_TORQUE,
-                                 X_FEEDBACK_DELAY, X_FEEDBACK_SETTLED, P[P_FB_DEAD, j],
-                                 P[P_FB_MAX, j], P[P_FB_LAG, j], P[P_FB_STEP, j])
         xt[X_RACK_REF, j] = x[X_RACK_REF, j]
         xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
@@ -324,14 +351,27 @@ def _advance_block(S, h, n_steps):
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, 0.0, 0.0)
 
 
+@numba.njit(**_LANE)
+def _register_end(i_delay, n_dead):
+    """The end of the part of a dead-time register that an actuator with n_dead steps uses
+    (eps.actuator_update reads and writes x[i_delay .. i_delay + n_dead - 1] only)."""
+    return i_delay + int(min(max(n_dead, 0.0), float(_eps.MAX_DEAD_TIME_STEPS)))
+
+
 @numba.njit(**_LOOP)
 def _load_block(S, X, U, P, j0, lanes):
     """Copy vehicles j0 .. j0 + lanes - 1 into the lanes of S; the block's last lanes, where
-    there are fewer than BLOCK vehicles, repeat its first vehicle (their results are dropped)."""
+    there are fewer than BLOCK vehicles, repeat its first vehicle (their results are dropped).
+    Of the dead-time registers only the part each actuator uses: the rest is never read, and
+    _store_block leaves it in X as it was."""
     xs, us, Ps = S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP]
     for j in range(BLOCK):
         src = j0 + j if j < lanes else j0
-        for i in range(NX):
+        for i in range(_register_end(X_MOTOR_DELAY, P[src, P_EPS_DEAD])):
+            xs[i, j] = X[src, i]
+        for i in range(X_RACK_REF, _register_end(X_RACK_REF_DELAY, P[src, P_RACK_DEAD])):
+            xs[i, j] = X[src, i]
+        for i in range(X_FEEDBACK_TORQUE, _register_end(X_FEEDBACK_DELAY, P[src, P_FB_DEAD])):
             xs[i, j] = X[src, i]
         for i in range(NU):
             us[i, j] = U[src, i]
@@ -341,10 +381,15 @@ def _load_block(S, X, U, P, j0, lanes):
 
 @numba.njit(**_LOOP)
 def _store_block(S, X, j0, lanes):
-    """Copy the states of the block's vehicles back into X."""
+    """Copy the states of the block's vehicles back into X (those _load_block loaded)."""
+    xs, Ps = S[0:NX], S[NX + NU:NX + NU + NP]
     for j in range(lanes):
-        for i in range(NX):
-            X[j0 + j, i] = S[i, j]
+        for i in range(_register_end(X_MOTOR_DELAY, Ps[P_EPS_DEAD, j])):
+            X[j0 + j, i] = xs[i, j]
+        for i in range(X_RACK_REF, _register_end(X_RACK_REF_DELAY, Ps[P_RACK_DEAD, j])):
+            X[j0 + j, i] = xs[i, j]
+        for i in range(X_FEEDBACK_TORQUE, _register_end(X_FEEDBACK_DELAY, Ps[P_FB_DEAD, j])):
+            X[j0 + j, i] = xs[i, j]
 
 
 @numba.njit(cache=True, parallel=True, error_model='numpy')
