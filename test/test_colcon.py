@@ -44,15 +44,17 @@ def install(tmp_path_factory):
          '--build-base', str(work / 'build'), '--install-base', str(work / 'install')],
         cwd=work, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
-    # Seed the installed package with the source tree's numba cache. numba keys a cache entry
-    # by the source file's mtime and size, which the install preserves, so the node starts in
-    # seconds instead of compiling its kernels (30-40 s on a busy 2-core machine; a user pays
+    # Seed the installed package with the source tree's numba cache (the kernels' is in
+    # vehicle_sim/model/__pycache__). numba keys a cache entry by a hash of the sources
+    # (vehicle_sim/model/kernel_cache.py), which the install copies unchanged, so the node starts
+    # in seconds instead of compiling its kernels (30-40 s on a busy 2-core machine; a user pays
     # that once, at the first run after installing). Stale entries are simply recompiled.
-    installed = work / 'install/vehicle_sim/lib' / f'python{sys.version_info[0]}.' \
-        f'{sys.version_info[1]}' / 'site-packages/vehicle_sim/__pycache__'
-    installed.mkdir(exist_ok=True)
-    for cached in (ROOT / 'vehicle_sim/__pycache__').glob('*.nb[ci]'):
-        shutil.copy2(cached, installed)
+    site = work / 'install/vehicle_sim/lib' / f'python{sys.version_info[0]}.' \
+        f'{sys.version_info[1]}' / 'site-packages/vehicle_sim'
+    for cached in (ROOT / 'vehicle_sim').glob('**/__pycache__/*.nb[ci]'):
+        target = site / cached.relative_to(ROOT / 'vehicle_sim')
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(cached, target)
     return work / 'install'
 
 
