@@ -213,12 +213,14 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
         args += ['-p', 'record:=true', '-p', f'record_dir:={bag_dir}', '-p', f'bag_name:={bag_name}']
     for p in params:
         args += ['-p', p]
+    listener.reset()          # no message of an earlier run may count as this one's start
+    listener.diags.clear()
     proc = subprocess.Popen([sys.executable, __file__, '--floor-publisher'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) \
         if floor else start_node(*args)
     try:
-        wait_clock(listener, proc)
-        time.sleep(1.0)                       # let discovery and start-up settle
+        wait_clock(listener, proc, diag=not floor)  # the node: its own /diagnostics, not a /clock
+        time.sleep(1.0)                             # let discovery and start-up settle
         listener.reset()
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
         wcpu0 = writer_cpu_seconds(proc.pid)
