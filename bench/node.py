@@ -191,8 +191,9 @@ def floor_publisher() -> None:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
-                                     for _ in iter(stop.is_set, True)], daemon=True).start()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)])
+    spinner.start()
     t0, k, msg = time.monotonic(), 0, Clock()
     while not stop.is_set():
         k += 1
@@ -201,7 +202,12 @@ def floor_publisher() -> None:
             time.sleep(remaining)
         msg.clock.sec, msg.clock.nanosec = divmod(k * 10_000_000, 1_000_000_000)
         pub.publish(msg)
-    os._exit(0)
+    # leave the graph cleanly: after an os._exit here, the next node run lost ~4 % of its
+    # command-latency matches (a vanished DDS peer stays matched until its lease expires)
+    spinner.join()
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown()
 
 
 def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str,
