@@ -60,6 +60,20 @@ def test_bad_target_at_startup_raises_one_line(ros, tmp_path):
         assert where in text and '\n' not in text and 'record_failure_action' in text, name
 
 
+def test_refused_start_leaves_no_node_behind(ros, tmp_path):
+    """A refused start destroys the half-built node at once. Before, it lived until garbage
+    collection (here: as long as the exception is kept), stayed in the graph, and its late
+    destruction unregistered the /rosout logger a later 'vehicle_sim' in the same
+    process was using (that node's ERROR then never reached /rosout)."""
+    probe = ros.probe('probe_refused', {})
+    with pytest.raises(RecordingError) as info:
+        VehicleSimNode(context=ros.context, parameter_overrides=overrides(
+            record=True, record_dir='/proc/nope', bag_name='run'))
+    assert info.value is not None           # the exception (and its traceback) still alive
+    wait_for(lambda: ('vehicle_sim', '/') not in probe.node.get_node_names_and_namespaces(),
+             10, "the refused node's graph entry to go")
+
+
 @pytest.mark.skipif(not EXE.exists(), reason='vehicle_sim_node not installed')
 def test_bad_target_at_startup_exits_2_with_one_line(tmp_path):
     procs = []

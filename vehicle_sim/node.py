@@ -119,6 +119,20 @@ class VehicleSimNode(Node):
 
     def __init__(self, *, params_source: str = 'parameters', file_values=None, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
+        try:
+            self._build(params_source, file_values)
+        except BaseException:
+            # a refused start (bad parameter, unusable bag target) leaves no node behind: else
+            # its publishers, and its /rosout registration under the node's name, would live on
+            # until garbage collection and then unregister the /rosout logger of a later node of
+            # the same name in this process (its log messages would no longer reach /rosout)
+            recorder = getattr(self, '_recorder', None)
+            if recorder is not None:
+                recorder.close()
+            self.destroy_node()
+            raise
+
+    def _build(self, params_source: str, file_values) -> None:
         self._params_source = params_source
         self._file_values = dict(file_values or {})
         self.params = self._declare_parameters()
