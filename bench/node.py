@@ -191,8 +191,11 @@ def floor_publisher() -> None:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
-                                               for _ in iter(stop.is_set, True)])
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin)
     spinner.start()
     t0, k, msg = time.monotonic(), 0, Clock()
     while not stop.is_set():
