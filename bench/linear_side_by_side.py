@@ -77,11 +77,13 @@ def side_by_side(cases_of, configs, Mb, pb, repeats):
                    for k in ('single', 'batch'))
         best = {(w, k): np.inf for w in runs for k in ('single', 'batch')}
         cpu = dict(best)          # process CPU time (all threads): robust against a loaded machine
-        for _ in range(repeats):
-            for w, (single, batch, _) in runs.items():
-                for k, fn in (('single', single), ('batch', batch)):
+        # all single runs first: after a batch, numba's worker threads spin on for a while, and
+        # a single run timed then shares the machine with them
+        for i, k in enumerate(('single', 'batch')):
+            for _ in range(repeats):
+                for w, fns in runs.items():
                     c0, t0 = time.process_time(), time.perf_counter()
-                    fn()
+                    fns[i]()
                     best[w, k] = min(best[w, k], time.perf_counter() - t0)
                     cpu[w, k] = min(cpu[w, k], time.process_time() - c0)
         print(f'  {config}: states bit-identical: {same}  (load {os.getloadavg()[0]:.2f})')
