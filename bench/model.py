@@ -208,7 +208,7 @@ def lane_loop_simd(p, tyre):
     column = np.zeros(model.L_ROWS)
     column[:model.NX] = model.initial_state(p)
     column[model.NX:model.NX + model.NU] = model.inputs(speed=p.simulation.initial_speed)
-    column[model.NX + model.NU:model.L_K] = model.pack(p)
+    column[model.NX + model.NU:model.NX + model.NU + model.NP] = model.pack(p)
     stage(column)
     asm = '\n'.join(stage.inspect_asm().values())
     packed = len(re.findall(r'\bv?divpd\s', asm))

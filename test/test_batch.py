@@ -85,6 +85,52 @@ def test_batch_equals_single_runs_bit_for_bit():
     assert len({X[j, M.X_YAW_RATE] for j in range(len(items))}) == len(items)
 
 
+def test_plain_blocks_equal_the_per_lane_interface_code():
+    """A block whose cars leave issue 12's interfaces unused skips their code (model._plain_lane);
+    the same cars in a block with one EPS-commanded car run all of it per lane: equal states.
+    So do cars that start with their actuators not yet marked at rest (a state of before the
+    flags were set at rest: their first step runs the actuator update)."""
+    items = variants()
+    n = 2000
+    X_plain = _batch(items, n)
+    base = H.load('complex.yaml')
+    eps_car = (base, M.initial_state(base, 20.0),
+               M.inputs(M.MODE_ANGLE, steering_wheel_angle=0.01, speed=20.0, eps_motor_torque=0.5))
+    X_mixed = _batch(items + [eps_car], n)
+    assert X_mixed[-1, M.X_MOTOR_TORQUE] != 0.0            # that block ran the interface code
+    np.testing.assert_array_equal(X_mixed[:len(items)], X_plain)
+    unmarked = []
+    for p, x0, u in items:
+        x1 = x0.copy()
+        x1[[M.X_MOTOR_SETTLED, M.X_RACK_REF_SETTLED, M.X_FEEDBACK_SETTLED]] = 0.0
+        unmarked.append((p, x1, u))
+    np.testing.assert_array_equal(_batch(unmarked, n), X_plain)
+
+
+def test_single_run_returns_to_the_plain_code_when_the_motor_comes_to_rest():
+    """One car: an EPS motor torque for 0.1 s, then none; the motor (no lag, 3 steps of dead
+    time) comes back to rest exactly and the run goes on without the interface code. The same
+    car beside a steer-by-wire car in a batch, whose block runs the interface code throughout,
+    ends in the same state."""
+    p = H.load('complex.yaml').replace(**{'steering.eps_bandwidth': 0.0,
+                                          'steering.eps_dead_time_steps': 3})
+    sbw = p.replace(**{'steering.system': 'steer_by_wire'})
+    v, n_on, n = 25.0, 100, 1500
+    u_on = M.inputs(M.MODE_ANGLE, steering_wheel_angle=0.02, speed=v, eps_motor_torque=1.0)
+    u_off = u_on.copy()
+    u_off[M.U_EPS_MOTOR_TORQUE] = 0.0
+    U = np.array([u_on] * n_on + [u_off] * (n - n_on))
+    x = M.initial_state(p, v)
+    M.run(x, U, M.pack(p), H_STEP, n, np.zeros((0, M.NY)), 1)
+    assert x[M.X_MOTOR_TORQUE] == 0.0 and x[M.X_MOTOR_SETTLED] == 1.0
+    X = np.array([M.initial_state(p, v), M.initial_state(sbw, v)])
+    P = np.array([M.pack(p), M.pack(sbw)])
+    M.run_batch(X, np.array([u_on, u_on]), P, H_STEP, n_on)
+    assert X[0, M.X_MOTOR_TORQUE] == 1.0
+    M.run_batch(X, np.array([u_off, u_off]), P, H_STEP, n - n_on)
+    np.testing.assert_array_equal(X[0], x)
+
+
 def test_batch_in_chunks_equals_one_batch():
     items = variants()
     X1 = _batch(items, 1500)

@@ -65,8 +65,9 @@ def _interp(xq, P, j, ix, iy, islope):
 
 
 @numba.njit(**_LANE)
-def _assist_torque(MT, v, P, j, level):
-    """Assist torque MA at the pinion; rack torque is iS (MT + MA) (5.22 with AS = 1 + MA/MT)."""
+def _assist_torque(MT, v, P, j, level, ext=-1.0):
+    """Assist torque MA at the pinion; rack torque is iS (MT + MA) (5.22 with AS = 1 + MA/MT).
+    ext 0.0 (see _steering_torques): the assist is internal in every lane."""
     MA = (P[P_AS, j] - 1.0) * MT
     complex_level = level == 2.0
     if complex_level and P[P_N_BOOST, j] >= 2:
@@ -77,6 +78,8 @@ def _assist_torque(MT, v, P, j, level):
         MA = MA_curve if MT >= 0.0 else -MA_curve
     if complex_level and P[P_N_BOOST_SPEED, j] >= 1:
         MA *= _interp(v, P, j, P_BOOST_SPEED, P_BOOST_FACTOR, P_BOOST_FACTOR_SLOPE)
+    if ext == 0.0:
+        return MA
     return MA * P[P_ASSIST_ON, j]           # steering.assist_source external: 0 (exact 1 else)
 
 
@@ -84,10 +87,12 @@ def _assist_torque(MT, v, P, j, level):
 def _steering_torques(x, u, P, j, level, v, sw, rack, ext=-1.0):
     """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque.
 
-    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver (a constant: their code drops
-    out of run_batch's SIMD blocks), -1.0 to read it per lane."""
+    ext: 0.0 if every lane has the plain mechanical steering of before issue 12 (a constant: the
+    interfaces' code drops out of run_batch's SIMD blocks and the single car's step): no
+    steer-by-wire, no hands-on driver, the internal assist, and no EPS motor torque over the step
+    (plain_lane() in integrate.py); -1.0 to read all of that per lane."""
     MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
-    MA = _assist_torque(MT, v, P, j, level)
+    MA = _assist_torque(MT, v, P, j, level, ext)
     if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
         MT = 0.0                                     # steer-by-wire: wheel and rack decoupled
         MA = 0.0
@@ -119,7 +124,7 @@ def _speed_terms(v, P, j):
 
 
 @numba.njit(**_LANE)
-def _forces_nonlinear(x, u, P, j, level):
+def _forces_nonlinear(x, u, P, j, level, ext):
     """_forces() for tyres.model magic_formula and load_linear (simple and complex levels).
 
     The axle forces come from the lagged slip angles (X_SLIP_*_LAG) and the wheel loads: static
@@ -152,7 +157,7 @@ def _forces_nonlinear(x, u, P, j, level):
     MS = P[P_CASTER, j] * FYF + w_dyn * MT_f
     sw, rack = x[X_SW_ANGLE, j], x[X_RACK_ANGLE, j]
     d = rack - MS * P[P_INV_CR_AXLE, j]                  # 5.24
-    MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack)
+    MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack, ext)
     return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw
 
 
@@ -176,7 +181,7 @@ def _forces(x, u, P, j, level, tyre, ext):
     static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
     if tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0):
-        return _forces_nonlinear(x, u, P, j, level)
+        return _forces_nonlinear(x, u, P, j, level, ext)
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
     iS, r = P[P_RATIO, j], P[P_TRAIL, j]
     inv_iS, inv_CS = P[P_INV_RATIO, j], P[P_INV_CS, j]        # 1/iS, 1/CS
@@ -447,8 +452,10 @@ def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
         if excess * rack_rate > 0.0:
             F_stop += P[P_C_STOP, j] * rack_rate
         dx[X_RACK_ANGLE, j] = rack_rate
-        # the EPS motor torque (held over the step, 0 when unused) about the steering axes
-        drive = iS * (MT + MA) + P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j]
+        drive = iS * (MT + MA)
+        if ext != 0.0:
+            # the EPS motor torque (held over the step) about the steering axes
+            drive += P[P_EPS_GAIN, j] * x[X_MOTOR_TORQUE, j]
         if ext != 0.0 and P[P_SBW_ON, j] != 0.0:
             drive += _rack_actuator(x, P, j, MS)                 # MT = MA = 0 (steer-by-wire)
         dx[X_RACK_RATE, j] = (drive - MS - P[P_DR, j] * rack_rate - F_rack - F_stop) \

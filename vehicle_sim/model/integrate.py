@@ -78,6 +78,22 @@ def _actuators_busy(x, u, j):
 
 
 @numba.njit(**_LANE)
+def _plain_lane(x, u, P, j):
+    """Whether lane j has the plain mechanical steering of before issue 12 while its inputs stay
+    as they are (ext 0.0 in _step_lanes and dynamics._steering_torques): no steer-by-wire, no
+    hands-on driver, the internal assist, and all three actuators at rest without a command (so
+    they stay at rest: their update would not run). Its steps then skip the actuators' code,
+    and the RK4 stages leave the motor's term out of the rack's torque balance instead of adding
+    its 0: the same numbers but for the sign of a zero sum, whose -0.0 stays -0.0 as it did
+    before issue 12."""
+    return (P[P_SBW_ON, j] == 0.0 and P[P_DRIVER_ON, j] == 0.0 and P[P_ASSIST_ON, j] == 1.0
+            and u[U_EPS_MOTOR_TORQUE, j] == 0.0 and x[X_MOTOR_SETTLED, j] != 0.0
+            and x[X_MOTOR_TORQUE, j] == 0.0
+            and u[U_RW_ANGLE_CMD, j] == 0.0 and x[X_RACK_REF_SETTLED, j] != 0.0
+            and u[U_FEEDBACK_TORQUE, j] == 0.0 and x[X_FEEDBACK_SETTLED, j] != 0.0)
+
+
+@numba.njit(**_LANE)
 def _update_actuators(x, u, P, j):
     """The discrete actuators of lane j for this step (vehicle_sim/steering/eps.py), each only
     when it is not at rest; their outputs are held over the step."""
@@ -109,21 +125,25 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     passes a constant for blocks of one level, so the other levels' code drops out.
     tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
     if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
-    ext: 0.0 if no lane runs steer-by-wire or a hands-on driver, -1.0 to read it per lane."""
+    ext: 0.0 if every lane is plain (_plain_lane: no steer-by-wire, no hands-on driver, internal
+    assist, actuators at rest without a command), -1.0 to read all of that per lane."""
     nx = NX_LINEAR if tyre == 0.0 else NX_RK
     # the discrete actuators (issue 12: EPS motor, steer-by-wire rack reference and feedback
     # torque) in a loop of their own, run only in a step in which one of them is not at rest in
-    # some lane: their branches and dead-time registers kept the loop below from vectorising
-    n_busy = 0
-    for j in range(lanes):
-        n_busy += 1 if _actuators_busy(x, u, j) else 0
-    if n_busy > 0:
+    # some lane: their branches and dead-time registers kept the loop below from vectorising.
+    # Plain lanes (ext 0.0) skip it all: no actuator has work, no stage reads their outputs.
+    if ext != 0.0:
+        n_busy = 0
         for j in range(lanes):
-            _update_actuators(x, u, P, j)
+            n_busy += 1 if _actuators_busy(x, u, j) else 0
+        if n_busy > 0:
+            for j in range(lanes):
+                _update_actuators(x, u, P, j)
+        for j in range(lanes):
+            xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
+            xt[X_RACK_REF, j] = x[X_RACK_REF, j]
+            xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
     for j in range(lanes):
-        xt[X_MOTOR_TORQUE, j] = x[X_MOTOR_TORQUE, j]          # held in the RK4 stages
-        xt[X_RACK_REF, j] = x[X_RACK_REF, j]
-        xt[X_FEEDBACK_TORQUE, j] = x[X_FEEDBACK_TORQUE, j]
         if x[X_DIVERGED, j] == 0.0 and u[U_MODE, j] == MODE_ANGLE:
             # the wheel reaches the commanded angle (or what the rate limit allows of it) at the
             # end of the step, at constant rate; aux[5] keeps that target for the commit
@@ -212,8 +232,10 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
 
 # lane buffer rows: x, u, P, then k1..k4 (the NX_RK integrated states) and the RK4 stage state
 # xt, then aux (course0, cos0, sin0, the new state's ok flag, diverged before the step, the
-# angle-mode wheel target)
-L_K = NX + NU + NP
+# angle-mode wheel target). A row is BLOCK doubles, 512 bytes: the spare row before k1 keeps the
+# stage rows off the 4 KiB offsets of the state rows they are computed from (with k1 8 rows after
+# x, every k1[i] store aliased x[i]'s address to the load unit, and the batch ran 2-5 % slower)
+L_K = NX + NU + NP + 1
 L_XT = L_K + 4 * NX_RK
 L_ROWS = L_XT + NX + 6
 
@@ -281,12 +303,15 @@ def run(x, U, P, h, n_steps, Y, decimation):
     for i in range(NP):
         Ps[i, 0] = P[i]
     linear = P[P_TYRE_MODEL] == 0.0
-    # issue 12's steer-by-wire and hands-on driver code only where they are on
-    plain = P[P_SBW_ON] == 0.0 and P[P_DRIVER_ON] == 0.0
+    plain = False
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
             for i in range(NU):
                 us[i, 0] = U[k, i]
+        if k == 0 or U.shape[0] > 1 or not plain:
+            # issue 12's interfaces' code only while they are in use (a plain lane stays plain
+            # under the same inputs)
+            plain = _plain_lane(xs, us, Ps, 0)
         # the tyre model as a constant: the linear car runs exactly its own code
         if linear and plain:
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, 0.0)
@@ -322,10 +347,10 @@ def _advance_block(S, h, n_steps):
             level = -1.0
         if Ps[P_TYRE_MODEL, j] == 0.0:
             n_linear += 1
-        if Ps[P_SBW_ON, j] != 0.0 or Ps[P_DRIVER_ON, j] != 0.0:
+        if not _plain_lane(xs, us, Ps, j):
             n_ext += 1
     if n_ext > 0:
-        # steer-by-wire or a hands-on driver in the block (issue 12): everything per lane
+        # issue 12's interfaces in use in the block (_plain_lane): everything per lane
         for _ in range(n_steps):
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
     elif n_linear == 0 and level == 2.0:

@@ -303,9 +303,11 @@ def _pack_table(P, ix, iy, islope, xs, ys):
 
 
 def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
-    """Straight running at the given speed (default simulation.initial_speed), wheel centred."""
+    """Straight running at the given speed (default simulation.initial_speed), wheel centred,
+    the actuators at rest (output and dead-time register 0)."""
     x = np.zeros(NX)
     x[X_SPEED] = p.simulation.initial_speed if speed is None else speed
+    x[X_MOTOR_SETTLED] = x[X_RACK_REF_SETTLED] = x[X_FEEDBACK_SETTLED] = 1.0
     return x
 
 
