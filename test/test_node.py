@@ -190,6 +190,37 @@ def test_nan_command_rejected_node_alive(sim):
     assert node._thread.is_alive()
 
 
+def test_float64_data_reads_every_encapsulation():
+    """The node takes Float64 commands as serialized CDR; their double by hand-packed bytes in
+    each encapsulation, and as rclpy serializes it."""
+    import struct
+    from rclpy.serialization import serialize_message
+    from vehicle_sim.node import float64_data
+    assert float64_data(serialize_message(Float64(data=-0.125))) == -0.125
+    assert float64_data(b'\x00\x00\x00\x00' + struct.pack('>d', 2.5)) == 2.5   # CDR, BE
+    assert float64_data(b'\x00\x07\x00\x00' + struct.pack('<d', 3.5)) == 3.5   # PLAIN_CDR2
+    assert float64_data(b'\x00\x09\x00\x00' + struct.pack('<Id', 8, 4.5)) == 4.5  # DELIMITED
+    for bad in (b'', b'\x00\x01\x00\x00\x00', b'\x00\x03\x00\x00' + bytes(8),
+                b'\x01\x01\x00\x00' + bytes(8)):
+        assert float64_data(bad) is None
+
+
+def test_raw_command_bytes_applied_or_rejected(sim):
+    """Bytes published on a command topic: a big-endian Float64 is applied, too few bytes are
+    rejected (counted, the node runs on)."""
+    import struct
+    node, probe = sim
+    command(probe, 'steering_wheel_angle_cmd', 0.1)
+    probe.publish('steering_wheel_angle_cmd', b'\x00\x00\x00\x00' + struct.pack('>d', 0.05))
+    wait_for(lambda: node.session.u[model.U_SW_ANGLE] == 0.05, 10)
+    probe.publish('steering_wheel_angle_cmd', b'\x00\x01\x00\x00\x9a\x99')
+    wait_for(lambda: node.session.rejected['steering_wheel_angle_cmd'] == 1, 10)
+    assert node.session.u[model.U_SW_ANGLE] == 0.05
+    count = probe.count['yaw_rate']
+    wait_for(lambda: probe.count['yaw_rate'] > count + 5, 10)
+    assert node._thread.is_alive()
+
+
 def test_reset_service(sim):
     node, probe = sim
     t = command(probe, 'steering_wheel_angle_cmd', 0.2)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import sys
 import threading
 import time
@@ -83,6 +84,21 @@ _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
           list: Parameter.Type.DOUBLE_ARRAY, tuple: Parameter.Type.STRING_ARRAY}
+
+
+# encapsulation id (header byte 1) -> how the double of a serialized std_msgs/Float64 is read:
+# CDR (XCDR1) and PLAIN_CDR2 big / little endian right after the 4-byte header, DELIMITED_CDR2
+# after its 4-byte DHEADER too
+_FLOAT64_CDR = {0: ('>d', 4), 1: ('<d', 4), 6: ('>d', 4), 7: ('<d', 4), 8: ('>d', 8),
+                9: ('<d', 8)}
+
+
+def float64_data(raw: bytes) -> float | None:
+    """The data field of a serialized std_msgs/Float64, or None if these bytes are not one."""
+    fmt, offset = _FLOAT64_CDR.get(raw[1] if len(raw) > 1 and raw[0] == 0 else -1, ('', 0))
+    if not fmt or len(raw) < offset + 8:
+        return None
+    return struct.unpack_from(fmt, raw, offset)[0]
 
 
 def descriptor_of(spec) -> ParameterDescriptor:
@@ -177,9 +193,11 @@ class VehicleSimNode(Node):
         self._subs = []
         self._subs_by_name: dict[str, Any] = {}
         for name, (topic, _) in COMMAND_TOPICS.items():
-            cls = Wrench if name == 'disturbance' else Float64
-            sub = self.create_subscription(cls, topic, self._command_callback(name),
-                                           COMMAND_QOS)
+            # the Float64 commands as received (raw CDR): their double is read in place and the
+            # bytes recorded as they came, with no message object made and serialized again
+            raw = name != 'disturbance'
+            sub = self.create_subscription(Float64 if raw else Wrench, topic,
+                                           self._command_callback(name), COMMAND_QOS, raw=raw)
             topic_names[name] = sub.topic_name
             self._subs.append(sub)
             self._subs_by_name[name] = sub
@@ -352,9 +370,14 @@ class VehicleSimNode(Node):
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
         else:
-            def callback(msg: Float64):
+            def callback(msg: bytes):
                 saturated = session.saturated[name]
-                reason = session.submit(name, msg.data, msg, self._step_now())
+                value = float64_data(msg)
+                if value is None:
+                    reason = f'{name}: not a serialized std_msgs/Float64 ({len(msg)} bytes)'
+                    session.reject(name, reason)
+                else:
+                    reason = session.submit(name, value, msg, self._step_now())
                 answered(name)
                 if reason is not None:
                     logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
@@ -415,6 +438,7 @@ class VehicleSimNode(Node):
             self._recorder = None
 
     def _run_guarded(self) -> None:
+        realtime.name_os_thread(b'pacing')      # its CPU time apart (bench/node.py)
         try:
             self._run()
         except BaseException as exc:  # noqa: BLE001 - reported by main()

@@ -23,6 +23,15 @@ import os
 MCL_CURRENT, MCL_FUTURE = 1, 2       # <sys/mman.h>, Linux
 
 
+def name_os_thread(name: bytes) -> None:
+    """Name the calling thread for the OS (/proc/<pid>/task/<tid>/comm, at most 15 bytes), so its
+    CPU time can be read from outside the process (bench/node.py); best effort, Linux only."""
+    try:
+        ctypes.CDLL(None).prctl(15, name, 0, 0, 0)      # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass
+
+
 def _mlockall() -> str | None:
     try:
         libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)

@@ -57,6 +57,7 @@ from mcap.writer import MCAP0_MAGIC
 
 from . import __version__
 from . import bag_lock, msg_definitions
+from .realtime import name_os_thread
 from .rosbag2_yaml import INT64_MAX, bag_metadata, qos_yaml, to_yaml, write_metadata_yaml
 
 MAGIC = MCAP0_MAGIC
@@ -236,7 +237,7 @@ class McapFileWriter:
 
     # -- writer thread
     def _run(self) -> None:
-        _name_os_thread(b'bag_writer')
+        name_os_thread(b'bag_writer')
         while True:
             job = self._queue.get()
             try:
@@ -421,16 +422,6 @@ class McapFileWriter:
             self._fh.close()
         except OSError:
             pass
-
-
-def _name_os_thread(name: bytes) -> None:
-    """Name the calling thread for the OS (/proc/<pid>/task/<tid>/comm), so its CPU time can be
-    read from outside the process (bench/node.py); best effort, Linux only."""
-    try:
-        import ctypes
-        ctypes.CDLL(None).prctl(15, name, 0, 0, 0)      # PR_SET_NAME
-    except (OSError, AttributeError):
-        pass
 
 
 def _open_new(path: str):
