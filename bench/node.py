@@ -22,11 +22,13 @@ measures from a separate process, over DDS, as a client would:
   random phase; latency = first steering_wheel_angle output carrying that value minus the
   publish time; p50 (limit one publish period + 1 ms = 11 ms);
 * node CPU: utime + stime of the node process from /proc/<pid>/stat over the run, in % of one
-  core (limit 15 %, with recording on); of it, the recorder's writer thread (named bag_writer,
-  /proc/<pid>/task/<tid>/comm: chunk CRC, compression, writes, fsync);
-* with --eps-command on: the receiver answers every /clock with an eps_motor_torque_cmd
-  (issue 12: an EPS controller at the 100 Hz output rate, a new value each period, so the node
-  applies and records a new input every period); `alternate` runs without and with it in turn,
+  core (limit 15 %, with recording on); of it, per thread (/proc/<pid>/task/<tid>): the executor
+  (main thread), the pacing loop, the recorder's writer (chunk CRC, compression, writes, fsync),
+  Fast DDS's threads and the rest (thread_cpu_seconds);
+* with --eps-command on: the receiver answers every torsion_bar_torque (the EPS controller's
+  sensor, subscribed in every run) with an eps_motor_torque_cmd (issue 12: an EPS controller at
+  the 100 Hz output rate, a new value each period, so the node applies and records a new input
+  every period); `alternate` runs without and with it in turn,
   for issue 12's "node at 1 kHz with EPS input within 1 point of CPU";
 * with --floor: before each real-time run, the same receiver and command loop against a minimal
   rclpy process that does nothing but sleep to an absolute 10 ms schedule and publish /clock
@@ -62,6 +64,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 PERIOD = 0.01
@@ -79,17 +82,22 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime, stime
 
 
-def writer_cpu_seconds(pid: int) -> float:
-    """CPU time of the node's threads named bag_writer (the recorder's, one per open file)."""
-    total = 0.0
+def thread_cpu_seconds(pid: int) -> dict[str, float]:
+    """CPU time of the node's threads by kind: 'executor' (the main thread, which spins the
+    executor: subscriptions, services, parameters), 'pacing' (the simulation loop, named so by
+    the node), 'bag_writer' (the recorder's, one per open file), 'dds' (Fast DDS's own threads,
+    named dds.*) and 'other' (rclpy's and Python's rest)."""
+    totals = {'executor': 0.0, 'pacing': 0.0, 'bag_writer': 0.0, 'dds': 0.0, 'other': 0.0}
     for task in pathlib.Path(f'/proc/{pid}/task').iterdir():
         try:
-            if (task / 'comm').read_text().strip() == 'bag_writer':
-                fields = (task / 'stat').read_text().rsplit(')', 1)[1].split()
-                total += (int(fields[11]) + int(fields[12])) / CLK_TCK
+            comm = (task / 'comm').read_text().strip()
+            fields = (task / 'stat').read_text().rsplit(')', 1)[1].split()
         except OSError:
-            pass
-    return total
+            continue
+        kind = 'executor' if task.name == str(pid) else comm if comm in totals else \
+            'dds' if comm.startswith('dds.') else 'other'
+        totals[kind] += (int(fields[11]) + int(fields[12])) / CLK_TCK
+    return totals
 
 
 class Listener:
@@ -103,11 +111,14 @@ class Listener:
         if fast_topics:
             self.node.create_subscription(Clock, '/clock', self._on_clock, qos)
             self.node.create_subscription(Float64, 'steering_wheel_angle', self._on_angle, qos)
+            # what an EPS controller reads (in every run, so that only the command differs)
+            self.node.create_subscription(JointState, 'torsion_bar_torque',
+                                          self._on_torsion_bar_torque, qos)
         self.diags: list[tuple[float, dict]] = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
         self.pub = self.node.create_publisher(Float64, 'steering_wheel_angle_cmd', 10)
         self.eps_pub = self.node.create_publisher(Float64, 'eps_motor_torque_cmd', 10)
-        self.eps_command = False      # answer every /clock with an EPS motor torque command
+        self.eps_command = False      # answer every torsion_bar_torque with a motor torque command
         self._eps_msg = Float64()
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -124,8 +135,11 @@ class Listener:
         t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         with self.lock:
             self.clock.append((now, t_ns))
+
+    def _on_torsion_bar_torque(self, msg):
         if self.eps_command:          # a small torque, new each period (N m at the motor)
-            self._eps_msg.data = 0.2 * math.sin(2.0 * math.pi * 0.5 * t_ns * 1e-9)
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self._eps_msg.data = 0.2 * math.sin(2.0 * math.pi * 0.5 * t)
             self.eps_pub.publish(self._eps_msg)
 
     def _on_angle(self, msg):
@@ -232,7 +246,7 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
         time.sleep(1.0)                             # let discovery and start-up settle
         listener.reset()
         cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
-        wcpu0 = writer_cpu_seconds(proc.pid)
+        tcpu0 = thread_cpu_seconds(proc.pid)
         sent: list[tuple[float, float]] = []
         rng = random.Random(1)
         i = 0
@@ -245,7 +259,7 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
             time.sleep(0.05 + rng.uniform(0.0, PERIOD))
         time.sleep(0.1)
         cpu1, wall1 = cpu_seconds(proc.pid), time.monotonic()
-        wcpu1 = writer_cpu_seconds(proc.pid)
+        tcpu1 = thread_cpu_seconds(proc.pid)
         diag = listener.diag or {}
     finally:
         code = stop_node(proc)
@@ -275,7 +289,7 @@ def realtime_run(listener: Listener, duration: float, record: bool, bag_dir: str
         'latency_p99_ms': np.percentile(lat, 99) * 1e3 if len(lat) else float('nan'),
         'latency_n': f'{len(lat)}/{len(sent)}',
         'cpu_pct': (cpu1 - cpu0) / (wall1 - wall0) * 100,
-        'writer_cpu_pct': (wcpu1 - wcpu0) / (wall1 - wall0) * 100,
+        'thread_cpu_pct': {k: (tcpu1[k] - tcpu0[k]) / (wall1 - wall0) * 100 for k in tcpu0},
         'bag_bytes': sum(f.stat().st_size for f in pathlib.Path(bag_dir, bag_name).glob('*.mcap'))
         if record and not floor else 0,
         'node_jitter_p99_ms': diag.get('publish_jitter_p99_ms', '?'),
@@ -330,9 +344,10 @@ def report(rt: dict, record: bool) -> None:
           f"{ok(rt['latency_p50_ms'] <= 11.0)}")
     print(f"  node CPU                 {rt['cpu_pct']:.2f} % of one core   limit 15 %   "
           f"{ok(rt['cpu_pct'] <= 15.0)}")
+    print('  of it, by thread         ' + ', '.join(f'{k} {v:.2f} %'
+                                                   for k, v in rt['thread_cpu_pct'].items()))
     if record:
-        print(f"  of it the bag writer     {rt['writer_cpu_pct']:.2f} % of one core; bag "
-              f"{rt['bag_bytes'] / 1024:.0f} KiB")
+        print(f"  bag                      {rt['bag_bytes'] / 1024:.0f} KiB")
     print(f"  node overruns {rt['node_overruns']}, max lag {rt['node_max_lag_ms']} ms, "
           f"recorder error '{rt['recorder_error']}', exit code {rt['exit_code']}")
 
