@@ -89,8 +89,8 @@ def _steering_torques(x, u, P, j, level, v, sw, rack, ext=-1.0):
 
     ext: 0.0 if every lane has the plain mechanical steering of before issue 12 (a constant: the
     interfaces' code drops out of run_batch's SIMD blocks and the single car's step): no
-    steer-by-wire, no hands-on driver, the internal assist, and no EPS motor torque over the step
-    (plain_lane() in integrate.py); -1.0 to read all of that per lane."""
+    steer-by-wire, no hands-on driver, the internal assist, and the actuators at rest without a
+    command (_plain_lane in integrate.py); -1.0 to read all of that per lane."""
     MT = P[P_CT, j] * (sw - P[P_RATIO, j] * rack)    # 5.23
     MA = _assist_torque(MT, v, P, j, level, ext)
     if ext != 0.0 and P[P_SBW_ON, j] != 0.0:

@@ -233,8 +233,9 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
 # lane buffer rows: x, u, P, then k1..k4 (the NX_RK integrated states) and the RK4 stage state
 # xt, then aux (course0, cos0, sin0, the new state's ok flag, diverged before the step, the
 # angle-mode wheel target). A row is BLOCK doubles, 512 bytes: the spare row before k1 keeps the
-# stage rows off the 4 KiB offsets of the state rows they are computed from (with k1 8 rows after
-# x, every k1[i] store aliased x[i]'s address to the load unit, and the batch ran 2-5 % slower)
+# stage rows off the 4 KiB offsets of the state rows they are computed from (with k1 a multiple
+# of 8 rows after x, every k1[i] store aliased x[i]'s address to the load unit, and the batch ran
+# 2-5 % slower)
 L_K = NX + NU + NP + 1
 L_XT = L_K + 4 * NX_RK
 L_ROWS = L_XT + NX + 6
