@@ -55,7 +55,8 @@ def test_run_writes_json_csv_report_and_bags(step_runs, capsys):
     assert [(r['source'], r['direction']) for r in runs] == [
         (ANALYTIC, 'left'), (ANALYTIC, 'right'), (DEFAULT, 'left'), (DEFAULT, 'right')]
     for r in runs:
-        assert set(r) == {'test', 'source', 'direction', 'run', 'kpis'}
+        assert set(r) == {'test', 'source', 'direction', 'run', 'status', 'message', 'kpis'}
+        assert (r['status'], r['message']) == ('ok', '')     # a linear car at 4 m/s^2
         assert r['test'] == 'iso7401-step'
         assert r['run']['speed'] == pytest.approx(80 / 3.6)
         for key in ('yaw_rate_gain', 'yaw_rate_response_time', 'yaw_rate_peak_response_time',

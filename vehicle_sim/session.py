@@ -63,8 +63,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import yaml
 
-from . import __version__, model, stability
+from . import __version__, input_limits, model, stability
 from . import reference_path as path_mod
+from .input_limits import MAX_REAR_STEER, MAX_SIDE_FORCE, MAX_SPEED, MAX_YAW_MOMENT  # noqa: F401
 from .params import ParameterError, Params, check_value, from_flat
 
 # name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
@@ -130,12 +131,6 @@ OUTPUT_TOPICS = {
 # the reference path input (nav_msgs/Path), recorded at the boundary that applied it
 PATH_TOPIC = {'reference_path': ('reference_path', 'nav_msgs/msg/Path')}
 TOPICS = {**COMMAND_TOPICS, **OUTPUT_TOPICS, **PATH_TOPIC}
-
-# Input limits that have no parameter (the steering ones are steering.max_wheel_angle/torque).
-MAX_SPEED = 100.0             # m/s, speed_cmd in [0, MAX_SPEED]
-MAX_REAR_STEER = 0.2          # rad, |rear_steer_angle_cmd|
-MAX_SIDE_FORCE = 50000.0      # N, |disturbance.force.y|
-MAX_YAW_MOMENT = 100000.0     # N m, |disturbance.torque.z|
 
 # Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
 STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
@@ -379,14 +374,7 @@ class Session:
 
     def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
         """(limit, unit, parameter) of a command that saturates at +-limit, else None."""
-        p = self._latest_params
-        if name == 'steering_wheel_angle_cmd':
-            return p.steering.max_wheel_angle, 'rad', 'steering.max_wheel_angle'
-        if name == 'steering_wheel_torque_cmd':
-            return p.steering.max_wheel_torque, 'N m', 'steering.max_wheel_torque'
-        if name == 'rear_steer_angle_cmd':
-            return MAX_REAR_STEER, 'rad', 'MAX_REAR_STEER'
-        return None
+        return input_limits.saturation_limit(self._latest_params, name)
 
     def submit(self, name: str, value: Any, msg: Any = None, at_step: int | None = None
                ) -> str | None:
@@ -395,7 +383,6 @@ class Session:
         name: a key of COMMAND_TOPICS; value: a float, or (force_y, torque_z) for 'disturbance';
         msg: the message as received (recorded as is when a recorder is attached)."""
         reason = self.check_command(name, value)
-        limit = self.saturation_limit(name) if reason is None else None
         with self._lock:
             if reason is not None:
                 if name in self.rejected:
@@ -403,16 +390,13 @@ class Session:
                 self._rejected_since_diag += 1
                 self.last_rejection = reason
                 return reason
-            if limit is not None and abs(value) > limit[0]:
-                # a steering robot at its limit: the command saturates (and is recorded as
-                # applied, clipped; the message as received is recorded too)
-                lim, unit, why = limit
-                clipped = math.copysign(lim, value)
+            # a steering robot at its limit: the command saturates (and is recorded as
+            # applied, clipped; the message as received is recorded too)
+            value, note = input_limits.saturate(self._latest_params, name, value)
+            if note is not None:
                 self.saturated[name] += 1
                 self._saturated_since_diag += 1
-                self.last_saturation = (f'{name}: {value:g} {unit} saturated at {clipped:g} '
-                                        f'{unit} ({why})')
-                value = clipped
+                self.last_saturation = note
             self._events.append(('cmd', at_step, (name, value, msg)))
         return None
 

@@ -20,11 +20,11 @@ from typing import Optional
 import numpy as np
 
 from . import model
+from .input_limits import MAX_SPEED
 from .params import Params
 
 LATERAL_STATES = (model.X_SIDESLIP, model.X_YAW_RATE, model.X_SW_ANGLE, model.X_SW_RATE,
                   model.X_RACK_ANGLE, model.X_RACK_RATE)
-MAX_SPEED = 100.0       # m/s, the largest commanded speed (session.MAX_SPEED)
 
 
 def jacobian(P: np.ndarray, x0: np.ndarray, u: np.ndarray, idx=LATERAL_STATES,

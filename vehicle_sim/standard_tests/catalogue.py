@@ -36,6 +36,8 @@ class Series:
     speed: Optional[np.ndarray] = None                   # m/s
     x: Optional[np.ndarray] = None                       # m, earth-fixed CG position
     y: Optional[np.ndarray] = None                       # m
+    status: Optional[np.ndarray] = None                  # model.STATUS_* bits per sample (a
+    # simulated run or a vehicle_sim bag's /status; None for a foreign recording)
 
     def missing(self, signals) -> list[str]:
         return [s for s in signals if getattr(self, s) is None]
@@ -51,6 +53,8 @@ class TestRun:
     kpis: dict[str, Any]         # KPI name -> SI value, bool, or None where undefined
     series: Optional[Series] = None
     extra: dict[str, Any] = field(default_factory=dict)   # plot material (cones, cross plots...)
+    status: str = 'ok'           # validity.STATUSES: did the run answer the test's question
+    message: str = ''            # why not (with numbers), or what the model flagged
     # extra keys the CLI and report read: 'open_loop' (simulate.OpenLoop) or 'input_table'
     # (model inputs per physics step, with 'params': the car as the run started) to keep the
     # run as a bag; 'bode' {'f', 'yaw_rate', 'lateral_acceleration'}; 'cones', 'path' [(x, y)];
@@ -58,7 +62,8 @@ class TestRun:
 
     def as_json(self) -> dict[str, Any]:
         return {'test': self.test, 'source': self.source, 'direction': self.direction,
-                'run': self.run, 'kpis': self.kpis}
+                'run': self.run, 'status': self.status, 'message': self.message,
+                'kpis': self.kpis}
 
 
 @dataclass(frozen=True)

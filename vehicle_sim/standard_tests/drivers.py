@@ -24,15 +24,16 @@ Open-loop profiles (known in advance) run through `run_profile`, one `model.run`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 import numpy as np
 
-from .. import model
+from .. import input_limits, model
 from ..params import Params
 from .catalogue import Series
 from .simulate import direction_sign, options, series_from_outputs  # noqa: F401 (the modules')
+from .validity import INPUT_LIMITED, NoAnswer
 
 CONTROL_RATE_HZ = 100.0      # driver decisions per second (a steering robot's loop rate)
 MIN_CURVATURE_SPEED = 1.0    # m/s: below this the measured curvature yaw_rate/speed is not used
@@ -59,6 +60,12 @@ class Run:
     U: Optional[np.ndarray] = None
     initial_state: Optional[np.ndarray] = None
     params: Optional[Params] = None
+    # physics steps at which the driver asked for more than a limit (input_limits), per command
+    saturated: dict = field(default_factory=dict)
+
+    def saturated_time(self, name: str = 'steering_wheel_angle_cmd') -> float:
+        """Seconds the driver's command was held at its limit (the steering lock by default)."""
+        return self.saturated.get(name, 0) / self.params.simulation.physics_rate_hz
 
     def recording(self) -> dict:
         """The TestRun.extra entries that keep the run as a bag (vehicle_sim_test run records
@@ -124,22 +131,33 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
     ramp = np.arange(1, n_tick + 1) / n_tick
     angle = float(y[model.Y_SW_ANGLE])
     rows = 1
+    saturated = {'steering_wheel_angle_cmd': 0, 'steering_wheel_torque_cmd': 0}
     for i in range(n_ticks):
         cmd = driver(i * n_tick * h, y)
         if cmd is None:
             break
         if cmd.steering_wheel_torque is not None:
+            torque, note = input_limits.saturate(p, 'steering_wheel_torque_cmd',
+                                                 cmd.steering_wheel_torque)
+            if note is not None:
+                saturated['steering_wheel_torque_cmd'] += n_tick
             U[:, model.U_MODE] = model.MODE_TORQUE
-            U[:, model.U_SW_TORQUE] = cmd.steering_wheel_torque
+            U[:, model.U_SW_TORQUE] = torque
             # the angle input holds its last value (unused in torque mode; the Session of a
             # replay holds it too, so the recorded inputs are these)
             U[:, model.U_SW_ANGLE] = U[-1, model.U_SW_ANGLE]
         else:
             if U[0, model.U_MODE] == model.MODE_TORQUE:
                 angle = float(y[model.Y_SW_ANGLE])       # take the wheel where it is
+            # a driver at the steering lock is held there (the Session's limit, so the kept
+            # bag replays the same inputs)
+            target, note = input_limits.saturate(p, 'steering_wheel_angle_cmd',
+                                                 cmd.steering_wheel_angle)
+            if note is not None:
+                saturated['steering_wheel_angle_cmd'] += n_tick
             U[:, model.U_MODE] = model.MODE_ANGLE
-            U[:, model.U_SW_ANGLE] = angle + (cmd.steering_wheel_angle - angle) * ramp
-            angle = cmd.steering_wheel_angle
+            U[:, model.U_SW_ANGLE] = angle + (target - angle) * ramp
+            angle = target
         U[:, model.U_SPEED] = cmd.speed
         model.run(x, U, P, h, n_tick, Y[rows:rows + per_tick], dec)
         applied.append(U.copy())
@@ -147,7 +165,7 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
         y = Y[rows - 1]
     t = np.arange(rows) * (dec * h)
     table = np.concatenate(applied) if applied else np.empty((0, model.NU))
-    return Run(t, Y[:rows].copy(), table, x0, p)
+    return Run(t, Y[:rows].copy(), table, x0, p, {k: v for k, v in saturated.items() if v})
 
 
 def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, *,
@@ -155,6 +173,8 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
     """An open-loop run: one steering-wheel angle and speed command per physics step (arrays of
     n steps), in one model.run call. From step `torque_from` on the wheel is released (torque
     mode, 0 N m). Starts straight at speed[0] (or from `state`); rows at every step, t = 0 first.
+    A profile past the steering lock raises NoAnswer('input_limited'): the test's input cannot
+    be driven on this car.
     """
     n = len(steering_wheel_angle)
     h = 1.0 / p.simulation.physics_rate_hz
@@ -169,6 +189,11 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
         # the angle input holds the last commanded one (unused in torque mode), as in a replay
         U[torque_from:, model.U_SW_ANGLE] = U[torque_from - 1, model.U_SW_ANGLE] \
             if torque_from > 0 else 0.0
+    U, saturated = input_limits.limit_table(p, U)
+    if saturated:
+        raise NoAnswer(INPUT_LIMITED, 'the prescribed input exceeds the car\'s limits: '
+                       + input_limits.describe(saturated, p, p.simulation.physics_rate_hz),
+                       {'speed': float(speed[0])})
     Y = np.empty((n + 1, model.NY))
     Y[0] = y0
     model.run(x, U, P, h, n, Y[1:], 1)

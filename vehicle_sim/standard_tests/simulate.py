@@ -26,9 +26,11 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .. import model
+from .. import input_limits, model
 from ..params import Params
+from . import validity
 from .catalogue import Series
+from .validity import NoAnswer
 
 ANGLE, TORQUE = 'angle', 'torque'
 DIRECTIONS = ('left', 'right')
@@ -153,12 +155,25 @@ def input_table(params: Params, run: OpenLoop) -> np.ndarray:
     return U
 
 
+def applied_inputs(params: Params, run: OpenLoop) -> np.ndarray:
+    """The input table as the car applies it (input_limits.limit_table: the Session's limits).
+    A profile that asks for more than the steering lock or torque limit cannot be driven as
+    the test prescribes: NoAnswer('input_limited'), naming the limit and for how long."""
+    U, saturated = input_limits.limit_table(params, input_table(params, run))
+    if saturated:
+        raise NoAnswer(validity.INPUT_LIMITED, 'the prescribed input exceeds the car\'s limits: '
+                       + input_limits.describe(saturated, params,
+                                               params.simulation.physics_rate_hz),
+                       {'speed': float(run.speed)})
+    return U
+
+
 def simulate(params: Params, run: OpenLoop) -> Series:
     """The run on the car: one Series (SI) of the outputs at the step boundaries t_k = k h,
     k = 0, d, 2d, ... (d = run.decimation; the integration steps every h regardless)."""
     p = run_params(params, run)
     h = 1.0 / p.simulation.physics_rate_hz
-    U = input_table(p, run)
+    U = applied_inputs(p, run)
     n, d = len(U), int(run.decimation)
     P = model.pack(p)
     x = model.initial_state(p)
@@ -175,7 +190,8 @@ def series_from_outputs(t: np.ndarray, Y: np.ndarray) -> Series:
                   yaw_rate=Y[:, model.Y_YAW_RATE].copy(),
                   lateral_acceleration=Y[:, model.Y_LAT_ACC].copy(),
                   sideslip_angle=Y[:, model.Y_SIDESLIP].copy(), speed=Y[:, model.Y_SPEED].copy(),
-                  x=Y[:, model.Y_POS_X].copy(), y=Y[:, model.Y_POS_Y].copy())
+                  x=Y[:, model.Y_POS_X].copy(), y=Y[:, model.Y_POS_Y].copy(),
+                  status=Y[:, model.Y_STATUS].copy())
 
 
 def steady_lateral_acceleration_gain(params: Params, speed: float, probe: float = 0.01,
@@ -194,42 +210,117 @@ def _key(params: Params) -> tuple:
 
 def amplitude_for_lateral_acceleration(params: Params, speed: float, target: float,
                                        settle: float = 8.0) -> float:
-    """Steering-wheel angle (rad, > 0) whose steady state at `speed` is the lateral acceleration
-    `target` (m/s²): a linear estimate from a small probe, then two secant corrections on held
-    runs (exact for the linear levels after the first; a nonlinear tyre needs the corrections).
-    Remembered per car, speed and target (the ISO 7401 tests all ask for the same one)."""
+    """Steering-wheel angle (rad, > 0, within the steering lock) whose steady state at `speed`
+    is the lateral acceleration `target` (m/s²), to SEARCH_TOLERANCE of the target: see
+    `_amplitude`. A car that cannot reach the target raises NoAnswer('target_not_reached') with
+    the most it reaches; one with no steady state, NoAnswer('unstable'). Remembered per car,
+    speed and target (the ISO 7401 tests all ask for the same one)."""
     key = (_key(params), float(speed), float(target), float(settle))
     if key not in _AMPLITUDES:
         if len(_AMPLITUDES) >= 256:
             _AMPLITUDES.clear()
-        _AMPLITUDES[key] = _amplitude(params, speed, target, settle)
-    return _AMPLITUDES[key]
+        try:
+            _AMPLITUDES[key] = _amplitude(params, speed, target, settle)
+        except NoAnswer as exc:
+            _AMPLITUDES[key] = exc
+    found = _AMPLITUDES[key]
+    if isinstance(found, NoAnswer):
+        raise NoAnswer(found.status, found.message, found.run)
+    return found
 
 
-_AMPLITUDES: dict[tuple, float] = {}
+_AMPLITUDES: dict[tuple, object] = {}
+SEARCH_TOLERANCE = 0.005     # relative: a search ends within 0.5 % of its target (or says not)
+SEARCH_ITERATIONS = 30       # held runs a search may take after its linear first guess
+STEADY_SPREAD = 0.01         # relative: a held run is steady where ay's last second varies less
+
+
+def _held_lateral_acceleration(params: Params, speed: float, angle: float, settle: float
+                               ) -> tuple[float, bool, int]:
+    """(ay at the end, whether its last second is steady, the model's status bits) of the
+    steering-wheel angle `angle` held from straight running for `settle` s."""
+    s = simulate(params, OpenLoop(speed, settle, lambda t: np.full_like(t, angle)))
+    tail = s.lateral_acceleration[s.t >= s.t[-1] - 1.0]
+    end = float(s.lateral_acceleration[-1])
+    steady = bool(np.ptp(tail) <= STEADY_SPREAD * max(abs(end), 1e-9))
+    return end, steady, int(np.bitwise_or.reduce(s.status.astype(np.int64)))
 
 
 def _amplitude(params: Params, speed: float, target: float, settle: float) -> float:
-    gain = steady_lateral_acceleration_gain(params, speed, settle=settle)
-    if not math.isfinite(gain) or gain <= 0.0:
-        raise TestOptionError(f'no steady lateral acceleration at {speed:g} m/s '
-                              '(above the critical speed?)')
-    a0, y0 = 0.0, 0.0
-    a1 = target / gain
-    for _ in range(2):
-        s = simulate(params, OpenLoop(speed, settle, lambda t, a=a1: np.full_like(t, a)))
-        y1 = float(s.lateral_acceleration[-1])
-        if abs(y1 - target) <= 1e-9 * target or y1 == y0:
+    """The search. A linear first guess target / gain from a small probe, corrected like a
+    secant through the origin (exact for the linear levels: their first held run meets the
+    target to rounding and ends the search). Then a bracket [lo, hi] in (0, steering lock]:
+    ay(lo) steady and below the target; hi steady at or above it, or not steady (a car past its
+    limit that slides or spins), closed by regula falsi (Illinois) where both ends are steady
+    and by bisection where not. So the angle keeps the requested direction and the lock, and
+    the search ends at the target to 1e-9 (SEARCH_TOLERANCE at most) or says it cannot: then
+    the most the car reaches on a grid of angles up to the lock is the message."""
+    where = {'speed': float(speed)}
+    lock = params.steering.max_wheel_angle
+    probe = 0.01
+    ay, steady, bits = _held_lateral_acceleration(params, speed, probe, settle)
+    verdict = validity.model_verdict(bits)
+    if verdict is not None:
+        raise NoAnswer(*verdict, where)
+    gain = ay / probe
+    if not steady or not math.isfinite(gain) or gain <= 0.0:
+        raise NoAnswer(validity.UNSTABLE, f'no steady lateral acceleration at {speed:g} m/s: '
+                       f'a probe of {probe:g} rad held for {settle:g} s ends at {ay:g} m/s^2, '
+                       f'{"steady" if steady else "not steady"}', where)
+    best = (0.0, 0.0)                     # (ay, angle) of the largest steady ay seen
+    lo, f_lo = 0.0, -target               # ay(0) = 0: straight running
+    hi = f_hi = None                      # f_hi None: hi is not steady (past the limit)
+    a = min(target / gain, lock)
+    for i in range(SEARCH_ITERATIONS):
+        ay, steady, bits = _held_lateral_acceleration(params, speed, a, settle)
+        steady = steady and validity.model_verdict(bits) is None
+        if steady and ay > best[0]:
+            best = (ay, a)
+        f = ay - target
+        if steady and abs(f) <= 1e-9 * target:
+            return a
+        if steady and f < 0.0:
+            lo, f_lo = a, f
+            if hi is None:                # not bracketed yet: further out, up to the lock
+                if a >= lock:
+                    break
+                grow = a * target / ay if ay > 0.0 else 2.0 * a
+                a = min(lock, grow if i == 0 else max(grow * 1.02, a * 1.05))
+                continue
+        else:
+            hi, f_hi = a, (f if steady else None)
+        if hi - lo <= 1e-12 * hi:
             break
-        a0, y0, a1 = a1, y1, a1 + (target - y1) * (a1 - a0) / (y1 - y0)
-    return a1
+        if f_hi is not None:              # Illinois: the end that stayed has its miss halved
+            a_new = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            if f < 0.0:
+                f_hi *= 0.5
+            else:
+                f_lo *= 0.5
+        else:
+            a_new = 0.5 * (lo + hi)
+        a = a_new if lo < a_new < hi else 0.5 * (lo + hi)
+    if f_hi is not None and abs(f_hi) <= SEARCH_TOLERANCE * target:
+        return hi
+    if lo > 0.0 and abs(f_lo) <= SEARCH_TOLERANCE * target:
+        return lo
+    for a in np.linspace(lock / 12.0, lock, 12):     # the most the car reaches, for the message
+        ay, steady, bits = _held_lateral_acceleration(params, speed, float(a), settle)
+        if steady and validity.model_verdict(bits) is None and ay > best[0]:
+            best = (ay, float(a))
+    most = (f'the steady lateral acceleration peaks at {best[0]:.3g} m/s^2 (at {best[1]:.3g} '
+            'rad)' if best[0] > 0.0 else 'no steering-wheel angle gives a steady lateral '
+            'acceleration')
+    raise NoAnswer(validity.TARGET_NOT_REACHED,
+                   f'{most}; the target is {target:g} m/s^2 at {speed * 3.6:.4g} km/h '
+                   f'(steering lock {lock:g} rad)', where)
 
 
 def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
     """Replay the run's input stream through a Session into the vehicle_sim bag `bag` (a new
     directory), the same bag the node and `vehicle_sim_maneuver --offline` write."""
     p = run_params(params, run)
-    record_inputs(p, input_table(p, run), bag)
+    record_inputs(p, applied_inputs(p, run), bag)
 
 
 def record_inputs(params: Params, U: np.ndarray, bag: str,

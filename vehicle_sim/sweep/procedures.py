@@ -216,25 +216,13 @@ def _standard(name: str, options: Mapping[str, Any], p, speed: float) -> list[di
             continue
         for run in runs:
             kpis = {k: _number(v) for k, v in run.kpis.items()}
-            row = {'status': standard_status(kpis), 'message': '', 'direction': run.direction}
+            row = {'status': run.status, 'message': run.message, 'direction': run.direction}
             row.update({k: _number(v) if not isinstance(v, str) else v
                         for k, v in run.run.items() if k != 'speed'})
             row['run_speed'] = _number(run.run.get('speed'))
             row.update(kpis)
             rows.append(row)
     return rows
-
-
-def standard_status(kpis: Mapping[str, Any]) -> str:
-    """'diverged' or 'spun' where a test's KPI of that name is true, 'failed gate' where a
-    `passed` (or `*_passed`) KPI is false, else 'ok'."""
-    if kpis.get('diverged') is True:
-        return 'diverged'
-    if kpis.get('spun') is True:
-        return 'spun'
-    if any(v is False for k, v in kpis.items() if k == 'passed' or k.endswith('_passed')):
-        return 'failed gate'
-    return 'ok'
 
 
 def step_steer_profile(options: Mapping[str, float]):
@@ -301,6 +289,7 @@ def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
     steady values and gains per rad of δH. Over all cars at once
     (analysis.step_response_measures_batch: equal to the single analysis bit for bit)."""
     from .. import analysis, model
+    from ..standard_tests import validity
     rt63, rt90, peak, overshoot, _ = analysis.step_response_measures_batch(t, sw, yaw)
     status = y_end[:, model.Y_STATUS].astype(np.int64)
     yaw_ss, beta_ss = y_end[:, model.Y_YAW_RATE], y_end[:, model.Y_SIDESLIP]
@@ -311,11 +300,11 @@ def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
     lists = [[v if math.isfinite(v) else None for v in col.tolist()] for col in columns]
     rows = []
     for j, values in enumerate(zip(*lists)):
-        if status[j] & model.STATUS_DIVERGED:
-            rows.append({'status': 'diverged', 'message': 'the model left its range (state held)'})
+        verdict = validity.model_verdict(int(status[j]))
+        if verdict is not None:        # no answer: the row carries no KPI
+            rows.append({'status': verdict[0], 'message': verdict[1]})
             continue
-        row = {'status': 'unstable' if status[j] & model.STATUS_ABOVE_CRITICAL_SPEED else 'ok',
-               'message': ''}
+        row = {'status': 'ok', 'message': '; '.join(validity.model_notes(int(status[j])))}
         row.update(zip(STEP_STEER_KPIS, values))
         rows.append(row)
     return rows
