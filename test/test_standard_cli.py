@@ -56,7 +56,12 @@ def test_run_writes_json_csv_report_and_bags(step_runs, capsys):
         (ANALYTIC, 'left'), (ANALYTIC, 'right'), (DEFAULT, 'left'), (DEFAULT, 'right')]
     for r in runs:
         assert set(r) == {'test', 'source', 'direction', 'run', 'status', 'message', 'kpis'}
-        assert (r['status'], r['message']) == ('ok', '')     # a linear car at 4 m/s^2
+        # a linear car stepped to a steady 4 m/s^2 overshoots it: the peak is past the end of
+        # the linear range (4 m/s^2), which the run notes without losing its answer
+        k = r['kpis']
+        peak = abs(k['lateral_acceleration_steady']) * (1.0 + k['lateral_acceleration_overshoot'])
+        note = 'beyond the linear range (|ay| > 4 m/s^2 during the run)' if peak > 4.0 else ''
+        assert (r['status'], r['message']) == ('ok', note)
         assert r['test'] == 'iso7401-step'
         assert r['run']['speed'] == pytest.approx(80 / 3.6)
         for key in ('yaw_rate_gain', 'yaw_rate_response_time', 'yaw_rate_peak_response_time',

@@ -278,15 +278,18 @@ def _step_steer(cars, speeds, options) -> list[list[dict]]:
         for j in range(len(rows)):
             model.outputs(X[j], U[j], P[j], y_end[j])
         t = np.arange(n_samples) * (d * h)
-        for i, row in zip(rows, step_steer_rows(t, sw, yaw, y_end, options['amplitude'])):
+        linear = [cars[i].tyres.model == 'linear' for i in rows]
+        for i, row in zip(rows, step_steer_rows(t, sw, yaw, y_end, options['amplitude'],
+                                                linear)):
             results[i] = [row]
     return results
 
 
-def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
+def step_steer_rows(t, sw, yaw, y_end, amplitude: float, linear_tyres=None) -> list[dict]:
     """The step steer's rows, one per car: step-response measures of the sampled series t (n),
     sw = δH and yaw = ψ̇ (N, n), and the outputs y_end (N, model.NY) at the end of the run as
-    steady values and gains per rad of δH. Over all cars at once
+    steady values and gains per rad of δH (linear_tyres: per car, whether 'beyond the linear
+    range' is worth a note; default all). Over all cars at once
     (analysis.step_response_measures_batch: equal to the single analysis bit for bit)."""
     from .. import analysis, model
     from ..standard_tests import validity
@@ -304,7 +307,9 @@ def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
         if verdict is not None:        # no answer: the row carries no KPI
             rows.append({'status': verdict[0], 'message': verdict[1]})
             continue
-        row = {'status': 'ok', 'message': '; '.join(validity.model_notes(int(status[j])))}
+        linear = True if linear_tyres is None else linear_tyres[j]
+        row = {'status': 'ok',
+               'message': '; '.join(validity.model_notes(int(status[j]), linear))}
         row.update(zip(STEP_STEER_KPIS, values))
         rows.append(row)
     return rows

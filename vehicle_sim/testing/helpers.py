@@ -94,3 +94,22 @@ def step_response_kpis(bag, prefix: str = '', step_time: float | None = None):
     t, sw = data[f'{prefix}/steering_wheel_angle']
     _, yaw = data[f'{prefix}/yaw_rate']
     return analysis.step_response_measures(t, sw['data'], yaw['data'], step_time=step_time)
+
+
+def run_status(bag, prefix: str = '', linear_tyres: bool = True) -> tuple[str, str]:
+    """(status, message) of a recorded run in the standard tests' vocabulary
+    (vehicle_sim.standard_tests.validity): 'diverged' or 'unstable' where the model's status
+    bits (the bag's `status` topic, or-ed over the run) say the run has no answer, else 'ok'
+    with what the model flagged (beyond the linear range, spun). A controller test asserts
+    `run_status(bag)[0] == 'ok'` before it trusts any number of the run."""
+    from ..standard_tests import validity
+    topic = f'{prefix}/status'
+    data = read_bag(bag, [topic])
+    if topic not in data:
+        raise AssertionError(f'{bag}: no {topic} topic: not a vehicle_sim bag')
+    bits = int(np.bitwise_or.reduce(data[topic][1]['data'].astype(np.int64))) \
+        if len(data[topic][0]) else 0
+    verdict = validity.model_verdict(bits)
+    if verdict is not None:
+        return verdict
+    return validity.OK, '; '.join(validity.model_notes(bits, linear_tyres))
