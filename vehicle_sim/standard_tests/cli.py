@@ -1,11 +1,12 @@
 """vehicle_sim_test: run standard test manoeuvres offline, evaluate recorded bags, write reports.
 
     vehicle_sim_test list [--json]
-    vehicle_sim_test run TEST [TEST ...] --params FILE [FILE ...] [-o DIR] [--json]
+    vehicle_sim_test run TEST [TEST ...] --params FILE [FILE ...] [-o DIR] [--overwrite] [--json]
                      [--direction left|right|both] [--set NAME=VALUE ...] [--no-bags] [--jobs N]
                      [--measured BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...]]
                      [--band-ay OFFSET GAIN] [--band-angle OFFSET GAIN] [--band-torque OFFSET GAIN]
-    vehicle_sim_test evaluate TEST BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...] [--json] [-o DIR]
+    vehicle_sim_test evaluate TEST BAG [--map SIGNAL=TOPIC[:FIELD.PATH] ...] [--json]
+                     [-o DIR [--overwrite]]
     vehicle_sim_test report DIR
     vehicle_sim_test layout iso3888-1|iso3888-2 --params FILE [--direction left|right] [-o DIR]
 
@@ -16,10 +17,15 @@ DIR/kpis.json, DIR/kpis.csv and DIR/report.html (several params files: side by s
 it. `--measured BAG` adds a measured run of the (single) TEST to the report, overlaid with the
 tolerance band. `evaluate` reads any ROS 2 bag or CSV (see vehicle_sim/standard_tests/evaluate.py).
 `report DIR` re-draws the report from the runs kept in DIR. `--json` prints the JSON list (one
-object per run: test, source, direction, run, kpis) on stdout. `layout` writes an ISO 3888
+object per run: test, source, direction, run, status, message, kpis) on stdout; the table
+printed otherwise gives each run's status and message and every KPI with its unit. A run
+without an answer (validity.NO_ANSWER: diverged, target_not_reached, ...) has null KPIs, and
+`run` then exits 1 with a one-line summary on stderr. An output directory that is not empty is
+refused unless --overwrite (which clears it), so kpis.json, runs/ and report.html always
+describe the same runs. `layout` writes an ISO 3888
 lane-change layout for the car (vehicle.width, vehicle.length) as DIR/<test>_path.csv (the CG
 reference path the offline driver follows) and DIR/<test>_cones.csv, for a live node's
-`reference_path.file` and `reference_path.cones_file`. Errors: one line, exit code 2.
+`reference_path.file` and `reference_path.cones_file`. Errors (bad input): one line, exit code 2.
 """
 from __future__ import annotations
 
@@ -34,9 +40,9 @@ from typing import Optional, Sequence
 import yaml
 
 from ..params import ParameterError, load
-from . import TESTS, report
+from . import TESTS, report, validity
 from .catalogue import TestRun
-from .evaluate import parse_map, read
+from .evaluate import linear_tyres, parse_map, read
 from .simulate import DIRECTIONS, record_inputs, write_bag
 
 PROG = 'vehicle_sim_test'
@@ -63,7 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument('--params', nargs='+', required=True, metavar='FILE',
                     help='params files, one car each (compared side by side)')
     sp.add_argument('-o', '--output', default=DEFAULT_DIR, metavar='DIR',
-                    help=f'output directory (default {DEFAULT_DIR})')
+                    help=f'output directory (default {DEFAULT_DIR}); must be empty or new')
+    _overwrite_option(sp)
     sp.add_argument('--json', action='store_true', help='print the KPIs as a JSON list')
     sp.add_argument('--direction', choices=DIRECTIONS + ('both',), default='both')
     sp.add_argument('--set', dest='overrides', action='append', default=[],
@@ -90,7 +97,8 @@ def _parser() -> argparse.ArgumentParser:
                     metavar='NAME=VALUE', help='override an evaluation option (SI units)')
     sp.add_argument('--json', action='store_true', help='print the KPIs as a JSON list')
     sp.add_argument('-o', '--output', metavar='DIR', help='also write kpis.json, kpis.csv, '
-                    'report.html there')
+                    'report.html there (an empty or new directory)')
+    _overwrite_option(sp)
     sp = sub.add_parser('report', help='re-draw the report from the runs kept in DIR')
     sp.add_argument('directory', metavar='DIR')
     sp = sub.add_parser('layout', help='write an ISO 3888 layout (reference path, cones) as CSV')
@@ -102,6 +110,39 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument('-o', '--output', default='.', metavar='DIR',
                     help='output directory (default .)')
     return p
+
+
+def _overwrite_option(sp):
+    sp.add_argument('--overwrite', action='store_true',
+                    help='clear a non-empty output directory first (only one this tool wrote)')
+
+
+# what `run` and `evaluate -o` write into an output directory: --overwrite clears these only
+OUTPUTS = ('kpis.json', 'kpis.csv', 'report.html', 'runs')
+
+
+def prepare_output(directory: str, overwrite: bool) -> None:
+    """Make `directory` an empty output directory. A non-empty one is refused (its old runs
+    would sit beside the new ones under runs/ while kpis.json names only the new), unless
+    `overwrite`, which clears it, but only if it holds nothing else than this tool's outputs
+    (so a mistyped -o never deletes a user's files)."""
+    if os.path.isdir(directory) and os.listdir(directory):
+        if not overwrite:
+            raise UsageError(f'-o {directory}: the directory is not empty (its runs would mix '
+                             'with the new ones); use --overwrite to clear it, or another -o')
+        foreign = sorted(set(os.listdir(directory)) - set(OUTPUTS))
+        if foreign:
+            raise UsageError(f'-o {directory} --overwrite: it holds {foreign[0]!r}, which '
+                             f'{PROG} did not write; not clearing it')
+        for name in os.listdir(directory):
+            path = os.path.join(directory, name)
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+            else:
+                os.remove(path)
+    elif os.path.exists(directory) and not os.path.isdir(directory):
+        raise UsageError(f'-o {directory}: exists and is not a directory')
+    os.makedirs(directory, exist_ok=True)
 
 
 def _progress_options(sp):
@@ -146,15 +187,24 @@ def _sign_direction(series) -> str:
 
 
 def evaluate_source(test, path: str, mapping: dict, overrides: dict) -> TestRun:
-    """One recorded run of `test` -> TestRun (source = path)."""
+    """One recorded run of `test` -> TestRun (source = path), judged as a simulated run is:
+    a vehicle_sim bag by its /status bits (Series.status) and its KPIs, any other source by
+    its KPIs only; a record the test cannot answer from (validity.NoAnswer) has null KPIs."""
     series = read(path, tuple(test.signals) + ('speed',), mapping)
-    kp = test.evaluate(series, **overrides)
-    extra = {}
-    if test.details is not None:
-        _, extra = test.details(series, **overrides)
     speed = float(series.speed.mean())
-    return TestRun(test.name, path, _sign_direction(series), {'speed': speed}, kp, series,
-                   {**extra, 'measured': True})
+    try:
+        kp = test.evaluate(series, **overrides)
+        extra = {}
+        if test.details is not None:
+            _, extra = test.details(series, **overrides)
+    except validity.NoAnswer as exc:
+        return TestRun(test.name, path, _sign_direction(series), {'speed': speed, **exc.run},
+                       {k: None for k in exc.kpis}, series, {'measured': True}, exc.status,
+                       exc.message)
+    run = TestRun(test.name, path, _sign_direction(series), {'speed': speed}, kp, series,
+                  {**extra, 'measured': True})
+    linear = linear_tyres(path)
+    return validity.judge(run, True if linear is None else linear)
 
 
 def _run_file(directory: str, index: int, r: TestRun, sub: Optional[int] = None) -> str:
@@ -176,7 +226,8 @@ def _save(base: str, r: TestRun, params_files: Sequence[str], overrides: dict,
         json.dump(saved, f, indent=1)
 
 
-REPORT_EXTRAS = ('bode', 'cones', 'path', 'measured_mask')   # what report.py draws from extra
+REPORT_EXTRAS = ('bode', 'cones', 'path', 'measured_mask', 'evaluation')   # what report.py
+# draws from extra ('evaluation': ISO 4138's settle_time, the start of its cross plots)
 _JOBS: dict = {}       # the run's jobs, set before worker processes fork (Params do not pickle)
 
 
@@ -222,6 +273,9 @@ def cmd_run(args) -> list[TestRun]:
     if args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs} must be >= 1')
     directions = DIRECTIONS if args.direction == 'both' else (args.direction,)
+    if args.measured and len(tests) != 1:
+        raise UsageError('--measured needs exactly one TEST')
+    prepare_output(args.output, args.overwrite)
     os.makedirs(os.path.join(args.output, 'runs'), exist_ok=True)
     jobs = [(c, t, d) for c in cars for t in tests for d in directions]
     _JOBS.update(jobs=jobs, output=args.output, no_bags=args.no_bags, overrides=overrides)
@@ -246,8 +300,6 @@ def cmd_run(args) -> list[TestRun]:
         _JOBS.clear()
     bar.finish()
     if args.measured:
-        if len(tests) != 1:
-            raise UsageError('--measured needs exactly one TEST')
         m = _evaluate(tests[0], args.measured, args.map, overrides[tests[0].name])
         with open(_run_file(args.output, len(jobs), m) + '.json', 'w') as f:
             json.dump({**report._plain(m.as_json()), 'measured': os.path.abspath(m.source),
@@ -274,6 +326,7 @@ def cmd_evaluate(args) -> list[TestRun]:
     runs = [_evaluate(test, args.bag, args.map,
                       _overrides(args.overrides, [test], check=False)[test.name])]
     if args.output:
+        prepare_output(args.output, args.overwrite)
         report.write_report(runs, args.output)
     return runs
 
@@ -308,7 +361,8 @@ def cmd_report(args) -> list[TestRun]:
         with open(path) as f:
             saved = json.load(f)
         test = TESTS.get(saved['test'])
-        series, extra = None, {}
+        series, extra = None, ({'evaluation': saved['evaluation']} if 'evaluation' in saved
+                               else {})
         if saved.get('measured'):
             bag, mapping = saved['measured'], parse_map(saved.get('map', []))
             extra['measured'] = True
@@ -325,7 +379,8 @@ def cmd_report(args) -> list[TestRun]:
             except ValueError as exc:
                 raise UsageError(f'{bag}: {str(exc).splitlines()[0]}') from None
         runs.append(TestRun(saved['test'], saved['source'], saved['direction'], saved['run'],
-                            saved['kpis'], series, extra))
+                            saved['kpis'], series, extra, saved.get('status', validity.OK),
+                            saved.get('message', '')))
     report.write_report(runs, args.directory)
     return runs
 
@@ -351,11 +406,27 @@ def _show(v) -> str:
 
 
 def _print_table(runs: list[TestRun]) -> None:
+    """Per run: what it is, its status (and why), then every KPI in engineers' units."""
     for r in runs:
-        print(f'{r.test}  {r.source}  {r.direction}  speed {r.run["speed"] * 3.6:.1f} km/h')
+        speed = r.run.get('speed')
+        shown = '' if speed is None else f'  speed {speed * 3.6:.1f} km/h'
+        print(f'{r.test}  {r.source}  {r.direction}{shown}  [{r.status}]'
+              + (f'  {r.message}' if r.message else ''))
         for k, v in r.kpis.items():
             _, factor, unit = report.units(k)
-            print(f'  {k:<44} {report._fmt(v, factor):>12} {unit}')
+            print(f'  {k:<44} {report._fmt(v, factor, k):>12} {unit}')
+
+
+def no_answer_summary(runs: list[TestRun]) -> Optional[str]:
+    """One line counting the runs without an answer by status, or None if every run answered:
+    e.g. '2 of 8 runs have no answer (1 target_not_reached, 1 diverged); see kpis.json'."""
+    bad = [r.status for r in runs if not validity.answered(r.status)]
+    if not bad:
+        return None
+    counts = ', '.join(f'{bad.count(s)} {s}' for s in validity.NO_ANSWER if s in bad)
+    verb = 'has' if len(bad) == 1 else 'have'
+    return f'{len(bad)} of {len(runs)} run{"s" if len(runs) != 1 else ""} {verb} no answer ' \
+           f'({counts}); see kpis.json'
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -383,6 +454,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         _print_table(runs)
     else:
         print(os.path.join(args.directory, 'report.html'))
+    summary = no_answer_summary(runs) if args.command == 'run' else None
+    if summary is not None:     # the KPIs are written; the runs without an answer have none
+        print(f'{PROG}: {summary}', file=sys.stderr)
+        return 1
     return 0
 
 

@@ -11,12 +11,18 @@ the signals used. All signals are put on the time base of the first one the test
 CSV: a header row; the time column is `t`, `time` or `timestamp` (s), or named by `--map
 time=COLUMN`; `SIGNAL=COLUMN` maps a column (default: the signal's own name). Values in SI units.
 
+A vehicle_sim bag also holds the model's status bits (/status, std_msgs/UInt32, model.STATUS_*):
+they go into Series.status (held from one message to the next, never interpolated: they are
+bits), so that a recorded run is judged as a simulated one (validity.judge: diverged, unstable);
+a source without /status leaves it None and is judged from its KPIs only.
+
 Units are SI and signs ISO 8855 in the source; a foreign car logging degrees or another sign
 convention must be converted first (a scale option is left for later).
 """
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
 from typing import Iterable, Mapping, Optional
 
@@ -36,6 +42,7 @@ DEFAULT_MAP = {
     'y': '/odom:pose.pose.position.y',
 }
 TIME_COLUMNS = ('t', 'time', 'timestamp')
+STATUS_TOPIC = '/status'         # vehicle_sim's model.STATUS_* bits, std_msgs/UInt32 `data`
 
 
 class SourceError(ValueError):
@@ -82,7 +89,7 @@ def _read_bag(path: str, signals: list[str], mapping: dict) -> Series:
     wanted = {s: mapping.get(s, DEFAULT_MAP[s]) for s in SIGNALS}
     try:
         with BagReader(path) as bag:
-            topics = {_split(w)[0] for w in wanted.values()}
+            topics = {_split(w)[0] for w in wanted.values()} | {STATUS_TOPIC}
             tables = bag.tables(sorted(t for t in topics if t in bag.topics))
     except BagError as exc:
         raise SourceError(str(exc)) from None
@@ -102,7 +109,44 @@ def _read_bag(path: str, signals: list[str], mapping: dict) -> Series:
     if missing:
         raise SourceError(f"{path}: missing signals: {', '.join(missing)} "
                           '(map them with --map SIGNAL=TOPIC[:FIELD.PATH])')
-    return _resample(columns, signals, 1e-9)
+    series = _resample(columns, signals, 1e-9)
+    table = tables.get(STATUS_TOPIC)
+    if table is None or not len(table.times) or 'data' not in table.columns:
+        return series
+    t0 = min(int(ts[0]) for ts, _ in columns.values())
+    return dataclasses.replace(series, status=hold_bits(
+        series.t, (table.times.astype(np.int64) - t0).astype(float) * 1e-9,
+        np.asarray(table.columns['data']).astype(np.int64)))
+
+
+def hold_bits(t: np.ndarray, ts: np.ndarray, bits: np.ndarray) -> np.ndarray:
+    """Status bits on the time base t: at each instant the last message at or before it (the
+    first message before the first one); bits are or-ed flags, an interpolation would invent
+    others."""
+    k = np.clip(np.searchsorted(ts, t, side='right') - 1, 0, len(ts) - 1)
+    return bits[k]
+
+
+def linear_tyres(path: str) -> Optional[bool]:
+    """Whether the car of a vehicle_sim bag ran on linear tyres (its "vehicle_sim" metadata
+    record's params), None for a CSV or a foreign bag: the note 'beyond the linear range'
+    concerns linear tyres only."""
+    if path.lower().endswith('.csv'):
+        return None
+    from ..bag_reader import BagError, BagReader
+    from ..params import ParameterError, flat_from_yaml_text
+    try:
+        with BagReader(path) as bag:
+            heads = bag.metadata_named('vehicle_sim')
+    except BagError:
+        return None
+    if not heads or 'params_yaml' not in heads[0]:
+        return None
+    try:
+        flat = flat_from_yaml_text(heads[0]['params_yaml'], source=path)
+    except ParameterError:
+        return None
+    return flat.get('tyres.model', 'linear') == 'linear'
 
 
 def _read_csv(path: str, signals: list[str], mapping: dict) -> Series:

@@ -44,39 +44,77 @@ class Band:
 # units
 # ----------------------------------------------------------------------------------------------
 
+RAD = ('rad', DEG, 'deg')
+RAD_S = ('rad/s', DEG, 'deg/s')
+ACC = ('m/s^2', 1.0 / G, 'g')
+PER_ACC = ('rad/(m/s^2)', DEG * G, 'deg/g')
+TORQUE_PER_ACC = ('N m/(m/s^2)', G, 'N m/g')
+ACC_PER_RAD = ('(m/s^2)/rad', 100.0 / (G * DEG), 'g/100deg')
+SECONDS, HERTZ, METRES = ('s', 1.0, 's'), ('Hz', 1.0, 'Hz'), ('m', 1.0, 'm')
+SPEED, TORQUE, RATIO = ('m/s', 3.6, 'km/h'), ('N m', 1.0, 'N m'), ('-', 1.0, '-')
+VERDICT, FLAG = ('bool', 1.0, 'pass/fail'), ('bool', 1.0, 'yes/no')
+SIGNAL = {'yaw_rate': RAD_S, 'lateral_acceleration': ACC, 'sideslip_angle': RAD,
+          'steering_wheel_angle': RAD, 'steering_wheel_torque': TORQUE, 'steering_wheel_rate':
+          RAD_S, 'speed': SPEED}
+GAIN = {'yaw_rate': ('1/s', 1.0, '(deg/s)/deg'), 'lateral_acceleration': ACC_PER_RAD,
+        'sideslip_angle': ('rad/rad', 1.0, 'deg/deg'), 'steering_wheel_torque':
+        ('N m/rad', 1.0 / DEG, 'N m/deg')}
+# names no pattern below gives (ISO 13674's loop widths, ISO 3888's and FMVSS 126's own)
+EXPLICIT = {
+    'angle_hysteresis': RAD, 'torque_deadband': RAD, 'torque_hysteresis': TORQUE,
+    'lateral_acceleration_at_0nm': ACC, 'steering_sensitivity': ACC_PER_RAD,
+    'steering_stiffness': ('N m/rad', 1.0 / DEG, 'N m/deg'),
+    'understeer_gradient': PER_ACC, 'sideslip_gradient': PER_ACC,
+    'steering_wheel_angle_gradient': PER_ACC, 'self_steering_gradient': PER_ACC,
+    'minimum_clearance': METRES, 'lateral_displacement': METRES, 'radius': METRES,
+    'peak_yaw_rate': RAD_S, 'residual_yaw_rate': RAD_S, 'amplitude': RAD,
+    'sis_amplitude': RAD, 'amplitude_factor': RATIO, 'damping_ratio': RATIO,
+    'steering_ratio': RATIO, 'wheelbase': METRES, 'spun': FLAG, 'time_to_centre': SECONDS,
+    'lateral_acceleration_step': ACC, 'lateral_acceleration_end': ACC,
+    # run values (TestRun.run) of the open-loop tests: input sizes and rates
+    'width': SECONDS, 'pulse_width': SECONDS, 'cutoff': HERTZ, 'frequency': HERTZ,
+    'rms': RAD, 'steer_rate': RAD_S, 'seed': ('', 1.0, ''),
+}
+
+
 def units(key: str) -> tuple[str, float, str]:
-    """(SI unit, factor to the engineers' unit, engineers' unit) of a KPI key."""
+    """(SI unit, factor to the engineers' unit, engineers' unit) of a KPI key or a run value
+    (TestRun.run). Every KPI of the catalogue has one (test/test_standard_units.py runs every
+    test and checks): '-' is dimensionless, 'bool' a verdict (pass/fail) or a flag (yes/no);
+    '' only for a name no test produces."""
     k = key
-    if k.endswith(('_phase_1hz', '_phase')) or k in ('angle_hysteresis', 'torque_deadband') \
-            or k.endswith(('angle_amplitude', 'sideslip_angle_steady', '_angle')):
-        return 'rad', DEG, 'deg'
-    if k in ('understeer_gradient', 'sideslip_gradient', 'steering_wheel_angle_gradient'):
-        return 'rad/(m/s^2)', DEG * G, 'deg/g'
+    if k in EXPLICIT:
+        return EXPLICIT[k]
+    if k in SIGNAL:
+        return SIGNAL[k]
+    if k == 'passed' or k.endswith('_passed'):
+        return VERDICT
+    if k.endswith(('_phase_1hz', '_phase')):
+        return RAD
     if 'torque_gradient' in k:
-        return 'N m/(m/s^2)', G, 'N m/g'
-    if k in ('steering_sensitivity',) or k.startswith('lateral_acceleration_gain') \
-            or k == 'lateral_acceleration_peak_gain':
-        return '(m/s^2)/rad', 100.0 / (G * DEG), 'g/100deg'
-    if k == 'steering_stiffness':
-        return 'N m/rad', 1.0 / DEG, 'N m/deg'
-    if k.startswith('yaw_rate_gain') or k == 'yaw_rate_peak_gain':
-        return '1/s', 1.0, '(deg/s)/deg'
-    if k.endswith(('_time', '_time_lag', '_time_lag_2')) or 'time_delay' in k:
-        return 's', 1.0, 's'
+        return TORQUE_PER_ACC
+    if k.endswith(('_time', '_time_lag', '_time_lag_2', '_response_time')) or 'time_delay' in k:
+        return SECONDS
     if k.endswith('_frequency'):
-        return 'Hz', 1.0, 'Hz'
+        return HERTZ
     if k.endswith('speed'):
-        return 'm/s', 3.6, 'km/h'
+        return SPEED
+    if k.endswith(('_overshoot', '_ratio', '_coherence_min', '_log_decrement')) \
+            or '_ratio_' in k:
+        return RATIO
     if k.startswith('torque_at') or k.endswith('_torque'):
-        return 'N m', 1.0, 'N m'
-    if k.startswith('yaw_rate') and k.endswith('_steady') or k == 'residual_yaw_rate':
-        return 'rad/s', DEG, 'deg/s'
-    if k.startswith('lateral_acceleration') and k.endswith('_steady'):
-        return 'm/s^2', 1.0 / G, 'g'
-    if k.endswith(('_overshoot', '_ratio', '_coherence_min')) or k.startswith('yaw_rate_ratio'):
-        return '-', 1.0, '-'
-    if k.endswith(('_displacement', 'width')):
-        return 'm', 1.0, 'm'
+        return TORQUE
+    for signal, unit in sorted(SIGNAL.items(), key=lambda item: -len(item[0])):
+        if not k.startswith(signal + '_'):
+            continue
+        rest = k[len(signal) + 1:]
+        if rest.startswith(('gain', 'peak_gain', 'resonance_peak')):
+            # a gain per rad of dH (the peak ratio of a resonance is a ratio of gains)
+            return RATIO if 'ratio' in rest else GAIN.get(signal, ('', 1.0, ''))
+        # a value of the signal itself: steady, peak, amplitude, at release, at 0 g ...
+        return unit
+    if k.endswith(('_displacement', 'width', '_clearance')):
+        return METRES
     return '', 1.0, ''
 
 
@@ -99,21 +137,29 @@ def as_json(runs: Iterable[TestRun]) -> list[dict]:
     return [_plain(r.as_json()) for r in runs]
 
 
+CSV_COLUMNS = ('test', 'source', 'direction', 'speed_m_s', 'kpi', 'value_si', 'unit_si', 'value',
+               'unit', 'status', 'message')
+
+
 def write_kpis(runs: list[TestRun], directory: str) -> None:
-    """kpis.json (the --json list) and kpis.csv (one row per run and KPI, SI and human units)."""
+    """kpis.json (the --json list) and kpis.csv (one row per run and KPI, SI and human units,
+    with the run's status and message on each row; a run without any KPI name gets one row
+    with an empty `kpi`, so every run is in the table)."""
     with open(os.path.join(directory, 'kpis.json'), 'w') as f:
         json.dump(as_json(runs), f, indent=1)
     with open(os.path.join(directory, 'kpis.csv'), 'w', newline='') as f:
         w = csv.writer(f)
-        w.writerow(['test', 'source', 'direction', 'speed_m_s', 'kpi', 'value_si', 'unit_si',
-                    'value', 'unit'])
+        w.writerow(CSV_COLUMNS)
         for r in runs:
+            head = [r.test, r.source, r.direction, _plain(r.run.get('speed'))]
+            if not r.kpis:
+                w.writerow(head + ['', '', '', '', '', r.status, r.message])
             for k, v in r.kpis.items():
                 si, factor, unit = units(k)
                 v = _plain(v)
                 shown = v * factor if isinstance(v, float) else v
-                w.writerow([r.test, r.source, r.direction, _plain(r.run.get('speed')), k,
-                            '' if v is None else v, si, '' if shown is None else shown, unit])
+                w.writerow(head + [k, '' if v is None else v, si, '' if shown is None else shown,
+                                   unit, r.status, r.message])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -166,15 +212,79 @@ def _distinguish(runs: list[TestRun]) -> None:
             continue
         keys = [k for k in same[0].run if len({repr(r.run.get(k)) for r in same}) > 1]
         for r in same:
-            r.extra['label'] = ' '.join(f'{k}={_fmt(r.run.get(k), 1.0)}' for k in keys[:2])
+            r.extra['label'] = ' '.join(_run_value(k, r.run.get(k)) for k in keys[:2])
 
 
-LEGEND_MAX = 12        # runs; beyond that a legend covers the plot: the KPI table names them
+def _run_value(key: str, value: Any) -> str:
+    """'amplitude=86.4 deg': a run value in engineers' units, as the KPI tables show it."""
+    _, factor, unit = units(key)
+    shown = _fmt(value, factor, key)
+    return f'{key}={shown}' + (f' {unit}' if unit and unit != '-' and value is not None else '')
+
+
+LEGEND_MAX = 12        # runs; beyond that a legend covers the plot: colours carry the run value
 
 
 def _legend(ax, n_lines: int, **kw) -> None:
     if 0 < n_lines <= LEGEND_MAX:
         ax.legend(fontsize=7, **kw)
+
+
+LINESTYLES = ('-', '--', ':', '-.')
+
+
+class Styles:
+    """Line colour, style and label per run. Up to LEGEND_MAX runs: a colour and a legend entry
+    each. More (an FMVSS 126 amplitude series: ~20 runs per car and direction): the colour
+    shows the run value that tells the runs of a car and direction apart (e.g. the amplitude,
+    a colour bar in engineers' units), the line style the car and direction (a legend entry
+    each)."""
+
+    def __init__(self, runs: list[TestRun]):
+        self.runs = runs
+        self.many = len(runs) > LEGEND_MAX
+        self.groups = list(dict.fromkeys((r.source, r.direction) for r in runs))
+        self.key, self.norm = None, None
+        if self.many:
+            keys = [k for k in runs[0].run if k != 'speed'
+                    and all(isinstance(r.run.get(k), (int, float)) for r in runs)
+                    and len({r.run.get(k) for r in runs}) > 1]
+            if keys:
+                import matplotlib.colors as mcolors
+                self.key = keys[0]
+                values = [float(r.run[self.key]) for r in runs]
+                self.norm = mcolors.Normalize(min(values), max(values))
+
+    def __call__(self, r: TestRun) -> dict:
+        measured = bool(r.extra.get('measured'))
+        if not self.many:
+            return {'ls': '--' if measured else '-', 'label': _label(r)}
+        import matplotlib.pyplot as plt
+        group = self.groups.index((r.source, r.direction))
+        color = plt.get_cmap('viridis')(self.norm(float(r.run[self.key]))) \
+            if self.key else f'C{group % 10}'
+        return {'ls': LINESTYLES[group % len(LINESTYLES)], 'color': color, 'lw': 0.8}
+
+    def legend(self, fig, axes, ax, ncol: int = 1) -> None:
+        """The legend (few runs), or line styles per car and direction plus a colour bar of
+        the run value (many runs)."""
+        if not self.many:
+            _legend(ax, len(self.runs), **({'ncol': ncol} if ncol > 1 else {}))
+            return
+        import matplotlib.pyplot as plt
+        from matplotlib.lines import Line2D
+        handles = [Line2D([], [], color='k' if self.key else f'C{i % 10}',
+                          ls=LINESTYLES[i % len(LINESTYLES)],
+                          label=f'{os.path.basename(src) or "sim"} {d}')
+                   for i, (src, d) in enumerate(self.groups[:LEGEND_MAX])]
+        ax.legend(handles=handles, fontsize=7, ncol=min(4, len(handles)))
+        if self.key:
+            _, factor, unit = units(self.key)
+            import matplotlib.colors as mcolors
+            norm = mcolors.Normalize(self.norm.vmin * factor, self.norm.vmax * factor)
+            sm = plt.cm.ScalarMappable(norm=norm, cmap='viridis')
+            fig.colorbar(sm, ax=list(axes), pad=0.01, fraction=0.04,
+                         label=f'{self.key} [{unit}]' if unit and unit != '-' else self.key)
 
 
 def _decimate(n: int, most: int = 4000) -> slice:
@@ -187,18 +297,18 @@ def time_histories(runs: list[TestRun]) -> str:
     if not traces:
         return ''
     plt, fig, axes = _figure(len(traces), 1, 1.9)
+    style = Styles(runs)
     for ax, (name, scale, label) in zip(axes[:, 0], traces):
         for r in runs:
             s = r.series
             if s is None or getattr(s, name) is None:
                 continue
             d = _decimate(len(s.t))
-            ax.plot(s.t[d], scale * getattr(s, name)[d], lw=1.0,
-                    ls='--' if r.extra.get('measured') else '-', label=_label(r))
+            ax.plot(s.t[d], scale * getattr(s, name)[d], **{'lw': 1.0, **style(r)})
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel('t [s]')
-    _legend(axes[0, 0], len(runs), ncol=4)
+    style.legend(fig, axes[:, 0], axes[0, 0], ncol=4)
     return _png(plt, fig)
 
 
@@ -208,7 +318,11 @@ def _cross(r: TestRun, xn: str, yn: str) -> tuple[np.ndarray, np.ndarray, np.nda
     s = r.series
     sel = r.extra.get('measured_mask')
     if sel is None or len(sel) != len(s.t):
-        sel = slice(None)
+        # a test that evaluates from settle_time on (ISO 4138: the entry onto the circle is no
+        # steady state) draws what it evaluates, not the start transient
+        settle = (r.extra.get('evaluation') or {}).get('settle_time')
+        sel = s.t >= settle if isinstance(settle, (int, float)) and settle > 0 \
+            and np.any(s.t >= settle) else slice(None)
     return getattr(s, xn)[sel], getattr(s, yn)[sel], s.t[sel]
 
 
@@ -224,13 +338,13 @@ def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
         return '', []
     plt, fig, axes = _figure(1, len(pairs), 3.2)
     notes = []
+    style = Styles(simulated + measured)
     for ax, (xn, yn) in zip(axes[0], pairs):
         (xs, xl), (ys, yl) = SCALE[xn], SCALE[yn]
         for r in simulated + measured:
             x, y, _ = _cross(r, xn, yn)
             d = _decimate(len(x))
-            ax.plot(xs * x[d], ys * y[d], lw=1.0,
-                    ls='--' if r.extra.get('measured') else '-', label=_label(r))
+            ax.plot(xs * x[d], ys * y[d], **{'lw': 1.0, **style(r)})
         for r in simulated:
             if not measured:
                 break
@@ -258,7 +372,7 @@ def cross_plots(runs: list[TestRun], band: Band) -> tuple[str, list[str]]:
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(True, alpha=0.3)
-    _legend(axes[0, 0], len(runs))
+    style.legend(fig, axes[0], axes[0, 0])
     return _png(plt, fig), notes
 
 
@@ -313,14 +427,27 @@ def path_plot(runs: list[TestRun]) -> str:
 # the page
 # ----------------------------------------------------------------------------------------------
 
-def _fmt(v: Any, factor: float) -> str:
+def _fmt(v: Any, factor: float, key: str = '') -> str:
+    """A value for a table cell in engineers' units; a verdict (passed, *_passed) shows
+    pass/FAIL, any other flag (spun, ...) yes/no."""
     if v is None:
         return '–'
     if isinstance(v, (bool, np.bool_)):
+        if key and not key.endswith('passed'):
+            return 'yes' if v else 'no'
         return 'pass' if v else 'FAIL'
     if isinstance(v, (int, float, np.number)):
         return f'{float(v) * factor:.4g}'
     return html.escape(str(v))
+
+
+# a mark per status: colour and word (the word carries it where colour does not show)
+STATUS_CLASS = {'ok': 'ok', 'spun': 'warn', 'failed gate': 'warn'}
+
+
+def status_mark(status: str) -> str:
+    cls = STATUS_CLASS.get(status, 'bad')
+    return f'<span class="status {cls}">{html.escape(status)}</span>'
 
 
 def kpi_table(runs: list[TestRun]) -> str:
@@ -329,20 +456,76 @@ def kpi_table(runs: list[TestRun]) -> str:
         keys.update(dict.fromkeys(r.kpis))
     head = ''.join(f'<th>{html.escape(_label(r))}</th>' for r in runs)
     rows = [f'<tr><th>KPI</th><th>unit</th>{head}</tr>',
-            '<tr><td>speed</td><td>km/h</td>' + ''.join(
-                f'<td>{_fmt(r.run.get("speed"), 3.6)}</td>' for r in runs) + '</tr>']
+            '<tr class="status-row"><td>status</td><td></td>' + ''.join(
+                f'<td>{status_mark(r.status)}</td>' for r in runs) + '</tr>']
+    if any(r.message for r in runs):
+        rows.append('<tr class="message-row"><td>message</td><td></td>' + ''.join(
+            f'<td class="message">{html.escape(r.message)}</td>' for r in runs) + '</tr>')
+    rows.append(f'<tr><td>{html.escape(speed_label(runs))}</td><td>km/h</td>' + ''.join(
+        f'<td>{_fmt(r.run.get("speed"), 3.6)}</td>' for r in runs) + '</tr>')
+    rows += run_rows(runs)
     for k in keys:
         _, factor, unit = units(k)
         rows.append(f'<tr><td>{html.escape(k)}</td><td>{html.escape(unit)}</td>'
-                    + ''.join(f'<td>{_fmt(r.kpis.get(k), factor)}</td>' for r in runs) + '</tr>')
+                    + ''.join(f'<td>{_fmt(r.kpis.get(k), factor, k)}</td>' for r in runs)
+                    + '</tr>')
     return '<div class="wide"><table>' + ''.join(rows) + '</table></div>'
+
+
+def speed_label(runs: list[TestRun]) -> str:
+    """What the speed row holds: a run that drives a speed ramp (ISO 4138 constant radius and
+    constant steer: TestRun.run has 'speed_end') is identified by its start speed."""
+    return 'start speed' if any('speed_end' in r.run for r in runs) else 'speed'
+
+
+def run_rows(runs: list[TestRun]) -> list[str]:
+    """A row per numeric run value other than the speed (amplitude, radius, speed_end, ...),
+    in engineers' units like the KPIs."""
+    keys: dict[str, None] = {}
+    for r in runs:
+        keys.update(dict.fromkeys(k for k, v in r.run.items() if k != 'speed'
+                                  and isinstance(v, (int, float, np.number))
+                                  and not isinstance(v, (bool, np.bool_))))
+    rows = []
+    for k in keys:
+        _, factor, unit = units(k)
+        rows.append(f'<tr class="run-row"><td>{html.escape(k)}</td><td>{html.escape(unit)}</td>'
+                    + ''.join(f'<td>{_fmt(r.run.get(k), factor, k)}</td>' for r in runs)
+                    + '</tr>')
+    return rows
+
+
+def summary(runs: list[TestRun]) -> str:
+    """The top of the page: runs per status, and every run without an answer with its
+    message (the KPI tables below show – for its KPIs)."""
+    from .validity import STATUSES, answered
+    counts = {s: sum(r.status == s for r in runs) for s in STATUSES}
+    counts.update({r.status: sum(q.status == r.status for q in runs) for r in runs
+                   if r.status not in counts})
+    cells = ''.join(f'<tr><td>{status_mark(s)}</td><td>{n}</td></tr>'
+                    for s, n in counts.items() if n)
+    out = [f'<section id="summary"><h2>Summary</h2><p>{len(runs)} runs, '
+           f'{sum(answered(r.status) for r in runs)} with an answer.</p>'
+           f'<table class="summary"><tr><th>status</th><th>runs</th></tr>{cells}</table>']
+    bad = [r for r in runs if not answered(r.status)]
+    if bad:
+        out.append('<p>Runs without an answer (no KPI):</p><ul class="no-answer">' + ''.join(
+            f'<li>{status_mark(r.status)} <a href="#{html.escape(r.test)}">'
+            f'{html.escape(r.test)}</a> {html.escape(_label(r))}: {html.escape(r.message)}</li>'
+            for r in bad) + '</ul>')
+    out.append('</section>')
+    return ''.join(out)
 
 
 STYLE = ('body{font-family:sans-serif;margin:1.5em;max-width:1000px}'
          'table{border-collapse:collapse;font-size:12px;margin:0.5em 0}'
          'td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}'
          'td:first-child,th:first-child{text-align:left}img.plot{max-width:100%;display:block}'
-         '.note{font-size:12px;color:#a00}.wide{overflow-x:auto}')
+         '.note{font-size:12px;color:#a00}.wide{overflow-x:auto}'
+         '.status{padding:0 4px;border-radius:3px;font-weight:bold;white-space:nowrap}'
+         '.status.ok{background:#cfc;color:#060}.status.warn{background:#fe9;color:#640}'
+         '.status.bad{background:#fcc;color:#900}td.message{font-size:11px;text-align:left}'
+         'ul.no-answer{font-size:12px}')
 
 
 def html_report(runs: list[TestRun], title: str = 'vehicle_sim standard tests',
@@ -351,7 +534,8 @@ def html_report(runs: list[TestRun], title: str = 'vehicle_sim standard tests',
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{html.escape(title)}'
              f'</title><style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>',
              '<p>KPIs in engineers\' units (kpis.json and kpis.csv hold SI values). '
-             'Sources: ' + ', '.join(sorted({html.escape(r.source) for r in runs})) + '</p>']
+             'Sources: ' + ', '.join(sorted({html.escape(r.source) for r in runs})) + '</p>',
+             summary(runs)]
     by_test: dict[str, list[TestRun]] = {}
     for r in runs:
         by_test.setdefault(r.test, []).append(r)

@@ -115,9 +115,32 @@ def judge(run, linear_tyres: bool = True) -> object:
             run.status = SPUN
         elif run.kpis.get('passed') is False:
             run.status = FAILED_GATE
+            notes.insert(0, gate_message(run.kpis, run.extra.get('evaluation') or {}))
     if notes:
         run.message = '; '.join(([run.message] if run.message else []) + notes)
     return run
+
+
+def gate_message(kpis: dict, limits: dict) -> str:
+    """Which gate or limit a run missed, with its numbers: the failed `*_passed` lanes and
+    the smallest clearance (ISO 3888), the FMVSS 126 ratios and displacement beyond their
+    limits (`limits`: the run's evaluation options, where the limits are)."""
+    out = [f"{k[:-len('_passed')].replace('_', ' ')} not passed" for k, v in kpis.items()
+           if k.endswith('_passed') and k != 'passed' and v is False]
+    if kpis.get('minimum_clearance') is not None and out:
+        out.append(f"minimum clearance {kpis['minimum_clearance']:.3f} m")
+    for key, text in (('yaw_rate_ratio_1s', 'yaw rate ratio at COS + 1 s'),
+                      ('yaw_rate_ratio_1_75s', 'yaw rate ratio at COS + 1.75 s')):
+        value, limit = kpis.get(key), limits.get(f'{key}_limit')
+        if value is not None and limit is not None and abs(value) > limit:
+            out.append(f'{text} |{value:.3f}| > {limit:g}')
+    y, y_min = kpis.get('lateral_displacement'), limits.get('displacement_limit')
+    amplitude, sis = kpis.get('steering_wheel_angle_amplitude'), limits.get('sis_amplitude')
+    factor = limits.get('responsiveness_factor')
+    if None not in (y, y_min, amplitude, sis, factor) and amplitude >= factor * sis * 0.999 \
+            and y < y_min:
+        out.append(f'lateral displacement {y:.3f} m < {y_min:g} m')
+    return 'failed: ' + ('; '.join(out) if out else 'passed is false')
 
 
 def judged(test_name: str, simulate: Callable) -> Callable:

@@ -1,0 +1,79 @@
+"""Every KPI of every standard test has a unit (report.units), and so has every numeric run
+value the report's tables show: the names are collected by running each test of the catalogue
+once (left, the default car), not listed by hand, so a KPI added later without a unit fails
+here.
+
+The engineers' units themselves are checked on hand-computed cases: 1 rad/(m/s^2) is
+57.2958 deg per 0.10197 g = 561.9 deg/g; a lateral-acceleration gain of 1 (m/s^2)/rad is
+1/9.80665 g per 57.2958 deg, i.e. 0.17797 g/100deg; 80 km/h is 22.222 m/s.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from conftest import CONFIG
+from vehicle_sim import params
+from vehicle_sim.standard_tests import TESTS, report
+
+# options that only shorten a run (fewer amplitudes, a shorter record, a narrower search):
+# the KPI names do not depend on them; applied only where the test has the option
+CHEAP = {
+    'fmvss126-sine-with-dwell': {'amplitude': math.radians(20.0), 'end_factor': 1.5,
+                                 'end_angle': math.radians(30.0)},
+    'iso3888-1': {'search_speeds': (60 / 3.6, 62 / 3.6)},
+    'iso3888-2': {'search_speeds': (60 / 3.6, 62 / 3.6)},
+    'iso7401-random': {'length': 60.0},
+    'iso7401-continuous-sine': {'frequencies': (0.2, 0.3, 0.4, 1.0)},
+}
+
+
+@pytest.fixture(scope='module')
+def produced():
+    """{name: test} of every KPI and numeric run value the catalogue's tests produce."""
+    car = params.load(str(CONFIG / 'default.yaml'))
+    kpis, values = {}, {}
+    for name, test in TESTS.items():
+        opts = {k: v for k, v in CHEAP.get(name, {}).items() if k in test.defaults}
+        runs = test.simulate(car, 'left', **opts)
+        assert runs, name
+        for r in runs:
+            # a run without any KPI name would hide its names from this check
+            assert r.kpis, f'{name}: {r.status} {r.message}'
+            kpis.update(dict.fromkeys(r.kpis, name))
+            values.update({k: name for k, v in r.run.items()
+                           if isinstance(v, (int, float)) and not isinstance(v, bool)})
+    return kpis, values
+
+
+def test_every_kpi_of_every_test_has_a_unit(produced):
+    kpis, values = produced
+    missing = sorted(f'{test}: {k}' for k, test in kpis.items() if not report.units(k)[0])
+    assert not missing, missing
+    missing = sorted(f'{test}: {k}' for k, test in values.items()
+                     if k != 'seed' and not report.units(k)[0])
+    assert not missing, missing
+    # the names the review found without a unit are among them, now with one
+    for k, unit in (('minimum_clearance', 'm'), ('peak_yaw_rate', 'deg/s'),
+                    ('lateral_acceleration_at_0nm', 'g'), ('steering_wheel_angle_peak', 'deg'),
+                    ('steering_wheel_rate_peak', 'deg/s'), ('yaw_rate_peak', 'deg/s'),
+                    ('lane_1_passed', 'pass/fail')):
+        assert k in kpis and report.units(k)[2] == unit, k
+
+
+@pytest.mark.parametrize('key, si, factor, shown', [
+    ('understeer_gradient', 'rad/(m/s^2)', 180 / math.pi * 9.80665, 'deg/g'),
+    ('lateral_acceleration_gain', '(m/s^2)/rad', 100 / (9.80665 * 180 / math.pi), 'g/100deg'),
+    ('max_entry_speed', 'm/s', 3.6, 'km/h'),
+    ('steering_wheel_angle_peak', 'rad', 180 / math.pi, 'deg'),
+    ('lateral_acceleration_peak', 'm/s^2', 1 / 9.80665, 'g'),
+    ('torque_gradient_0g', 'N m/(m/s^2)', 9.80665, 'N m/g'),
+    ('yaw_rate_ratio_1s', '-', 1.0, '-'),
+    ('amplitude', 'rad', 180 / math.pi, 'deg'),          # a run value: FMVSS 126's A_k
+])
+def test_engineers_units_by_hand(key, si, factor, shown):
+    got = report.units(key)
+    assert (got[0], got[2]) == (si, shown)
+    assert got[1] == pytest.approx(factor, rel=1e-12)
+
