@@ -109,6 +109,31 @@ def make_batches(study: Study) -> tuple[list[Batch], dict, list[str]]:
     return batches, columns, names
 
 
+def kernel_cached(dispatcher) -> Optional[bool]:
+    """Whether numba's on-disk cache holds a compiled version of `dispatcher` for the current
+    sources (None where numba's cache cannot be asked: its internals changed)."""
+    try:
+        return bool(dispatcher.stats.cache_hits) or bool(dispatcher._cache._cache_file._load_index())
+    except Exception:     # noqa: BLE001  (private numba API: never let it stop a study)
+        return None
+
+
+def compile_notice(study: Study, stream=None) -> Optional[str]:
+    """One line, printed once before the batches, when a batched test's kernel is not in numba's
+    cache: its first compilation takes minutes (~3 on a 2-core machine) and would otherwise look
+    like a hang. tools/bootstrap.sh fills the cache (tools/warm_numba_cache.py)."""
+    if not any(procedures.is_batchable(t.name) for t in study.tests):
+        return None
+    from ..model import integrate
+    if kernel_cached(integrate.run_batch_outputs) is not False:
+        return None
+    line = ('vehicle_sim_sweep: compiling the batch kernel (model.run_batch_outputs) on first use '
+            'after an install or a model change: a few minutes, cached afterwards '
+            '(tools/bootstrap.sh does it ahead)')
+    print(line, file=stream or sys.stderr, flush=True)
+    return line
+
+
 def execute_batch(payload: dict):
     """Worker entry: one batch -> its result table (pyarrow), rows in the batch's order.
 
@@ -263,6 +288,8 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
     bar = Progress(len(batches), sum(b.rows for b in batches), len(batches) - len(todo),
                    sum(b.rows for b in batches if b.filename in present), enabled=progress)
     if todo:
+        if progress and client is None and scheduler is None:
+            compile_notice(study)
         own_client = None
         if client is None and scheduler is not None:
             client = own_client = _dask_client(scheduler)

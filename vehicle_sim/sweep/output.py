@@ -4,6 +4,9 @@ Table columns (docs/sweep.md): `car` (index into the car table), `name` (explici
 varied and derived parameter by its dotted name, `speed` (m/s), `test` (the test's name, with its
 options where the study gives any), `status`, `message`, then the test's own columns (a standard
 test's `direction` and run values) and every KPI by its key, SI units; undefined values are null.
+Every column's SI unit is in the Parquet schema: field metadata b'unit' per column, and the
+schema's metadata b'vehicle_sim.units' holds them all as one JSON object (column -> unit; '-'
+dimensionless, '' for names, flags and text).
 """
 from __future__ import annotations
 
@@ -30,6 +33,56 @@ KPI_LABELS = {  # key -> axis label (unit)
     'response_time_90': 'T 90 % [s]', 'peak_time': 'peak time [s]', 'overshoot': 'overshoot [-]',
     'steering_torque_gain': 'MH/δH [N m/rad]', 'self_steering_gradient': 'EG [rad/(m/s²)]',
 }
+# SI units of the characteristics and step_steer columns (the standard tests' KPIs: report.units)
+SWEEP_UNITS = {
+    'steering_stiffness': 'N m/rad', 'cornering_stiffness_front_eff': 'N/rad',
+    'cornering_stiffness_rear_eff': 'N/rad', 'stability_factor': 's^2/m^2',
+    'self_steering_gradient': 'rad/(m/s^2)', 'steering_wheel_angle_gradient': 'rad/(m/s^2)',
+    'characteristic_speed': 'm/s', 'critical_speed': 'm/s', 'stable': '',
+    'yaw_gain': '1/s', 'lateral_acceleration_gain': '(m/s^2)/rad', 'sideslip_gain': '-',
+    'sideslip_gradient': 'rad/(m/s^2)', 'natural_frequency': 'Hz',
+    'natural_angular_frequency': 'rad/s', 'damping_ratio': '-',
+    'steering_torque_gradient': 'N m/(m/s^2)', 'steering_torque_gain': 'N m/rad',
+    'response_time_63': 's', 'response_time_90': 's', 'peak_time': 's', 'overshoot': '-',
+    'yaw_rate_steady': 'rad/s', 'sideslip_angle_steady': 'rad',
+    'lateral_acceleration_steady': 'm/s^2', 'steering_wheel_torque_steady': 'N m',
+    'car': '', 'name': '', 'speed': 'm/s', 'run_speed': 'm/s', 'test': '', 'status': '',
+    'message': '', 'direction': '',
+}
+
+
+def unit(column: str) -> str:
+    """The SI unit of a results column: a parameter's own (params.SPECS), a sweep KPI's, or a
+    standard test's KPI or run value (report.units)."""
+    from ..params import SPECS
+    if column in SWEEP_UNITS:
+        return SWEEP_UNITS[column]
+    if column in SPECS:
+        return SPECS[column].unit
+    from ..standard_tests.report import units
+    return units(column)[0]
+
+
+def with_units(table):
+    """The table with each column's unit in its field metadata and all of them as JSON in the
+    schema metadata (Parquet keeps both)."""
+    import json
+
+    import pyarrow as pa
+    fields = [f.with_metadata({b'unit': unit(f.name).encode()}) for f in table.schema]
+    meta = {b'vehicle_sim.units': json.dumps({f.name: unit(f.name) for f in table.schema})
+            .encode()}
+    return table.cast(pa.schema(fields, metadata=meta))
+
+
+def label(column: str) -> str:
+    """An axis label with the unit: 'vehicle.mass [kg]', 'yaw gain [1/s]'."""
+    if column in KPI_LABELS:
+        return KPI_LABELS[column]
+    u = unit(column)
+    return f'{column} [{u}]' if u else column
+
+
 MAX_OVERLAY_CARS = 12
 MAX_POINTS = 20000
 MAX_PANELS = 6           # varied parameters in a plot's columns
@@ -94,7 +147,7 @@ def combine(files: list[str], study: Study):
         arrays = [t.column(c).cast(types[c]) if c in t.column_names
                   else pa.nulls(len(t), types[c]) for c in order]
         out.append(pa.table(arrays, names=order))
-    return pa.concat_tables(out)
+    return with_units(pa.concat_tables(out))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -165,10 +218,10 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                     else:
                         ax.scatter(rows[v][thin], rows[k][thin], s=6, alpha=0.7)
                     if c == 0:
-                        ax.set_ylabel(KPI_LABELS.get(k, k), fontsize=8)
+                        ax.set_ylabel(label(k), fontsize=8)
                     if r == len(kpis) - 1:
-                        ax.set_xlabel(v, fontsize=8)
-                    ax.tick_params(labelsize=7)
+                        ax.set_xlabel(label(v), fontsize=8)
+                    _ticks(ax, 7)
                     ax.grid(True, alpha=0.3)
             if len(speeds_kmh) > 1:
                 fig.colorbar(sc, ax=axes, label='speed [km/h]', shrink=0.6, pad=0.02)
@@ -192,11 +245,11 @@ def report(study: Study, table, out_dir: str) -> list[str]:
                         ax.hist(x[np.isfinite(x)], bins=30, color='0.5')
                     else:
                         ax.scatter(rows[b][pts], rows[a][pts], s=3, alpha=0.5)
-                    ax.tick_params(labelsize=6)
+                    _ticks(ax, 6)
                     if c == 0:
-                        ax.set_ylabel(KPI_LABELS.get(a, a), fontsize=7)
+                        ax.set_ylabel(label(a), fontsize=7)
                     if r == len(names) - 1:
-                        ax.set_xlabel(KPI_LABELS.get(b, b), fontsize=7)
+                        ax.set_xlabel(label(b), fontsize=7)
             fig.suptitle(f'{test}: pairwise scatter at {speeds_kmh[0]:g} km/h', fontsize=10)
             images.append(_save(fig, out_dir, f'pairs_{_slug(test)}.png',
                                 f'{test}: pairwise scatter of the varied parameters and KPIs'))
@@ -208,21 +261,52 @@ def report(study: Study, table, out_dir: str) -> list[str]:
             for car in dict.fromkeys(rows['car'].tolist()):
                 m = rows['car'] == car
                 order = np.argsort(rows['speed'][m])
-                label = (labels[m][0] if labels is not None else '') or f'car {int(car) + 1}'
+                # the table's own car index (column `car`), so legend and table agree
+                car_label = (labels[m][0] if labels is not None else '') or f'car {int(car)}'
                 for r, k in enumerate(kpis):
                     axes[r, 0].plot(rows['speed'][m][order] * 3.6, rows[k][m][order],
-                                    marker='o', markersize=3, label=label)
+                                    marker='o', markersize=3, label=car_label)
             for r, k in enumerate(kpis):
-                axes[r, 0].set_ylabel(KPI_LABELS.get(k, k), fontsize=8)
+                axes[r, 0].set_ylabel(label(k), fontsize=8)
                 axes[r, 0].grid(True, alpha=0.3)
-                axes[r, 0].tick_params(labelsize=7)
+                _ticks(axes[r, 0], 7)
             axes[-1, 0].set_xlabel('speed [km/h]')
             axes[0, 0].legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
             fig.suptitle(f'{test}: the cars over speed (cf. Figs. 5.11-5.16)', fontsize=10)
             images.append(_save(fig, out_dir, f'cars_{_slug(test)}.png',
                                 f'{test}: one line per car over speed (chapter style)'))
     _index(study, table, cols, images, out_dir)
+    drop_stale_plots(out_dir, [f for f, _ in images])
     return [f for f, _ in images]
+
+
+PLOT_PREFIXES = ('kpis_', 'pairs_', 'cars_')
+
+
+def drop_stale_plots(out_dir: str, keep: list[str]) -> list[str]:
+    """Remove the summary plots an earlier study left in out_dir (another study's tests), so
+    that the directory's plots, index.html and results.parquet are of one study; returns the
+    removed names. The batches stay: they are found by their hash, never by name."""
+    removed = []
+    for name in sorted(os.listdir(out_dir)):
+        if name.endswith('.png') and name.startswith(PLOT_PREFIXES) and name not in keep:
+            os.remove(os.path.join(out_dir, name))
+            removed.append(name)
+    return removed
+
+
+def _ticks(ax, size: float) -> None:
+    """At most 4 ticks per axis, large numbers with a common exponent (1e5 beside the axis
+    rather than '180000' after '170000'), so that narrow panels' tick labels do not run
+    together."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+    ax.tick_params(labelsize=size)
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(MaxNLocator(nbins=4, min_n_ticks=2))
+        fmt = ScalarFormatter(useMathText=True)
+        fmt.set_powerlimits((-3, 4))
+        axis.set_major_formatter(fmt)
+        axis.get_offset_text().set_fontsize(size)
 
 
 def _figure(plt, nrows, ncols, size, **kw):
@@ -274,7 +358,7 @@ figure{{margin:1em 0}}</style></head><body>
 Varied: {e(', '.join(study.varied) or 'nothing')}. SI units in the table (speed in m/s).</p>
 <h2>Status</h2><table><tr><th>test</th><th>rows</th><th>status</th></tr>{''.join(status_rows)}</table>
 <h2>Plots</h2>{figs}
-<h2>First rows</h2><div style="overflow-x:auto"><table><tr>{''.join(f'<th>{e(n)}</th>' for n in names)}</tr>{rows_html}</table></div>
+<h2>First rows</h2><div style="overflow-x:auto"><table><tr>{''.join(f'<th>{e(n)}</th>' for n in names)}</tr><tr>{''.join(f'<th>{e(unit(n))}</th>' for n in names)}</tr>{rows_html}</table></div>
 </body></html>
 """
     with open(os.path.join(out_dir, 'index.html'), 'w', encoding='utf-8') as fh:

@@ -193,8 +193,23 @@ def _characteristics(p, speed: float) -> list[dict]:
     except Exception as exc:      # noqa: BLE001  (a row's failure must not end the study)
         return [{'status': 'failed', 'message': f'{type(exc).__name__}: {exc}'}]
     kpis.pop('speed')
-    status = 'ok' if kpis['stable'] else 'unstable'
-    return [{'status': status, 'message': '', **{k: _number(v) for k, v in kpis.items()}}]
+    status, message = 'ok', ''
+    if not kpis['stable']:
+        status, message = 'unstable', unstable_message(kpis, speed)
+    return [{'status': status, 'message': message, **{k: _number(v) for k, v in kpis.items()}}]
+
+
+def unstable_message(kpis: Mapping[str, Any], speed: float) -> str:
+    """Why a car is unstable at `speed` (m/s), with numbers: above its critical speed
+    (oversteer, 1 + K v^2 <= 0, 5.42), or a yaw mode that is not damped at all."""
+    vcrit = kpis.get('critical_speed')
+    if vcrit is not None and speed >= vcrit:
+        return (f'{speed * 3.6:.1f} km/h is above the critical speed {vcrit * 3.6:.1f} km/h '
+                f"(oversteer: stability factor K = {kpis['stability_factor']:.3e} s^2/m^2, "
+                '1 + K v^2 <= 0): no steady state')
+    damping = kpis.get('damping_ratio')
+    shown = '' if damping is None else f' (yaw damping ratio D = {damping:.3g})'
+    return f'the yaw motion is not stable at {speed * 3.6:.1f} km/h{shown}'
 
 
 def _standard(name: str, options: Mapping[str, Any], p, speed: float) -> list[dict]:
