@@ -74,6 +74,7 @@ from .publishers import OutputPublishers  # noqa: E402
 from .reference_path import PathError, ReferencePath  # noqa: E402
 from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
                       recording_stopped, step_ns_of)
+from .throttle import Throttle  # noqa: E402
 
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -151,6 +152,7 @@ class VehicleSimNode(Node):
     def _build(self, params_source: str, file_values) -> None:
         self._params_source = params_source
         self._file_values = dict(file_values or {})
+        self._warn_throttle = Throttle(1.0)     # input warnings: once a second per topic
         self.params = self._declare_parameters()
         self._recorder = None
         recorder_error = ''
@@ -360,15 +362,22 @@ class VehicleSimNode(Node):
             return None
         return k0 + max(0, math.ceil((time.monotonic() - t0) * rtf / self._h - 1e-9))
 
+    def _warn(self, key, text: str) -> None:
+        """A warning at most once a second per input topic and kind (rclpy's own throttle is
+        per call site: one bad topic would hide another's)."""
+        line = self._warn_throttle.message(key, text)
+        if line is not None:
+            self.get_logger().warning(line)
+
     def _command_callback(self, name: str):
-        session, logger = self.session, self.get_logger()
+        session = self.session
         answered = self._lockstep.answered
         if name == 'disturbance':
             def callback(msg: Wrench):
                 reason = session.submit(name, (msg.force.y, msg.torque.z), msg, self._step_now())
                 answered(name)   # after submit: the period may step on at once
                 if reason is not None:
-                    logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+                    self._warn((name, 'rejected'), f'input rejected: {reason}')
         else:
             def callback(msg: bytes):
                 saturated = session.saturated[name]
@@ -380,10 +389,9 @@ class VehicleSimNode(Node):
                     reason = session.submit(name, value, msg, self._step_now())
                 answered(name)
                 if reason is not None:
-                    logger.warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+                    self._warn((name, 'rejected'), f'input rejected: {reason}')
                 elif session.saturated[name] != saturated:
-                    logger.warning(f'input {session.last_saturation}',
-                                   throttle_duration_sec=1.0)
+                    self._warn((name, 'saturated'), f'input {session.last_saturation}')
         return callback
 
     def _on_reference_path(self, msg: Path) -> None:
@@ -398,7 +406,7 @@ class VehicleSimNode(Node):
                                  [p.pose.position.y for p in msg.poses]) if msg.poses else None
         except PathError as exc:
             self.session.reject('reference_path', str(exc))
-            self.get_logger().warning(f'input rejected: {exc}', throttle_duration_sec=1.0)
+            self._warn(('reference_path', 'rejected'), f'input rejected: {exc}')
             return
         self.session.set_reference_path(path, msg, self._step_now())
 
