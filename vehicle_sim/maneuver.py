@@ -205,16 +205,20 @@ def summary(maneuver: Maneuver, final: dict, params: Optional[Params]) -> str:
             row += f'{ref:>14.6g}{dev:>11}'
         lines.append(row)
     lines.append(note)
-    lines += run_notes(final)
+    lines += run_notes(final, params is None or params.tyres.model == 'linear')
     return '\n'.join(lines)
 
 
-def run_notes(final: dict) -> list[str]:
-    """Whether the run left the linear range, and whether it went unstable (status bits)."""
+def run_notes(final: dict, linear_tyres: bool = True) -> list[str]:
+    """Whether the run left the linear range, and whether it went unstable (status bits). The
+    linear range is a linear-tyre car's limit of validity only: a Magic Formula car is modelled
+    beyond it, so its runs get no linear-range note (the bit is set all the same)."""
     seen = int(final.get('status_seen') or 0)
     out = []
     left = final.get('left_linear_range_at')
-    if left is not None:
+    if not linear_tyres:
+        pass
+    elif left is not None:
         out.append(f'left the linear range (|ay| > {model.LINEAR_RANGE_LAT_ACC:g} m/s^2) '
                    f'{left:.3f} s after the profile started: the linear model is not valid '
                    'beyond it')
