@@ -83,3 +83,19 @@ def test_offline_run_starts_at_the_manoeuvre_speed(capsys, tmp_path):
     with BagReader(str(tmp_path / 'from80')) as bag:
         vx = bag.tables(['/odom'])['/odom'].columns['twist.twist.linear.x']
     assert vx[0] == pytest.approx(80 / 3.6, abs=1e-9)
+
+
+def test_no_linear_range_note_for_magic_formula_tyres(capsys, tmp_path):
+    """A Magic Formula car is modelled beyond the linear range: a step well past 4 m/s^2 (the
+    linear closed form 5.45 of the car it matches at small slip, config/limit_handling.yaml)
+    gets no linear-range note, which a linear car's same step does get."""
+    mf = str(CONFIG / 'limit_handling.yaml')
+    p = params.load(mf)
+    assert p.tyres.model == 'magic_formula'
+    v, deg = 80 / 3.6, 30.0
+    linear = p.replace(**{'tyres.model': 'linear'})
+    assert v * analysis.yaw_gain(linear, v) * math.radians(deg) > model.LINEAR_RANGE_LAT_ACC
+    code, out, err = run(capsys, 'step_steer', '--speed-kmh', '80', '--amplitude-deg', str(deg),
+                         '--offline', '--params', mf, '-o', str(tmp_path / 'mf'))
+    assert code == 0, err
+    assert 'linear range' not in out, out

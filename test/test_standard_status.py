@@ -279,3 +279,45 @@ def test_evaluate_judges_a_bag_by_its_status_topic(tmp_path, capsys):
     assert results[without]['status'] == 'ok' and results[without]['message'] == ''
     assert math.isclose(results[without]['kpis']['yaw_rate_gain'], run.kpis['yaw_rate_gain'],
                         rel_tol=1e-2)      # 100 Hz samples of the 1 kHz run: the same gain
+
+
+def test_a_procedure_error_is_a_failed_run_not_a_bad_input(monkeypatch, tmp_path, capsys):
+    """A procedure that raises its own ValueError (a record it cannot evaluate) fails that run
+    only; exit 1 (runs without an answer), not 2 (bad input)."""
+    def broken(params, direction, **overrides):
+        if direction == 'right':
+            raise ValueError('sine with dwell: the steering-wheel rate never exceeds 75 deg/s')
+        return _fake(params, direction)
+    test = catalogue.StandardTest('fake', 'test', 'a fake test', ('steering_wheel_angle',),
+                                  {'speed': 20.0}, validity.judged('fake', broken),
+                                  lambda series, **o: {})
+    monkeypatch.setitem(TESTS, 'fake', test)
+    code, out, err = _main(capsys, 'run', 'fake', '--params', ANALYTIC, '-o', str(tmp_path),
+                           '--no-bags', '--no-progress', '--json')
+    assert code == 1 and '(1 failed)' in err
+    left, right = json.loads(out)
+    assert left['status'] == 'ok'
+    assert (right['status'], right['kpis']) == ('failed', {})
+    assert right['message'] == ('ValueError: sine with dwell: the steering-wheel rate never '
+                                'exceeds 75 deg/s')
+    with open(tmp_path / 'kpis.csv', newline='') as f:       # still a row in kpis.csv
+        rows = [r for r in csv.DictReader(f) if r['direction'] == 'right']
+    assert [(r['kpi'], r['status']) for r in rows] == [('', 'failed')]
+
+
+def test_fmvss126_on_snow_says_its_sis_cannot_reach_the_window():
+    """On a 0.3 road the slowly increasing steer saturates near mu g, below the 0.375 g top of
+    its regression window: target_not_reached with that peak, not a sine-with-dwell error."""
+    import re
+
+    from vehicle_sim import params
+    car = params.load(str(CONFIG / 'limit_handling.yaml')).replace(**{'road.friction': 0.3})
+    (run,) = TESTS['fmvss126-sine-with-dwell'].simulate(car, 'left')
+    assert run.status == 'target_not_reached', run.message
+    assert run.kpis and all(v is None for v in run.kpis.values())
+    peak = float(re.search(r'peaks at \|ay\| = ([0-9.]+) g', run.message).group(1))
+    # the tyres' peak friction is pdy1 mu (MF 5.2 at the nominal load); load sensitivity and
+    # transfer move the axles' peak by a few per cent
+    mu_peak = car.tyres.magic_formula_pdy1 * 0.3
+    assert peak < 0.375 and peak == pytest.approx(mu_peak, rel=0.05), run.message
+    assert 'road.friction 0.3' in run.message and 'sis_window' in run.message

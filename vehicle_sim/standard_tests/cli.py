@@ -43,7 +43,7 @@ from ..params import ParameterError, load
 from . import TESTS, report, validity
 from .catalogue import TestRun
 from .evaluate import linear_tyres, parse_map, read
-from .simulate import DIRECTIONS, record_inputs, write_bag
+from .simulate import DIRECTIONS, TestOptionError, record_inputs, write_bag
 
 PROG = 'vehicle_sim_test'
 DEFAULT_DIR = 'standard_tests'
@@ -238,8 +238,14 @@ def _do_job(i: int):
     output, no_bags, overrides = _JOBS['output'], _JOBS['no_bags'], _JOBS['overrides'][test.name]
     try:
         made = test.simulate(params, direction, **overrides)
-    except ValueError as exc:      # TestOptionError, KpiError, and the other modules' own
+    except (TestOptionError, ParameterError) as exc:     # bad input: exit 2
         return f'{test.name} on {path}: {str(exc).splitlines()[0]}'
+    except ValueError as exc:
+        # a procedure's own error (a record it cannot evaluate): this run has no answer, the
+        # others keep theirs
+        made = [TestRun(test.name, path, direction, {'speed': overrides.get('speed')}, {},
+                        None, {}, validity.FAILED, f'{type(exc).__name__}: '
+                        f'{str(exc).splitlines()[0]}')]
     for k, r in enumerate(made):
         r.source = path
         base = _run_file(output, i, r, k if len(made) > 1 else None)

@@ -250,11 +250,36 @@ def slowly_increasing_steer(params: Params, direction: str, o: dict) -> drivers.
     return drivers.simulate(params, driver, duration, v, control_rate_hz=1.0 / dt)
 
 
+KPIS = ('yaw_rate_ratio_1s', 'yaw_rate_ratio_1_75s', 'lateral_displacement', 'passed',
+        'peak_yaw_rate', 'steering_wheel_angle_amplitude', 'bos_time', 'cos_time')
+
+
 def sis_amplitude(params: Params, o: dict) -> float:
     """A (rad): the mean of the counter-clockwise and clockwise SIS runs' |A|, to 0.1 deg."""
-    values = [sis_amplitude_of(slowly_increasing_steer(params, d, o).series(), o['sis_window'],
-                               o['sis_level']) for d in ('left', 'right')]
+    values = []
+    for d in ('left', 'right'):
+        series = slowly_increasing_steer(params, d, o).series()
+        _sis_covers_window(series, params, o)
+        values.append(sis_amplitude_of(series, o['sis_window'], o['sis_level']))
     return round(float(np.mean(np.abs(values))) / DEG, 1) * DEG
+
+
+def _sis_covers_window(series: Series, params: Params, o: dict) -> None:
+    """A car whose SIS never reaches the top of the regression window (a low-friction road)
+    has no linear-range fit to read A from: say so (the fit over its saturating points gives an
+    A whose sine with dwell is too small to be evaluated, an unrelated-looking error)."""
+    ay = np.abs(series.lateral_acceleration)
+    i = int(np.argmax(ay))
+    if ay[i] >= o['sis_window'][1]:
+        return
+    from .validity import NoAnswer
+    raise NoAnswer('target_not_reached',
+                   f'the slowly increasing steer peaks at |ay| = {ay[i] / G:.3f} g (at dH = '
+                   f'{abs(series.steering_wheel_angle[i]) / DEG:.1f} deg, road.friction '
+                   f'{params.road.friction:g}), below the top of its regression window '
+                   f"{o['sis_window'][1] / G:.3f} g (sis_window) and the {o['sis_end'] / G:.3g} g "
+                   f"it steers to (sis_end): no linear fit gives A, the dH of "
+                   f"{o['sis_level'] / G:.3g} g", run={'speed': o['speed']}, kpis=KPIS)
 
 
 def sine_with_dwell_run(params: Params, direction: str, amplitude: float, o: dict

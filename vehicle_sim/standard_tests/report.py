@@ -187,7 +187,8 @@ def _figure(rows: int = 1, cols: int = 1, height: float = 3.0):
 
 def _png(plt, fig) -> str:
     buf = io.BytesIO()
-    fig.tight_layout()
+    if not getattr(fig, '_laid_out', False):
+        fig.tight_layout()
     fig.savefig(buf, format='png', dpi=80)
     plt.close(fig)
     return ('<img alt="plot" class="plot" src="data:image/png;base64,'
@@ -277,13 +278,22 @@ class Styles:
                           ls=LINESTYLES[i % len(LINESTYLES)],
                           label=f'{os.path.basename(src) or "sim"} {d}')
                    for i, (src, d) in enumerate(self.groups[:LEGEND_MAX])]
-        ax.legend(handles=handles, fontsize=7, ncol=min(4, len(handles)))
+        # below the plots, not in one (a narrow cross-plot panel has no room for it)
+        bottom = 0.45 / fig.get_figheight()
+        fig.legend(handles=handles, fontsize=7, ncol=min(4, len(handles)), loc='lower center',
+                   frameon=False)
+        right = 0.9 if self.key else 1.0
+        fig.tight_layout(rect=(0.0, bottom, right, 1.0))
+        fig._laid_out = True
         if self.key:
             _, factor, unit = units(self.key)
             import matplotlib.colors as mcolors
             norm = mcolors.Normalize(self.norm.vmin * factor, self.norm.vmax * factor)
             sm = plt.cm.ScalarMappable(norm=norm, cmap='viridis')
-            fig.colorbar(sm, ax=list(axes), pad=0.01, fraction=0.04,
+            # the plots laid out first, the colour bar in the margin they leave (a colour bar
+            # stolen from the axes breaks tight_layout and overlaps them)
+            cax = fig.add_axes((0.91, bottom + 0.05, 0.015, 0.9 - bottom))
+            fig.colorbar(sm, cax=cax,
                          label=f'{self.key} [{unit}]' if unit and unit != '-' else self.key)
 
 
