@@ -17,7 +17,8 @@ car's critical speed, where no stable steady state exists; ωn and D are ``None`
 The step-response measures (TA, 90 % time, peak time, overshoot) have no closed form here (the
 chapter's 5.37 is unreadable in the OCR): :func:`step_response` measures them on a simulated
 ideal steering-wheel angle step of the analytic level (vehicle_sim.model), and
-:func:`step_response_measures` does the same for any recorded time series.
+:func:`step_response_measures` does the same for any recorded time series: both with the one
+definition of the measures, vehicle_sim.standard_tests.kpis.
 
 Plain Python and numpy; no ROS.
 """
@@ -30,10 +31,6 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .params import Params
-
-#: ISO 7401 / chapter: response time TA is where the response reaches 63.2 % = 1 - 1/e.
-FRACTION_63 = 1.0 - math.exp(-1.0)
-FRACTION_90 = 0.9
 
 
 # ----------------------------------------------------------------------------------------------
@@ -305,148 +302,30 @@ def steering_torque_frequency_response(p: Params, speed: float, frequency_hz) ->
 # step response: measured on a time series
 # ----------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class StepResponse:
-    """Step-response measures, seconds and a fraction.
+# The measures are defined once, in vehicle_sim.standard_tests.kpis (step_response_measures,
+# its batch form, StepResponse, FRACTION_63/90); they are imported on first use so that this
+# module stays plain numpy (the standard_tests package loads the model's kernels).
 
-    response_time_63: TA, time between the steering-wheel angle and the yaw rate reaching 63.2 %
-        (1 - 1/e) of their steady values (ISO 7401, chapter before 5.37);
-    response_time_90: the same with 90 % (Pacejka's 90 % response time);
-    peak_time: time from the steering-wheel angle's 50 % instant (ISO 7401's time origin; the
-        step instant of an ideal step) to the first yaw-rate maximum above the steady value,
-        None if the yaw rate does not overshoot;
-    overshoot: (first peak - steady) / steady, 0.0 without overshoot;
-    yaw_rate_steady: the steady value used (1/s per the input's unit).
-    """
-    response_time_63: Optional[float]
-    response_time_90: Optional[float]
-    peak_time: Optional[float]
-    overshoot: float
-    yaw_rate_steady: float
+def step_response_measures(*args, **kwargs):
+    """kpis.step_response_measures: TA (63.2 %), 90 % time, ISO 7401 peak time and overshoot
+    of a step-steer time series (t, δH, ψ̇; steady values default to the last samples;
+    step_time: an ideal step at that instant)."""
+    from .standard_tests import kpis
+    return kpis.step_response_measures(*args, **kwargs)
 
 
-def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> Optional[float]:
-    """First time the normalised series y reaches level (linear interpolation between samples)."""
-    above = np.nonzero(y >= level)[0]
-    if above.size == 0:
-        return None
-    i = int(above[0])
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    return float(t[i - 1] + (t[i] - t[i - 1]) * (level - y0) / (y1 - y0))
+def step_response_measures_batch(*args, **kwargs):
+    """kpis.step_response_measures_batch: step_response_measures of many series at once, bit
+    for bit."""
+    from .standard_tests import kpis
+    return kpis.step_response_measures_batch(*args, **kwargs)
 
 
-def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[float],
-                           yaw_rate: Sequence[float], steering_wheel_angle_steady=None,
-                           yaw_rate_steady=None, peak_tolerance: float = 1e-9,
-                           step_time: Optional[float] = None) -> StepResponse:
-    """TA (63.2 %), 90 % time, peak time and overshoot of a step-steer time series.
-
-    t ascending (s); both series start from zero (straight running) and settle; their steady
-    values default to the last samples.  Crossing instants are interpolated linearly between
-    samples, the first yaw-rate peak by a parabola through the largest sample and its
-    neighbours.  Works for steps of either sign.  A yaw-rate maximum less than peak_tolerance
-    (relative) above the steady value does not count as overshoot.
-
-    step_time: treat the input as an ideal step at this instant (all steering-wheel reference
-    instants = step_time) instead of reading the instants off the steering-wheel series.
-    """
-    t = np.asarray(t, dtype=float)
-    sw = np.asarray(steering_wheel_angle, dtype=float)
-    yaw = np.asarray(yaw_rate, dtype=float)
-    sw_ss = float(sw[-1] if steering_wheel_angle_steady is None else steering_wheel_angle_steady)
-    yaw_ss = float(yaw[-1] if yaw_rate_steady is None else yaw_rate_steady)
-    if sw_ss == 0.0 or yaw_ss == 0.0 or not (math.isfinite(sw_ss) and math.isfinite(yaw_ss)):
-        return StepResponse(None, None, None, 0.0, yaw_ss)
-    swn = sw / sw_ss
-    yn = yaw / yaw_ss
-
-    def sw_crossing(fraction):
-        return _crossing(t, swn, fraction) if step_time is None else float(step_time)
-
-    def between(fraction):
-        t_sw, t_yaw = sw_crossing(fraction), _crossing(t, yn, fraction)
-        return None if t_sw is None or t_yaw is None else t_yaw - t_sw
-
-    t_ref = sw_crossing(0.5)
-    peak_time, overshoot = None, 0.0
-    # first local maximum that lies above the steady value
-    rising = np.diff(yn) > 0.0
-    candidates = np.nonzero(rising[:-1] & ~rising[1:])[0] + 1
-    candidates = candidates[yn[candidates] > 1.0 + peak_tolerance]
-    if candidates.size and t_ref is not None:
-        i = int(candidates[0])
-        y0, y1, y2 = yn[i - 1], yn[i], yn[i + 1]
-        denom = y0 - 2.0 * y1 + y2
-        shift = 0.5 * (y0 - y2) / denom if denom < 0.0 else 0.0     # in samples, |shift| <= 1/2
-        h_left, h_right = t[i] - t[i - 1], t[i + 1] - t[i]
-        t_peak = t[i] + shift * (h_right if shift > 0.0 else h_left)
-        y_peak = y1 - 0.25 * (y0 - y2) * shift
-        peak_time, overshoot = float(t_peak - t_ref), float(y_peak - 1.0)
-    return StepResponse(between(FRACTION_63), between(FRACTION_90), peak_time, overshoot, yaw_ss)
-
-
-def _crossings(t: np.ndarray, y: np.ndarray, level: float) -> np.ndarray:
-    """_crossing of every row of y (N, n) over t (n): NaN where a row never reaches level."""
-    above = y >= level
-    i = np.argmax(above, axis=1)
-    i0 = np.maximum(i - 1, 0)
-    rows = np.arange(y.shape[0])
-    y0, y1 = y[rows, i0], y[rows, i]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        value = t[i0] + (t[i] - t[i0]) * (level - y0) / (y1 - y0)
-    value = np.where(i == 0, t[0], value)
-    return np.where(above[rows, i], value, np.nan)
-
-
-def _first_peaks(t, swn, yn, peak_tolerance, t_ref):
-    """(peak time, overshoot) of step_response_measures for every row: NaN and 0.0 where a
-    row has no yaw-rate maximum above its steady value (or no steering-wheel 50 % instant)."""
-    if yn.shape[1] < 3:
-        return np.full(yn.shape[0], np.nan), np.zeros(yn.shape[0])
-    # first local maximum that lies above the steady value (sample i = 1 .. n-2)
-    rising = np.diff(yn, axis=1) > 0.0
-    candidates = rising[:, :-1] & ~rising[:, 1:] & (yn[:, 1:-1] > 1.0 + peak_tolerance)
-    has_peak = candidates.any(axis=1) & (swn >= 0.5).any(axis=1)
-    rows = np.arange(yn.shape[0])
-    i = np.argmax(candidates, axis=1) + 1
-    i_right = i + 1
-    y0, y1, y2 = yn[rows, i - 1], yn[rows, i], yn[rows, i_right]
-    denom = y0 - 2.0 * y1 + y2
-    with np.errstate(divide='ignore', invalid='ignore'):
-        shift = np.where(denom < 0.0, 0.5 * (y0 - y2) / denom, 0.0)
-    h_left, h_right = t[i] - t[i - 1], t[i_right] - t[i]
-    t_peak = t[i] + shift * np.where(shift > 0.0, h_right, h_left)
-    y_peak = y1 - 0.25 * (y0 - y2) * shift
-    peak_time = np.where(has_peak, t_peak - t_ref, np.nan)
-    overshoot = np.where(has_peak, y_peak - 1.0, 0.0)
-    return peak_time, overshoot
-
-
-def step_response_measures_batch(t: Sequence[float], steering_wheel_angle: np.ndarray,
-                                 yaw_rate: np.ndarray, peak_tolerance: float = 1e-9):
-    """step_response_measures of many series at once (steady values the last samples).
-
-    t (n) ascending, steering_wheel_angle and yaw_rate (N, n): one series per row. Returns the
-    arrays (response_time_63, response_time_90, peak_time, overshoot, yaw_rate_steady), each of
-    N, NaN where step_response_measures gives None. Every entry equals step_response_measures'
-    of that row bit for bit: the same IEEE operations in the same order, element by element."""
-    t = np.asarray(t, dtype=float)
-    sw = np.asarray(steering_wheel_angle, dtype=float)
-    yaw = np.asarray(yaw_rate, dtype=float)
-    sw_ss, yaw_ss = sw[:, -1], yaw[:, -1]
-    ok = (sw_ss != 0.0) & (yaw_ss != 0.0) & np.isfinite(sw_ss) & np.isfinite(yaw_ss)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        swn = sw / sw_ss[:, None]
-        yn = yaw / yaw_ss[:, None]
-    t_ref = _crossings(t, swn, 0.5)
-    rt63 = _crossings(t, yn, FRACTION_63) - _crossings(t, swn, FRACTION_63)
-    rt90 = _crossings(t, yn, FRACTION_90) - _crossings(t, swn, FRACTION_90)
-    peak_time, overshoot = _first_peaks(t, swn, yn, peak_tolerance, t_ref)
-    nan = np.full(len(ok), np.nan)
-    return (np.where(ok, rt63, nan), np.where(ok, rt90, nan), np.where(ok, peak_time, nan),
-            np.where(ok, overshoot, 0.0), yaw_ss.copy())
+def __getattr__(name: str):
+    if name in ('StepResponse', 'FRACTION_63', 'FRACTION_90'):
+        from .standard_tests import kpis
+        return getattr(kpis, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
 # ----------------------------------------------------------------------------------------------

@@ -42,8 +42,9 @@ import numpy as np
 
 from .. import model
 from ..params import Params
-from . import drivers
+from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
+from .validity import NoAnswer
 
 STANDARD = 'FMVSS 126 / UN R140 / GTR 8'
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration')
@@ -220,10 +221,20 @@ def evaluate(series: Series, **overrides) -> dict[str, Any]:
             'bos_time': q['bos'], 'cos_time': q['cos']}
 
 
+def rising_part(series: Series) -> np.ndarray:
+    """Mask of the SIS record up to its largest |ay|: past it the car is beyond its limit (the
+    steering still rises, |ay| no longer does) and |ay| falling back into the regression window
+    belongs to no steady state."""
+    ay = np.abs(series.lateral_acceleration)
+    return np.arange(len(ay)) <= int(np.argmax(ay))
+
+
 def sis_amplitude_of(series: Series, window, level: float) -> float:
     """A of one SIS run: the |dH| at which the regression line of |ay| on |dH| over
-    window[0] <= |ay| <= window[1] reaches level (rad)."""
-    sw, ay = np.abs(series.steering_wheel_angle), np.abs(series.lateral_acceleration)
+    window[0] <= |ay| <= window[1] (up to the run's largest |ay|) reaches level (rad)."""
+    rising = rising_part(series)
+    sw = np.abs(series.steering_wheel_angle)[rising]
+    ay = np.abs(series.lateral_acceleration)[rising]
     sel = (ay >= window[0]) & (ay <= window[1])
     if np.count_nonzero(sel) < 3:
         raise SineWithDwellError('slowly increasing steer: fewer than 3 points in the '
@@ -237,23 +248,49 @@ def sis_amplitude_of(series: Series, window, level: float) -> float:
 # ----------------------------------------------------------------------------------------------
 
 def slowly_increasing_steer(params: Params, direction: str, o: dict) -> drivers.Run:
-    """80 km/h held, dH rising at sis_rate (after 1 s straight) until |ay| >= sis_end."""
+    """80 km/h held, dH rising at sis_rate (after 1 s straight) until |ay| >= sis_end, the
+    command reaching the steering lock, or the model flagging the car (above its critical
+    speed, diverged), whichever comes first."""
     sign = drivers.direction_sign(direction)
     v, rate, dt = o['speed'], o['sis_rate'], 0.01
+    lock = params.steering.max_wheel_angle
 
     def driver(t, y):
-        if abs(y[model.Y_LAT_ACC]) >= o['sis_end']:
+        if abs(y[model.Y_LAT_ACC]) >= o['sis_end'] or int(y[model.Y_STATUS]) & (
+                model.STATUS_ABOVE_CRITICAL_SPEED | model.STATUS_DIVERGED):
             return None
-        return drivers.Command(speed=v, steering_wheel_angle=sign * rate * max(t + dt - 1.0,
-                                                                              0.0))
+        angle = rate * max(t + dt - 1.0, 0.0)
+        if angle > lock:
+            return None
+        return drivers.Command(speed=v, steering_wheel_angle=sign * angle)
     duration = 1.0 + 2.0 * o['max_angle'] / rate
     return drivers.simulate(params, driver, duration, v, control_rate_hz=1.0 / dt)
 
 
 def sis_amplitude(params: Params, o: dict) -> float:
-    """A (rad): the mean of the counter-clockwise and clockwise SIS runs' |A|, to 0.1 deg."""
-    values = [sis_amplitude_of(slowly_increasing_steer(params, d, o).series(), o['sis_window'],
-                               o['sis_level']) for d in ('left', 'right')]
+    """A (rad): the mean of the counter-clockwise and clockwise SIS runs' |A|, to 0.1 deg.
+    A run the model flags raises NoAnswer with its verdict; one that never reaches the SIS
+    level sis_level (0.3 g: a low-friction road, the steering lock) raises
+    NoAnswer('target_not_reached') with the largest |ay| it reaches."""
+    values = []
+    for d in ('left', 'right'):
+        run = slowly_increasing_steer(params, d, o)
+        where = {'speed': o['speed']}
+        verdict = validity.model_verdict(run.status)
+        if verdict is not None:
+            raise NoAnswer(*verdict, where)
+        series = run.series()
+        ay = np.abs(series.lateral_acceleration)
+        i = int(np.argmax(ay))
+        if ay[i] < o['sis_level']:
+            raise NoAnswer(validity.TARGET_NOT_REACHED,
+                           f'the slowly increasing steer ({d}) reaches at most |ay| = '
+                           f'{ay[i]:.3g} m/s^2 ({ay[i] / G:.3g} g, at '
+                           f'{abs(series.steering_wheel_angle[i]) / DEG:.4g} deg); the SIS '
+                           f"level is {o['sis_level'] / G:.3g} g = {o['sis_level']:.3g} m/s^2 "
+                           f'(steering lock {params.steering.max_wheel_angle / DEG:.4g} deg)',
+                           where)
+        values.append(sis_amplitude_of(series, o['sis_window'], o['sis_level']))
     return round(float(np.mean(np.abs(values))) / DEG, 1) * DEG
 
 
@@ -272,6 +309,10 @@ def sine_with_dwell_run(params: Params, direction: str, amplitude: float, o: dic
     return drivers.run_profile(params, sw, np.maximum(speed, 0.0))
 
 
+_KPIS = ('yaw_rate_ratio_1s', 'yaw_rate_ratio_1_75s', 'lateral_displacement', 'passed',
+         'peak_yaw_rate', 'steering_wheel_angle_amplitude', 'bos_time', 'cos_time')
+
+
 def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
     name = 'fmvss126-sine-with-dwell'
     drivers.direction_sign(direction)
@@ -283,14 +324,31 @@ def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
     ev = {k: o[k] for k in EVALUATION}
     ev.update(displacement_limit=limit, sis_amplitude=A)
     out = []
-    for Ak in amplitude_series(A, o['start_factor'], o['factor_step'], o['end_factor'],
-                               o['end_angle'], o['max_angle']):
-        run = sine_with_dwell_run(params, direction, Ak, o)
+    series_ = amplitude_series(A, o['start_factor'], o['factor_step'], o['end_factor'],
+                               o['end_angle'], o['max_angle'])
+    last = series_[-1]
+    for Ak in series_:
+        ident = {'speed': o['speed'], 'amplitude': Ak, 'amplitude_factor': Ak / A,
+                 'sis_amplitude': A}
+        try:
+            run = sine_with_dwell_run(params, direction, Ak, o)
+        except NoAnswer as exc:
+            if not out or exc.status != validity.INPUT_LIMITED:
+                raise
+            # the series goes on to larger amplitudes, which the lock limits all the more
+            out.append(TestRun(name, '', direction, ident, validity.void(_KPIS), None,
+                               {}, exc.status, f'the series stops at A_k = {Ak / DEG:.4g} deg '
+                               f'({Ak / A:g} A), short of the {last / DEG:.4g} deg it goes on '
+                               f'to: {exc.message}'))
+            break
         series = run.series()
+        verdict = validity.model_verdict(run.status)
+        if verdict is not None:        # no yaw-rate peak or COS to evaluate on such a run
+            out.append(TestRun(name, '', direction, ident, validity.void(_KPIS), series,
+                               {'status': run.status, **run.recording()}, *verdict))
+            continue
         kp = evaluate(series, **ev)
-        out.append(TestRun(name, '', direction,
-                           {'speed': o['speed'], 'amplitude': Ak, 'amplitude_factor': Ak / A,
-                            'sis_amplitude': A}, kp, series,
+        out.append(TestRun(name, '', direction, ident, kp, series,
                            {'status': run.status, 'evaluation': dict(ev), **run.recording()}))
     return out
 

@@ -3,9 +3,10 @@
 Procedure (Norman, SAE 840069, as ISO 13674-1 takes it over; shared/reference/MANEUVERS_AND_KPIS.md
 section 4.1): straight running at `speed` (100 km/h), sinusoidal steering-wheel angle at
 `frequency` (0.2 Hz) whose amplitude gives a peak lateral acceleration of `lateral_acceleration`
-(2 m/s² ≈ 0.2 g) in the periodic steady state (found on the car by rescaling the amplitude on
-whole runs: exact for the linear levels after one rescale, a second one for friction and
-nonlinear tyres); `settle_cycles` (1) periods to settle, then `cycles` (2) measured periods.
+(2 m/s² ≈ 0.2 g) in the measured periods (found on the car by search.converge on whole weave
+runs: `weave_amplitude`; a car that cannot reach it is target_not_reached, one above its
+critical speed unstable); `settle_cycles` (1) periods to settle, then `cycles` (2) measured
+periods.
 Only the measured periods are evaluated; their loops are split into the branch where the
 abscissa rises and the one where it falls (kpis.branches).
 
@@ -33,10 +34,11 @@ import math
 import numpy as np
 
 from ..params import Params
-from . import kpis
+from . import kpis, search, validity
 from .catalogue import Series, StandardTest, TestRun
 from .iso7401 import SineInput
-from .simulate import OpenLoop, direction_sign, options, simulate, steady_lateral_acceleration_gain
+from .simulate import OpenLoop, direction_sign, options, simulate
+from .validity import NoAnswer
 
 STANDARD = 'ISO 13674-1:2023'
 G = 9.80665
@@ -98,37 +100,64 @@ def _peak_lateral_acceleration(series: Series, o: dict) -> float:
     return float(np.max(np.abs(series.lateral_acceleration[sel])))
 
 
+PROBE = 0.01      # rad: the small weave whose peak gives the linear first guess
+
+
+def _weave(params: Params, o: dict, amplitude: float) -> tuple[OpenLoop, Series]:
+    """The weave run of steering-wheel amplitude `amplitude` (rad, signed)."""
+    profile, duration = _profile(o, amplitude)
+    run = OpenLoop(o['speed'], duration, profile)
+    return run, simulate(params, run)
+
+
+def _no_verdict(series: Series, where: dict) -> None:
+    """NoAnswer where the model flags the run (above the critical speed, diverged): such a
+    car has no periodic steady state to measure a loop on."""
+    verdict = validity.model_verdict(validity.series_bits(series))
+    if verdict is not None:
+        raise NoAnswer(*verdict, where)
+
+
+def weave_amplitude(params: Params, o: dict, sign: float) -> float:
+    """The steering-wheel amplitude (rad, > 0, within the steering lock) whose weave has the
+    peak |ay| of the measured periods (the KPI lateral_acceleration_amplitude, the standard's
+    "peak lateral acceleration") equal to o['lateral_acceleration'], to 1e-9 (0.5 % at most):
+    search.converge on whole weave runs in the requested direction, the first guess from a
+    small probe weave (so a linear car meets the target on its first run). Not a steady
+    state's gain: at 0.2 Hz the yaw and sideslip lag and the peak differs from it (a few
+    per cent on the simple steering level). A car that cannot reach the target raises
+    NoAnswer('target_not_reached') with the largest peak it reaches; one the model flags,
+    NoAnswer with the model's verdict."""
+    where = {'speed': o['speed'], 'frequency': o['frequency']}
+    target = o['lateral_acceleration']
+    _, series = _weave(params, o, sign * PROBE)
+    _no_verdict(series, where)
+    gain = _peak_lateral_acceleration(series, o) / PROBE
+
+    def measure(a: float) -> tuple[float, bool]:
+        _, series = _weave(params, o, sign * a)
+        peak = _peak_lateral_acceleration(series, o)
+        valid = validity.model_verdict(validity.series_bits(series)) is None
+        return peak, valid and math.isfinite(peak)
+
+    return search.converge(measure, target, target / gain if gain > 0.0 else PROBE,
+                           params.steering.max_wheel_angle,
+                           f"the weave's peak lateral acceleration at {o['frequency']:g} Hz",
+                           f"at {o['speed'] * 3.6:.4g} km/h", where)
+
+
 def simulate_weave(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso13674-weave', DEFAULTS, overrides)
     sign = direction_sign(direction)
-    if o['amplitude'] is not None:
-        a = float(o['amplitude'])
-        profile, duration = _profile(o, sign * a)
-        run = OpenLoop(o['speed'], duration, profile)
-        series = simulate(params, run)
-    else:
-        # rescale the amplitude until the measured peak is the target (secant on whole runs)
-        target = o['lateral_acceleration']
-        a = target / steady_lateral_acceleration_gain(params, o['speed'])
-        tried = []
-        for _ in range(3):
-            profile, duration = _profile(o, sign * a)
-            run = OpenLoop(o['speed'], duration, profile)
-            series = simulate(params, run)
-            peak = _peak_lateral_acceleration(series, o)
-            tried.append((a, peak))
-            if abs(peak - target) <= 1e-6 * target:
-                break
-            if len(tried) == 1:
-                a *= target / peak
-            else:
-                (a0, p0), (a1, p1) = tried[-2], tried[-1]
-                a = a1 + (target - p1) * (a1 - a0) / (p1 - p0) if p1 != p0 else a1
+    a = o['amplitude']
+    a = float(a) if a is not None else weave_amplitude(params, o, sign)
+    run, series = _weave(params, o, sign * a)
+    ident = {'speed': o['speed'], 'frequency': o['frequency'], 'amplitude': abs(a),
+             'lateral_acceleration': o['lateral_acceleration']}
+    _no_verdict(series, ident)
     kp, extra = evaluate_weave(series, _extra=True, **{k: o[k] for k in EVALUATION})
     extra.update(open_loop=run)
-    return [TestRun('iso13674-weave', '', direction,
-                    {'speed': o['speed'], 'frequency': o['frequency'], 'amplitude': abs(a),
-                     'lateral_acceleration': o['lateral_acceleration']}, kp, series, extra)]
+    return [TestRun('iso13674-weave', '', direction, ident, kp, series, extra)]
 
 
 def _evaluate(series: Series, _extra: bool = False, **overrides):

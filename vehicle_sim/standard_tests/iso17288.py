@@ -38,8 +38,9 @@ import numpy as np
 
 from .. import model
 from ..params import Params
-from . import drivers
+from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
+from .validity import NoAnswer
 
 STANDARDS = {'iso17288-release': 'ISO 17288-1:2011', 'iso17288-pulse': 'ISO 17288-2:2011'}
 SIGNALS = ('steering_wheel_angle', 'yaw_rate')
@@ -48,7 +49,7 @@ KMH = 1.0 / 3.6
 EVALUATION = {'release_time_instant': None, 'release_torque': 0.05, 'residual_time': 3.0,
               'peak_floor': 1e-3}
 COMMON = {**EVALUATION, 'speed': 100.0 * KMH, 'lateral_acceleration': 4.0, 'hold_time': 8.0,
-          'release_time': 6.0, 'integral_gain': 2.0}
+          'release_time': 6.0, 'integral_gain': 2.0, 'curvature_tolerance': 0.02}
 DEFAULTS = {'iso17288-release': dict(COMMON),
             'iso17288-pulse': {**COMMON, 'amplitude': None, 'pulse_width': 0.3,
                                'lead_time': 1.0}}
@@ -172,12 +173,42 @@ def _hold(params: Params, direction: str, o: dict):
                                  params.wheelbase, o['integral_gain'])
 
 
+def held_circle(run: drivers.Run, o: dict, t_hold: float, where: dict) -> int:
+    """The index of the sample at t_hold (the end of the steady circle), after checking the
+    circle was held: NoAnswer with the model's verdict where the model flags the run (above
+    the critical speed, diverged, flutter), NoAnswer('target_not_reached') where at t_hold
+    the path curvature yaw_rate / v is more than curvature_tolerance off the circle's or the
+    driver sat at the steering lock (the car cannot corner at that lateral acceleration at
+    that speed: the message gives the most it reached)."""
+    verdict = validity.model_verdict(run.status)
+    if verdict is not None:
+        raise NoAnswer(*verdict, where)
+    i = int(np.searchsorted(run.t, t_hold - 1e-9))
+    i = min(i, len(run.t) - 1)
+    v = run.signal('speed')[i]
+    kappa = o['lateral_acceleration'] / o['speed'] ** 2
+    off = abs(abs(run.signal('yaw_rate')[i]) / v - kappa) / kappa if v > 0.0 else math.inf
+    locked = run.saturated_time()
+    if off > o['curvature_tolerance'] or locked > 0.0:
+        most = float(np.max(np.abs(run.signal('lateral_acceleration')[:i + 1])))
+        raise NoAnswer(validity.TARGET_NOT_REACHED,
+                       f"the car cannot hold the circle of ay = {o['lateral_acceleration']:g} "
+                       f"m/s^2 at {o['speed'] * 3.6:.4g} km/h: after {t_hold:g} s its path "
+                       f'curvature is {100.0 * off:.3g} % off the circle\'s (tolerance '
+                       f"{100.0 * o['curvature_tolerance']:g} %)"
+                       + (f', the driver at the steering lock for {locked:.3g} s' if locked
+                          else '') + f'; |ay| reaches at most {most:.3g} m/s^2', where)
+    return i
+
+
 def simulate_release(params: Params, direction: str, **overrides) -> list[TestRun]:
     name = 'iso17288-release'
     o = drivers.options(name, DEFAULTS[name], overrides)
     t_r = o['hold_time']
     driver = drivers.Released(_hold(params, direction, o), t_r)
     run = drivers.simulate(params, driver, t_r + o['release_time'], o['speed'])
+    held_circle(run, o, t_r, {'speed': o['speed'],
+                              'lateral_acceleration': o['lateral_acceleration']})
     series = run.series()
     kp = free_oscillation(series, t_r, o['residual_time'], o['peak_floor'])
     kp['lateral_acceleration_at_release'] = float(np.interp(t_r, series.t,
@@ -194,9 +225,11 @@ def _evaluation(o: dict, t_release: float) -> dict:
 
 
 def pulse_amplitude(params: Params, o: dict) -> float:
-    """The steady steering-wheel angle of the circle at o['lateral_acceleration'] (rad)."""
+    """The steady steering-wheel angle of the circle at o['lateral_acceleration'] (rad), the
+    curvature-holding driver's after hold_time (held_circle: it must have held the circle)."""
     run = drivers.simulate(params, _hold(params, 'left', o), o['hold_time'], o['speed'],
                            log_rate_hz=100.0)
+    held_circle(run, o, o['hold_time'], {'speed': o['speed']})
     return float(run.signal('steering_wheel_angle')[-1])
 
 
@@ -212,6 +245,9 @@ def simulate_pulse(params: Params, direction: str, **overrides) -> list[TestRun]
     on = (tau > 0.0) & (tau < o['pulse_width'])
     sw = np.where(on, sign * abs(A) * np.sin(math.pi * tau / o['pulse_width']), 0.0)
     run = drivers.run_profile(params, sw, np.full(n, o['speed']), torque_from=n_lead + n_pulse)
+    verdict = validity.model_verdict(run.status)
+    if verdict is not None:           # no free oscillation to measure on such a car
+        raise NoAnswer(*verdict, {'speed': o['speed'], 'amplitude': sign * abs(A)})
     series = run.series()
     t_r = (n_lead + n_pulse) * h
     kp = free_oscillation(series, t_r, o['residual_time'], o['peak_floor'], pulse=True)

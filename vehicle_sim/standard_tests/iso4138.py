@@ -36,8 +36,9 @@ import numpy as np
 
 from .. import model
 from ..params import Params
-from . import drivers
+from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
+from .validity import NoAnswer
 
 STANDARD = 'ISO 4138:2021'
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration', 'speed')
@@ -51,10 +52,12 @@ COMMON = {**EVALUATION, 'lateral_acceleration_end': 4.5, 'control_rate_hz': 100.
           'log_rate_hz': 100.0, 'max_duration': 400.0}
 CONSTANT_RADIUS = {**COMMON, 'radius': 100.0, 'start_speed': 5.0, 'acceleration': 0.2,
                    'integral_gain': 2.0, 'lateral_acceleration_step': None, 'step_time': 8.0,
-                   'average_time': 2.0}
+                   'average_time': 2.0, 'curvature_tolerance': 0.02}
 CONSTANT_STEER = {**COMMON, 'steering_wheel_angle': None, 'reference_radius': 100.0,
-                  'start_speed': 5.0, 'acceleration': 0.2, 'max_speed': 70.0}
-CONSTANT_SPEED = {**COMMON, 'speed': 80.0 / 3.6, 'steer_rate': math.radians(1.0)}
+                  'start_speed': 5.0, 'acceleration': 0.2, 'max_speed': 70.0,
+                  'plateau_time': 2.0}
+CONSTANT_SPEED = {**COMMON, 'speed': 80.0 / 3.6, 'steer_rate': math.radians(1.0),
+                  'plateau_time': 2.0}
 
 
 class Iso4138Error(ValueError):
@@ -132,29 +135,122 @@ def evaluate(series: Series, fit_range=EVALUATION['fit_range'], steering_ratio=N
 # procedures
 # ----------------------------------------------------------------------------------------------
 
-class _UntilLateralAcceleration:
-    """Ends the run (returns None) once |ay| reaches the end level or the speed its limit."""
+class _Until:
+    """A driver that ends the run (returns None) and records why (`reason`, `t_stop`): |ay|
+    reached the end level ('end'), the speed its limit ('max speed'), the driver's command the
+    steering lock ('lock'), the model flagged the car ('model': above its critical speed,
+    diverged), or the car reached its limit ('limit'): with `curvature` (constant radius) the
+    path curvature yaw_rate / v more than `tolerance` (relative) off the target's from
+    `settle_time` on; without it (constant steer, constant speed) |ay| not rising above its
+    largest value since `settle_time` for `plateau_time` s. `held` is the last instant the
+    car still met the test's condition (on the circle, or at its largest |ay| so far)."""
 
-    def __init__(self, driver, ay_end: float, max_speed: float = math.inf):
-        self.driver, self.ay_end, self.max_speed = driver, ay_end, max_speed
+    def __init__(self, driver, ay_end: float, lock: float, *, max_speed: float = math.inf,
+                 curvature=None, tolerance: float = 0.02, settle_time: float = 5.0,
+                 plateau_time: float = 2.0):
+        self.driver, self.ay_end, self.lock, self.max_speed = driver, ay_end, lock, max_speed
+        self.curvature, self.tolerance = curvature, tolerance
+        self.settle_time, self.plateau_time = settle_time, plateau_time
+        self.reason: Optional[str] = None
+        self.held = 0.0
+        self.ay_max = 0.0
+        self.t_max = 0.0
+
+    def _stop(self, reason: str, t: float):
+        self.reason = reason
+        return None
 
     def __call__(self, t, y):
-        if abs(y[model.Y_LAT_ACC]) >= self.ay_end or y[model.Y_SPEED] >= self.max_speed:
-            return None
-        return self.driver(t, y)
+        ay = abs(y[model.Y_LAT_ACC])
+        if int(y[model.Y_STATUS]) & (model.STATUS_ABOVE_CRITICAL_SPEED | model.STATUS_DIVERGED):
+            return self._stop('model', t)
+        if self.curvature is not None:
+            v = y[model.Y_SPEED]
+            kappa = self.curvature(t)
+            off = abs(y[model.Y_YAW_RATE] / v - kappa) / abs(kappa) if v > 0.0 else math.inf
+            if t >= self.settle_time and off > self.tolerance:
+                return self._stop('limit', t)
+            self.held = t
+        elif t >= self.settle_time:   # the entry transient's overshoot is no limit
+            if ay > self.ay_max:
+                self.ay_max, self.t_max = ay, t
+            self.held = self.t_max
+            if t - self.t_max >= self.plateau_time:
+                return self._stop('limit', t)
+        else:
+            self.held = t
+        if ay >= self.ay_end:
+            self.held = t
+            return self._stop('end', t)
+        if y[model.Y_SPEED] >= self.max_speed:
+            return self._stop('max speed', t)
+        cmd = self.driver(t, y)
+        if cmd.steering_wheel_torque is None and abs(cmd.steering_wheel_angle) >= self.lock:
+            return self._stop('lock', t)
+        return cmd
 
 
-def _run(name: str, params: Params, direction: str, o: dict, driver, speed: float,
-         ident: dict) -> list[TestRun]:
+def _held(series: Series, t_held: float) -> Series:
+    """The part of a series up to t_held (the part of the run that met the test's condition)."""
+    keep = series.t <= t_held + 1e-9
+    return Series(**{name: None if value is None else np.asarray(value)[keep]
+                     for name, value in vars(series).items()})
+
+
+WHY = {'limit': {'radius': 'the path curvature left the circle by more than {tol:g} %',
+                 'steer': 'the lateral acceleration stopped rising (the car at its limit)'},
+       'lock': 'the driver reached the steering lock ({lock:g} rad)',
+       'max speed': 'the speed reached max_speed = {max_speed:g} m/s',
+       'time': 'the run reached max_duration = {max_duration:g} s'}
+
+
+def _limit_message(what: str, held: Series, reason: str, o: dict, lock: float) -> str:
+    """'the car holds the 100 m circle up to 7.9 m/s^2 (at 101 km/h); the run stopped there:
+    <why>'."""
+    i = int(np.argmax(np.abs(held.lateral_acceleration)))
+    ay, v = abs(float(held.lateral_acceleration[i])), float(held.speed[i])
+    why = WHY[reason]
+    if isinstance(why, dict):
+        why = why['radius' if what.startswith('the car holds') else 'steer']
+    why = why.format(tol=100.0 * o.get('curvature_tolerance', 0.0), lock=lock,
+                     max_speed=o.get('max_speed', math.inf), max_duration=o['max_duration'])
+    return (f'{what} up to {ay:.3g} m/s^2 (at {v * 3.6:.4g} km/h, steering-wheel angle '
+            f'{abs(float(held.steering_wheel_angle[i])):.3g} rad); the run stopped there: {why}')
+
+
+def _end_message(o: dict) -> str:
+    return (f"the run ended at lateral_acceleration_end = {o['lateral_acceleration_end']:g} "
+            'm/s^2')
+
+
+def _run(name: str, params: Params, direction: str, o: dict, driver: _Until, speed: float,
+         ident: dict, what: str) -> list[TestRun]:
+    """Run until the end level or the car's limit; the KPIs from the part that met the test's
+    condition. A car that stops short of the fit range (its gradients need |ay| up to
+    fit_range[1]) answers nothing: NoAnswer('target_not_reached'); one the model flags,
+    NoAnswer with the model's verdict."""
     run = drivers.simulate(params, driver, o['max_duration'], speed,
                            control_rate_hz=o['control_rate_hz'], log_rate_hz=o['log_rate_hz'])
     series = run.series()
-    kp = evaluate(series, o['fit_range'], o['steering_ratio'], o['wheelbase'], o['settle_time'])
-    ident = {'speed': speed, **ident, 'speed_end': float(series.speed[-1]),
-             'lateral_acceleration_end': float(series.lateral_acceleration[-1])}
+    reason = driver.reason or 'time'
+    where = {'speed': speed, **ident}
+    if reason == 'model':
+        raise NoAnswer(*validity.model_verdict(run.status), where)
+    held = _held(series, driver.held)
+    reached = float(np.max(np.abs(held.lateral_acceleration)))
+    message = '' if reason == 'end' else _limit_message(what, held, reason, o,
+                                                        params.steering.max_wheel_angle)
+    if reached < o['fit_range'][1]:
+        raise NoAnswer(validity.TARGET_NOT_REACHED,
+                       f"{message or _end_message(o)}; the gradients need |ay| up to "
+                       f"{o['fit_range'][1]:g} m/s^2 (fit_range)", where)
+    kp = evaluate(held, o['fit_range'], o['steering_ratio'], o['wheelbase'], o['settle_time'])
+    ident = {**where, 'speed_end': float(held.speed[-1]),
+             'lateral_acceleration_end': float(held.lateral_acceleration[-1])}
     return [TestRun(name, '', direction, ident, kp, series,
                     {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
-                     'status': run.status, 'evaluation': _evaluation(o), **run.recording()})]
+                     'status': run.status, 'evaluation': _evaluation(o), **run.recording()},
+                    message=message)]
 
 
 def _evaluation(o: dict) -> dict:
@@ -174,44 +270,72 @@ def _car_options(params: Params, o: dict) -> dict:
 def simulate_constant_radius(params: Params, direction: str, **overrides) -> list[TestRun]:
     """Method 1, speed rising continuously; with lateral_acceleration_step (m/s^2) in steps
     instead: the speeds of ay = step, 2 step, ... up to lateral_acceleration_end, each held
-    step_time s, one cross-plot point per step (the means over its last average_time s)."""
+    step_time s, one cross-plot point per step (the means over its last average_time s).
+    The car holds the circle while its path curvature yaw_rate / v is within
+    curvature_tolerance of 1/R (after settle_time; in steps, over each step's averaging
+    window) and the driver is off the steering lock; the run stops where it no longer does."""
     name = 'iso4138-constant-radius'
     o = _car_options(params, drivers.options(name, CONSTANT_RADIUS, overrides))
     sign = drivers.direction_sign(direction)
     R, step = o['radius'], o['lateral_acceleration_step']
+    lock = params.steering.max_wheel_angle
+    what = f'the car holds the {R:g} m circle'
     if step is None:
         v0, a = o['start_speed'], o['acceleration']
         hold = drivers.CurvatureHold(lambda t: sign / R, lambda t: v0 + a * t,
                                      o['steering_ratio'], o['wheelbase'], o['integral_gain'])
-        driver = _UntilLateralAcceleration(hold, o['lateral_acceleration_end'])
-        return _run(name, params, direction, o, driver, v0, {'radius': R})
+        driver = _Until(hold, o['lateral_acceleration_end'], lock, curvature=lambda t: sign / R,
+                        tolerance=o['curvature_tolerance'], settle_time=o['settle_time'])
+        return _run(name, params, direction, o, driver, v0, {'radius': R}, what)
     levels = np.arange(1, int(math.floor(o['lateral_acceleration_end'] / step + 1e-9)) + 1) * step
     speeds = np.sqrt(levels * R)
     T = o['step_time']
     hold = drivers.CurvatureHold(lambda t: sign / R,
                                  lambda t: float(speeds[min(int(t // T), len(speeds) - 1)]),
                                  o['steering_ratio'], o['wheelbase'], o['integral_gain'])
-    run = drivers.simulate(params, hold, T * len(speeds), float(speeds[0]),
+    driver = _Until(hold, math.inf, lock, plateau_time=math.inf)
+    run = drivers.simulate(params, driver, T * len(speeds), float(speeds[0]),
                            control_rate_hz=o['control_rate_hz'], log_rate_hz=o['log_rate_hz'])
     series = run.series()
+    where = {'speed': float(speeds[0]), 'radius': R, 'lateral_acceleration_step': step}
+    if driver.reason == 'model':
+        raise NoAnswer(*validity.model_verdict(run.status), where)
     k = np.floor(series.t / T - 1e-9)
     last = series.t - k * T > T - o['average_time']
+    off = np.abs(series.yaw_rate / np.maximum(series.speed, 1e-9) * sign * R - 1.0)
+    # a step holds the circle where its whole averaging window was driven and stayed on it
+    held = 0
+    while held < len(speeds) and np.count_nonzero((k == held) & last) and \
+            series.t[-1] >= (held + 1) * T - 1e-9 and \
+            np.max(off[(k == held) & last]) <= o['curvature_tolerance']:
+        held += 1
+    message = ''
+    if held < len(speeds):
+        why = (WHY['lock'].format(lock=lock) if driver.reason == 'lock' else
+               WHY['limit']['radius'].format(tol=100.0 * o['curvature_tolerance']))
+        message = (f'{what} up to {levels[held - 1] if held else 0.0:.3g} m/s^2 (the step at '
+                   f'{speeds[held] * 3.6:.4g} km/h does not: {why}); the series stopped there')
+    if held == 0 or levels[held - 1] < o['fit_range'][1]:
+        raise NoAnswer(validity.TARGET_NOT_REACHED,
+                       f"{message}; the gradients need |ay| up to {o['fit_range'][1]:g} m/s^2 "
+                       '(fit_range)', where)
     means = {name_: np.array([np.mean(getattr(series, name_)[(k == i) & last])
-                              for i in range(len(speeds))])
+                              for i in range(held)])
              for name_ in ('steering_wheel_angle', 'steering_wheel_torque', 'yaw_rate',
                            'lateral_acceleration', 'sideslip_angle', 'speed')}
-    points = Series(t=(np.arange(len(speeds)) + 1) * T, **means)
+    points = Series(t=(np.arange(held) + 1) * T, **means)
     kp = evaluate(points, o['fit_range'], o['steering_ratio'], o['wheelbase'], 0.0)
-    ident = {'speed': float(speeds[0]), 'radius': R, 'speed_end': float(speeds[-1]),
-             'lateral_acceleration_step': step}
+    ident = {**where, 'speed_end': float(speeds[held - 1])}
     # a recording evaluates as a continuous run (the step means are this procedure's own)
     return [TestRun(name, '', direction, ident, kp, series,
                     {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
                      'points': points, 'status': run.status, 'evaluation': _evaluation(o),
-                     **run.recording()})]
+                     **run.recording()}, message=message)]
 
 
 def simulate_constant_steer(params: Params, direction: str, **overrides) -> list[TestRun]:
+    """Method 2; the run stops where |ay| no longer rises (plateau_time s without a new
+    largest value: the car at its limit, no steady state further on), or at max_speed."""
     name = 'iso4138-constant-steer'
     o = _car_options(params, drivers.options(name, CONSTANT_STEER, overrides))
     sign = drivers.direction_sign(direction)
@@ -220,23 +344,29 @@ def simulate_constant_steer(params: Params, direction: str, **overrides) -> list
         dH = o['steering_ratio'] * o['wheelbase'] / o['reference_radius']
     dH = sign * abs(dH)
     v0, a = o['start_speed'], o['acceleration']
-    driver = _UntilLateralAcceleration(
-        lambda t, y: drivers.Command(speed=v0 + a * t, steering_wheel_angle=dH),
-        o['lateral_acceleration_end'], o['max_speed'])
-    return _run(name, params, direction, o, driver, v0, {'steering_wheel_angle': dH})
+    driver = _Until(lambda t, y: drivers.Command(speed=v0 + a * t, steering_wheel_angle=dH),
+                    o['lateral_acceleration_end'], params.steering.max_wheel_angle,
+                    max_speed=o['max_speed'], settle_time=o['settle_time'],
+                    plateau_time=o['plateau_time'])
+    return _run(name, params, direction, o, driver, v0, {'steering_wheel_angle': dH},
+                f'the lateral acceleration at {abs(dH):.3g} rad rises')
 
 
 def simulate_constant_speed(params: Params, direction: str, **overrides) -> list[TestRun]:
+    """Method 3; the run stops where |ay| no longer rises (plateau_time s without a new
+    largest value) or the steering-wheel angle reaches the steering lock."""
     name = 'iso4138-constant-speed'
     o = _car_options(params, drivers.options(name, CONSTANT_SPEED, overrides))
     sign = drivers.direction_sign(direction)
     v, rate = o['speed'], o['steer_rate']
     dt = 1.0 / o['control_rate_hz']
     # the command at t is reached at t + dt (the wheel is ramped over the control period)
-    driver = _UntilLateralAcceleration(
-        lambda t, y: drivers.Command(speed=v, steering_wheel_angle=sign * rate * (t + dt)),
-        o['lateral_acceleration_end'])
-    return _run(name, params, direction, o, driver, v, {'steer_rate': sign * rate})
+    driver = _Until(lambda t, y: drivers.Command(speed=v,
+                                                 steering_wheel_angle=sign * rate * (t + dt)),
+                    o['lateral_acceleration_end'], params.steering.max_wheel_angle,
+                    settle_time=o['settle_time'], plateau_time=o['plateau_time'])
+    return _run(name, params, direction, o, driver, v, {'steer_rate': sign * rate},
+                f'the lateral acceleration at {v * 3.6:.4g} km/h rises')
 
 
 def _evaluator(test: str):

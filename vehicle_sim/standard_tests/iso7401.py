@@ -16,8 +16,10 @@ KPIs (SI; rad, s, 1/s, m/s² per rad; gains are response / steering-wheel angle)
 step:   yaw_rate_gain, lateral_acceleration_gain (steady); yaw_rate_response_time,
         lateral_acceleration_response_time (from the instant δH reaches 50 % of its final value
         to the instant the response first reaches 90 % of its steady value);
-        *_peak_response_time (same origin to the first maximum); *_overshoot ((peak - steady) /
-        steady); steering_wheel_rise_time (δH 10 % -> 90 %); sideslip_angle_steady (rad).
+        *_peak_response_time (same origin to the first maximum above the steady value; None
+        without overshoot); *_overshoot ((peak - steady) / steady, 0 without): kpis.step_kpis,
+        the package's one definition of the step measures; steering_wheel_rise_time (δH 10 %
+        -> 90 %); sideslip_angle_steady (rad).
 frequency tests (continuous sine, random, pulse, swept sine), for yaw_rate and
 lateral_acceleration: *_gain_0hz, *_resonance_frequency (Hz, None without a resonance),
         *_resonance_peak_ratio, *_gain_1hz, *_phase_1hz (rad, lag negative), *_time_delay_1hz

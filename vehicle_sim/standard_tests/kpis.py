@@ -68,58 +68,189 @@ def peak(t: np.ndarray, y: np.ndarray, after: float = -math.inf, sign: float = 1
 
 
 # ----------------------------------------------------------------------------------------------
-# step response (ISO 7401 clause 10)
+# step response (ISO 7401 clause 10): the one definition of every step-response measure
 # ----------------------------------------------------------------------------------------------
+# Every step-response number of the package comes from here: the ISO 7401 step KPIs
+# (step_kpis), the characteristics' simulated ideal step and the sweeps' step steer
+# (step_response_measures and its batch form, through vehicle_sim.analysis), and the pytest
+# kit (vehicle_sim.testing). The measures, of a response y to a steering-wheel angle step δH,
+# both normalised by their steady values (so either sign of step works):
+#   time_origin       t0, where δH first reaches 50 % (ISO 7401; the step instant of an ideal
+#                     step)
+#   response_time     ISO 7401 response time: t0 to where y first reaches 90 %
+#   response_time_63  TA: from where δH reaches 63.2 % (1 - 1/e) to where y does (the chapter's
+#                     response time, not ISO's: another name)
+#   response_time_90  the same between the 90 % instants (not ISO's, which starts at t0)
+#   peak_time         ISO 7401 peak response time: t0 to the first maximum of y above its
+#                     steady value (parabola through the sample and its neighbours); None
+#                     where y does not overshoot
+#   overshoot         (first peak - steady) / steady; 0.0 without overshoot
+# A maximum less than peak_tolerance (relative) above the steady value is no overshoot.
 
 STEP_TIME_ORIGIN = 0.5      # ISO 7401: time origin where δH reaches 50 % of its final value
 RESPONSE_FRACTION = 0.9     # ISO 7401: response time ends where the response first reaches 90 %
+FRACTION_63 = 1.0 - math.exp(-1.0)   # TA: where a first-order response reaches 1 - 1/e
+FRACTION_90 = RESPONSE_FRACTION
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """The step-response measures of one response (see above), seconds and a fraction;
+    yaw_rate_steady is the response's steady value used (named for the yaw rate, the
+    characteristics' response; any response signal works)."""
+    response_time_63: Optional[float]
+    response_time_90: Optional[float]
+    peak_time: Optional[float]
+    overshoot: float
+    yaw_rate_steady: float
+    time_origin: Optional[float] = None
+    response_time: Optional[float] = None
 
 
 @dataclass(frozen=True)
 class StepKpis:
     """ISO 7401 step-response characteristic values of one response signal."""
-    time_origin: float              # s, δH at 50 % of its final value
-    response_time: Optional[float]  # s, from time_origin to the response's first 90 % of steady
-    peak_response_time: float       # s, from time_origin to the response's first maximum
-    overshoot: float                # (peak - steady) / steady; 0 if the response stays below
-    steady: float                   # steady response (mean over the steady window)
-    gain: float                     # steady response / final input
+    time_origin: float                   # s, δH at 50 % of its final value
+    response_time: Optional[float]       # s, from time_origin to the response's first 90 %
+    peak_response_time: Optional[float]  # s, from time_origin to the first peak above steady
+    overshoot: float                     # (peak - steady) / steady; 0 without overshoot
+    steady: float                        # steady response (mean over the steady window)
+    gain: float                          # steady response / final input
 
 
-def step_time_origin(t, steering_wheel_angle, final: float) -> float:
-    """ISO 7401 t0: the instant the steering-wheel angle first reaches 50 % of its final value."""
-    t0 = crossing_time(t, steering_wheel_angle, STEP_TIME_ORIGIN * final)
-    if t0 is None:
-        raise KpiError('the steering-wheel angle never reaches 50 % of its final value')
-    return t0
+def reach_time(t: np.ndarray, y: np.ndarray, level: float) -> Optional[float]:
+    """First instant the normalised series y reaches level from below (linear interpolation
+    between samples); None if it never does."""
+    above = np.nonzero(y >= level)[0]
+    if above.size == 0:
+        return None
+    i = int(above[0])
+    if i == 0:
+        return float(t[0])
+    y0, y1 = y[i - 1], y[i]
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (level - y0) / (y1 - y0))
 
 
-def response_time(t, response, steady: float, t0: float, fraction: float = RESPONSE_FRACTION
-                  ) -> Optional[float]:
-    """ISO 7401 response time: from t0 to the instant the response first reaches
-    fraction (90 %) of its steady value; None if it never does."""
-    t90 = crossing_time(t, response, fraction * steady, after=t0)
-    return None if t90 is None else t90 - t0
+def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[float],
+                           yaw_rate: Sequence[float], steering_wheel_angle_steady=None,
+                           yaw_rate_steady=None, peak_tolerance: float = 1e-9,
+                           step_time: Optional[float] = None) -> StepResponse:
+    """The step-response measures (see above) of a response (`yaw_rate`, or any signal) to a
+    steering-wheel angle step. t ascending (s); both series start from zero (straight running)
+    and settle; their steady values default to the last samples. step_time: treat the input as
+    an ideal step at this instant (every steering-wheel instant = step_time) instead of
+    reading the instants off the steering-wheel series."""
+    t = np.asarray(t, dtype=float)
+    sw = np.asarray(steering_wheel_angle, dtype=float)
+    yaw = np.asarray(yaw_rate, dtype=float)
+    sw_ss = float(sw[-1] if steering_wheel_angle_steady is None else steering_wheel_angle_steady)
+    yaw_ss = float(yaw[-1] if yaw_rate_steady is None else yaw_rate_steady)
+    if sw_ss == 0.0 or yaw_ss == 0.0 or not (math.isfinite(sw_ss) and math.isfinite(yaw_ss)):
+        return StepResponse(None, None, None, 0.0, yaw_ss)
+    swn = sw / sw_ss
+    yn = yaw / yaw_ss
+
+    def sw_reach(fraction):
+        return reach_time(t, swn, fraction) if step_time is None else float(step_time)
+
+    def between(fraction, t_sw):
+        t_yaw = reach_time(t, yn, fraction)
+        return None if t_sw is None or t_yaw is None else t_yaw - t_sw
+
+    t_ref = sw_reach(STEP_TIME_ORIGIN)
+    peak_time, overshoot = None, 0.0
+    # first local maximum that lies above the steady value
+    rising = np.diff(yn) > 0.0
+    candidates = np.nonzero(rising[:-1] & ~rising[1:])[0] + 1
+    candidates = candidates[yn[candidates] > 1.0 + peak_tolerance]
+    if candidates.size and t_ref is not None:
+        i = int(candidates[0])
+        y0, y1, y2 = yn[i - 1], yn[i], yn[i + 1]
+        denom = y0 - 2.0 * y1 + y2
+        shift = 0.5 * (y0 - y2) / denom if denom < 0.0 else 0.0     # in samples, |shift| <= 1/2
+        h_left, h_right = t[i] - t[i - 1], t[i + 1] - t[i]
+        t_peak = t[i] + shift * (h_right if shift > 0.0 else h_left)
+        y_peak = y1 - 0.25 * (y0 - y2) * shift
+        peak_time, overshoot = float(t_peak - t_ref), float(y_peak - 1.0)
+    return StepResponse(between(FRACTION_63, sw_reach(FRACTION_63)),
+                        between(FRACTION_90, sw_reach(FRACTION_90)), peak_time, overshoot,
+                        yaw_ss, t_ref, between(RESPONSE_FRACTION, t_ref))
+
+
+def reach_times(t: np.ndarray, y: np.ndarray, level: float) -> np.ndarray:
+    """reach_time of every row of y (N, n) over t (n): NaN where a row never reaches level."""
+    above = y >= level
+    i = np.argmax(above, axis=1)
+    i0 = np.maximum(i - 1, 0)
+    rows = np.arange(y.shape[0])
+    y0, y1 = y[rows, i0], y[rows, i]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        value = t[i0] + (t[i] - t[i0]) * (level - y0) / (y1 - y0)
+    value = np.where(i == 0, t[0], value)
+    return np.where(above[rows, i], value, np.nan)
+
+
+def _first_peaks(t, swn, yn, peak_tolerance, t_ref):
+    """(peak time, overshoot) of step_response_measures for every row: NaN and 0.0 where a
+    row has no maximum above its steady value (or no steering-wheel 50 % instant)."""
+    if yn.shape[1] < 3:
+        return np.full(yn.shape[0], np.nan), np.zeros(yn.shape[0])
+    # first local maximum that lies above the steady value (sample i = 1 .. n-2)
+    rising = np.diff(yn, axis=1) > 0.0
+    candidates = rising[:, :-1] & ~rising[:, 1:] & (yn[:, 1:-1] > 1.0 + peak_tolerance)
+    has_peak = candidates.any(axis=1) & (swn >= STEP_TIME_ORIGIN).any(axis=1)
+    rows = np.arange(yn.shape[0])
+    i = np.argmax(candidates, axis=1) + 1
+    i_right = i + 1
+    y0, y1, y2 = yn[rows, i - 1], yn[rows, i], yn[rows, i_right]
+    denom = y0 - 2.0 * y1 + y2
+    with np.errstate(divide='ignore', invalid='ignore'):
+        shift = np.where(denom < 0.0, 0.5 * (y0 - y2) / denom, 0.0)
+    h_left, h_right = t[i] - t[i - 1], t[i_right] - t[i]
+    t_peak = t[i] + shift * np.where(shift > 0.0, h_right, h_left)
+    y_peak = y1 - 0.25 * (y0 - y2) * shift
+    peak_time = np.where(has_peak, t_peak - t_ref, np.nan)
+    overshoot = np.where(has_peak, y_peak - 1.0, 0.0)
+    return peak_time, overshoot
+
+
+def step_response_measures_batch(t: Sequence[float], steering_wheel_angle: np.ndarray,
+                                 yaw_rate: np.ndarray, peak_tolerance: float = 1e-9):
+    """step_response_measures of many series at once (steady values the last samples).
+
+    t (n) ascending, steering_wheel_angle and yaw_rate (N, n): one series per row. Returns the
+    arrays (response_time_63, response_time_90, peak_time, overshoot, yaw_rate_steady), each of
+    N, NaN where step_response_measures gives None. Every entry equals step_response_measures'
+    of that row bit for bit: the same IEEE operations in the same order, element by element."""
+    t = np.asarray(t, dtype=float)
+    sw = np.asarray(steering_wheel_angle, dtype=float)
+    yaw = np.asarray(yaw_rate, dtype=float)
+    sw_ss, yaw_ss = sw[:, -1], yaw[:, -1]
+    ok = (sw_ss != 0.0) & (yaw_ss != 0.0) & np.isfinite(sw_ss) & np.isfinite(yaw_ss)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        swn = sw / sw_ss[:, None]
+        yn = yaw / yaw_ss[:, None]
+    t_ref = reach_times(t, swn, STEP_TIME_ORIGIN)
+    rt63 = reach_times(t, yn, FRACTION_63) - reach_times(t, swn, FRACTION_63)
+    rt90 = reach_times(t, yn, FRACTION_90) - reach_times(t, swn, FRACTION_90)
+    peak_time, overshoot = _first_peaks(t, swn, yn, peak_tolerance, t_ref)
+    nan = np.full(len(ok), np.nan)
+    return (np.where(ok, rt63, nan), np.where(ok, rt90, nan), np.where(ok, peak_time, nan),
+            np.where(ok, overshoot, 0.0), yaw_ss.copy())
 
 
 def step_kpis(t, steering_wheel_angle, response, steady_window: float = 1.0) -> StepKpis:
     """ISO 7401 step KPIs of `response` (yaw rate, lateral acceleration, ...) to a steering-wheel
-    angle step. Final input and steady response are the means over the last `steady_window`
-    seconds of the record, which must therefore end in steady state.
-
-    peak response time: t0 to the first maximum of the response (in the direction of the steady
-    value) after t0; overshoot = (peak - steady)/steady, clipped at 0 (a response that creeps up
-    to its steady value has no overshoot; its peak response time is then that of its last
-    sample)."""
+    angle step: step_response_measures with the final input and the steady response the means
+    over the last `steady_window` seconds of the record (which must end in steady state)."""
     final = steady_value(t, steering_wheel_angle, steady_window)
     steady = steady_value(t, response, steady_window)
     if final == 0.0 or steady == 0.0:
         raise KpiError('step input or steady response is zero')
-    t0 = step_time_origin(t, steering_wheel_angle, final)
-    sign = math.copysign(1.0, steady)
-    t_peak, y_peak = peak(t, response, after=t0, sign=sign)
-    over = max(0.0, (y_peak - steady) / steady)
-    return StepKpis(t0, response_time(t, response, steady, t0), t_peak - t0, over, steady,
+    m = step_response_measures(t, steering_wheel_angle, response, final, steady)
+    if m.time_origin is None:
+        raise KpiError('the steering-wheel angle never reaches 50 % of its final value')
+    return StepKpis(m.time_origin, m.response_time, m.peak_time, m.overshoot, steady,
                     steady / final)
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import input_limits, model
 from ..params import Params
-from . import validity
+from . import search, validity
 from .catalogue import Series
 from .validity import NoAnswer
 
@@ -230,8 +230,7 @@ def amplitude_for_lateral_acceleration(params: Params, speed: float, target: flo
 
 
 _AMPLITUDES: dict[tuple, object] = {}
-SEARCH_TOLERANCE = 0.005     # relative: a search ends within 0.5 % of its target (or says not)
-SEARCH_ITERATIONS = 30       # held runs a search may take after its linear first guess
+SEARCH_TOLERANCE = search.SEARCH_TOLERANCE   # the searches' tolerance (search.py)
 STEADY_SPREAD = 0.01         # relative: a held run is steady where ay's last second varies less
 
 
@@ -247,16 +246,13 @@ def _held_lateral_acceleration(params: Params, speed: float, angle: float, settl
 
 
 def _amplitude(params: Params, speed: float, target: float, settle: float) -> float:
-    """The search. A linear first guess target / gain from a small probe, corrected like a
-    secant through the origin (exact for the linear levels: their first held run meets the
-    target to rounding and ends the search). Then a bracket [lo, hi] in (0, steering lock]:
-    ay(lo) steady and below the target; hi steady at or above it, or not steady (a car past its
-    limit that slides or spins), closed by regula falsi (Illinois) where both ends are steady
-    and by bisection where not. So the angle keeps the requested direction and the lock, and
-    the search ends at the target to 1e-9 (SEARCH_TOLERANCE at most) or says it cannot: then
-    the most the car reaches on a grid of angles up to the lock is the message."""
+    """The search: a linear first guess target / gain from a small probe, then
+    search.converge on held runs (a run is valid where its last second is steady and the
+    model flags nothing), so the angle keeps the requested direction and the lock and ends at
+    the target to 1e-9 (SEARCH_TOLERANCE at most), or NoAnswer('target_not_reached') with the
+    most the car reaches. A probe the model flags, or without a steady state, is no car to
+    search on: NoAnswer with the model's verdict or 'unstable'."""
     where = {'speed': float(speed)}
-    lock = params.steering.max_wheel_angle
     probe = 0.01
     ay, steady, bits = _held_lateral_acceleration(params, speed, probe, settle)
     verdict = validity.model_verdict(bits)
@@ -267,53 +263,14 @@ def _amplitude(params: Params, speed: float, target: float, settle: float) -> fl
         raise NoAnswer(validity.UNSTABLE, f'no steady lateral acceleration at {speed:g} m/s: '
                        f'a probe of {probe:g} rad held for {settle:g} s ends at {ay:g} m/s^2, '
                        f'{"steady" if steady else "not steady"}', where)
-    best = (0.0, 0.0)                     # (ay, angle) of the largest steady ay seen
-    lo, f_lo = 0.0, -target               # ay(0) = 0: straight running
-    hi = f_hi = None                      # f_hi None: hi is not steady (past the limit)
-    a = min(target / gain, lock)
-    for i in range(SEARCH_ITERATIONS):
-        ay, steady, bits = _held_lateral_acceleration(params, speed, a, settle)
-        steady = steady and validity.model_verdict(bits) is None
-        if steady and ay > best[0]:
-            best = (ay, a)
-        f = ay - target
-        if steady and abs(f) <= 1e-9 * target:
-            return a
-        if steady and f < 0.0:
-            lo, f_lo = a, f
-            if hi is None:                # not bracketed yet: further out, up to the lock
-                if a >= lock:
-                    break
-                grow = a * target / ay if ay > 0.0 else 2.0 * a
-                a = min(lock, grow if i == 0 else max(grow * 1.02, a * 1.05))
-                continue
-        else:
-            hi, f_hi = a, (f if steady else None)
-        if hi - lo <= 1e-12 * hi:
-            break
-        if f_hi is not None:              # Illinois: the end that stayed has its miss halved
-            a_new = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            if f < 0.0:
-                f_hi *= 0.5
-            else:
-                f_lo *= 0.5
-        else:
-            a_new = 0.5 * (lo + hi)
-        a = a_new if lo < a_new < hi else 0.5 * (lo + hi)
-    if f_hi is not None and abs(f_hi) <= SEARCH_TOLERANCE * target:
-        return hi
-    if lo > 0.0 and abs(f_lo) <= SEARCH_TOLERANCE * target:
-        return lo
-    for a in np.linspace(lock / 12.0, lock, 12):     # the most the car reaches, for the message
-        ay, steady, bits = _held_lateral_acceleration(params, speed, float(a), settle)
-        if steady and validity.model_verdict(bits) is None and ay > best[0]:
-            best = (ay, float(a))
-    most = (f'the steady lateral acceleration peaks at {best[0]:.3g} m/s^2 (at {best[1]:.3g} '
-            'rad)' if best[0] > 0.0 else 'no steering-wheel angle gives a steady lateral '
-            'acceleration')
-    raise NoAnswer(validity.TARGET_NOT_REACHED,
-                   f'{most}; the target is {target:g} m/s^2 at {speed * 3.6:.4g} km/h '
-                   f'(steering lock {lock:g} rad)', where)
+
+    def measure(angle: float) -> tuple[float, bool]:
+        ay, steady, bits = _held_lateral_acceleration(params, speed, angle, settle)
+        return ay, steady and validity.model_verdict(bits) is None
+
+    return search.converge(measure, target, target / gain, params.steering.max_wheel_angle,
+                           'the steady lateral acceleration', f'at {speed * 3.6:.4g} km/h',
+                           where)
 
 
 def write_bag(params: Params, run: OpenLoop, bag: str) -> None:

@@ -4,7 +4,7 @@
   car and speed; KPI keys are those of `vehicle_sim_characteristics --json`.  One car at a time.
 - `step_steer`: the step steer of vehicle_sim.maneuvers (ISO 7401 step input: a fast ramp to
   `amplitude`), simulated at the car's own steering level for all rows of a batch together in
-  `model.run_batch`; the step-response measures of analysis.step_response_measures on the yaw
+  `model.run_batch`; the step-response measures of kpis.step_response_measures on the yaw
   rate sampled at `sample_rate_hz`, and the final outputs as steady values and gains.
 - any name in `vehicle_sim.standard_tests.TESTS`: `StandardTest.simulate(params, direction,
   speed=..., **options)`, one car at a time; one row per returned TestRun.
@@ -287,10 +287,11 @@ def step_steer_rows(t, sw, yaw, y_end, amplitude: float) -> list[dict]:
     """The step steer's rows, one per car: step-response measures of the sampled series t (n),
     sw = δH and yaw = ψ̇ (N, n), and the outputs y_end (N, model.NY) at the end of the run as
     steady values and gains per rad of δH. Over all cars at once
-    (analysis.step_response_measures_batch: equal to the single analysis bit for bit)."""
-    from .. import analysis, model
-    from ..standard_tests import validity
-    rt63, rt90, peak, overshoot, _ = analysis.step_response_measures_batch(t, sw, yaw)
+    (kpis.step_response_measures_batch: equal to the single kpis.step_response_measures, the
+    one definition of the measures, bit for bit)."""
+    from .. import model
+    from ..standard_tests import kpis, validity
+    rt63, rt90, peak, overshoot, _ = kpis.step_response_measures_batch(t, sw, yaw)
     status = y_end[:, model.Y_STATUS].astype(np.int64)
     yaw_ss, beta_ss = y_end[:, model.Y_YAW_RATE], y_end[:, model.Y_SIDESLIP]
     ay_ss, torque_ss = y_end[:, model.Y_LAT_ACC], y_end[:, model.Y_SW_TORQUE]

@@ -87,10 +87,11 @@ def wait_for_steady_state(ros, topic: str, tolerance: float, window: float = 2.0
 
 
 def step_response_kpis(bag, prefix: str = '', step_time: float | None = None):
-    """analysis.step_response_measures (TA 63 %, 90 %, peak time, overshoot) on a bag's
-    steering_wheel_angle and yaw_rate."""
-    from .. import analysis
+    """kpis.step_response_measures (TA 63 %, 90 %, peak time, overshoot: the one definition the
+    characteristics, sweeps and standard tests use) on a bag's steering_wheel_angle and
+    yaw_rate."""
+    from ..standard_tests import kpis
     data = read_bag(bag, [f'{prefix}/steering_wheel_angle', f'{prefix}/yaw_rate'])
     t, sw = data[f'{prefix}/steering_wheel_angle']
     _, yaw = data[f'{prefix}/yaw_rate']
-    return analysis.step_response_measures(t, sw['data'], yaw['data'], step_time=step_time)
+    return kpis.step_response_measures(t, sw['data'], yaw['data'], step_time=step_time)
