@@ -16,8 +16,10 @@ Drivers (callables `driver(t, y) -> Command | None`, None ends the run):
 * CurvatureHold  holds a path curvature (ISO 4138 constant radius, steady cornering before a
                  release) with a CurvatureLoop: feed-forward iS l kappa plus an integral of the
                  curvature error, so in steady state yaw_rate/speed equals the target exactly.
-* PathFollower   preview (pure-pursuit) path follower on a polyline, a CurvatureLoop inside, with a speed law: hold the entry speed (ISO 3888-1) or coast after
-                 the entry (ISO 3888-2).
+* PathFollower   preview (pure-pursuit) path follower on a polyline, a CurvatureLoop inside
+                 (aware of the steering lock and of the front axle's grip, with anti-windup),
+                 with a speed law: hold the entry speed (ISO 3888-1) or coast after the entry
+                 (ISO 3888-2).
 * Released       another driver until a release instant, then hands off (torque mode, 0 N m).
 Open-loop profiles (known in advance) run through `run_profile`, one `model.run` call.
 """
@@ -207,36 +209,94 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
 class CurvatureLoop:
     """Holds a path curvature kappa (1/m, + = left) with the steering-wheel angle:
 
-    delta_H = iS l kappa + I,  dI/dt = k_I iS l (kappa - yaw_rate / v):
+    delta_H = clip(iS l kappa + I, low, high),  dI/dt = k_I iS l (kappa - yaw_rate / v):
     the kinematic (Ackermann) angle as feed-forward and an integral of the curvature error,
     which supplies the car's self-steer (understeer or oversteer) whatever the tyres; in steady
     state yaw_rate / v = kappa exactly. k_I (1/s) sets how fast it converges (a time constant
-    of (l + K v^2) / (k_I l) for a car of stability factor K)."""
+    of (l + K v^2) / (k_I l) for a car of stability factor K).
 
-    def __init__(self, steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
+    Limits (`low`, `high`), as a test driver knows them:
+    * lock: the steering lock (steering.max_wheel_angle, rad at the wheel): no command beyond.
+    * grip (when cg_to_front_axle and max_front_slip are given): the front wheels are not
+      steered more than max_front_slip (rad) beyond the direction the front axle moves,
+      beta + lF yaw_rate / v (sideslip and yaw rate are measured, lF is a car datum), i.e.
+      |delta_H / iS - beta - lF r / v| <= max_front_slip. Road-car tyres give their most side
+      force at 3-8 deg of slip (Pacejka, Tyre and Vehicle Dynamics, ch. 1); steering further
+      only loses grip, so a test driver at the limit does not (a linear tyre never reaches it:
+      0.15 rad on a 220 kN/rad axle is 33 kN, over 3 g for this class of car).
+    Anti-windup: while the command is held at a limit the integral does not integrate an error
+    that pushes it further into that limit (conditional integration), and an integral that by
+    itself holds the command beyond the limit is pulled back to it (back-calculation), so the
+    driver leaves the limit as soon as the path asks for less, without unwinding seconds of
+    accumulated error. `held` counts the decisions at each limit ('lock', 'grip')."""
+
+    def __init__(self, steering_ratio: float, wheelbase: float, integral_gain: float = 2.0,
+                 lock: float = math.inf, cg_to_front_axle: Optional[float] = None,
+                 max_front_slip: Optional[float] = None):
+        if not lock > 0.0:
+            raise ValueError(f'lock = {lock!r} rad must be > 0 (steering.max_wheel_angle)')
+        if max_front_slip is not None and not max_front_slip > 0.0:
+            raise ValueError(f'max_front_slip = {max_front_slip!r} rad must be > 0')
+        self.ratio = steering_ratio
         self.gain = steering_ratio * wheelbase
         self.integral_gain = integral_gain
+        self.lock = lock
+        self.front = cg_to_front_axle
+        self.max_front_slip = max_front_slip
         self.integral = 0.0
+        self.held = {'lock': 0, 'grip': 0}
         self._t: Optional[float] = None
 
+    def limits(self, y: np.ndarray) -> tuple[float, float, str, str]:
+        """(low, high, what sets low, what sets high): the command's range now."""
+        low, high, why_low, why_high = -self.lock, self.lock, 'lock', 'lock'
+        v = y[model.Y_SPEED]
+        if self.max_front_slip is not None and self.front is not None \
+                and v > MIN_CURVATURE_SPEED:
+            course = self.ratio * (y[model.Y_SIDESLIP] + self.front * y[model.Y_YAW_RATE] / v)
+            g_low = course - self.ratio * self.max_front_slip
+            g_high = course + self.ratio * self.max_front_slip
+            # within the lock (a spinning car's course may point beyond it)
+            if g_low > low:
+                low, why_low = min(g_low, self.lock), 'grip'
+            if g_high < high:
+                high, why_high = max(g_high, -self.lock), 'grip'
+        return low, high, why_low, why_high
+
     def steering_wheel_angle(self, t: float, y: np.ndarray, kappa: float) -> float:
-        """The angle (rad) that holds curvature kappa; advances the integral to time t."""
+        """The angle (rad) that holds curvature kappa within the limits; advances the integral
+        to time t."""
         dt = 0.0 if self._t is None else t - self._t
         self._t = t
         v = y[model.Y_SPEED]
+        ff = self.gain * kappa
+        low, high, why_low, why_high = self.limits(y)
         if v > MIN_CURVATURE_SPEED:
-            error = kappa - y[model.Y_YAW_RATE] / v
-            self.integral += dt * self.integral_gain * self.gain * error
-        return self.gain * kappa + self.integral
+            step = dt * self.integral_gain * self.gain * (kappa - y[model.Y_YAW_RATE] / v)
+            wanted = ff + self.integral
+            # conditional integration: not further into a limit the command is held at
+            if not ((wanted >= high and step > 0.0) or (wanted <= low and step < 0.0)):
+                self.integral += step
+        wanted = ff + self.integral
+        if wanted >= high:                   # held at the limit (asked for it or more)
+            self.held[why_high] += 1
+            if self.integral > 0.0:          # back-calculation, never past zero
+                self.integral = max(high - ff, 0.0) if high > 0.0 else self.integral
+        elif wanted <= low:
+            self.held[why_low] += 1
+            if self.integral < 0.0:
+                self.integral = min(low - ff, 0.0) if low < 0.0 else self.integral
+        return float(min(max(wanted, low), high))
 
 
 class CurvatureHold:
     """Holds the path curvature kappa(t) (1/m) at the speed speed(t) (m/s): CurvatureLoop."""
 
     def __init__(self, curvature: Callable[[float], float], speed: Callable[[float], float],
-                 steering_ratio: float, wheelbase: float, integral_gain: float = 2.0):
+                 steering_ratio: float, wheelbase: float, integral_gain: float = 2.0,
+                 lock: float = math.inf):
         self.curvature, self.speed = curvature, speed
-        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain)
+        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain, lock)
 
     def __call__(self, t: float, y: np.ndarray) -> Command:
         return Command(speed=self.speed(t),
@@ -287,12 +347,21 @@ class PathFollower:
     """Preview path follower: aims at the path point `preview` m ahead (pure pursuit in the
     direction of travel, yaw + sideslip), whose circle through the car has curvature
     kappa = 2 y_local / d^2, and holds that curvature with a CurvatureLoop. The preview
-    distance is preview_time * v, at least min_preview. speed(t, y) is the speed law."""
+    distance is preview_time * v, at least min_preview. speed(t, y) is the speed law.
+    Tuning (ISO 3888): preview_time 0.3 s keeps the loop stable with the simple and complex
+    steering at 80 km/h (0.2 s does not), longer previews cut the lanes' corners; min_preview
+    3 m (about a wheelbase) keeps the target ahead of the front axle at low speed; k_I 2 1/s
+    settles the self-steer in about (l + K v^2) / (2 l) s, fast against a 1-2 s lane change and
+    slow against the car's yaw response. lock = steering.max_wheel_angle and, for the grip
+    limit, cg_to_front_axle and max_front_slip go to the loop (CurvatureLoop)."""
 
     def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], float],
                  steering_ratio: float, wheelbase: float, preview_time: float = 0.3,
-                 min_preview: float = 3.0, integral_gain: float = 2.0):
-        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain)
+                 min_preview: float = 3.0, integral_gain: float = 2.0, lock: float = math.inf,
+                 cg_to_front_axle: Optional[float] = None,
+                 max_front_slip: Optional[float] = None):
+        self.loop = CurvatureLoop(steering_ratio, wheelbase, integral_gain, lock,
+                                  cg_to_front_axle, max_front_slip)
         self.path, self.speed_law = path, speed
         self.preview_time, self.min_preview = preview_time, min_preview
 

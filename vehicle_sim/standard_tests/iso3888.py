@@ -19,17 +19,26 @@ Driver: the preview path follower of drivers.py on a reference path through the 
 of least squared curvature (second differences of y(x)) that keeps the CG inside every lane
 shrunk by w/2 plus a margin (`path_margin`, at most a third of the lane's free width). It uses
 the lanes' width like a test driver does; a path through the lane centres would need twice the
-lateral acceleration in ISO 3888-2. Speed: ISO 3888-1 holds the entry speed; ISO 3888-2 enters
-at the test speed and releases the throttle at the entry gate (coasting at
-`coast_deceleration`).
+lateral acceleration in ISO 3888-2. The driver knows the steering lock (steering.max_wheel_angle)
+and keeps the front wheels within `max_front_slip` (0.10 rad, 5.7 deg) of the front axle's
+course, with anti-windup on both (drivers.CurvatureLoop). Speed: ISO 3888-1 holds the entry
+speed; ISO 3888-2 enters at the test speed and releases the throttle at the entry gate
+(coasting at `coast_deceleration`).
+
+Status of the run at the test speed (status_of): a pass with the driver at the lock is
+`input_limited` (no KPI: they would come from a saturated driver); a fail is `failed gate`
+whatever limit the driver sat at (the car could not follow with full grip or full lock: a
+result), and the message says how long it sat at the lock and at its grip limit.
 
 Pass/fail: at every sample the body (a w x vehicle.length rectangle centred on the wheelbase
 midpoint, turned by the yaw angle) must keep every body corner inside the lane of any lane
 section it is over, and no cone may lie inside the body (which catches an edge crossing a lane
 end). KPIs: passed; lane_1_passed, lane_3_passed, lane_5_passed; minimum_clearance (m, the
 smallest distance of a body corner inside a lane to that lane's boundary, negative = outside);
-max_entry_speed (m/s, the highest entry speed passed, found by bisection within
-`speed_search`, assuming pass/fail does not come back with speed); peak |dH|, |dH rate|, |MH|,
+max_entry_speed (m/s, the highest entry speed passed cleanly (never at the lock): a grid
+`search_step` apart over `search_speeds` brackets it, bisection narrows the bracket to
+`search_resolution`; null with a note in the message when the lowest speed fails, the highest
+passes or pass/fail is not monotone on the grid); peak |dH|, |dH rate|, |MH|,
 |ay|, |yaw rate|, |beta|; entry and exit speed.
 """
 from __future__ import annotations
@@ -45,6 +54,7 @@ from .. import model
 from ..params import SPECS, Params
 from . import drivers
 from .catalogue import Series, StandardTest, TestRun
+from .validity import INPUT_LIMITED, OK
 
 STANDARDS = {'iso3888-1': 'ISO 3888-1:2018', 'iso3888-2': 'ISO 3888-2:2011'}
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration', 'speed', 'x', 'y')
@@ -279,8 +289,8 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
 COMMON = {'vehicle_width': None, 'vehicle_length': None, 'side_lane_offset': 3.5,
           'side_lane_gap': 1.0, 'cone_spacing': 3.0, 'path_margin': 0.15, 'approach': 30.0,
           'preview_time': 0.3, 'min_preview': 3.0, 'integral_gain': 2.0,
-          'control_rate_hz': 100.0, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
-          'search_resolution': 1.0 * KMH}
+          'control_rate_hz': 100.0, 'max_front_slip': 0.10, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
+          'search_step': 10.0 * KMH, 'search_resolution': 0.1 * KMH}
 DEFAULTS = {'iso3888-1': {**COMMON, 'speed': 80.0 * KMH},
             'iso3888-2': {**COMMON, 'speed': 60.0 * KMH, 'coast_deceleration': 0.5}}
 EVALUATION_KEYS = ('vehicle_width', 'vehicle_length', 'side_lane_offset', 'side_lane_gap',
@@ -300,9 +310,10 @@ def _options(test: str, params: Optional[Params], overrides: dict) -> dict:
     return o
 
 
-def drive(params: Params, test: str, direction: str, speed: float, o: dict
-          ) -> tuple[drivers.Run, np.ndarray]:
-    """One run through the track at entry speed `speed` (m/s): (run, the path followed)."""
+def drive(params: Params, test: str, direction: str, speed: float, o: dict,
+          with_held: bool = False):
+    """One run through the track at entry speed `speed` (m/s): (run, the path followed), and
+    with_held: the driver's decisions at each of its limits (CurvatureLoop.held) too."""
     track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                   direction)
     front, rear = body_ends(params.vehicle.cg_to_front_axle, params.vehicle.cg_to_rear_axle,
@@ -314,7 +325,9 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict
     else:
         law = drivers.hold_speed(speed)
     follower = drivers.PathFollower(path, law, params.steering.ratio, params.wheelbase,
-                                    o['preview_time'], o['min_preview'], o['integral_gain'])
+                                    o['preview_time'], o['min_preview'], o['integral_gain'],
+                                    params.steering.max_wheel_angle,
+                                    params.vehicle.cg_to_front_axle, o['max_front_slip'])
     x_end = track[-1].x_end + params.vehicle.length
 
     def driver(t, y):
@@ -324,7 +337,7 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict
     duration = (o['approach'] + x_end) / max(speed * 0.5, 1.0)
     run = drivers.simulate(params, driver, duration, speed, state=state,
                            control_rate_hz=o['control_rate_hz'])
-    return run, path.points
+    return (run, path.points, dict(follower.loop.held)) if with_held else (run, path.points)
 
 
 def _evaluate_run(run: drivers.Run, test: str, params: Params, direction: str,
@@ -335,31 +348,109 @@ def _evaluate_run(run: drivers.Run, test: str, params: Params, direction: str,
                     **{k: o[k] for k in EVALUATION_KEYS})
 
 
-def max_entry_speed(params: Params, test: str, direction: str, o: dict) -> Optional[float]:
-    """The highest entry speed (m/s) in o['search_speeds'] that passes, by bisection to
-    o['search_resolution']; None if the lowest fails."""
-    lo, hi = o['search_speeds']
+def time_at_lock(run: drivers.Run) -> float:
+    """Seconds the driver held the steering wheel at the lock (steering.max_wheel_angle): the
+    angle-mode steps whose applied command is at the lock, whether the driver asked for more
+    (drivers.simulate clipped it: Run.saturated_time) or its loop stopped there itself."""
+    p = run.params
+    lock = p.steering.max_wheel_angle
+    U = run.U
+    at = (U[:, model.U_MODE] == model.MODE_ANGLE) & (np.abs(U[:, model.U_SW_ANGLE]) >= lock)
+    return max(int(np.count_nonzero(at)) / p.simulation.physics_rate_hz, run.saturated_time())
 
-    def passes(v):
-        return _evaluate_run(drive(params, test, direction, v, o)[0], test, params, direction,
-                             o)['passed']
-    if not passes(lo):
-        return None
-    if passes(hi):
-        return float(hi)
-    while hi - lo > o['search_resolution']:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if passes(mid) else (lo, mid)
-    return float(lo)
+
+@dataclass
+class Outcome:
+    """One run's verdict as the search and the status see it: the KPIs, seconds at the lock and
+    at the driver's grip limit."""
+    kpis: dict
+    lock_time: float
+    grip_time: float
+
+    @property
+    def clean_pass(self) -> bool:
+        """Passed with the driver never at the lock (a pass the search counts)."""
+        return bool(self.kpis['passed']) and self.lock_time == 0.0
+
+
+def outcome(params: Params, test: str, direction: str, speed: float, o: dict
+            ) -> tuple[Outcome, drivers.Run, np.ndarray]:
+    run, path, held = drive(params, test, direction, speed, o, with_held=True)
+    kp = _evaluate_run(run, test, params, direction, o)
+    return (Outcome(kp, time_at_lock(run), held['grip'] / o['control_rate_hz']), run, path)
+
+
+def max_entry_speed(params: Params, test: str, direction: str, o: dict
+                    ) -> tuple[Optional[float], str]:
+    """(the highest entry speed (m/s) that passes, None where there is no edge to give; a
+    one-line note, '' when the edge stands).
+
+    A grid of entry speeds o['search_step'] apart across o['search_speeds'] brackets the edge:
+    the last speed that passes before the first that fails; bisection then narrows that bracket
+    to o['search_resolution'] (default 0.1 km/h): the speed returned passes, the speed
+    search_resolution above it fails. A pass counts only where the driver never sat at the
+    lock. None with a note where the lowest speed fails, where the highest passes (the edge lies
+    outside the range), or where pass/fail is not monotone in speed on the grid (a speed passes
+    above one that fails: no single edge to report)."""
+    lo, hi = o['search_speeds']
+    if not 0.0 < lo <= hi:
+        raise ValueError(f'{test}: search_speeds {lo:g}..{hi:g} m/s must be > 0 and in '
+                         'increasing order')
+    n = int(math.ceil((hi - lo) / o['search_step'] - 1e-9))
+    grid = np.linspace(lo, hi, n + 1)
+    passes = [outcome(params, test, direction, float(v), o)[0].clean_pass for v in grid]
+    kmh = 3.6
+    if not passes[0]:
+        return None, (f'max_entry_speed: even the lowest search speed {lo * kmh:.1f} km/h does '
+                      'not pass')
+    if all(passes):
+        return None, (f'max_entry_speed: passes up to the highest search speed {hi * kmh:.1f} '
+                      'km/h: the edge lies above search_speeds')
+    first_fail = passes.index(False)
+    if any(passes[first_fail:]):
+        again = grid[first_fail + passes[first_fail:].index(True)]
+        return None, (f'max_entry_speed: pass/fail is not monotone in speed (fails at '
+                      f'{grid[first_fail] * kmh:.1f} km/h, passes again at {again * kmh:.1f} '
+                      'km/h): no single edge')
+    a, b = float(grid[first_fail - 1]), float(grid[first_fail])
+    while b - a > o['search_resolution'] * (1.0 + 1e-9):
+        mid = 0.5 * (a + b)
+        if outcome(params, test, direction, mid, o)[0].clean_pass:
+            a = mid
+        else:
+            b = mid
+    return a, ''
+
+
+def status_of(result: Outcome, o: dict) -> tuple[str, str]:
+    """(status, message) of the run at the test speed: 'ok'/'failed gate' as validity.judge
+    gives them from `passed`, except that a pass with the driver at the steering lock is
+    'input_limited' (its KPIs would come from a saturated driver). A fail with the driver at the
+    lock or at its grip limit stays 'failed gate' (the car could not follow with full grip or
+    full lock: a result) and the message says for how long."""
+    notes = []
+    if result.lock_time > 0.0:
+        notes.append(f'driver at the steering lock for {result.lock_time:.2f} s')
+    if result.grip_time > 0.0:
+        notes.append(f"driver at its grip limit (front slip {o['max_front_slip']:g} rad) for "
+                     f'{result.grip_time:.2f} s')
+    if result.kpis['passed'] and result.lock_time > 0.0:
+        return INPUT_LIMITED, ('the car made the gates only with the ' + '; '.join(notes)
+                               + ': its KPIs would come from a saturated driver')
+    return OK, '; '.join(notes)
 
 
 def _simulator(test: str):
     def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
         drivers.direction_sign(direction)
         o = _options(test, params, overrides)
-        run, path = drive(params, test, direction, o['speed'], o)
-        kp = _evaluate_run(run, test, params, direction, o)
-        kp['max_entry_speed'] = max_entry_speed(params, test, direction, o)
+        result, run, path = outcome(params, test, direction, o['speed'], o)
+        kp = dict(result.kpis)
+        status, message = status_of(result, o)
+        kp['max_entry_speed'], note = max_entry_speed(params, test, direction, o)
+        if status == INPUT_LIMITED:
+            kp = {k: None for k in kp}
+        message = '; '.join(m for m in (message, note) if m)
         track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                       direction)
         evaluation = {'cg_to_front_axle': params.vehicle.cg_to_front_axle,
@@ -368,7 +459,9 @@ def _simulator(test: str):
         return [TestRun(test, '', direction, {'speed': o['speed']}, kp, run.series(),
                         {'path': path, 'cones': cones(track, o['cone_spacing']),
                          'lanes': track, 'yaw': run.signal('yaw'), 'status': run.status,
-                         'evaluation': evaluation, **run.recording()})]
+                         'evaluation': evaluation, 'lock_time': result.lock_time,
+                         'grip_time': result.grip_time, **run.recording()},
+                        status, message)]
     return simulate
 
 
