@@ -222,8 +222,9 @@ class CurvatureLoop:
       beta + lF yaw_rate / v (sideslip and yaw rate are measured, lF is a car datum), i.e.
       |delta_H / iS - beta - lF r / v| <= max_front_slip. Road-car tyres give their most side
       force at 3-8 deg of slip (Pacejka, Tyre and Vehicle Dynamics, ch. 1); steering further
-      only loses grip, so a test driver at the limit does not (a linear tyre never reaches it:
-      0.15 rad on a 220 kN/rad axle is 33 kN, over 3 g for this class of car).
+      only loses grip, so a test driver at the limit does not (a linear tyre reaches 0.1 rad
+      only far beyond any road car's grip: 22 kN on a 220 kN/rad front axle, 2.6 g for the
+      Table 5.2 car). delta_H / iS stands for the road-wheel angle (no compliance).
     Anti-windup: while the command is held at a limit the integral does not integrate an error
     that pushes it further into that limit (conditional integration), and an integral that by
     itself holds the command beyond the limit is pulled back to it (back-calculation), so the
