@@ -200,25 +200,42 @@ def test_check_of_a_steer_by_wire_session_run(tmp_path):
     assert peak['/steering/rack_actuator_force'] > 10.0 and peak['/steering/feedback_torque'] > 1.0
 
 
-def test_check_of_a_bag_from_before_the_eps_motor(tmp_path):
-    """A bag of the previous model version (7 inputs per applied_inputs record, 19 states)
-    re-simulates with the motor command and states at 0."""
+def _bag_of_an_older_model(path, n_inputs, n_states, **inputs):
+    """A bag as an older model version wrote it: its applied_inputs record holds n_inputs
+    inputs, its initial state n_states states; yaw rate recorded for 1 s."""
     p = default_params()
     sim = model.Simulator(p)
-    rec = Recorder(str(tmp_path / 'old'))
+    rec = Recorder(path)
     rec.write_metadata('vehicle_sim', {'params_yaml': params_yaml(p),
-                                       'initial_state': json.dumps(sim.x[:model.NX_RK].tolist()),
+                                       'initial_state': json.dumps(sim.x[:n_states].tolist()),
                                        'start_step': '0', 'physics_rate_hz': '1000.0'})
     from helpers_bag import cdr_float64_array
-    sim.set_inputs(steering_wheel_angle=0.2)
+    sim.set_inputs(**inputs)
     rec.write('/applied_inputs', 'std_msgs/msg/Float64MultiArray',
-              cdr_float64_array([0, *sim.u[:model.NU_BEFORE_EPS]]), 0)
+              cdr_float64_array([0, *sim.u[:n_inputs]]), 0)
     for k in range(0, 1001, 10):
         rec.write('/yaw_rate', F64, cdr_float64(sim.output('yaw_rate')), k * 1_000_000)
         sim.advance(10)
     rec.close()
-    with BagReader(str(tmp_path / 'old')) as bag:
-        result = check(bag)
+    with BagReader(path) as bag:
+        return check(bag)
+
+
+def test_check_of_a_bag_from_before_the_eps_motor(tmp_path):
+    """A bag of the previous model version (7 inputs per applied_inputs record, 19 states)
+    re-simulates with the motor command and states at 0."""
+    result = _bag_of_an_older_model(str(tmp_path / 'old'), model.NU_BEFORE_EPS, model.NX_RK,
+                                    steering_wheel_angle=0.2)
+    assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
+
+
+def test_check_of_a_bag_from_before_coasting(tmp_path):
+    """A bag of the model version before coasting (10 inputs per applied_inputs record: no
+    U_COAST) re-simulates with the speed law, U_COAST 0: a speed command below the speed the
+    car runs at slows it as the speed law does."""
+    assert model.NU_BEFORE_COAST == model.U_COAST == model.NU - 1
+    result = _bag_of_an_older_model(str(tmp_path / 'old'), model.NU_BEFORE_COAST, model.NX,
+                                    steering_wheel_angle=0.2, speed=15.0)
     assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
 
 

@@ -1,6 +1,6 @@
 """One options() for every standard test (simulate.options; drivers re-exports it): each bad
 value is a one-line error naming the option, whatever the test; the closed-loop options whose
-meaning includes 0 (no coasting deceleration, no integral action, no path margin...) take 0."""
+meaning includes 0 (no integral action, no path margin...) take 0."""
 import pytest
 
 from conftest import CONFIG
@@ -9,7 +9,7 @@ from vehicle_sim.standard_tests import TESTS, drivers, simulate
 from vehicle_sim.standard_tests.simulate import options
 
 DEFAULTS = {'speed': 20.0, 'amplitude': None, 'filter': True, 'band': (0.1, 2.5),
-            'filter_order': 6, 'coast_deceleration': 0.5, 'direction': None}
+            'filter_order': 6, 'integral_gain': 2.0, 'direction': None}
 
 
 def test_drivers_and_simulate_share_one_options():
@@ -25,7 +25,7 @@ def test_drivers_and_simulate_share_one_options():
     ({'amplitude': -0.1}, "t: option 'amplitude' = -0.1 must be > 0"),
     ({'filter': 1}, "t: option 'filter' must be true or false, got 1"),
     ({'band': 3.0}, "t: option 'band' must be a list of numbers, got 3.0"),
-    ({'coast_deceleration': -0.5}, "t: option 'coast_deceleration' = -0.5 must be >= 0"),
+    ({'integral_gain': -0.5}, "t: option 'integral_gain' = -0.5 must be >= 0"),
     ({'direction': 'up'}, "t: option 'direction' must be one of left, right, got 'up'"),
 ])
 def test_a_bad_option_is_one_line_naming_it(overrides, message):
@@ -37,11 +37,11 @@ def test_a_bad_option_is_one_line_naming_it(overrides, message):
 
 def test_good_values_keep_their_kind():
     o = options('t', DEFAULTS, {'speed': 30, 'filter_order': 4, 'band': [0.2, 3],
-                                'coast_deceleration': 0, 'direction': 'right',
+                                'integral_gain': 0, 'direction': 'right',
                                 'amplitude': 0.1})
     assert o['speed'] == 30.0 and type(o['speed']) is float
     assert o['filter_order'] == 4 and type(o['filter_order']) is int   # an int stays an int
-    assert o['band'] == (0.2, 3.0) and o['coast_deceleration'] == 0.0
+    assert o['band'] == (0.2, 3.0) and o['integral_gain'] == 0.0
     assert o['direction'] == 'right' and o['amplitude'] == 0.1 and o['filter'] is True
 
 
@@ -64,11 +64,11 @@ def test_every_test_checks_its_options_the_same_way(name):
 
 
 def test_zero_where_zero_means_something():
-    """ISO 3888-2 with no coasting deceleration holds its entry speed (as ISO 3888-1 does); an
-    evaluation with the lane change's direction given as a word works."""
+    """ISO 3888-2 with no path margin runs (the path touches the shrunk lanes); an evaluation
+    with the lane change's direction given as a word works."""
     car = vparams.load(str(CONFIG / 'default.yaml'))
-    (r,) = TESTS['iso3888-2'].simulate(car, 'left', coast_deceleration=0.0,
-                                       search_speeds=(60 / 3.6, 60 / 3.6), path_margin=0.0)
-    assert r.kpis['exit_speed'] == pytest.approx(60 / 3.6, rel=1e-3)
+    (r,) = TESTS['iso3888-2'].simulate(car, 'left', search_speeds=(60 / 3.6, 60 / 3.6),
+                                       path_margin=0.0)
+    assert r.kpis['entry_speed'] == pytest.approx(60 / 3.6, rel=1e-3)
     kp = TESTS['iso3888-2'].evaluate(r.series, **r.extra['evaluation'])
     assert kp['passed'] == r.kpis['passed']

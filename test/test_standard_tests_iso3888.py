@@ -127,7 +127,7 @@ def test_default_car_passes_iso3888_2_at_60_kmh(direction):
     assert k['entry_speed'] == pytest.approx(60 / 3.6, rel=1e-3)
     assert k['passed'] and k['lane_1_passed'] and k['lane_3_passed'] and k['lane_5_passed']
     assert k['minimum_clearance'] > 0.0
-    # coasting at 0.5 m/s^2 over the 61 m
+    # coasting (throttle released) over the 61 m
     assert k['exit_speed'] < k['entry_speed']
     # the highest entry speed passed: it passes, 1 km/h more does not
     o = iso3888._options('iso3888-2', DEFAULT, {})

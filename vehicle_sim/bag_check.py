@@ -145,11 +145,11 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
     last = start
     if inputs is not None and len(inputs.times):
         cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
-        if cols[1 + model.NU_BEFORE_EPS] is None and \
-                all(c is not None for c in cols[:1 + model.NU_BEFORE_EPS]):
-            # a bag from before the EPS motor input (issue 12): its command was 0
-            cols[1 + model.NU_BEFORE_EPS:] = [np.zeros(len(inputs.times))] * \
-                (model.NU - model.NU_BEFORE_EPS)
+        for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST):
+            if cols[1 + before] is None and all(c is not None for c in cols[:1 + before]):
+                # a bag from before the EPS motor input (issue 12; its commands were 0) or
+                # from before coasting (its speed followed speed_cmd: U_COAST 0)
+                cols[1 + before:] = [np.zeros(len(inputs.times))] * (model.NU - before)
         if any(c is None for c in cols):
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} messages do not hold [k, u_0 .. '
                            f'u_{model.NU - 1}]')

@@ -6,8 +6,8 @@
   loaded with --params-file / -p. A missing or invalid one ends the node with a one-line error
   naming it (exit code 2).
 * Subscriptions (relative names): steering_wheel_angle_cmd, steering_wheel_torque_cmd, speed_cmd,
-  rear_steer_angle_cmd, road_friction_cmd (std_msgs/Float64; the last sets road.friction, a
-  low-mu patch), disturbance (geometry_msgs/Wrench). Each command is
+  coast_cmd (1 = throttle released), rear_steer_angle_cmd, road_friction_cmd (std_msgs/Float64;
+  the last sets road.friction, a low-mu patch), disturbance (geometry_msgs/Wrench). Each command is
   validated at once and applied at the first physics-step boundary after its arrival.
 * Outputs (see vehicle_sim.messages and docs/node.md), /diagnostics at 1 Hz wall clock, /clock
   when publish_clock, the std_srvs/Trigger service `reset`, `ros2 param set` validated.
@@ -723,7 +723,8 @@ Simulate a car's lateral dynamics and steering system in real time (ROS 2 node `
   -r __ns:=/car2       a second car (it leaves /clock to the first unless -p publish_clock:=true)
 
 Commands in (std_msgs/Float64, SI units, ISO 8855): steering_wheel_angle_cmd [rad],
-steering_wheel_torque_cmd [N m], speed_cmd [m/s], rear_steer_angle_cmd [rad]; disturbance
+steering_wheel_torque_cmd [N m], speed_cmd [m/s], coast_cmd [1 = throttle released, 0 = speed
+law], rear_steer_angle_cmd [rad]; disturbance
 (geometry_msgs/Wrench). Outputs: yaw_rate, sideslip_angle, steering_wheel_torque,
 steering_wheel_angle, lateral_acceleration, odom, imu, steering/joint_states, applied_inputs,
 /diagnostics, /clock. Service: reset (std_srvs/Trigger). Every parameter, topic and unit:

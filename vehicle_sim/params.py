@@ -35,7 +35,8 @@ SYNC_MODES = ('realtime', 'free', 'lockstep')
 # the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
                    'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
-                   'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd')
+                   'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd',
+                   'coast_cmd')
 ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
@@ -133,9 +134,20 @@ SCHEMA: tuple[Spec, ...] = (
        0.0, 20.0, True),
     _f('vehicle.speed_time_constant', 2.0, 's', 'tau_v', '5.11',
        'the speed follows speed_cmd as dv/dt = (v_cmd - v)/tau_v, limited to +-a_max: the net '
-       'longitudinal force of 5.11 (drive, brake and drag together)', 0.0, 1000.0, True),
+       'longitudinal force of 5.11 (drive, brake and drag together); not while coasting '
+       '(coast_cmd)', 0.0, 1000.0, True),
     _f('vehicle.max_longitudinal_acceleration', 4.0, 'm/s^2', 'a_max', '5.11',
        'limit of the drive/brake force divided by the mass', 0.0, 50.0, True),
+    # coasting (coast_cmd, throttle released): no drive force in 5.11, the car slows by these
+    _f('vehicle.rolling_resistance', 0.012, '-', 'f_R', '5.11',
+       'rolling resistance coefficient: a force f_R m g against the rolling wheels while '
+       'coasting; 0.012 is a passenger-car tyre on dry asphalt (0.010-0.015)', 0.0, 0.1),
+    _f('vehicle.drag_area', 0.7, 'm^2', 'c_w A', '5.11',
+       'aerodynamic drag coefficient times frontal area: a force 1/2 rho c_w A v^2 against the '
+       'motion while coasting; 0.7 m^2 is a mid-size saloon (c_w 0.30, A 2.3 m^2)', 0.0, 20.0),
+    _f('vehicle.air_density', 1.225, 'kg/m^3', 'rho', '5.11',
+       'air density for the drag (ISO 2533 standard atmosphere at sea level, 15 deg C)',
+       0.0, 5.0),
     # --- vehicle body outline (standard tests: ISO 3888 cone layout and gate checks) ---
     _f('vehicle.width', 1.8, 'm', 'w', 'ISO 3888',
        'overall body width (without mirrors): sets the ISO 3888 lane widths and the body corners '

@@ -82,6 +82,9 @@ COMMAND_TOPICS = {
     # steer-by-wire: road-wheel angle (rad) and hand-wheel feedback torque (N m) commands
     'road_wheel_angle_cmd': ('road_wheel_angle_cmd', 'std_msgs/msg/Float64'),
     'feedback_torque_cmd': ('feedback_torque_cmd', 'std_msgs/msg/Float64'),
+    # 1 = throttle released (no drive force: the car coasts, 5.11), 0 = back to the speed law;
+    # any speed_cmd returns to the speed law too
+    'coast_cmd': ('coast_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -359,6 +362,8 @@ class Session:
             return reason
         if name == 'speed_cmd' and not 0.0 <= value <= MAX_SPEED:
             return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
+        if name == 'coast_cmd' and value not in (0.0, 1.0):
+            return f'coast_cmd: {value:g} is neither 1 (throttle released) nor 0 (speed law)'
         if name == 'road_friction_cmd':
             try:
                 check_value('road.friction', value, 'road_friction_cmd')
@@ -615,6 +620,9 @@ class Session:
             self._ramp, self._last_angle_k = None, None
         elif name == 'speed_cmd':
             u[model.U_SPEED] = value
+            u[model.U_COAST] = 0.0                   # a speed command: the speed law again
+        elif name == 'coast_cmd':
+            u[model.U_COAST] = value                 # U_SPEED is kept for a later coast_cmd 0
         elif name == 'rear_steer_angle_cmd':
             u[model.U_REAR_STEER] = value
         elif name == 'eps_motor_torque_cmd':

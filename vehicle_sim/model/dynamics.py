@@ -311,7 +311,22 @@ def _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc):
 
 
 @numba.njit(**_LANE)
-def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
+def _coast_linear(u, P, j, d, FYF, FYR, v, beta):
+    """dv/dt with the throttle released, linear model: 5.11 with no drive force, the tyre and
+    aerodynamic forces of 5.1/5.2 projected on the velocity with small angles,
+        m dv/dt = -FYF d - FYR dR + (FYF + FYR + FYa) beta - f_R m g - 1/2 rho c_w A v^2,
+    and no further once the car stands. In steady cornering (yaw moment balanced: FYF lF = FYR lR)
+    the tyre terms are -(FYF alphaF + FYR alphaR) by 5.8/5.9: the cornering resistance, the
+    power the tyres' slip dissipates per speed."""
+    a_t = ((FYF + FYR + u[U_FY_AERO, j]) * beta - FYF * d - FYR * u[U_REAR_STEER, j]) \
+        * P[P_INV_MASS, j] - P[P_ROLL_ACC, j] - P[P_DRAG_PER_V2, j] * v * v
+    if v <= 0.0 and a_t < 0.0:
+        a_t = 0.0
+    return a_t
+
+
+@numba.njit(**_LANE)
+def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t, coast):
     """Nonlinear tyres: (dv/dt, dbeta/dt, yaw acceleration) from the planar equations without
     small angles, and the rates of the lagged slip angles and accelerations.
 
@@ -321,7 +336,10 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
         m dv/dt              = Fx cos(beta) + Fy sin(beta)
         m v (dbeta/dt + r)   = Fy cos(beta) - Fx sin(beta)          (5.12 without small angles)
         Iz dr/dt             = FYF cos(d) lF - FYR lR + MZa          (5.13 likewise)
-    (CommonRoad's STD model with Fx = 0 at the wheels). Slip angles: atan of the axle's lateral
+    (CommonRoad's STD model with Fx = 0 at the wheels). Coasting (coast): no drive force, m a_t
+    is replaced by the rolling resistance f_R m g against the rolling wheels, and the drag
+    1/2 rho c_w A v^2 acts against the velocity (Fx and Fy both get its components, so it
+    slows the car and does not turn its velocity). Slip angles: atan of the axle's lateral
     over its longitudinal velocity, |u| held at v_kin/2 or above, so they stay finite at any
     sideslip and standstill; relaxation d(alpha')/dt = max(v, v_kin/2)/sigma (alpha - alpha')."""
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
@@ -332,11 +350,20 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
     cos_b, sin_b = _cos_sin(beta)
     # the drive/brake force: no more than the road can carry (mu g; pure slip, no friction
     # ellipse), along the direction the wheels roll (a car sliding backwards brakes forwards)
-    a_road = P[P_MU, j] * GRAVITY
-    a_t = a_road if a_t > a_road else (-a_road if a_t < -a_road else a_t)
-    a_x = -a_t if cos_b < 0.0 else a_t
+    if coast:
+        a_roll = P[P_ROLL_ACC, j]
+        a_x = a_roll if cos_b < 0.0 else -a_roll
+        a_drag = P[P_DRAG_PER_V2, j] * v * v
+        a_t = -a_roll - a_drag                   # the kinematic model's, below v_kin
+    else:
+        a_road = P[P_MU, j] * GRAVITY
+        a_t = a_road if a_t > a_road else (-a_road if a_t < -a_road else a_t)
+        a_x = -a_t if cos_b < 0.0 else a_t
     Fx = m * a_x - FYF * sin_d
     Fy = FYF * cos_d + FYR + u[U_FY_AERO, j]
+    if coast:
+        Fx -= m * a_drag * cos_b
+        Fy -= m * a_drag * sin_b
     v_dot = (Fx * cos_b + Fy * sin_b) * inv_m
     beta_dot = 0.0
     yaw_acc = 0.0
@@ -345,6 +372,8 @@ def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t):
         yaw_acc = (FYF * cos_d * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
     beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
     v_dot = w_dyn * v_dot + (1.0 - w_dyn) * a_t
+    if coast and v <= 0.0 and v_dot < 0.0:
+        v_dot = 0.0                              # coasting ends at standstill
     half = 0.5 * P[P_V_KIN, j]
     u_x = abs(v * cos_b)
     inv_u = 1.0 / (u_x if u_x > half else half)
@@ -378,10 +407,14 @@ def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
     a_t = a_max if a_t > a_max else (-a_max if a_t < -a_max else a_t)
     if v <= 0.0 and a_t < 0.0:
         a_t = 0.0
+    coast = u[U_COAST, j] != 0.0
     nonlinear = tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0)
     if nonlinear:
-        a_t, beta_dot, yaw_acc = _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t)
+        a_t, beta_dot, yaw_acc = _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t,
+                                                 coast)
     else:
+        if coast:
+            a_t = _coast_linear(u, P, j, d, FYF, FYR, v, beta)
         # lateral (5.12 with ar = v (dbeta/dt + dpsi/dt), 5.16) and yaw (5.13)
         beta_dot = 0.0
         yaw_acc = 0.0

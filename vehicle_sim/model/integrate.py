@@ -574,12 +574,13 @@ class Simulator:
     def set_inputs(self, **kw: float) -> None:
         """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
         rear_steer_angle, side_force, yaw_moment, eps_motor_torque, road_wheel_angle,
-        feedback_torque. They hold until changed."""
+        feedback_torque, coast (1.0 = throttle released). They hold until changed."""
         index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
                  'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
                  'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
                  'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE,
-                 'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE}
+                 'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE,
+                 'coast': U_COAST}
         for key, value in kw.items():
             self.u[index[key]] = value
 

@@ -65,8 +65,12 @@ U_MZ_AERO = 6        # N m, aerodynamic yaw moment MZa
 U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd; issue 12)
 U_RW_ANGLE_CMD = 8       # rad, steer-by-wire road-wheel angle command (road_wheel_angle_cmd)
 U_FEEDBACK_TORQUE = 9    # N m, steer-by-wire feedback torque on the wheel (feedback_torque_cmd)
-NU = 10
+# 0: the speed follows U_SPEED (the speed law of 5.11); 1: throttle released (coast_cmd), no drive
+# force: the tyre forces' longitudinal components, rolling resistance and drag slow the car
+U_COAST = 10
+NU = 11
 NU_BEFORE_EPS = 7        # old bags' applied_inputs hold this many (the EPS command is 0)
+NU_BEFORE_COAST = 10     # bags from before coasting hold this many (the speed law: U_COAST 0)
 MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
 
@@ -106,7 +110,11 @@ P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
 # time; feedback actuator limit, lag factor, step limit, dead time
 (P_SBW_ON, P_RACK_K, P_RACK_C, P_RACK_FMAX, P_RACK_REF_MAX, P_RACK_REF_STEP, P_RACK_DEAD,
  P_FB_MAX, P_FB_LAG, P_FB_STEP, P_FB_DEAD) = range(P_DRIVER_TARGET + 1, P_DRIVER_TARGET + 12)
-NP = P_FB_DEAD + 1
+# coasting (U_COAST 1): rolling resistance as a deceleration f_R g (m/s^2) and the drag's
+# 1/2 rho c_w A / m (1/m: the drag deceleration per speed squared)
+P_ROLL_ACC = P_FB_DEAD + 1
+P_DRAG_PER_V2 = P_FB_DEAD + 2
+NP = P_DRAG_PER_V2 + 1
 GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -205,6 +213,8 @@ def pack(p: Params) -> np.ndarray:
     P[P_INV_WHEELBASE] = 1.0 / l
     P[P_LF_L], P[P_LR_L] = v.cg_to_front_axle / l, v.cg_to_rear_axle / l
     P[P_INV_HALF_V_KIN], P[P_INV_TAU_V] = 2.0 / v.kinematic_speed, 1.0 / v.speed_time_constant
+    P[P_ROLL_ACC] = v.rolling_resistance * GRAVITY
+    P[P_DRAG_PER_V2] = 0.5 * v.air_density * v.drag_area / v.mass
     P[P_INV_SIGMA] = 1.0 / t.relaxation_length if t.relaxation_length > 0.0 else 0.0
     P[P_INV_RATIO], P[P_INV_RATIO_AS] = 1.0 / s.ratio, 1.0 / (s.ratio * s.assist_ratio)
     P[P_INV_TRAIL], P[P_INV_CS], P[P_INV_CR_AXLE] = 1.0 / P[P_TRAIL], 1.0 / P[P_CS], \
@@ -315,9 +325,11 @@ def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
            steering_wheel_torque: float = 0.0, speed: float = 0.0, rear_steer_angle: float = 0.0,
            side_force: float = 0.0, yaw_moment: float = 0.0,
            eps_motor_torque: float = 0.0, road_wheel_angle: float = 0.0,
-           feedback_torque: float = 0.0) -> np.ndarray:
-    """An input vector; speed is the commanded speed in m/s."""
+           feedback_torque: float = 0.0, coast: bool = False) -> np.ndarray:
+    """An input vector; speed is the commanded speed in m/s; coast: throttle released (the
+    speed command is then not used)."""
     u = np.zeros(NU)
+    u[U_COAST] = 1.0 if coast else 0.0
     u[U_EPS_MOTOR_TORQUE] = eps_motor_torque
     u[U_RW_ANGLE_CMD], u[U_FEEDBACK_TORQUE] = road_wheel_angle, feedback_torque
     u[U_MODE], u[U_SW_ANGLE], u[U_SW_TORQUE], u[U_SPEED] = (mode, steering_wheel_angle,

@@ -10,14 +10,16 @@ the drivers work unchanged on any tyre model.
 Commands: a steering-wheel angle is ramped linearly over the control period from the previous
 command to the new one (first-order hold, as a steering robot moves), so the wheel rate is the
 driver's and not a 100 Hz staircase; a driver torque (free control: 0 N m) and the speed command
-are held over the period. Signs ISO 8855 (left positive), SI units.
+are held over the period. A command with speed None releases the throttle: the car coasts (no
+drive force; model.U_COAST, the node's coast_cmd) and the speed command is kept for later. Signs
+ISO 8855 (left positive), SI units.
 
 Drivers (callables `driver(t, y) -> Command | None`, None ends the run):
 * CurvatureHold  holds a path curvature (ISO 4138 constant radius, steady cornering before a
                  release) with a CurvatureLoop: feed-forward iS l kappa plus an integral of the
                  curvature error, so in steady state yaw_rate/speed equals the target exactly.
 * PathFollower   preview (pure-pursuit) path follower on a polyline, a CurvatureLoop inside, with a speed law: hold the entry speed (ISO 3888-1) or coast after
-                 the entry (ISO 3888-2).
+                 the entry (ISO 3888-2; the law returns None: throttle released).
 * Released       another driver until a release instant, then hands off (torque mode, 0 N m).
 Open-loop profiles (known in advance) run through `run_profile`, one `model.run` call.
 """
@@ -42,9 +44,15 @@ MIN_CURVATURE_SPEED = 1.0    # m/s: below this the measured curvature yaw_rate/s
 @dataclass(frozen=True)
 class Command:
     """One driver decision: angle mode unless steering_wheel_torque is given (torque mode)."""
-    speed: float                                   # m/s, speed command
+    speed: Optional[float]                         # m/s, speed command; None = coast
     steering_wheel_angle: float = 0.0              # rad
     steering_wheel_torque: Optional[float] = None  # N m; 0.0 = hands off (free control)
+
+    @property
+    def coast(self) -> bool:
+        """Throttle released: no drive force, the car slows by its tyres, rolling resistance
+        and drag (5.11), and never speeds up."""
+        return self.speed is None
 
 
 Driver = Callable[[float, np.ndarray], Optional[Command]]
@@ -158,7 +166,11 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
             U[:, model.U_MODE] = model.MODE_ANGLE
             U[:, model.U_SW_ANGLE] = angle + (target - angle) * ramp
             angle = target
-        U[:, model.U_SPEED] = cmd.speed
+        if cmd.coast:
+            U[:, model.U_COAST] = 1.0        # U_SPEED holds the last speed command
+        else:
+            U[:, model.U_SPEED] = cmd.speed
+            U[:, model.U_COAST] = 0.0
         model.run(x, U, P, h, n_tick, Y[rows:rows + per_tick], dec)
         applied.append(U.copy())
         rows += per_tick
@@ -169,10 +181,13 @@ def simulate(p: Params, driver: Driver, duration: float, speed: float, *,
 
 
 def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, *,
-                torque_from: Optional[int] = None, state: Optional[np.ndarray] = None) -> Run:
+                torque_from: Optional[int] = None, coast_from: Optional[int] = None,
+                state: Optional[np.ndarray] = None) -> Run:
     """An open-loop run: one steering-wheel angle and speed command per physics step (arrays of
     n steps), in one model.run call. From step `torque_from` on the wheel is released (torque
-    mode, 0 N m). Starts straight at speed[0] (or from `state`); rows at every step, t = 0 first.
+    mode, 0 N m), from step `coast_from` on the throttle (U_COAST: the car coasts, the speed
+    commands from there on are not used). Starts straight at speed[0] (or from `state`); rows at
+    every step, t = 0 first.
     A profile past the steering lock raises NoAnswer('input_limited'): the test's input cannot
     be driven on this car.
     """
@@ -183,6 +198,8 @@ def run_profile(p: Params, steering_wheel_angle: np.ndarray, speed: np.ndarray, 
     U = np.tile(u, (n, 1))
     U[:, model.U_SW_ANGLE] = steering_wheel_angle
     U[:, model.U_SPEED] = speed
+    if coast_from is not None:
+        U[coast_from:, model.U_COAST] = 1.0
     if torque_from is not None:
         U[torque_from:, model.U_MODE] = model.MODE_TORQUE
         U[torque_from:, model.U_SW_TORQUE] = 0.0
@@ -314,24 +331,21 @@ def hold_speed(speed: float) -> Callable[[float, np.ndarray], float]:
     return lambda t, y: speed
 
 
-def coast_after(speed: float, x_release: float, deceleration: float
-                ) -> Callable[[float, np.ndarray], float]:
-    """Speed law: hold `speed` until the CG passes x = x_release (m), then coast: the speed
-    command falls at `deceleration` (m/s^2, the drag and engine braking of a released throttle
-    in a high gear; 0 = the speed is kept, as in a model without driving resistance)."""
-    state = {'t0': None}
+def coast_after(speed: float, x_release: float) -> Callable[[float, np.ndarray], Optional[float]]:
+    """Speed law: hold `speed` until the CG passes x = x_release (m), then release the throttle
+    for good (None: the car coasts, slowed by its tyre forces' longitudinal components, rolling
+    resistance and drag; vehicle.rolling_resistance, drag_area)."""
+    released = [False]
 
-    def law(t: float, y: np.ndarray) -> float:
-        if state['t0'] is None and y[model.Y_POS_X] >= x_release:
-            state['t0'] = t
-        if state['t0'] is None:
-            return speed
-        return max(speed - deceleration * (t - state['t0']), 0.0)
+    def law(t: float, y: np.ndarray) -> Optional[float]:
+        released[0] = released[0] or y[model.Y_POS_X] >= x_release
+        return None if released[0] else speed
     return law
 
 
 class Released:
-    """`driver` until t_release (s), then hands off: torque mode with 0 N m (free control)."""
+    """`driver` until t_release (s), then hands off: torque mode with 0 N m (free control),
+    with the driver's last speed command (or still coasting)."""
 
     def __init__(self, driver: Driver, t_release: float):
         self.driver, self.t_release = driver, t_release

@@ -9,8 +9,9 @@ Procedure (test `fmvss126-sine-with-dwell`, both directions):
    a secondary source: a parameter); A = mean of |A_ccw|, |A_cw|, rounded to 0.1 deg.
 2. Sine with dwell: dH = A_k sin(2 pi 0.7 t) up to 3/4 period, held at -A_k for 0.5 s (the
    dwell begins at the second peak), then the last quarter sine back to zero; 'left' turns
-   counter-clockwise first. The run coasts from 80 km/h from the start of steer (the speed
-   command falls at coast_deceleration). Amplitudes A_k = 1.5 A, 2 A, ... in 0.5 A steps up to
+   counter-clockwise first. The run coasts from 80 km/h from the start of steer (throttle
+   released: no drive force, the car slows by its tyres' longitudinal force components,
+   rolling resistance and drag, and never speeds up; model.U_COAST). Amplitudes A_k = 1.5 A, 2 A, ... in 0.5 A steps up to
    the greater of 6.5 A and 270 deg, but no run above 300 deg (a step beyond 300 deg is run at
    300 deg and ends the series).
 
@@ -60,8 +61,7 @@ DEFAULTS = {**EVALUATION, 'speed': 80.0 / 3.6, 'frequency': 0.7, 'dwell': 0.5,
             'sis_rate': 13.5 * DEG, 'sis_end': 0.5 * G, 'sis_window': (0.1 * G, 0.375 * G),
             'sis_level': 0.3 * G, 'amplitude': None, 'start_factor': 1.5, 'factor_step': 0.5,
             'end_factor': 6.5, 'end_angle': 270.0 * DEG, 'max_angle': 300.0 * DEG,
-            'coast_deceleration': 0.5, 'lead_time': 2.0,
-            'after_time': 3.0}
+            'lead_time': 2.0, 'after_time': 3.0}
 
 
 class SineWithDwellError(ValueError):
@@ -260,7 +260,7 @@ def sis_amplitude(params: Params, o: dict) -> float:
 def sine_with_dwell_run(params: Params, direction: str, amplitude: float, o: dict
                         ) -> drivers.Run:
     """One sine-with-dwell run: lead_time straight at speed, the steer, after_time after COS;
-    coasting from the start of steer."""
+    coasting from the start of steer (the first step whose command is the sine's)."""
     h = 1.0 / params.simulation.physics_rate_hz
     T = 1.0 / o['frequency']
     n = int(round((o['lead_time'] + T + o['dwell'] + o['after_time']) / h))
@@ -268,8 +268,8 @@ def sine_with_dwell_run(params: Params, direction: str, amplitude: float, o: dic
     tau = t_end - o['lead_time']
     sw = drivers.direction_sign(direction) * sine_with_dwell(tau, amplitude, o['frequency'],
                                                              o['dwell'])
-    speed = o['speed'] - o['coast_deceleration'] * np.maximum(tau, 0.0)
-    return drivers.run_profile(params, sw, np.maximum(speed, 0.0))
+    return drivers.run_profile(params, sw, np.full(n, o['speed']),
+                               coast_from=int(np.argmax(tau > 0.0)))
 
 
 def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:

@@ -20,8 +20,8 @@ of least squared curvature (second differences of y(x)) that keeps the CG inside
 shrunk by w/2 plus a margin (`path_margin`, at most a third of the lane's free width). It uses
 the lanes' width like a test driver does; a path through the lane centres would need twice the
 lateral acceleration in ISO 3888-2. Speed: ISO 3888-1 holds the entry speed; ISO 3888-2 enters
-at the test speed and releases the throttle at the entry gate (coasting at
-`coast_deceleration`).
+at the test speed and releases the throttle at the entry gate: it coasts (no drive force; it
+slows by its tyres' longitudinal force components, rolling resistance and drag).
 
 Pass/fail: at every sample the body (a w x vehicle.length rectangle centred on the wheelbase
 midpoint, turned by the yaw angle) must keep every body corner inside the lane of any lane
@@ -282,7 +282,7 @@ COMMON = {'vehicle_width': None, 'vehicle_length': None, 'side_lane_offset': 3.5
           'control_rate_hz': 100.0, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
           'search_resolution': 1.0 * KMH}
 DEFAULTS = {'iso3888-1': {**COMMON, 'speed': 80.0 * KMH},
-            'iso3888-2': {**COMMON, 'speed': 60.0 * KMH, 'coast_deceleration': 0.5}}
+            'iso3888-2': {**COMMON, 'speed': 60.0 * KMH}}
 EVALUATION_KEYS = ('vehicle_width', 'vehicle_length', 'side_lane_offset', 'side_lane_gap',
                    'cone_spacing')
 
@@ -310,7 +310,7 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict
     path = drivers.Polyline(reference_path(track, o['vehicle_width'], front, rear,
                                            o['path_margin'], o['approach']))
     if test == 'iso3888-2':
-        law = drivers.coast_after(speed, 0.0, o['coast_deceleration'])
+        law = drivers.coast_after(speed, 0.0)
     else:
         law = drivers.hold_speed(speed)
     follower = drivers.PathFollower(path, law, params.steering.ratio, params.wheelbase,

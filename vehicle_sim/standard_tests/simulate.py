@@ -49,12 +49,12 @@ def direction_sign(direction: str) -> float:
 
 # Options that may be 0 (every other number whose default is positive or None must be > 0; a
 # default of 0 allows >= 0, a negative default any sign). The closed-loop ones: 0 is no
-# deceleration (coast_deceleration), no integral action (integral_gain), no margin or gap
+# integral action (integral_gain), no margin or gap
 # (path_margin, side_lane_gap, min_preview), no floor (peak_floor, peak_threshold,
 # release_torque), no lead (lead_time), a release at the log's start (release_time_instant),
 # no angle floor in the amplitude series (end_angle).
 NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cycles',
-                        'coast_deceleration', 'integral_gain', 'path_margin', 'side_lane_gap',
+                        'integral_gain', 'path_margin', 'side_lane_gap',
                         'min_preview', 'peak_floor', 'peak_threshold', 'release_torque',
                         'lead_time', 'release_time_instant', 'end_angle', 'residual_time',
                         'side_lane_offset')
@@ -326,7 +326,8 @@ def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
 def record_inputs(params: Params, U: np.ndarray, bag: str,
                   initial_state: np.ndarray | None = None) -> None:
     """Replay an input table U (one row of model inputs per physics step, as model.run takes
-    it; angle or torque mode and speed are recorded as commands) through a Session started from
+    it; angle or torque mode, speed and coasting are recorded as commands) through a Session
+    started from
     `initial_state` (default: straight running at params' simulation.initial_speed) into the
     bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
     Closed-loop tests keep their applied inputs as TestRun.extra['input_table'] (with
@@ -343,16 +344,22 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     if recorder.error:
         raise OSError(recorder.error)
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
-             model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd'}
+             model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
+             model.U_COAST: 'coast_cmd'}
     try:
         session = Session(p, codec=CdrCodec(), recorder=recorder, initial_state=initial_state)
         rate = round(p.simulation.physics_rate_hz)
         prev = None
+        coasting = 0.0                   # the Session's U_COAST (a speed_cmd resets it to 0)
         for k in range(len(U)):
             u = U[k]
             changed = []
             if prev is None or u[model.U_SPEED] != prev[model.U_SPEED]:
                 changed.append(model.U_SPEED)
+                coasting = 0.0
+            if u[model.U_COAST] != coasting:
+                changed.append(model.U_COAST)      # after speed_cmd: the later command wins
+                coasting = u[model.U_COAST]
             steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
             if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
                 changed.append(steer)
