@@ -128,6 +128,32 @@ def test_a_steered_coast_loses_speed_by_the_cornering_resistance():
         assert -dv > straight
 
 
+def test_a_magic_formula_coast_obeys_5_1_and_5_2_projected_on_the_velocity():
+    """Nonlinear tyres, wheel at 2 rad (ay ~ 7 m/s^2), throttle released: the speed's rate (a
+    central difference of the integrated state, O(h^2) ~ 1e-8 m/s^2) equals 5.1 and 5.2 with
+    no drive force projected on the velocity, evaluated by hand from the published forces and
+    angles: m dv/dt = (-f_R m g - FYF sin d) cos b + (FYF cos d + FYR) sin b - D. This checks
+    the equation (the forces are the model's); 1e-6 relative covers the difference quotient
+    and the forces' change within a step."""
+    p = LIMIT
+    m = p.vehicle.mass
+    rate = p.simulation.physics_rate_hz
+    n = int(3 * rate)
+    U = np.tile(model.inputs(steering_wheel_angle=2.0, speed=25.0, coast=True), (n, 1))
+    t, Y = run_inputs(p, U, 25.0)
+    a = p.vehicle.rolling_resistance * G
+    b = 0.5 * p.vehicle.air_density * p.vehicle.drag_area / m
+    for k in (500, 1500, 2500):
+        v, beta, d = Y[k, model.Y_SPEED], Y[k, model.Y_SIDESLIP], Y[k, model.Y_RW_ANGLE]
+        FYF, FYR = Y[k, model.Y_FY_FRONT], Y[k, model.Y_FY_REAR]
+        Fx = -a * m - FYF * math.sin(d)
+        Fy = FYF * math.cos(d) + FYR
+        expected = (Fx * math.cos(beta) + Fy * math.sin(beta)) / m - b * v * v
+        dv = (Y[k + 1, model.Y_SPEED] - Y[k - 1, model.Y_SPEED]) * rate / 2.0
+        assert dv == pytest.approx(expected, rel=1e-6)
+        assert expected < -(a + b * v * v) * 1.5      # the tyres' share is not negligible
+
+
 def test_coasting_sine_with_dwell_never_speeds_up():
     """FMVSS 126 on the limit-handling car (Magic Formula tyres): from the start of steer the
     throttle is released, so the speed never rises (before, the speed command fell at 0.5 m/s^2
