@@ -22,8 +22,9 @@ the lanes' width like a test driver does; a path through the lane centres would 
 lateral acceleration in ISO 3888-2. The driver knows the steering lock (steering.max_wheel_angle)
 and keeps the front wheels within `max_front_slip` (0.10 rad, 5.7 deg) of the front axle's
 course, with anti-windup on both (drivers.CurvatureLoop). Speed: ISO 3888-1 holds the entry
-speed; ISO 3888-2 enters at the test speed and releases the throttle at the entry gate
-(coasting at `coast_deceleration`).
+speed; ISO 3888-2 enters at the test speed and releases the throttle at the entry gate: it
+coasts (no drive force; it slows by its tyres' longitudinal force components, rolling
+resistance and drag).
 
 Status of the run at the test speed (status_of): a pass with the driver at the lock is
 `input_limited` (no KPI: they would come from a saturated driver); a fail is `failed gate`
@@ -289,10 +290,10 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
 COMMON = {'vehicle_width': None, 'vehicle_length': None, 'side_lane_offset': 3.5,
           'side_lane_gap': 1.0, 'cone_spacing': 3.0, 'path_margin': 0.15, 'approach': 30.0,
           'preview_time': 0.3, 'min_preview': 3.0, 'integral_gain': 2.0,
-          'control_rate_hz': 100.0, 'max_front_slip': 0.10, 'search_speeds': (40.0 * KMH, 160.0 * KMH),
-          'search_step': 10.0 * KMH, 'search_resolution': 0.1 * KMH}
+          'control_rate_hz': 100.0, 'max_front_slip': 0.10,
+          'search_speeds': (40.0 * KMH, 160.0 * KMH), 'search_step': 10.0 * KMH, 'search_resolution': 0.1 * KMH}
 DEFAULTS = {'iso3888-1': {**COMMON, 'speed': 80.0 * KMH},
-            'iso3888-2': {**COMMON, 'speed': 60.0 * KMH, 'coast_deceleration': 0.5}}
+            'iso3888-2': {**COMMON, 'speed': 60.0 * KMH}}
 EVALUATION_KEYS = ('vehicle_width', 'vehicle_length', 'side_lane_offset', 'side_lane_gap',
                    'cone_spacing')
 
@@ -321,7 +322,7 @@ def drive(params: Params, test: str, direction: str, speed: float, o: dict,
     path = drivers.Polyline(reference_path(track, o['vehicle_width'], front, rear,
                                            o['path_margin'], o['approach']))
     if test == 'iso3888-2':
-        law = drivers.coast_after(speed, 0.0, o['coast_deceleration'])
+        law = drivers.coast_after(speed, 0.0)
     else:
         law = drivers.hold_speed(speed)
     follower = drivers.PathFollower(path, law, params.steering.ratio, params.wheelbase,
