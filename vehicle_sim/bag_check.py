@@ -38,6 +38,7 @@ import numpy as np
 
 from . import model
 from .bag_reader import BagError, BagReader, Table
+from .bag_recover import RECOVERED, span_text
 from .params import ParameterError, Params, flat_from_yaml_text, from_flat
 from .session import JOINT_TOPICS
 
@@ -64,6 +65,7 @@ class CheckResult:
     steps: int = 0
     input_changes: int = 0
     notes: list = field(default_factory=list)
+    incomplete: str = ''       # why part of the bag could not be re-simulated (then not ok)
 
 
 @dataclass
@@ -301,8 +303,51 @@ def _compare(name, times, rec, sim, rtol) -> Signal:
     return Signal(name, times, rec, sim, err, peak, rel, rel <= rtol)
 
 
+def recovered_losses(bag: BagReader) -> list[tuple[int, int | None, str]]:
+    """(from_ns, to_ns or None, file) of every log-time range `recover` could not keep."""
+    out = []
+    for rec in bag.metadata_named(RECOVERED):
+        try:
+            for item in json.loads(rec.get('lost', '[]')):
+                out.append((int(item['from_ns']), item.get('to_ns'), rec.get('file', '?')))
+        except (ValueError, TypeError, KeyError):
+            raise BagError(f'{bag.path}: {RECOVERED} record: "lost" is not a list of '
+                           'ranges') from None
+    return sorted(out, key=lambda x: x[0])
+
+
+def _before(tab: Table, cut: int) -> Table:
+    keep = tab.times < cut
+    return Table(tab.topic, tab.type, tab.times[keep], {k: v[keep] for k, v in tab.columns.items()})
+
+
+def _cut_at_loss(bag: BagReader, tables: dict, topics: list, result: CheckResult) -> None:
+    """Compare only what precedes the first range recover lost: the inputs applied in it are
+    unknown, so every later output depends on steering and speed commands the bag lost."""
+    losses = recovered_losses(bag)
+    if not losses:
+        return
+    cut, to_ns, fname = losses[0]
+    span = span_text(cut, to_ns)
+    later = sum(int((tables[t].times >= cut).sum()) for t in topics)
+    if not later:
+        result.notes.append(f'recover lost the data of {span} in {fname}; nothing recorded '
+                            'after it is left, so everything the bag holds is re-simulated')
+        return
+    for t in topics:
+        tables[t] = _before(tables[t], cut)
+    if not any(len(tables[t].times) for t in topics):
+        raise BagError(f'{bag.path}: cannot re-simulate: recover lost the data of {span} in '
+                       f'{fname} (the inputs applied there are unknown) and no output was '
+                       'recorded before it')
+    result.incomplete = (f'recover lost the data of {span} in {fname}: the inputs applied '
+                         f'there are unknown, so the {later} output samples from '
+                         f't = {cut * 1e-9:.3f} s on were not re-simulated')
+
+
 def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
-    """Re-simulate and compare; see the module docstring."""
+    """Re-simulate and compare; see the module docstring. A bag `recover` salvaged with a loss
+    is compared up to the loss only, and its result is not ok (`incomplete` says why)."""
     topics = output_topics(bag)
     if not bag.metadata_named('vehicle_sim'):
         raise BagError(f'{bag.path}: not a vehicle_sim bag (no "vehicle_sim" metadata record)')
@@ -313,6 +358,7 @@ def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
     tables = bag.tables(want, **({'progress': progress} if progress else {}))
     run = load_run(bag, tables[inputs_topic])
     result = CheckResult(input_changes=len(tables[inputs_topic].times))
+    _cut_at_loss(bag, tables, topics, result)
     all_t = [tables[t].times for t in topics if len(tables[t].times)]
     if not all_t:
         raise BagError(f'{bag.path}: no recorded outputs to compare')
@@ -344,7 +390,8 @@ def check(bag: BagReader, rtol: float = RTOL, progress=None) -> CheckResult:
             if fn is None or col.dtype.kind not in 'fiu':
                 continue
             result.signals.append(_compare(f'{topic} {fname}', tab.times, col, fn(), rtol))
-    result.ok = all(s.ok for s in result.signals) and bool(result.signals)
+    result.ok = all(s.ok for s in result.signals) and bool(result.signals) and \
+        not result.incomplete
     return result
 
 

@@ -180,7 +180,10 @@ def cmd_check(args) -> int:
     for note in result.notes:
         print(f'note: {note}')
     bad = [s for s in result.signals if not s.ok]
-    verdict = 'identical' if result.ok else 'MISMATCH'
+    verdict = 'identical' if result.ok else 'INCOMPLETE' if result.incomplete and not bad \
+        else 'MISMATCH'
+    if result.incomplete:
+        print(f'INCOMPLETE: {result.incomplete}')
     exact = result.ok and all(s.max_error == 0 for s in result.signals)
     print(f'{verdict}: {len(result.signals) - len(bad)}/{len(result.signals)} signals within '
           f'{args.rtol:g} of their peak{" (bit for bit)" if exact else ""}; {result.steps} '
@@ -261,7 +264,7 @@ def _select(bag: BagReader, topics) -> list[str]:
 # ---------------------------------------------------------------- recover
 
 def cmd_recover(args) -> int:
-    from .bag_recover import recover
+    from .bag_recover import recover, report_lines
     size = 0
     if os.path.isdir(args.bag):
         size = sum(os.path.getsize(os.path.join(args.bag, f)) for f in os.listdir(args.bag)
@@ -272,17 +275,17 @@ def cmd_recover(args) -> int:
     report = recover(args.bag, progress=prog)
     prog.finish()
     for f in report.files:
-        name = os.path.basename(f.path)
-        if f.rewritten:
-            span = f' up to t = {f.end * 1e-9:.3f} s' if f.messages else ''
-            why = f'; {f.reason}' if f.reason else ''
-            print(f'{name}: rewritten: {f.messages} messages in {f.chunks} chunks{span}{why}')
-        else:
-            print(f'{name}: already complete ({f.messages} messages), kept')
-    if report.metadata_written:
-        print(f'{os.path.join(args.bag, "metadata.yaml")}: written')
-    # prove it: the result must open
-    BagReader(args.bag).close()
+        for line in report_lines(f):
+            print(line)
+    if report.metadata_changed:
+        kept = f'; the previous one kept as {os.path.basename(report.metadata_orig)}' \
+            if report.metadata_orig else ''
+        print(f'{os.path.join(args.bag, "metadata.yaml")}: written{kept}')
+    elif report.metadata_written:
+        print(f'{os.path.join(args.bag, "metadata.yaml")}: up to date, kept')
+    # prove it: the result must open, and every chunk decompress and pass its CRC
+    with BagReader(args.bag) as bag:
+        bag.verify()
     return EXIT_OK
 
 

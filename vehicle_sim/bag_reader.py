@@ -1,4 +1,4 @@
-"""Read rosbag2 MCAP bags (directories or single .mcap files) without ROS; recover killed ones.
+"""Read rosbag2 MCAP bags (directories or single .mcap files) without ROS.
 
 `BagReader(path)` reads the summary of each file (schemas, channels, statistics, chunk and
 metadata indexes) and gives:
@@ -13,7 +13,7 @@ metadata indexes) and gives:
 Every problem (missing path, not an MCAP, truncated, corrupt chunk, bad CRC, ...) raises
 `BagError` with a one-line message.
 
-`scan(path)` reads a file front to back as far as it is intact (for `recover`).
+`recover` reads damaged files with `bag_salvage`, which uses the record parsers here.
 """
 from __future__ import annotations
 
@@ -34,9 +34,8 @@ from mcap.stream_reader import StreamReader
 
 from . import bag_lock
 from .bag_cdr import CdrError, Schema as CdrSchema, columns
-from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_DATA_END, OP_FOOTER,
-                       OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA,
-                       OP_SCHEMA)
+from .recorder import (MAGIC, OP_CHUNK, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX,
+                       OP_METADATA)
 
 _REC = struct.Struct('<BQ')
 _MSGH = struct.Struct('<HIQQ')
@@ -633,109 +632,3 @@ class BagReader:
 def _split_index(path: str) -> tuple:
     m = re.search(r'_(\d+)\.mcap$', path)
     return (int(m.group(1)) if m else -1, path)
-
-
-# ---------------------------------------------------------------- recovery scan
-
-@dataclass
-class ScanResult:
-    """What an interrupted file holds up to its first damaged or missing record."""
-    schemas: dict = field(default_factory=dict)      # id -> SchemaInfo
-    channels: dict = field(default_factory=dict)     # id -> ChannelInfo
-    metadata: list = field(default_factory=list)     # [(name, dict)]
-    chunks: int = 0
-    messages: int = 0
-    complete: bool = False                           # reached DataEnd/summary intact
-    stopped_at: int = 0
-    reason: str = ''
-    library: str = ''
-    profile: str = ''
-    damaged: list = field(default_factory=list)      # offsets of chunks skipped as damaged
-
-
-def scan(path: str, on_message: Callable[[int, int, int, int, bytes], None],
-         progress: Callable[[int], None] = _progress_noop,
-         result: ScanResult | None = None) -> ScanResult:
-    """Read path front to back; on_message(channel_id, sequence, log, publish, data) for every
-    message in every intact chunk (or outside chunks). Stops quietly at the first record that
-    is cut short or damaged; raises BagError if the file is not an MCAP at all. The schemas and
-    channels seen so far are in `result` (pass one to read them from on_message)."""
-    res = ScanResult() if result is None else result
-    try:
-        fh = open(path, 'rb')
-    except OSError as exc:
-        raise BagError(f'{path}: cannot open: {exc.strerror}') from None
-    with fh:
-        size = os.fstat(fh.fileno()).st_size
-        if fh.read(8) != MAGIC:
-            raise BagError(f'{path}: not an MCAP file')
-        pos = 8
-        while True:
-            head = fh.read(9)
-            if len(head) < 9:
-                res.reason = 'file ends' if not head else f'record header at offset {pos} cut short'
-                break
-            op, n = _REC.unpack(head)
-            body = fh.read(n) if pos + 9 + n <= size else b''
-            if len(body) != n:
-                res.reason = f'record 0x{op:02x} at offset {pos} cut short'
-                break
-            try:
-                if op == OP_HEADER:
-                    res.profile, p = _string(body, 0)
-                    res.library, _ = _string(body, p)
-                elif op == OP_SCHEMA:
-                    s = parse_schema(body)
-                    res.schemas[s.id] = s
-                elif op == OP_CHANNEL:
-                    c = parse_channel(body)
-                    res.channels[c.id] = c
-                elif op == OP_METADATA:
-                    res.metadata.append(parse_metadata(body))
-                elif op == OP_MESSAGE:
-                    cid, seq, log, pub = _MSGH.unpack_from(body, 0)
-                    on_message(cid, seq, log, pub, bytes(body[22:]))
-                    res.messages += 1
-                elif op == OP_CHUNK:
-                    # a chunk whose payload is damaged (but whose record is whole) is skipped:
-                    # the records after it are still framed correctly
-                    try:
-                        _, _, usize, crc, comp, payload = parse_chunk(body)
-                        data = chunk_records(comp, payload, usize, crc)
-                        inner = []
-                        for iop, a, b in iter_records(data):
-                            rb = memoryview(data)[a:b]
-                            if iop == OP_SCHEMA:
-                                inner.append((iop, parse_schema(rb)))
-                            elif iop == OP_CHANNEL:
-                                inner.append((iop, parse_channel(rb)))
-                            elif iop == OP_MESSAGE:
-                                inner.append((iop, (*_MSGH.unpack_from(data, a),
-                                                    data[a + 22:b])))
-                    except (ValueError, struct.error, UnicodeDecodeError):
-                        res.damaged.append(pos)
-                        inner = None
-                    if inner is not None:
-                        for iop, item in inner:
-                            if iop == OP_SCHEMA:
-                                res.schemas[item.id] = item
-                            elif iop == OP_CHANNEL:
-                                res.channels[item.id] = item
-                            else:
-                                on_message(*item)
-                                res.messages += 1
-                        res.chunks += 1
-                elif op in (OP_DATA_END, OP_FOOTER):
-                    res.complete = True
-                    res.stopped_at = pos
-                    break
-            except (ValueError, struct.error, UnicodeDecodeError) as exc:
-                res.reason = f'record 0x{op:02x} at offset {pos} damaged ({exc})'
-                break
-            except Exception as exc:  # noqa: BLE001 - zstd errors and the like
-                res.reason = f'record 0x{op:02x} at offset {pos} damaged ({exc})'
-                break
-            pos += 9 + n
-            progress(pos)
-        res.stopped_at = res.stopped_at or pos
-    return res

@@ -1,43 +1,118 @@
-"""Recover a bag whose writer died (SIGKILL, power loss): rewrite valid, indexed MCAP files.
+"""Recover a bag left by a killed writer or damaged on disk: keep every intact chunk, say what is lost.
 
-Each ``.mcap`` of the bag that is not finalised is read front to back (`bag_reader.scan`); every
-intact chunk (and every record outside chunks) is copied into a new file with fresh chunks,
-message indexes, statistics, summary and a ``rosbag2`` serialized_metadata record, which then
-atomically replaces the damaged file. The open chunk at the moment of the kill (at most
-``chunk_duration`` seconds of data, 1 s by default) is what is lost. Finalised files are kept as
-they are. Finally ``metadata.yaml`` is written for all files.
+Each ``.mcap`` of the bag (or the single file given) is scanned by `bag_salvage.salvage`: every
+record's framing, every chunk's decompression and CRC, resynchronising after damage on the next
+intact record (so one flipped byte costs one chunk, not the rest of the file). A file with
+nothing damaged whose summary and message indexes match its data section is kept as it is.
+Any other file is rewritten: its schemas and channels (from the summary when that is intact,
+since rosbag2 and vehicle_sim put them in the first chunk only), every metadata record and every
+intact chunk in file order (one chunk each), with fresh message indexes, statistics, summary and
+``rosbag2`` record. When messages may be lost it also gets a ``vehicle_sim.recovered`` metadata
+record: the lost log-time ranges and per-topic counts, which `check` reads to refuse to vouch for
+a re-simulation past the first loss. Then ``metadata.yaml`` is written for all files.
+
+Nothing is replaced until everything is written: each new file (and metadata.yaml) goes to
+``NAME.recover.tmp`` and is fsync'ed; only then is each original kept as ``NAME.orig`` (a hard
+link, so no space is needed; ``NAME.orig.1``, ... when that exists) and the new file renamed into
+place. A failure while writing (full disk, ...) removes every temporary file and leaves the bag as
+it was, with a one-line error. Readers pick ``*.mcap`` files and metadata.yaml lists only the
+recovered ones, so the ``.orig`` files are ignored.
 """
 from __future__ import annotations
 
 import glob
+import json
 import os
-import struct
 from dataclasses import dataclass, field
 
 import yaml
 
 from . import bag_lock
-from .bag_reader import BagError, McapFile, ScanResult, _split_index, scan
-from .recorder import McapFileWriter, channel_record, schema_record
-from .rosbag2_yaml import INT64_MAX, bag_metadata, to_yaml, write_metadata_yaml
+from .bag_reader import BagError, _split_index
+from .bag_salvage import Chunk, Salvage, chunk_messages, consistency, salvage
+from .recorder import LIBRARY, McapFileWriter, channel_record, schema_record
+from .rosbag2_yaml import INT64_MAX, bag_metadata, to_yaml
+
+RECOVERED = 'vehicle_sim.recovered'     # metadata record of a rewritten file that lost data
+
+
+@dataclass
+class Loss:
+    """Data a rewritten file no longer holds."""
+    what: str
+    start_ns: int                  # log times from start_ns ...
+    end_ns: int | None             # ... to end_ns (None: to the end of the recording)
+    counts: dict | None            # topic -> messages lost there (None: unknown)
+
+    def as_json(self) -> dict:
+        return {'from_ns': self.start_ns, 'to_ns': self.end_ns, 'messages': self.counts,
+                'what': self.what}
 
 
 @dataclass
 class FileReport:
     path: str
     rewritten: bool
-    messages: int
-    chunks: int
-    reason: str = ''
+    messages: int                  # messages it holds now
+    chunks: int                    # chunks it holds now (kept intact)
+    reason: str = ''               # why it was rewritten
     start: int = INT64_MAX
     end: int = 0
+    chunks_dropped: int = 0
+    losses: list = field(default_factory=list)         # [Loss]
+    kept: dict = field(default_factory=dict)           # topic -> messages kept
+    lost: dict = field(default_factory=dict)           # topic -> messages lost (as far as known)
+    lost_unknown: bool = False     # more may be lost than `lost` counts (no summary to tell)
+    orig: str = ''                 # where its original bytes are kept
 
 
 @dataclass
 class RecoverReport:
     bag: str
     files: list = field(default_factory=list)
-    metadata_written: bool = False
+    metadata_written: bool = False     # metadata.yaml describes the files (written or unchanged)
+    metadata_changed: bool = False
+    metadata_orig: str = ''
+
+
+def span_text(a: int, b: int | None) -> str:
+    """A lost log-time range [a, b] (b None: to the end; a is then 1 ns after what is kept)."""
+    if b is not None:
+        return f't = {a * 1e-9:.3f} .. {b * 1e-9:.3f} s'
+    return f'after t = {(a - 1) * 1e-9:.3f} s' if a > 0 else 'from the start'
+
+
+def _counts(counts: dict) -> str:
+    return ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
+
+
+def _lost(f: FileReport, topic: str) -> str:
+    """'3', or '3+' / '?' when more may be lost than the file can tell (no summary)."""
+    n = f.lost.get(topic, 0)
+    return str(n) if not f.lost_unknown else f'{n}+' if n else '?'
+
+
+def report_lines(f: FileReport) -> list[str]:
+    """What recover did to one file: kept as is, or rewritten with what it kept and lost."""
+    name = os.path.basename(f.path)
+    if not f.rewritten:
+        return [f'{name}: already complete ({f.messages} messages), kept']
+    orig = f'; original bytes kept in {os.path.basename(f.orig)}' if f.orig else ''
+    out = [f'{name}: rewritten ({f.reason}){orig}']
+    span = f', {span_text(f.start, f.end)}' if f.messages else ''
+    out.append(f'  kept {f.chunks} of {f.chunks + f.chunks_dropped} chunks: '
+               f'{f.messages} messages{span}')
+    for x in f.losses:
+        n = 'an unknown number of messages' if x.counts is None else \
+            f'{sum(x.counts.values())} messages ({_counts(x.counts)})'
+        out.append(f'  lost {span_text(x.start_ns, x.end_ns)}: {n}; {x.what}')
+    if f.losses:
+        topics = sorted(set(f.kept) | set(f.lost))
+        out.append('  per topic, kept / lost: ' + ', '.join(
+            f'{t} {f.kept.get(t, 0)} / {_lost(f, t)}' for t in topics))
+    else:
+        out.append('  nothing lost')
+    return out
 
 
 def _qos_list(text: str) -> list:
@@ -80,6 +155,11 @@ def bag_files(path: str) -> list[str]:
     return [path]
 
 
+def _create(path: str):
+    """A new output file (tests replace it to simulate a full disk)."""
+    return open(path, 'xb', buffering=0)
+
+
 def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverReport:
     """Recover the bag directory (or single .mcap file) at path; see the module docstring."""
     who = bag_lock.holder(path)
@@ -89,111 +169,220 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
     topics = _Topics()
     files_info: list[dict] = []
     distro = ros_distro or os.environ.get('ROS_DISTRO') or 'jazzy'
-    for fpath in bag_files(path):
-        try:
-            f = McapFile(fpath)
-            for c in f.chunks:          # a finalised file may still hold a damaged chunk
-                try:
-                    f.chunk_data(c)
-                    f.message_index(c)
-                except (ValueError, struct.error):
-                    f.close()
-                    f = None
-                    break
-        except BagError:
-            f = None
-        if f is not None:
-            st = f.statistics
-            counts = st['channel_message_counts']
-            for cid, ch in f.channels.items():
-                sch = f.schemas.get(ch.schema_id)
-                topics.add(ch.topic, sch.name if sch else '', ch.metadata, counts.get(cid, 0))
-            n = st['message_count']
-            files_info.append({'path': os.path.basename(fpath),
-                               'starting_time': st['message_start_time'] if n else INT64_MAX,
-                               'duration': st['message_end_time'] - st['message_start_time']
-                               if n else 0, 'message_count': n})
-            report.files.append(FileReport(fpath, False, n, len(f.chunks)))
-            f.close()
-            continue
-        rep, info, per_topic = _rewrite(fpath, files_info, topics, distro, progress)
-        report.files.append(rep)
-    if os.path.isdir(path):
-        meta = bag_metadata(topics=topics.list(), files=files_info, ros_distro=distro)
-        write_metadata_yaml(path, meta)
-        report.metadata_written = True
+    staged: list[tuple[str, str]] = []          # (temporary, final)
+    made: list[str] = []                        # every temporary file created
+    base = 0
+    try:
+        for fpath in bag_files(path):
+            res = salvage(fpath, (lambda p, b=base: progress(b + p)) if progress else None)
+            base += res.size
+            why = consistency(res)
+            if not why:
+                report.files.append(_keep(fpath, res, topics, files_info))
+                continue
+            tmp = fpath + '.recover.tmp'
+            if os.path.exists(tmp):
+                os.unlink(tmp)                  # left by a recover that was itself killed
+            made.append(tmp)
+            report.files.append(_rewrite(fpath, tmp, res, why, topics, files_info, distro))
+            staged.append((tmp, fpath))
+        if os.path.isdir(path):
+            meta = bag_metadata(topics=topics.list(), files=files_info, ros_distro=distro)
+            text = to_yaml({'rosbag2_bagfile_information': meta})
+            final = os.path.join(path, 'metadata.yaml')
+            report.metadata_written = True
+            if _read_text(final) != text:
+                tmp = final + '.recover.tmp'
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+                made.append(tmp)
+                _write_synced(tmp, text.encode('utf-8'))
+                staged.append((tmp, final))
+                report.metadata_changed = True
+        origs = _commit(staged)
+    except OSError as exc:
+        for tmp in made:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        where = getattr(exc, 'filename', None) or path
+        raise BagError(f'{where}: cannot write the recovered bag: '
+                       f'{exc.strerror or exc}; nothing was changed') from None
+    for f in report.files:
+        f.orig = origs.get(f.path, '')
+    report.metadata_orig = origs.get(os.path.join(path, 'metadata.yaml'), '')
     bag_lock.remove_stale(path)     # left by the killed recorder; nobody holds it
     return report
 
 
-def _rewrite(fpath: str, files_info: list, topics: _Topics, distro: str, progress):
-    tmp = fpath + '.recover.tmp'
-    if os.path.exists(tmp):
-        os.unlink(tmp)
-    w = McapFileWriter(tmp, fsync=False)
-    added: set[int] = set()
-    res = ScanResult()
-
-    def on_message(cid, seq, log, pub, data):
-        if cid not in added:
-            ch = res.channels.get(cid)
-            if ch is None:
-                return                        # a message without its channel: unusable
-            sch = res.schemas.get(ch.schema_id)
-            if sch is not None:
-                w.add_schema(sch.id, schema_record(sch.id, sch.name, sch.encoding, sch.data))
-            w.add_channel(cid, channel_record(cid, ch.schema_id, ch.topic, ch.encoding,
-                                              ch.metadata))
-            added.add(cid)
-        w.add_message(cid, seq, log, pub, data)
-        if len(w.buf) >= w.chunk_size:
-            w.flush_chunk()
-
+def _read_text(path: str) -> str | None:
     try:
-        scan(fpath, on_message, progress or (lambda done: None), result=res)
-    except BagError:
-        w.abandon()
-        os.unlink(tmp)
-        raise
-    # channels that never got a message are kept too (rosbag2 registers every topic per file)
-    for cid, ch in res.channels.items():
-        if cid not in added:
-            sch = res.schemas.get(ch.schema_id)
-            if sch is not None:
-                w.add_schema(sch.id, schema_record(sch.id, sch.name, sch.encoding, sch.data))
-            w.add_channel(cid, channel_record(cid, ch.schema_id, ch.topic, ch.encoding,
-                                              ch.metadata))
-    for name, meta in res.metadata:
-        if name != 'rosbag2':
-            w.add_metadata(name, meta)
-    w.flush_chunk()
-    per_topic = {}
-    for cid, n in w.channel_counts.items():
-        ch = res.channels[cid]
-        per_topic[ch.topic] = n
-    for cid, ch in res.channels.items():
-        sch = res.schemas.get(ch.schema_id)
-        topics.add(ch.topic, sch.name if sch else '', ch.metadata, w.channel_counts.get(cid, 0))
-    info = {'path': os.path.basename(fpath),
-            'starting_time': w.start if w.message_count else INT64_MAX,
-            'duration': w.end - w.start if w.message_count else 0,
-            'message_count': w.message_count}
-    files_info.append(info)
-    meta = bag_metadata(topics=topics.list(), files=files_info, ros_distro=distro)
-    w.close(to_yaml(meta))
-    fd = os.open(tmp, os.O_RDONLY)
+        with open(path, encoding='utf-8') as fh:
+            return fh.read()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _write_synced(path: str, data: bytes) -> None:
+    fh = _create(path)
+    try:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    finally:
+        fh.close()
+
+
+def _fsync(path: str) -> None:
+    fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
-    os.replace(tmp, fpath)
+
+
+def _commit(staged: list[tuple[str, str]]) -> dict:
+    """Keep each original as NAME.orig, then rename the new file in; {final: orig path}."""
+    origs = {}
+    for tmp, final in staged:
+        if os.path.exists(final):
+            orig, i = final + '.orig', 0
+            while os.path.lexists(orig):         # an earlier recover's original stays
+                i += 1
+                orig = f'{final}.orig.{i}'
+            try:
+                os.link(final, orig)             # no data blocks: works on a full disk
+            except OSError:
+                os.rename(final, orig)           # a file system without hard links
+            origs[final] = orig
+        os.replace(tmp, final)
+    if staged:
+        try:
+            _fsync(os.path.dirname(os.path.abspath(staged[0][1])))
+        except OSError:
+            pass
+    return origs
+
+
+def _keep(fpath: str, res: Salvage, topics: _Topics, files_info: list) -> FileReport:
+    st = res.summary.statistics
+    counts = st['channel_message_counts']
+    kept = {}
+    for cid, ch in res.channels.items():
+        sch = res.schemas.get(ch.schema_id)
+        topics.add(ch.topic, sch.name if sch else '', ch.metadata, counts.get(cid, 0))
+        kept[ch.topic] = kept.get(ch.topic, 0) + counts.get(cid, 0)
+    n = st['message_count']
+    info = {'path': os.path.basename(fpath),
+            'starting_time': st['message_start_time'] if n else INT64_MAX,
+            'duration': st['message_end_time'] - st['message_start_time'] if n else 0,
+            'message_count': n}
+    files_info.append(info)
+    return FileReport(fpath, False, n, len(res.chunks), start=info['starting_time'],
+                      end=info['starting_time'] + info['duration'], kept=kept)
+
+
+def _rewrite(fpath: str, tmp: str, res: Salvage, why: str, topics: _Topics, files_info: list,
+             distro: str) -> FileReport:
+    chunks = res.chunks
+    w = McapFileWriter(tmp, fsync=False, opener=_create,
+                       compression=chunks[0].compression if chunks else 'zstd')
+    orphans: dict[int, list] = {}       # channel id -> [count, first, last] (channel lost)
+    try:
+        for sid in sorted(res.schemas):
+            s = res.schemas[sid]
+            w.add_schema(sid, schema_record(sid, s.name, s.encoding, s.data))
+        for cid in sorted(res.channels):
+            c = res.channels[cid]
+            w.add_channel(cid, channel_record(cid, c.schema_id, c.topic, c.encoding, c.metadata))
+        for item in res.items:
+            if isinstance(item, Chunk):
+                for cid, seq, log, pub, data in chunk_messages(fpath, item):
+                    if cid in res.channels:
+                        w.add_message(cid, seq, log, pub, data)
+                    else:
+                        o = orphans.setdefault(cid, [0, log, log])
+                        o[0] += 1
+                        o[1], o[2] = min(o[1], log), max(o[2], log)
+                w.flush_chunk()
+            elif item[2] != 'rosbag2':         # rewritten below for the new file
+                w.add_metadata(item[2], item[3])
+        rep = _account(fpath, res, why, w, orphans)
+        if rep.losses:
+            w.add_metadata(RECOVERED, {
+                'file': os.path.basename(fpath), 'recovered_by': LIBRARY,
+                'chunks_kept': str(rep.chunks), 'chunks_dropped': str(rep.chunks_dropped),
+                'lost': json.dumps([x.as_json() for x in rep.losses])})
+        for cid, ch in res.channels.items():
+            sch = res.schemas.get(ch.schema_id)
+            topics.add(ch.topic, sch.name if sch else '', ch.metadata, w.channel_counts.get(cid, 0))
+        info = {'path': os.path.basename(fpath),
+                'starting_time': w.start if w.message_count else INT64_MAX,
+                'duration': w.end - w.start if w.message_count else 0,
+                'message_count': w.message_count}
+        files_info.append(info)
+        w.close(to_yaml(bag_metadata(topics=topics.list(), files=files_info,
+                                     ros_distro=distro)))
+    except BaseException:
+        w.abandon()
+        raise
+    _fsync(tmp)
+    rep.start, rep.end = info['starting_time'], info['starting_time'] + info['duration']
+    return rep
+
+
+def _account(fpath: str, res: Salvage, why: str, w: McapFileWriter, orphans: dict) -> FileReport:
+    """What the rewritten file keeps and what is lost, per chunk range and per topic."""
+    def topic(cid):
+        ch = res.channels.get(cid)
+        return ch.topic if ch else f'channel {cid}'
+
+    kept = {}
+    for cid, n in w.channel_counts.items():
+        kept[topic(cid)] = kept.get(topic(cid), 0) + n
+    losses, lost, unknown, dropped = [], {}, False, 0
+    f = res.summary
+    for g in res.gaps:
+        if not g.may_hold_messages:
+            continue
+        if f is not None:
+            dropped += sum(1 for c in f.chunks if g.offset <= c.offset < g.end)
+        else:
+            dropped += 1
+        counts = None
+        if g.counts is not None:
+            counts = {}
+            for cid, n in g.counts.items():
+                counts[topic(cid)] = counts.get(topic(cid), 0) + n
+        where = (f'the rest of the file from offset {g.offset}' if g.tail else
+                 f'offset {g.offset} .. {g.end}')
+        losses.append(Loss(f'{where}: {g.reason}', g.start_ns, g.end_ns, counts))
+    for cid, (n, first, last) in sorted(orphans.items()):
+        losses.append(Loss(f'{n} messages of channel {cid}, whose channel record is lost',
+                           first, last, {topic(cid): n}))
+    if f is not None:       # the summary's statistics count what the file held
+        total = f.statistics['channel_message_counts']
+        for cid in sorted(set(total) | set(w.channel_counts)):
+            d = total.get(cid, 0) - w.channel_counts.get(cid, 0)
+            if d:
+                lost[topic(cid)] = lost.get(topic(cid), 0) + d
+    else:
+        for x in losses:
+            if x.counts is None:
+                unknown = True
+            else:
+                for t, n in x.counts.items():
+                    lost[t] = lost.get(t, 0) + n
     parts = []
-    if res.damaged:
-        parts.append(f'skipped {len(res.damaged)} damaged chunk(s) at offset '
-                     f'{", ".join(map(str, res.damaged[:5]))}')
-    if not res.complete and res.reason:
-        parts.append(f'dropped the rest: {res.reason}')
-    reason = '; '.join(parts)
-    rep = FileReport(fpath, True, w.message_count, len(w.chunk_indexes), reason,
-                     info['starting_time'], info['starting_time'] + info['duration'])
-    return rep, info, per_topic
+    n_chunks = sum(1 for g in res.gaps if g.may_hold_messages and not g.tail)
+    if n_chunks:
+        parts.append(f'skipped {n_chunks} damaged chunk(s) or region(s)')
+    tail = next((g for g in res.gaps if g.tail), None)
+    if tail is not None:
+        parts.append(f'dropped the rest: {tail.reason}')
+    if not parts:
+        parts.append(why)
+    return FileReport(fpath, True, w.message_count, len(res.chunks), '; '.join(parts),
+                      chunks_dropped=dropped, losses=losses, kept=kept, lost=lost,
+                      lost_unknown=unknown)
