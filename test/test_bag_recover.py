@@ -118,7 +118,7 @@ def test_flipped_byte_in_chunk_1_keeps_all_of_chunk_2_and_reports_chunk_1(tmp_pa
     # every message of chunk 2, exactly, and nothing else
     assert _mcap_messages(f) == sorted(kept)
     # the report: the chunk lost, its time range and its messages per topic
-    assert 'kept 1 of 2 chunks' in out
+    assert f'chunks: 1 kept, 1 dropped; {len(kept)} messages kept' in out
     span = f't = {c1.message_start_time * 1e-9:.3f} .. {c1.message_end_time * 1e-9:.3f} s'
     lost_line = next(line for line in out.splitlines() if line.strip().startswith('lost t'))
     assert span in lost_line and f': {len(lost)} messages (' in lost_line, out

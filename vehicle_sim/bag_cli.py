@@ -95,6 +95,7 @@ def cmd_info(args) -> int:
         print(f'duration:  {d:.3f} s  (log time {bag.start_ns * 1e-9:.3f} .. '
               f'{bag.end_ns * 1e-9:.3f} s)')
         print(f'messages:  {bag.message_count}')
+        _print_losses(bag)
         if args.verify:
             prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'verify',
                             args.progress)
@@ -113,6 +114,19 @@ def cmd_info(args) -> int:
             return EXIT_OK
         _print_params(heads[0], bag)
     return EXIT_OK
+
+
+def _print_losses(bag: BagReader) -> None:
+    """What `recover` could not keep, from its vehicle_sim.recovered records."""
+    from .bag_check import recovered_losses
+    from .bag_recover import span_text
+    try:
+        losses = recovered_losses(bag)
+    except BagError as exc:
+        print(f'recovered: {exc}')
+        return
+    for a, b, fname in losses:
+        print(f'recovered: {fname} lost the data of {span_text(a, b)} (vehicle_sim_bag recover)')
 
 
 def _print_params(head: dict, bag: BagReader) -> None:

@@ -79,7 +79,7 @@ def span_text(a: int, b: int | None) -> str:
     """A lost log-time range [a, b] (b None: to the end; a is then 1 ns after what is kept)."""
     if b is not None:
         return f't = {a * 1e-9:.3f} .. {b * 1e-9:.3f} s'
-    return f'after t = {(a - 1) * 1e-9:.3f} s' if a > 0 else 'from the start'
+    return f't > {(a - 1) * 1e-9:.3f} s' if a > 0 else 't >= 0 s'
 
 
 def _counts(counts: dict) -> str:
@@ -100,8 +100,8 @@ def report_lines(f: FileReport) -> list[str]:
     orig = f'; original bytes kept in {os.path.basename(f.orig)}' if f.orig else ''
     out = [f'{name}: rewritten ({f.reason}){orig}']
     span = f', {span_text(f.start, f.end)}' if f.messages else ''
-    out.append(f'  kept {f.chunks} of {f.chunks + f.chunks_dropped} chunks: '
-               f'{f.messages} messages{span}')
+    out.append(f'  chunks: {f.chunks} kept, {f.chunks_dropped} dropped; {f.messages} messages '
+               f'kept{span}')
     for x in f.losses:
         n = 'an unknown number of messages' if x.counts is None else \
             f'{sum(x.counts.values())} messages ({_counts(x.counts)})'
@@ -199,16 +199,21 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
                 _write_synced(tmp, text.encode('utf-8'))
                 staged.append((tmp, final))
                 report.metadata_changed = True
-        origs = _commit(staged)
     except OSError as exc:
         for tmp in made:
             try:
                 os.unlink(tmp)
             except OSError:
                 pass
-        where = getattr(exc, 'filename', None) or path
+        where = getattr(exc, 'filename', None) or (made[-1] if made else path)
         raise BagError(f'{where}: cannot write the recovered bag: '
                        f'{exc.strerror or exc}; nothing was changed') from None
+    try:
+        origs = _commit(staged)
+    except OSError as exc:      # a rename refused: some files may be in place already
+        raise BagError(f'{exc.filename or path}: cannot put the recovered files in place: '
+                       f'{exc.strerror or exc}; every replaced original is kept as .orig, '
+                       'the rest as .recover.tmp') from None
     for f in report.files:
         f.orig = origs.get(f.path, '')
     report.metadata_orig = origs.get(os.path.join(path, 'metadata.yaml'), '')
@@ -346,10 +351,7 @@ def _account(fpath: str, res: Salvage, why: str, w: McapFileWriter, orphans: dic
     for g in res.gaps:
         if not g.may_hold_messages:
             continue
-        if f is not None:
-            dropped += sum(1 for c in f.chunks if g.offset <= c.offset < g.end)
-        else:
-            dropped += 1
+        dropped += g.chunks
         counts = None
         if g.counts is not None:
             counts = {}
@@ -357,6 +359,8 @@ def _account(fpath: str, res: Salvage, why: str, w: McapFileWriter, orphans: dic
                 counts[topic(cid)] = counts.get(topic(cid), 0) + n
         where = (f'the rest of the file from offset {g.offset}' if g.tail else
                  f'offset {g.offset} .. {g.end}')
+        if g.metadata:
+            where += ' with metadata record(s) ' + ', '.join(repr(m) for m in g.metadata)
         losses.append(Loss(f'{where}: {g.reason}', g.start_ns, g.end_ns, counts))
     for cid, (n, first, last) in sorted(orphans.items()):
         losses.append(Loss(f'{n} messages of channel {cid}, whose channel record is lost',
@@ -383,6 +387,9 @@ def _account(fpath: str, res: Salvage, why: str, w: McapFileWriter, orphans: dic
         parts.append(f'dropped the rest: {tail.reason}')
     if not parts:
         parts.append(why)
+    if res.borrowed:
+        parts.append('channel(s) ' + ', '.join(res.channels[c].topic for c in res.borrowed) +
+                     ' taken from the damaged summary')
     return FileReport(fpath, True, w.message_count, len(res.chunks), '; '.join(parts),
                       chunks_dropped=dropped, losses=losses, kept=kept, lost=lost,
                       lost_unknown=unknown)

@@ -70,6 +70,9 @@ class Gap:
     end_ns: int | None = None
     counts: dict | None = None     # channel id -> messages it held, when known
     tail: bool = False             # runs to the end of the file (cut short)
+    metadata: list = field(default_factory=list)     # names of metadata records it held
+    chunks: int = 0                # chunks it held (from the summary, else 1 if a chunk
+                                   # record starts it)
 
 
 @dataclass
@@ -86,6 +89,7 @@ class Salvage:
     summary: McapFile | None = None                  # the file opened through its summary
     summary_problem: str = ''                        # why it has no usable summary
     repaired: list = field(default_factory=list)     # damage read around with the summary
+    borrowed: list = field(default_factory=list)     # channel ids taken from a damaged summary
 
     @property
     def chunks(self) -> list[Chunk]:
@@ -253,6 +257,14 @@ def salvage(path: str, progress: Callable[[int], None] | None = None) -> Salvage
         buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         try:
             _scan(_Scanner(buf, size, res, hints, limit or size), progress)
+            if res.summary is None:
+                _borrow_from_damaged_summary(buf, size, res)
+            if res.data_end is None and not any(g.tail for g in res.gaps) and \
+                    res.summary is None:
+                # ends on a record boundary but unfinished: what the writer had not written
+                # yet is unknown, like the rest of a file cut inside a record
+                res.gaps.append(Gap(size, size, 'file ends without a data end record (not '
+                                    'finalised)', tail=True))
         finally:
             try:
                 buf.close()
@@ -260,6 +272,35 @@ def salvage(path: str, progress: Callable[[int], None] | None = None) -> Salvage
                 pass
     _account_gaps(res)
     return res
+
+
+def _borrow_from_damaged_summary(buf, size: int, res: Salvage) -> None:
+    """Schemas and channels that no intact record gave, from a summary whose CRC fails: the
+    summary repeats every one, and each record that still parses to exactly its length is far
+    likelier right than not (the damage is somewhere in the summary). Without them the
+    messages of every kept chunk after a lost first chunk would have no topic."""
+    if size < 8 + _FOOTER_LEN or buf[size - 8:size] != MAGIC or \
+            buf[size - _FOOTER_LEN] != OP_FOOTER:
+        return
+    (start,) = struct.unpack_from('<Q', buf, size - _FOOTER_LEN + 9)
+    pos, end = start, size - _FOOTER_LEN
+    if not 8 < start <= end:
+        return
+    while pos + 9 <= end:
+        op, n = _REC.unpack_from(buf, pos)
+        if pos + 9 + n > end:
+            return
+        if op in (OP_SCHEMA, OP_CHANNEL):
+            try:
+                item = _parse_exact(op, memoryview(buf)[pos + 9:pos + 9 + n])
+            except (ValueError, struct.error, UnicodeDecodeError):
+                item = None
+            if op == OP_SCHEMA and item is not None and item.id not in res.schemas:
+                res.schemas[item.id] = item
+            elif op == OP_CHANNEL and item is not None and item.id not in res.channels:
+                res.channels[item.id] = item
+                res.borrowed.append(item.id)
+        pos += 9 + n
 
 
 def _scan(sc: _Scanner, progress) -> None:
@@ -352,9 +393,12 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
     f = res.summary
     if f is not None:
         inside = [c for c in f.chunks if gap.offset <= c.offset < gap.end]
-        gap.may_hold_messages = bool(inside) or any(
-            gap.offset <= m[0] < gap.end for m in f.metadata_index)
-        if inside:
+        gap.metadata = [m[2] for m in f.metadata_index if gap.offset <= m[0] < gap.end]
+        gap.may_hold_messages = bool(inside or gap.metadata)
+        gap.chunks = len(inside)
+        if not inside:
+            gap.counts = {}                 # a metadata record only
+        else:
             gap.start_ns = min(c.start for c in inside)
             gap.end_ns = max(c.end for c in inside)
             counts = {}
@@ -367,23 +411,23 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
                     break
             gap.counts = counts
         return
+    if gap.offset + 9 <= sc.size:
+        gap.chunks = int(buf[gap.offset] == OP_CHUNK)
     if gap.tail:
-        pos = gap.offset
-        op = buf[pos] if pos < sc.size else None
-        gap.may_hold_messages = op not in (OP_MESSAGE_INDEX, OP_DATA_END, OP_FOOTER)
-        return
+        return          # without a summary nothing tells what the rest of the file held
     op, n = _REC.unpack_from(buf, gap.offset)
     if op == OP_MESSAGE_INDEX and gap.offset + 9 + n == gap.end:
         gap.may_hold_messages = False       # a malformed index only; the chunk before is kept
         return
     if op != OP_CHUNK or gap.offset + 9 + n > gap.end:
         return
-    # a chunk record with its framing intact: its message indexes may still be readable
+    # a chunk record with its framing intact: the message indexes after it (outside the gap,
+    # where the scan resumed) may still tell what it held
     p, counts, times = gap.offset + 9 + n, {}, []
     try:
-        while p < gap.end:
+        while p + 9 <= sc.limit:
             op2, n2 = _REC.unpack_from(buf, p)
-            if op2 != OP_MESSAGE_INDEX or p + 9 + n2 > gap.end:
+            if op2 != OP_MESSAGE_INDEX or p + 9 + n2 > sc.limit:
                 break
             cid, idx = _message_index(buf, p, n2)
             counts[cid] = counts.get(cid, 0) + len(idx)
@@ -392,7 +436,7 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
             p += 9 + n2
     except (ValueError, struct.error):
         return
-    if p == gap.end and counts:
+    if counts:
         gap.counts = counts
         gap.start_ns, gap.end_ns = min(times), max(times)
 
