@@ -12,6 +12,7 @@ import hashlib
 import io
 import os
 import pathlib
+import re
 
 import pytest
 import yaml
@@ -24,6 +25,8 @@ from test_recorder import _FillingDisk
 from vehicle_sim import bag_recover
 from vehicle_sim.bag_cli import main
 from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.standard_tests import evaluate
+from vehicle_sim.standard_tests.evaluate import SourceError
 
 # uncompressed bytes per chunk: a 2 s run at 100 Hz (1010 messages, ~43 kB of records) gives
 # two chunks at 24 kB and four at 12 kB; chunk_duration 1e9 s so wall-clock time never closes one
@@ -186,6 +189,12 @@ def test_check_of_a_bag_that_lost_a_middle_chunk_is_incomplete_not_a_pass(tmp_pa
     before = sum(1 for topic, t, _ in kept if topic == '/yaw_rate' and t < cut)
     row = next(line for line in out.splitlines() if line.startswith('/yaw_rate '))
     assert row.split()[:2] == ['/yaw_rate', str(before)] and row.endswith(' ok'), row
+    span = f't = {cut * 1e-9:.3f} .. {victim.message_end_time * 1e-9:.3f} s'
+    code, out, _ = _run(capsys, 'info', bag)
+    assert code == 0 and f'recovered: mid_0.mcap lost the data of {span}' in out, out
+    # KPIs of a standard test across the hole would be computed over interpolated samples
+    with pytest.raises(SourceError, match='recover lost the data of ' + re.escape(span)):
+        evaluate.read(str(bag), ['yaw_rate', 'steering_wheel_angle'])
 
 
 def test_losing_the_last_chunk_leaves_a_prefix_that_check_verifies(tmp_path, capsys):
@@ -197,6 +206,8 @@ def test_losing_the_last_chunk_leaves_a_prefix_that_check_verifies(tmp_path, cap
     assert _mcap_messages(f) == sorted(first)
     code, out, err = _run(capsys, 'check', bag)
     assert code == 0 and 'identical' in out and 'nothing recorded after it' in out, (out, err)
+    series = evaluate.read(str(bag), ['yaw_rate'])       # a prefix evaluates as it is
+    assert len(series.t) == sum(1 for topic, _, _ in first if topic == '/yaw_rate')
 
 
 @pytest.mark.parametrize('where', ['index entry', 'index length', 'summary', 'chunk length'])

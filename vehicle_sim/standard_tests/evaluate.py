@@ -79,13 +79,22 @@ def read(path: str, signals: Iterable[str], mapping: Optional[Mapping[str, str]]
 def _read_bag(path: str, signals: list[str], mapping: dict) -> Series:
     from ..bag_reader import BagError, BagReader
 
+    from ..bag_check import recovered_losses
+    from ..bag_recover import span_text
+
     wanted = {s: mapping.get(s, DEFAULT_MAP[s]) for s in SIGNALS}
     try:
         with BagReader(path) as bag:
             topics = {_split(w)[0] for w in wanted.values()}
             tables = bag.tables(sorted(t for t in topics if t in bag.topics))
+            losses = recovered_losses(bag)
     except BagError as exc:
         raise SourceError(str(exc)) from None
+    last = max((int(t.times[-1]) for t in tables.values() if len(t.times)), default=-1)
+    for a, b, fname in losses:
+        if a <= last:   # samples on both sides: the KPIs would run across interpolated data
+            raise SourceError(f'{path}: recover lost the data of {span_text(a, b)} in {fname}; '
+                              'KPIs across it would come from interpolation over the hole')
     columns: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     missing = []
     for s, where in wanted.items():
