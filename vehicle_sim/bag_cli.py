@@ -95,6 +95,7 @@ def cmd_info(args) -> int:
         print(f'duration:  {d:.3f} s  (log time {bag.start_ns * 1e-9:.3f} .. '
               f'{bag.end_ns * 1e-9:.3f} s)')
         print(f'messages:  {bag.message_count}')
+        _print_losses(bag)
         if args.verify:
             prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'verify',
                             args.progress)
@@ -113,6 +114,19 @@ def cmd_info(args) -> int:
             return EXIT_OK
         _print_params(heads[0], bag)
     return EXIT_OK
+
+
+def _print_losses(bag: BagReader) -> None:
+    """What `recover` could not keep, from its vehicle_sim.recovered records."""
+    from .bag_check import recovered_losses
+    from .bag_recover import span_text
+    try:
+        losses = recovered_losses(bag)
+    except BagError as exc:
+        print(f'recovered: {exc}')
+        return
+    for a, b, fname in losses:
+        print(f'recovered: {fname} lost the data of {span_text(a, b)} (vehicle_sim_bag recover)')
 
 
 def _print_params(head: dict, bag: BagReader) -> None:
@@ -180,7 +194,10 @@ def cmd_check(args) -> int:
     for note in result.notes:
         print(f'note: {note}')
     bad = [s for s in result.signals if not s.ok]
-    verdict = 'identical' if result.ok else 'MISMATCH'
+    verdict = 'identical' if result.ok else 'INCOMPLETE' if result.incomplete and not bad \
+        else 'MISMATCH'
+    if result.incomplete:
+        print(f'INCOMPLETE: {result.incomplete}')
     exact = result.ok and all(s.max_error == 0 for s in result.signals)
     print(f'{verdict}: {len(result.signals) - len(bad)}/{len(result.signals)} signals within '
           f'{args.rtol:g} of their peak{" (bit for bit)" if exact else ""}; {result.steps} '
@@ -261,7 +278,7 @@ def _select(bag: BagReader, topics) -> list[str]:
 # ---------------------------------------------------------------- recover
 
 def cmd_recover(args) -> int:
-    from .bag_recover import recover
+    from .bag_recover import recover, report_lines
     size = 0
     if os.path.isdir(args.bag):
         size = sum(os.path.getsize(os.path.join(args.bag, f)) for f in os.listdir(args.bag)
@@ -272,17 +289,17 @@ def cmd_recover(args) -> int:
     report = recover(args.bag, progress=prog)
     prog.finish()
     for f in report.files:
-        name = os.path.basename(f.path)
-        if f.rewritten:
-            span = f' up to t = {f.end * 1e-9:.3f} s' if f.messages else ''
-            why = f'; {f.reason}' if f.reason else ''
-            print(f'{name}: rewritten: {f.messages} messages in {f.chunks} chunks{span}{why}')
-        else:
-            print(f'{name}: already complete ({f.messages} messages), kept')
-    if report.metadata_written:
-        print(f'{os.path.join(args.bag, "metadata.yaml")}: written')
-    # prove it: the result must open
-    BagReader(args.bag).close()
+        for line in report_lines(f):
+            print(line)
+    if report.metadata_changed:
+        kept = f'; the previous one kept as {os.path.basename(report.metadata_orig)}' \
+            if report.metadata_orig else ''
+        print(f'{os.path.join(args.bag, "metadata.yaml")}: written{kept}')
+    elif report.metadata_written:
+        print(f'{os.path.join(args.bag, "metadata.yaml")}: up to date, kept')
+    # prove it: the result must open, and every chunk decompress and pass its CRC
+    with BagReader(args.bag) as bag:
+        bag.verify()
     return EXIT_OK
 
 
