@@ -2,8 +2,8 @@
 went unstable (free-control flutter raises its own status), and offline runs start at the
 manoeuvre's speed.
 
-Expectations: the free-control flutter speed of the Table 5.2 car is 263 km/h (README, from the
-eigenvalues; vehicle_sim.stability finds it independently of the test), so a release at
+Expectations: the free-control flutter speed of the Table 5.2 car is 263 km/h (README; here from
+the eigenvalues of a state matrix assembled by hand from the chapter's equations), so a release at
 280 km/h is unstable and at 150 km/h is not; a 90 deg step at 80 km/h gives about
 ay = v * yaw_gain * dH > 4 m/s^2 (closed form 5.45), a 10 deg step stays below.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from conftest import CONFIG, ROOT
@@ -27,9 +28,56 @@ def run(capsys, *args):
     return code, out.out, out.err
 
 
-def test_flutter_speed_matches_the_readme():
-    v = stability.free_control_unstable_speed(params.load(DEFAULT))
-    assert v * 3.6 == pytest.approx(263.0, abs=0.5)
+def free_control_matrix(p, v):
+    """d/dt z = A z, z = (beta, yaw rate, dH, dH', d*, d*'), simple level, driver torque 0,
+    assembled by hand from shared/PHYSICS.md (no tyre lag, front steer only, constant v):
+
+    * road wheel on the compliant axle: CR (d* - d) = MS = r FYF (5.24, 5.21) and
+      FYF = CaF (d - beta - lF yaw_rate / v) (5.4, 5.8); eliminating d,
+      FYF = C1 (d* - beta - lF yaw_rate / v) with 1/C1 = 1/CaF + r/CR
+    * FYR = CaR (-beta + lR yaw_rate / v) (5.4, 5.9)
+    * m v (beta' + yaw_rate) = FYF + FYR (5.12 with at = 0, 5.16); Iz yaw_rate' = lF FYF - lR FYR
+      (5.13)
+    * torsion bar MT = CT (dH - iS d*) (5.23); steering wheel JH dH'' = MH - MT - dH_damp dH'
+      with MH = 0 (free control); rack, about the steering axes in road-wheel angle units,
+      JR d*'' = iS AS MT - MS - dR d*' (the pinion torque MT boosted by AS, 5.22)."""
+    vh, s = p.vehicle, p.steering
+    m, Iz, lF, lR = vh.mass, vh.yaw_inertia, vh.cg_to_front_axle, vh.cg_to_rear_axle
+    CF, CRt = p.tyres.cornering_stiffness_front, p.tyres.cornering_stiffness_rear
+    r, iS, AS, CT = s.caster_trail + s.pneumatic_trail, s.ratio, s.assist_ratio, \
+        s.torsion_bar_stiffness
+    C1 = 1.0 / (1.0 / CF + r / s.axle_stiffness)
+    # the forces as rows over z
+    FYF = np.array([-C1, -C1 * lF / v, 0.0, 0.0, C1, 0.0])
+    FYR = np.array([-CRt, CRt * lR / v, 0.0, 0.0, 0.0, 0.0])
+    MT = np.array([0.0, 0.0, CT, 0.0, -CT * iS, 0.0])
+    A = np.zeros((6, 6))
+    A[0] = (FYF + FYR) / (m * v) - np.eye(6)[1]
+    A[1] = (lF * FYF - lR * FYR) / Iz
+    A[2, 3] = 1.0
+    A[3] = (-MT - s.wheel_damping * np.eye(6)[3]) / s.wheel_inertia
+    A[4, 5] = 1.0
+    A[5] = (iS * AS * MT - r * FYF - s.rack_damping * np.eye(6)[5]) / s.rack_inertia
+    return A
+
+
+@pytest.mark.parametrize('name, kmh', [('default.yaml', 263.0), ('power_assist.yaml', 255.0)])
+def test_flutter_speed_matches_a_hand_built_linearisation(name, kmh):
+    """The speed where the largest real part of free_control_matrix's eigenvalues crosses 0
+    (brentq between 50 m/s, stable, and 100 m/s, unstable) against the code's (its bisection
+    stops within 1 mm/s and returns the unstable end: 2 mm/s allowed). README: 263 km/h, 255 km/h
+    with assist ratio 2 (power_assist.yaml's friction is not in the simple level linearised)."""
+    from scipy.optimize import brentq
+    p = params.load(str(CONFIG / name))
+
+    def growth(v):
+        return float(np.max(np.linalg.eigvals(free_control_matrix(p, v)).real))
+
+    assert growth(50.0) < 0.0 < growth(100.0)
+    v_hand = brentq(growth, 50.0, 100.0, xtol=1e-9)
+    assert v_hand * 3.6 == pytest.approx(kmh, abs=0.5)            # README, Table 5.2
+    v = stability.free_control_unstable_speed(p)
+    assert v == pytest.approx(v_hand, abs=2e-3)
     assert stability.free_control_unstable_speed(params.load(str(CONFIG / 'analytic.yaml'))) \
         is None
 
