@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -178,7 +179,15 @@ def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, c
                          '--no-progress', '--measured', bag, '--direction', 'left')
     assert code == 0, err
     html = (out / 'report.html').read_text()
-    assert 'points outside the band' in html or 'points inside the band' in html
+    # the simple level's steering inertia leaves the analytic car's curves only in the step's
+    # transient (the ramp starts at 1 s): some points outside, all of them then, for each of the
+    # three cross plots; the band itself is checked on hand-placed points in test_standard_kpis
+    notes = re.findall(r'<li>([^<]*the band[^<]*)</li>', html)
+    assert len(notes) == 3, notes
+    for note in notes:
+        n, total, t0, t1 = re.search(r': (\d+) of (\d+) points outside the band, '
+                                     r't = ([\d.]+)\.\.([\d.]+) s', note).groups()
+        assert 0 < int(n) < int(total) == 801 and 1.0 <= float(t0) <= float(t1) < 1.5, note
     runs = json.loads((out / 'kpis.json').read_text())
     assert [r['source'] for r in runs] == [ANALYTIC, bag]
     # the measured run is kept too (and the simulated one as a bag): the re-drawn report
@@ -186,6 +195,20 @@ def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, c
     os.remove(out / 'report.html')
     assert _main(capsys, 'report', str(out))[0] == 0
     assert 'the band' in (out / 'report.html').read_text()
+    # the analytic car's own bag as the measurement: every one of its 801 outputs (8 s at
+    # 100 Hz) on the simulated curve, inside whatever band; and a band 1000 units wide takes in
+    # the default car's points too
+    own = str(step_runs / 'runs' / '000-analytic-iso7401-step-left')
+    for measured, band in ((own, []), (bag, ['--band-ay', '1000', '0', '--band-angle', '1000',
+                                             '0', '--band-torque', '1000', '0'])):
+        code, _, err = _main(capsys, 'run', 'iso7401-step', '--params', ANALYTIC, '-o',
+                             str(tmp_path / 'in'), '--no-progress', '--measured', measured,
+                             '--direction', 'left', *band)
+        assert code == 0, err
+        notes = re.findall(r'<li>([^<]*the band[^<]*)</li>',
+                           (tmp_path / 'in' / 'report.html').read_text())
+        assert len(notes) == 3 and all(n.endswith(': all 801 points inside the band')
+                                       for n in notes), notes
 
 
 @pytest.mark.parametrize('argv, message', [

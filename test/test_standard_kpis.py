@@ -186,3 +186,44 @@ def test_errors_are_one_line():
         kpis.loop_width(t, t)
     with pytest.raises(kpis.KpiError, match='zero'):
         kpis.step_kpis(t, 0 * t, t)
+
+
+# --------------------------------------------------------------------------------------------
+# ISO 19364-style tolerance band (report overlays of a measured run)
+# --------------------------------------------------------------------------------------------
+def test_tolerance_band_boundaries_of_a_level_and_a_diagonal_line():
+    """Level line y = -2 (gains act on |y|): eps_y = 0.1 + 0.1 * 2 = 0.3 straight up and down.
+    Diagonal y = x, eps_x = eps_y = e = 0.2 (no gains): d = e sqrt(dx² + dy²) = e sqrt(2) dx,
+    so each boundary lies e/sqrt(2) along the normal (-1, 1)/sqrt(2) and its opposite."""
+    x = np.linspace(0.0, 10.0, 101)
+    xu, yu, xl, yl = kpis.tolerance_band(x, np.full_like(x, -2.0), 0.1, 0.0, 0.1, 0.1)
+    np.testing.assert_allclose(xu, x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(xl, x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(yu, -1.7, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(yl, -2.3, rtol=0, atol=1e-15)
+    x = np.linspace(1.0, 3.0, 21)
+    xu, yu, xl, yl = kpis.tolerance_band(x, x, 0.2, 0.0, 0.2, 0.0)
+    h = 0.2 / math.sqrt(2.0)
+    np.testing.assert_allclose(np.c_[xu, yu, xl, yl], np.c_[x - h, x + h, x + h, x - h],
+                               rtol=0, atol=1e-14)
+
+
+def test_points_inside_and_outside_the_band_are_counted_exactly():
+    """Simulated y = 2 on 0..10 m/s² (dense), eps_x = 0.1, eps_y = 0.1 + 0.1 |y| = 0.3: the band
+    is 1.7..2.3 and, past the ends, the tolerance ellipses ((x - xs)/0.1)² + ((y - 2)/0.3)² <= 1.
+    Hand-placed points, 0.01 either side of each boundary:"""
+    xs = np.linspace(0.0, 10.0, 1001)
+    ys = np.full_like(xs, 2.0)
+    pts = [((5.0, 2.29), False), ((5.0, 2.31), True),        # above: inside, outside
+           ((5.0, 1.71), False), ((5.0, 1.69), True),        # below
+           ((10.09, 2.0), False), ((10.11, 2.0), True),      # beyond the last point
+           # before the first: (0.05/0.1)² + (0.25/0.3)² = 0.944 in; (0.08/0.1)² + ... = 1.33 out
+           ((-0.05, 2.25), False), ((-0.08, 2.25), True),
+           ((3.0, 2.0), False)]                              # on the curve
+    xm, ym = np.array([p for p, _ in pts]).T
+    out = kpis.outside_band(xs, ys, xm, ym, 0.1, 0.0, 0.1, 0.1)
+    assert out.tolist() == [o for _, o in pts]
+    assert int(out.sum()) == 4
+    # twice the width (eps_y 0.6) takes in the points 0.31 away: only the x-limited ones remain
+    wide = kpis.outside_band(xs, ys, xm, ym, 0.1, 0.0, 0.2, 0.2)
+    assert wide.tolist() == [False, False, False, False, False, True, False, False, False]
