@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from conftest import CONFIG, close, steady_state, wait_for
+from conftest import CONFIG, Probe, close, steady_state, wait_for
 from vehicle_sim import model, params
 
 rclpy = pytest.importorskip('rclpy')
@@ -84,7 +84,7 @@ def settle(probe, t_applied, seconds=8.0):
     wait_for(lambda: sim_time(probe) >= t_applied + seconds, 30)
 
 
-def test_angle_step_matches_closed_forms(sim):
+def test_angle_step_matches_closed_forms(sim, ros):
     node, probe = sim
     dH = math.radians(30)
     t = command(probe, 'steering_wheel_angle_cmd', dH)
@@ -111,7 +111,20 @@ def test_angle_step_matches_closed_forms(sim):
     assert list(js.name) == ['steering_wheel', 'road_wheel']
     assert js.position[0] == dH and close(js.effort[0], torque)
     assert js.position[1] > 0 and js.effort[1] > 0      # left steer, aligning torque positive
-    assert odom.header.stamp == probe.last['/clock'].clock or sim_time(probe) > 0
+    # every output is stamped with the simulation time of its frame, which /clock carries just
+    # before the frame's outputs: each odom stamp received (between the first and the last
+    # /clock seen, so that discovery and the in-flight last frame do not count) is a /clock value
+    stamps = Probe(ros.node('stamp_probe'), {'/clock': Clock, 'odom': Odometry},
+                   deep=('/clock', 'odom'))
+    stamps.keep_history |= {'/clock', 'odom'}
+    wait_for(lambda: len(stamps.history['odom']) >= 30, 30)
+    clocks = [c.clock.sec * 10**9 + c.clock.nanosec for c in list(stamps.history['/clock'])]
+    odoms = [o.header.stamp.sec * 10**9 + o.header.stamp.nanosec
+             for o in list(stamps.history['odom'])]
+    inside = [t for t in odoms if clocks and clocks[0] <= t <= clocks[-1]]
+    assert len(inside) >= 20 and set(inside) <= set(clocks), (inside[:5], clocks[:5])
+    assert all(t % 10_000_000 == 0 for t in odoms)              # on the 100 Hz publish grid
+    ros.remove(stamps.node)
 
 
 def test_torque_command_gives_matching_angle(sim):
