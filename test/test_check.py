@@ -6,12 +6,12 @@ import json
 import pathlib
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
-from helpers_bag import (F64, cdr_float64, default_params, params_yaml, simulated_bag)
+from helpers_bag import (F64, cdr_float64, default_params, params_yaml, simulated_bag,
+                         step_commands)
 from vehicle_sim import model
 from vehicle_sim.bag_check import RTOL, check
 from vehicle_sim.bag_cli import main
@@ -230,8 +230,8 @@ def test_check_of_an_offline_manoeuvre_run(tmp_path):
                         '--offline', '--params', str(ROOT / 'config' / 'default.yaml'),
                         '-o', str(tmp_path / 'off')],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
-    if r.returncode != 0 and 'unrecognized arguments' in r.stderr:
-        pytest.skip(f'offline runner options differ: {r.stderr.strip()[-200:]}')
+    # the runner's options are part of its interface (docs/maneuvers.md): a changed option is a
+    # regression to fail on, not a reason to skip
     assert r.returncode == 0, r.stderr
     c = run_cli('check', tmp_path / 'off')
     assert c.returncode == 0, c.stdout + c.stderr
@@ -260,14 +260,19 @@ def test_check_refuses_bags_it_cannot_resimulate(tmp_path):
     assert 'Traceback' not in r.stderr
 
 
-def test_check_is_fast_on_a_long_bag(tmp_path):
-    """A 2-minute 100 Hz bag (the benchmark does 10 minutes)."""
-    simulated_bag(str(tmp_path / 'long'), seconds=120.0)
-    t0 = time.perf_counter()
+def test_check_of_a_long_bag_resimulates_every_step_and_sample(tmp_path):
+    """A 2-minute 100 Hz bag: every one of its 120000 physics steps re-simulated from the 300
+    recorded input changes (an angle or torque command every 0.4 s), every 100 Hz sample of
+    each signal (12001) compared, all identical. How long it takes is bench/bag.py's (a
+    10-minute bag), not a test's: a wall-clock bound fails on a loaded machine, not on a bug."""
+    info = simulated_bag(str(tmp_path / 'long'), seconds=120.0)
     with BagReader(str(tmp_path / 'long')) as bag:
         result = check(bag)
-    assert result.ok
-    assert time.perf_counter() - t0 < 5.0
+    assert result.ok and result.steps == info['steps'] == 120000
+    assert result.input_changes == len(step_commands(120000)) == 300
+    assert len(result.signals) == 5
+    for sig in result.signals:
+        assert len(sig.times) == 12001 and sig.max_error == 0.0, sig.name
     assert RTOL == 1e-9
 
 
