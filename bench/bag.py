@@ -14,6 +14,9 @@
 3. Recording overhead in the step loop, offline proxy for the live 1 kHz case: a Session at
    1 kHz publishing, once publishing serialised messages only, once also recording them;
    reports the extra CPU time of recording and that every published message is in the bag.
+4. play pacing: `vehicle_sim_bag play --rate 2` of a 10 s bag (yaw_rate at 100 Hz), wall time
+   from the first to the last message against the ideal 5 s (test_bag_cli checks what is
+   played, in bag time; how fast is this figure).
 """
 from __future__ import annotations
 
@@ -160,6 +163,26 @@ def bench_check(tmp: str, minutes: float, rate_hz: float) -> None:
           f'(target <= 10 s)')
 
 
+def bench_play(tmp: str, seconds: float, rate: float = 2.0) -> None:
+    """Wall time of play --rate over a bag of `seconds` (the pacing test_bag_cli leaves out)."""
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        print('play: skipped (rclpy not available)')
+        return
+    from helpers_bag import simulated_bag
+    bag = os.path.join(tmp, 'play')
+    simulated_bag(bag, seconds=seconds)
+    exe = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.bag_cli']
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd + ['play', bag, '--rate', f'{rate:g}', '--topics', 'yaw_rate',
+                              '--delay', '0'], capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    print(f'play --rate {rate:g} of a {seconds:g} s bag: {dt:6.2f} s wall incl. start-up, exit '
+          f'{r.returncode} (ideal {seconds / rate:g} s)')
+
+
 def bench_overhead(tmp: str, seconds: float) -> None:
     """CPU time of a 1 kHz-publishing Session with and without the recorder."""
     try:
@@ -237,6 +260,7 @@ def main() -> int:
         bench_writer(tmp, *sizes)
         bench_check(tmp, 0.5 if args.quick else args.minutes, args.rate)
         bench_overhead(tmp, 5.0 if args.quick else 30.0)
+        bench_play(tmp, 10.0)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0

@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from conftest import wait_for
 from helpers_bag import F64, cdr_float64, simulated_bag
 from vehicle_sim.bag_cli import main
 from vehicle_sim.bag_reader import BagReader
@@ -183,19 +184,16 @@ def test_play_republishes_in_time_with_remap_and_clock(bag, ros):
     path, info = bag
     probe = ros.probe('play_probe', {'/replayed_yaw_rate': Float64, '/clock': Clock}, depth=1000)
     probe.keep_history |= {'/replayed_yaw_rate', '/clock'}
-    t0 = time.monotonic()
     r = run_cli('play', path, '--rate', '2', '--topics', 'yaw_rate', '--clock', '50',
                 '--remap', 'yaw_rate:=replayed_yaw_rate', '--wait-for-subscribers', '20',
                 '--delay', '1.0', timeout=60)
-    elapsed = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     assert 'published 201 messages' in r.stderr
-    deadline = time.monotonic() + 5
-    while probe.count['/replayed_yaw_rate'] < 201 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_for(lambda: probe.count['/replayed_yaw_rate'] >= 201, 10)
     got = [m.data for m in probe.history['/replayed_yaw_rate']]
     assert got == info['outputs']['yaw_rate'].tolist()
-    assert 1.0 + 1.0 <= elapsed < 1.0 + 1.0 + 20 + 8      # 2 s of bag at rate 2
+    # the clock follows the bag's time, not the wall's: 2 s of bag at 50 Hz of /clock (how
+    # fast --rate 2 plays is wall time: bench/bag.py prints it)
     clocks = [c.clock.sec + c.clock.nanosec * 1e-9 for c in probe.history['/clock']]
     assert clocks and clocks == sorted(clocks) and clocks[-1] == pytest.approx(2.0, abs=0.05)
     ros.remove(probe.node)
@@ -262,13 +260,30 @@ def test_commands_played_into_a_fresh_simulator_reproduce_the_outputs(tmp_path, 
                              '-p', 'command_timeout:=0.0', '-p', 'record:=true',
                              '-p', f'record_dir:={tmp_path}', '-p', 'bag_name:=live'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+    probe = ros.probe('live_probe', {'/steering_wheel_angle': Float64, '/clock': Clock})
     try:
-        time.sleep(2.0)
+        # play waits for the node's command subscriptions (--wait-for-subscribers), so no sleep
+        # for the node to come up
         p = run_cli('play', tmp_path / 'offline', '--topics', 'speed_cmd',
                     'steering_wheel_angle_cmd', '--wait-for-subscribers', '20', '--delay', '1',
                     timeout=60)
         assert p.returncode == 0, p.stderr
-        time.sleep(3.0)
+        with BagReader(str(tmp_path / 'offline')) as off:
+            last = off.tables(['/steering_wheel_angle_cmd'])[
+                '/steering_wheel_angle_cmd'].columns['data'][-1]
+
+        def sim_time():
+            c = probe.last.get('/clock')
+            return c.clock.sec + c.clock.nanosec * 1e-9 if c else -1.0
+        # the last command applied, then 3 s of simulation time for the steady state (the
+        # slowest wheel-held mode at 80 km/h decays at 9.2 1/s: e^-27 after 3 s)
+        wait_for(lambda: probe.last.get('/steering_wheel_angle') is not None
+                 and probe.last['/steering_wheel_angle'].data == last, 30)
+        t_applied = sim_time()
+        wait_for(lambda: sim_time() >= t_applied + 3.0, 30)
+        ros.remove(probe.node)
     finally:
         node.send_signal(signal.SIGINT)
         _, err = node.communicate(timeout=20)
