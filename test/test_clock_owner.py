@@ -7,7 +7,6 @@ keeps publishing it. The shipped configs use `/**:`, so `-r __node:=sim1` gets t
 """
 from __future__ import annotations
 
-import time
 
 import pytest
 
@@ -47,10 +46,23 @@ def test_readme_second_car_leaves_the_clock_to_the_first(ros):
     try:
         probe = ros.probe('probe_clock', {'/car2/yaw_rate': Float64, '/yaw_rate': Float64})
         wait_for(lambda: probe.count['/car2/yaw_rate'] and probe.count['/yaw_rate'], 60)
-        time.sleep(1.0)         # discovery of every endpoint
-        infos = probe.node.get_publishers_info_by_topic('/clock')
-        owners = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
-        assert owners == ['/vehicle_sim'], owners
+
+        def publishes(name, ns):
+            try:
+                return {t for t, _ in probe.node.get_publisher_names_and_types_by_node(name, ns)}
+            except Exception:          # rclpy: the node is not in the graph yet
+                return set()
+
+        def clock_owners():
+            infos = probe.node.get_publishers_info_by_topic('/clock')
+            return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
+        # a node's publishers reach the graph together (its entities info), so once the second
+        # car's yaw_rate publisher is listed, a /clock publisher of it would be too
+        wait_for(lambda: '/car2/yaw_rate' in publishes('sim1', '/car2')
+                 and '/yaw_rate' in publishes('vehicle_sim', '/') and clock_owners(), 60)
+        assert '/clock' not in publishes('sim1', '/car2')
+        assert '/clock' in publishes('vehicle_sim', '/')
+        assert clock_owners() == ['/vehicle_sim'], clock_owners()
         ros.remove(probe.node)
     finally:
         results = [stop(p) for p in (first, second)]

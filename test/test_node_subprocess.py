@@ -95,10 +95,13 @@ def test_two_cars_isolated_by_namespace_then_sigterm(ros):
         probe = ros.probe('probe_ns', topics)
         for ns, angle in cars.items():
             drive(probe, ns + '/', angle)
-        # each car only follows its own command
+        # each car only follows its own command; then 8 s of each car's simulation time (800
+        # outputs at 100 Hz; a dropped message only makes it more) for the steady state
         wait_for(lambda: probe.last['/car1/yaw_rate'].data > 0.05
                  and probe.last['/car2/yaw_rate'].data < -0.025, 30)
-        time.sleep(0.5)
+        n0 = dict(probe.count)
+        wait_for(lambda: all(probe.count[f'{ns}/yaw_rate'] >= n0[f'{ns}/yaw_rate'] + 800
+                             for ns in cars), 60)
         r1, r2 = probe.last['/car1/yaw_rate'].data, probe.last['/car2/yaw_rate'].data
         assert r1 / r2 == pytest.approx(-2.0, rel=0.01)
         assert probe.last['/car1/steering_wheel_angle'].data == 0.2
