@@ -1,6 +1,8 @@
 """launch/vehicle_sim.launch.py with the real `ros2 launch` (ROS 2's launch and launch_ros).
 
-Skipped, saying why, where those are missing: they are not on PyPI (a ROS 2 install has them).
+Skipped, saying why, where those are missing: they are not on PyPI (a ROS 2 install has them);
+test_launch_file.py checks the launch file without them (CI). Where they are installed but the
+ros2 CLI is not, the module fails in CI (CI=true) instead of skipping.
 The checks are made over DDS by a receiver in this process: the namespaces the arguments ask for,
 exactly one /clock publisher (the first car) with a second car, and a manoeuvre that is driven
 against the car and ends the launch.
@@ -23,11 +25,18 @@ LAUNCH_FILE = ROOT / 'launch' / 'vehicle_sim.launch.py'
 ROS2 = pathlib.Path(sys.executable).parent / 'ros2'
 
 if importlib.util.find_spec('launch_ros') is None or importlib.util.find_spec('launch') is None:
+    # not on PyPI, so never in the pip venv (CI's included): the launch file is checked there
+    # without them, by test_launch_file.py
     pytest.skip('ROS 2 launch packages (launch, launch_ros) are not installed: they are not on '
-                'PyPI; a ROS 2 install provides them', allow_module_level=True)
+                'PyPI; a ROS 2 install provides them (test_launch_file.py checks the launch file '
+                'without them)', allow_module_level=True)
 if not ROS2.exists():
-    pytest.skip(f'no ros2 CLI beside {sys.executable} (ros2launch): `ros2 launch` cannot run',
-                allow_module_level=True)
+    # launch_ros is there, so this is a ROS 2 install: in CI a missing ros2 CLI is a broken
+    # environment to fail on, not a reason to skip the real launch
+    why = f'no ros2 CLI beside {sys.executable} (ros2launch): `ros2 launch` cannot run'
+    if os.environ.get('CI') == 'true':
+        pytest.fail(why, pytrace=False)
+    pytest.skip(why, allow_module_level=True)
 
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
