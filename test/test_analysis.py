@@ -397,3 +397,70 @@ def test_characteristics_dict():
                                                    / (2 * math.pi))
     with pytest.raises(ValueError):
         analysis.characteristics(p, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Table 5.1: steering-wheel / sideslip angle gradient at constant radius
+# --------------------------------------------------------------------------------------------
+def _hand_steering_wheel_sideslip_gradient(p):
+    """dδH/dβ at constant radius R, front steer only, derived from PHYSICS.md:
+
+    steady state (5.12 with β' = ψ'' = 0, 5.13): FYF + FYR = m ay and FYF lF = FYR lR, so
+        FYF = m ay lR / l,  FYR = m ay lF / l;
+    rear axle (5.4, 5.9 with ψ'/v = 1/R): FYR = CR (-β + lR / R), so
+        β = lR / R - m lF ay / (l CR)               ->  dβ/day|R = -m lF / (l CR);
+    front axle (5.4, 5.8; compliance through CF,eff 5.28, δ = δH / iS 5.17):
+        δH / iS = β + lF / R + FYF / CF = l / R + m ay (lR / CF - lF / CR) / l
+                                                    ->  dδH/day|R = iS m (CR lR - CF lF) / (CF CR l);
+    the ratio, the mass and the wheelbase cancel:
+        dδH/dβ = -iS (CR lR - CF lF) / (CF lF)
+    negative for an understeering car (the wheel turns in while β falls), positive oversteering."""
+    v, s = p.vehicle, p.steering
+    r = s.caster_trail + s.pneumatic_trail
+    CS = 1.0 / (1.0 / s.axle_stiffness + 1.0 / (s.torsion_bar_stiffness * s.ratio ** 2
+                                                * s.assist_ratio))          # 5.27
+    CF = 1.0 / (1.0 / p.tyres.cornering_stiffness_front + r / CS)            # 5.28
+    CR = p.tyres.cornering_stiffness_rear
+    lF, lR = v.cg_to_front_axle, v.cg_to_rear_axle
+    return -s.ratio * (CR * lR - CF * lF) / (CF * lF)
+
+
+@pytest.mark.parametrize('path, changes, sign', [
+    (DEFAULT, {}, -1.0), (POWER_ASSIST, {}, -1.0),
+    # a weak rear axle: CR lR < CF,eff lF, oversteering (K = -4.9e-4 s²/m², critical speed
+    # 162 km/h)
+    (DEFAULT, {'tyres.cornering_stiffness_rear': 100000.0}, 1.0)])
+def test_steering_wheel_sideslip_gradient_is_the_closed_form(path, changes, sign):
+    p = car(path).replace(**changes)
+    want = _hand_steering_wheel_sideslip_gradient(p)
+    assert math.copysign(1.0, want) == sign
+    assert analysis.steering_wheel_sideslip_gradient(p) == pytest.approx(want, rel=1e-12)
+    if path == DEFAULT and not changes:
+        # Table 5.2 car: -16 (220000 - 119422) / 119422 = -13.475 (CF,eff of README to 5 digits)
+        assert want == pytest.approx(-16.0 * (220000.0 - 119422.0) / 119422.0, rel=1e-4)
+
+
+def test_steering_wheel_sideslip_gradient_from_simulated_steady_states():
+    """Second method: steady states of the analytic level (angle mode, 12 s each) at three
+    speed/angle pairs; in the linear model δH = a/R + Gδ ay and β = b/R + Gβ ay exactly, so a
+    least-squares fit over (1/R, ay) gives Gδ / Gβ, the gradient at constant radius."""
+    p = car(os.path.join(ROOT, 'config', 'analytic.yaml'))
+    rows, dH, beta = [], [], []
+    for kmh, deg in ((40, 20.0), (80, 30.0), (110, 15.0)):
+        v = kmh * KMH
+        sim = model.Simulator(p)
+        sim.reset(v)
+        sim.set_inputs(steering_wheel_angle=math.radians(deg), speed=v)
+        sim.advance(12000)
+        r, b = sim.output('yaw_rate'), sim.output('sideslip_angle')
+        rows.append([r / v, v * r])                     # 1/R = ψ'/v, ay = v ψ' (5.29)
+        dH.append(math.radians(deg))
+        beta.append(b)
+    A = np.array(rows)
+    (_, g_dH), *_ = np.linalg.lstsq(A, np.array(dH), rcond=None)
+    (_, g_beta), *_ = np.linalg.lstsq(A, np.array(beta), rcond=None)
+    # the slowest yaw mode (110 km/h) decays at 7.45 1/s: after 12 s e^-89, nothing is left but
+    # rounding (measured: 2e-15 relative); 1e-12 allows for the platform's last bits
+    assert g_dH / g_beta == pytest.approx(_hand_steering_wheel_sideslip_gradient(p), rel=1e-12)
+    assert analysis.steering_wheel_sideslip_gradient(p) == pytest.approx(g_dH / g_beta,
+                                                                         rel=1e-12)
