@@ -84,14 +84,45 @@ def test_decay_and_frequency_match_the_free_control_eigenvalues(test, kmh):
         assert run.kpis['time_to_centre'] > 0.0
 
 
-def test_evaluate_finds_the_release_in_the_torque():
-    """The simulated series evaluates to the simulation's KPIs with the release instant found
-    from the driver torque (0 N m exactly from the release on: torque mode)."""
-    p = H.load('default.yaml')
-    for test in ('iso17288-release', 'iso17288-pulse'):
-        run = TESTS[test].simulate(p, 'left')[0]
-        expected = {k: v for k, v in run.kpis.items() if k != 'lateral_acceleration_at_release'}
-        assert TESTS[test].evaluate(run.series) == expected
+@pytest.mark.parametrize('test', ['iso17288-release', 'iso17288-pulse'])
+def test_evaluate_finds_the_release_in_the_torque(test):
+    """A hand-made record: the wheel held (MH = 2 N m) until t_r = 2 s, its last sample, then
+    0 N m; from t_r on psi' = r0 x(t - t_r) and dH = d0 x(t - t_r) with the decaying cosine x of
+    test_kpis_of_a_decaying_oscillation (closed forms there). Before t_r the release record
+    holds r0 and d0 (a steady circle), the pulse record ramps up to them over 0.3 s (so the
+    pulse's reference peaks are r0 and d0 at t_r too). evaluate must find t_r from the torque
+    alone and give those closed forms."""
+    zeta, fn, t_r, r0, d0 = 0.3, 1.2, 2.0, 0.2, 0.5
+    wn = 2 * math.pi * fn
+    s, w = zeta * wn, wn * math.sqrt(1 - zeta ** 2)
+    t = np.arange(8001) * 1e-3
+    tp = t - t_r
+    before = np.ones_like(t) if test == 'iso17288-release' else np.clip((tp + 0.3) / 0.3, 0, 1)
+    x = np.where(tp >= 0, np.exp(-s * tp) * np.cos(w * tp), before)
+    torque = np.where(tp <= 0, 2.0, 0.0)
+    series = Series(t=t, yaw_rate=r0 * x, steering_wheel_angle=d0 * x,
+                    steering_wheel_torque=torque)
+    assert iso17288.release_instant(series, 0.05) == t_r
+    phi = math.atan(s / w)
+    overshoot = math.exp(-s * (math.pi - phi) / w) * math.cos(phi)
+    want = {'yaw_rate_overshoot': overshoot, 'steering_wheel_angle_overshoot': overshoot,
+            'yaw_rate_log_decrement': 2 * math.pi * s / w, 'damping_ratio': zeta,
+            'yaw_rate_frequency': w / (2 * math.pi),
+            'residual_yaw_rate': r0 * abs(math.exp(-3 * s) * math.cos(3 * w)),
+            'time_to_centre': math.pi / (2 * w) if test == 'iso17288-release' else None,
+            'yaw_rate_at_release': r0}
+    got = TESTS[test].evaluate(series)
+    assert set(got) == set(want)
+    for key, value in want.items():
+        # extrema and the zero crossing are located on 1 kHz samples (interpolated): measured
+        # errors 1.5e-8 (overshoot), 1.4e-7 (frequency), 2.5e-6 (time to centre); 1e-5 above
+        assert got[key] == (None if value is None else pytest.approx(value, rel=1e-5)), key
+    # the torque says where the release is: let go 0.5 s later, the residual is read 3.5 s
+    # into the oscillation
+    late = Series(t=t, yaw_rate=r0 * x, steering_wheel_angle=d0 * x,
+                  steering_wheel_torque=np.where(tp <= 0.5, 2.0, 0.0))
+    assert TESTS[test].evaluate(late)['residual_yaw_rate'] == pytest.approx(
+        r0 * abs(math.exp(-3.5 * s) * math.cos(3.5 * w)), rel=1e-9)
 
 
 def test_evaluate_needs_the_release_instant():
