@@ -51,7 +51,15 @@ def steady_state(p, v: float, *, sw_angle: float | None = None, sw_torque: float
     return yaw_rate, beta, yaw_rate / gain, yaw_rate * torque_per_yaw_rate
 
 
-def close(actual: float, expected: float, rel: float = 0.005) -> bool:
+# Steady states reached after the tests' 8-10 s of simulation time at 80 km/h: the slowest
+# mode (free control: -5.0 1/s; wheel held: -9.2 1/s) has decayed by e^-40 or more, and the
+# model meets these closed forms to rounding (measured offline, default and analytic levels,
+# angle and torque mode: at most 2.5e-14 relative, sideslip). 1e-9 is that with headroom for
+# other platforms' last bits, and bag_check's RTOL.
+CLOSE_REL = 1e-9
+
+
+def close(actual: float, expected: float, rel: float = CLOSE_REL) -> bool:
     return math.isfinite(actual) and abs(actual - expected) <= rel * abs(expected)
 
 

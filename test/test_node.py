@@ -102,7 +102,7 @@ def test_angle_step_matches_closed_forms(sim, ros):
     assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
     assert close(odom.twist.twist.angular.z, yaw_rate)
     assert close(math.atan2(odom.twist.twist.linear.y, odom.twist.twist.linear.x), beta)
-    assert close(math.hypot(odom.twist.twist.linear.x, odom.twist.twist.linear.y), V, 1e-3)
+    assert close(math.hypot(odom.twist.twist.linear.x, odom.twist.twist.linear.y), V)
     q = odom.pose.pose.orientation
     assert abs(q.x) + abs(q.y) == 0 and q.z ** 2 + q.w ** 2 == pytest.approx(1.0)
     assert close(imu.angular_velocity.z, yaw_rate) and close(imu.linear_acceleration.y,
