@@ -257,11 +257,14 @@ def test_friction_gives_hysteresis_around_the_analytic_line(name):
         for column, key, half in ((4, 'steering_wheel_angle', half_dH),
                                   (5, 'steering_wheel_torque', half_MH)):
             up, down = _branch(rows, 1, column, ay), _branch(rows, 3, column, ay)
-            # quantitatively: the loop's half-width is the sliding friction, within 10 % (the
-            # rest is the ramp's dynamic lag, ~3 % of it in dH, see the frictionless level)
-            assert (up - down) / 2 == pytest.approx(half, rel=0.10), (ay, key)
-            # and the loop is centred on the analytic line (within 10 % of its half-width)
-            assert abs((up + down) / 2 - line[key]) < 0.10 * half, (ay, key)
+            # quantitatively: the loop's half-width is the sliding friction. Measured at 1.75 to
+            # 2.5 m/s^2: dH +0.8..+1.8 % (complex), +3.0..+4.3 % (power assist) wider: the ramp's
+            # dynamic lag (the frictionless level's own dH gap is 3-7 % of these half-widths),
+            # relatively twice as much with AS = 2, which halves the friction's dH half-width;
+            # MH -0.5..-1.2 %: the pre-sliding element not quite fully slid. Asserted within
+            # 5 %, and the centre within 2.5 % of the half-width (measured at most 1.9 %)
+            assert (up - down) / 2 == pytest.approx(half, rel=0.05), (ay, key)
+            assert abs((up + down) / 2 - line[key]) < 0.025 * half, (ay, key)
     # holding 4 m/s^2 between the branches, the torque stays inside the loop
     hold = rows[rows[:, 0] == 2]
     line = car.steady_radius(R, AY_HIGH)['steering_wheel_torque']

@@ -149,10 +149,13 @@ def test_steering_torque_peaks_before_lateral_acceleration(limit_run):
     assert i_mh < i_ay
     assert ay[i_mh] < 0.9 * ay[i_ay]
     # where the trail derivation puts it: the quasi-static MS(ay) of the front axle with load
-    # transfer peaks at that lateral acceleration (10 %: friction, assist dynamics, lag)
+    # transfer peaks at that lateral acceleration. Measured on this ramp: 0.17 % (mu 1) and
+    # 0.07 % (mu 0.5) below it, the simple level (no friction) alike; at half the ramp rate
+    # 0.5 % and 0.2 %. The torque is flat at its peak, so a small difference in it (the ramp's
+    # lag, friction) moves the peak's place much more than its value: 1 % asserted
     cf = A.steering_torque_over_lateral_acceleration(p)
     ay_peak = cf['lateral_acceleration'][np.argmax(cf['aligning_torque'])]
-    assert ay[i_mh] == pytest.approx(ay_peak, rel=0.1)
+    assert ay[i_mh] == pytest.approx(ay_peak, rel=0.01)
 
 
 def sine_with_dwell(p, amplitude, speed=80 / 3.6):
