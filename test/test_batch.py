@@ -195,12 +195,21 @@ def _arrays():
 def test_run_rejects_an_input_stream_shorter_than_the_run():
     x, u, P = _arrays()
     U = np.tile(u, (10, 1))
-    with pytest.raises((ValueError, IndexError)):
+    with pytest.raises(ValueError, match=r'^model\.run: U needs one row per step \(or a single '
+                       r'row\)$'):
         M.run(x, U, P, H_STEP, 20, np.zeros((0, M.NY)), 1)
 
 
-@pytest.mark.parametrize('what', ['x', 'U', 'P', 'Y', 'decimation'])
-def test_run_rejects_wrong_shapes(what):
+STATE, INPUT, PARAMETERS = ('model: state vector must have NX entries',
+                            'model: input vector must have NU entries',
+                            'model: parameter vector must have NP entries (see pack())')
+
+
+@pytest.mark.parametrize('what, message', [
+    ('x', STATE), ('U', INPUT), ('P', PARAMETERS),
+    ('Y', 'model.run: Y must be (rows, NY) and decimation >= 1'),
+    ('decimation', 'model.run: Y must be (rows, NY) and decimation >= 1')])
+def test_run_rejects_wrong_shapes(what, message):
     x, u, P = _arrays()
     U, Y, dec = u.reshape(1, M.NU), np.zeros((2, M.NY)), 1
     if what == 'x':
@@ -213,8 +222,9 @@ def test_run_rejects_wrong_shapes(what):
         Y = np.zeros((2, 3))
     else:
         dec = 0
-    with pytest.raises((ValueError, IndexError, ZeroDivisionError)):
+    with pytest.raises(ValueError) as err:
         M.run(x, U, P, H_STEP, 2, Y, dec)
+    assert str(err.value) == message
 
 
 @pytest.mark.parametrize('what', ['X', 'U', 'P', 'rows'])
@@ -229,20 +239,24 @@ def test_run_batch_rejects_wrong_shapes(what):
         PP = PP[:, :10].copy()
     else:
         U = U[:2].copy()                      # fewer input rows than vehicles
-    with pytest.raises((ValueError, IndexError)):
+    with pytest.raises(ValueError) as err:
         M.run_batch(X, U, PP, H_STEP, 2)
+    assert str(err.value) == 'model.run_batch: X, U, P must be (N, NX), (N, NU), (N, NP)'
 
 
-@pytest.mark.parametrize('kernel', ['step', 'outputs', 'derivatives'])
-def test_single_kernels_reject_short_arrays(kernel):
+@pytest.mark.parametrize('kernel, message', [
+    ('step', STATE), ('outputs', 'model.outputs: output vector must have NY entries'),
+    ('derivatives', INPUT)])
+def test_single_kernels_reject_short_arrays(kernel, message):
     x, u, P = _arrays()
-    with pytest.raises((ValueError, IndexError)):
+    with pytest.raises(ValueError) as err:
         if kernel == 'step':
             M.step(x[:5].copy(), u, P, H_STEP)
         elif kernel == 'outputs':
             M.outputs(x, u, P, np.zeros(3))
         else:
             M.derivatives(x, u[:3].copy(), P, np.zeros(M.NX))
+    assert str(err.value) == message
 
 
 # --------------------------------------------------------------------------------------------
