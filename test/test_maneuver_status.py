@@ -140,7 +140,7 @@ def test_no_linear_range_note_for_magic_formula_tyres(capsys, tmp_path):
     mf = str(CONFIG / 'limit_handling.yaml')
     p = params.load(mf)
     assert p.tyres.model == 'magic_formula'
-    v, deg = 80 / 3.6, 30.0
+    v, deg = 80 / 3.6, 45.0
     linear = p.replace(**{'tyres.model': 'linear'})
     assert v * analysis.yaw_gain(linear, v) * math.radians(deg) > model.LINEAR_RANGE_LAT_ACC
     code, out, err = run(capsys, 'step_steer', '--speed-kmh', '80', '--amplitude-deg', str(deg),

@@ -205,14 +205,15 @@ def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, c
     # 100 Hz) on the simulated curve, inside whatever band; and a band 1000 units wide takes in
     # the default car's points too
     own = str(step_runs / 'runs' / '000-analytic-iso7401-step-left')
-    for measured, band in ((own, []), (bag, ['--band-ay', '1000', '0', '--band-angle', '1000',
-                                             '0', '--band-torque', '1000', '0'])):
+    for i, (measured, band) in enumerate((
+            (own, []), (bag, ['--band-ay', '1000', '0', '--band-angle', '1000', '0',
+                              '--band-torque', '1000', '0']))):
         code, _, err = _main(capsys, 'run', 'iso7401-step', '--params', ANALYTIC, '-o',
-                             str(tmp_path / 'in'), '--no-progress', '--measured', measured,
+                             str(tmp_path / f'in{i}'), '--no-progress', '--measured', measured,
                              '--direction', 'left', *band)
         assert code == 0, err
         notes = re.findall(r'<li>([^<]*the band[^<]*)</li>',
-                           (tmp_path / 'in' / 'report.html').read_text())
+                           (tmp_path / f'in{i}' / 'report.html').read_text())
         assert len(notes) == 3 and all(n.endswith(': all 801 points inside the band')
                                        for n in notes), notes
 

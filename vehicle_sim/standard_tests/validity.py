@@ -60,8 +60,11 @@ def model_verdict(bits: int) -> Optional[tuple[str, str]]:
     """(status, message) where the model's status bits (or-ed over a run) say the run has no
     answer, else None."""
     if bits & model.STATUS_DIVERGED:
+        cause = ('; the car ran above its critical speed (oversteer: 1 + K v^2 <= 0, 5.42)'
+                 if bits & model.STATUS_ABOVE_CRITICAL_SPEED else '')
         return DIVERGED, ('the model left its range (a state reached its hold: sideslip or yaw '
-                          'rate beyond what any car reaches); no KPI of this run is physical')
+                          f'rate beyond what any car reaches){cause}; no KPI of this run is '
+                          'physical')
     if bits & model.STATUS_ABOVE_CRITICAL_SPEED:
         return UNSTABLE, 'the car ran above its critical speed (oversteer: 1 + K v^2 <= 0, 5.42)'
     if bits & model.STATUS_FREE_CONTROL_UNSTABLE:
