@@ -47,6 +47,35 @@ def produced():
     return kpis, values
 
 
+def test_kpi_names_table_lists_what_every_test_produces():
+    """kpi_names.KPI_NAMES (the keys a run without an answer carries, all null) is what each
+    test's answered runs give, name for name and in order."""
+    from vehicle_sim.standard_tests.kpi_names import KPI_NAMES
+    car = params.load(str(CONFIG / 'default.yaml'))
+    assert set(KPI_NAMES) == set(TESTS)
+    for name, test in TESTS.items():
+        opts = {k: v for k, v in CHEAP.get(name, {}).items() if k in test.defaults}
+        for r in test.simulate(car, 'right', **opts):
+            assert r.status in ('ok', 'failed gate'), (name, r.status, r.message)
+            assert tuple(r.kpis) == KPI_NAMES[name], name
+
+
+def test_a_run_without_an_answer_lists_every_kpi_as_null():
+    """An amplitude past the lock (input_limited) and a car above its critical speed
+    (diverged): every KPI name of the test present, each None."""
+    from vehicle_sim.standard_tests.kpi_names import KPI_NAMES
+    car = params.load(str(CONFIG / 'default.yaml'))
+    lock = car.steering.max_wheel_angle
+    (run,) = TESTS['iso7401-step'].simulate(car, 'left', amplitude=1.5 * lock)
+    assert run.status == 'input_limited'
+    assert run.kpis == dict.fromkeys(KPI_NAMES['iso7401-step'])
+    soft = car.replace(**{'tyres.cornering_stiffness_rear': 50000.0})
+    for name in ('iso7401-sine', 'iso13674-weave'):
+        (run,) = TESTS[name].simulate(soft, 'left', speed=100 / 3.6)
+        assert run.status == 'diverged', run.message
+        assert run.kpis == dict.fromkeys(KPI_NAMES[name]), name
+
+
 def test_every_kpi_of_every_test_has_a_unit(produced):
     kpis, values = produced
     missing = sorted(f'{test}: {k}' for k, test in kpis.items() if not report.units(k)[0])

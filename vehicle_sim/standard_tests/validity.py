@@ -150,6 +150,8 @@ def judged(test_name: str, simulate: Callable) -> Callable:
     """A test's simulate(params, direction, **options) whose runs all carry a status: NoAnswer
     from the procedure becomes one run without KPIs; every other run is judged."""
     from .catalogue import TestRun
+    from .kpi_names import KPI_NAMES
+    names = KPI_NAMES.get(test_name, ())
 
     @functools.wraps(simulate)
     def run(params, direction, **overrides):
@@ -158,10 +160,10 @@ def judged(test_name: str, simulate: Callable) -> Callable:
         except NoAnswer as exc:
             return [TestRun(test_name, '', direction, {'speed': overrides.get('speed'),
                                                        **exc.run},
-                            {k: None for k in exc.kpis}, None, {}, exc.status, exc.message)]
+                            void(exc.kpis or names), None, {}, exc.status, exc.message)]
         except KpiError as exc:          # the run happened, its record gives no KPI
-            return [TestRun(test_name, '', direction, {'speed': overrides.get('speed')}, {},
-                            None, {}, FAILED, f'no KPI from the run: {exc}')]
+            return [TestRun(test_name, '', direction, {'speed': overrides.get('speed')},
+                            void(names), None, {}, FAILED, f'no KPI from the run: {exc}')]
         linear = params.tyres.model == 'linear'
         return [judge(r, linear) for r in made]
     return run
