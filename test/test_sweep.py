@@ -442,3 +442,22 @@ tests: [{name}]
         for key, value in run.kpis.items():
             if isinstance(value, float) and math.isfinite(value):
                 assert row[key] == value, key
+
+
+def test_step_steer_past_a_cars_steering_lock_is_input_limited(tmp_path):
+    """A car whose lock (steering.max_wheel_angle) is below the step's amplitude cannot be
+    steered as asked: its row is input_limited without KPIs, the other car's row answers."""
+    text = f"""base: {DEFAULT}
+vary:
+  steering.max_wheel_angle: {{values: [0.04, 9.0]}}
+speeds_kmh: [80.0]
+tests: [{{name: step_steer, amplitude: 0.05, duration: 2.0}}]
+"""
+    table = run_study(load_study(_study(tmp_path, text)), str(tmp_path / 'o'), workers=1,
+                      progress=False, plots=False)
+    rows = {row['steering.max_wheel_angle']: row for row in table.to_pylist()}
+    short, long = rows[0.04], rows[9.0]
+    assert short['status'] == 'input_limited'
+    assert '0.05 rad' in short['message'] and 'steering.max_wheel_angle' in short['message']
+    assert short['response_time_63'] is None and short['yaw_gain'] is None
+    assert long['status'] == 'ok' and long['yaw_gain'] > 0.0

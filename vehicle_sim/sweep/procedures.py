@@ -267,11 +267,21 @@ def _step_steer(cars, speeds, options) -> list[list[dict]]:
     """All rows of the batch in one model.run_batch_outputs call per physics rate: the
     steering-wheel angle command per step shared by all cars, outputs every d steps."""
     from .. import model
+    from .. import input_limits
     results: list[list[dict] | None] = [_invalid(p) for p in cars]
     groups: dict[float, list[int]] = {}
+    peak = abs(float(options['amplitude']))        # the step holds its amplitude
     for i, p in enumerate(cars):
-        if results[i] is None:
-            groups.setdefault(1.0 / p.simulation.physics_rate_hz, []).append(i)
+        if results[i] is not None:
+            continue
+        limit = input_limits.saturation_limit(p, 'steering_wheel_angle_cmd')
+        if limit is not None and peak > limit[0]:
+            # the session would hold the wheel at the lock: the row is another run than asked
+            results[i] = [{'status': 'input_limited',
+                           'message': f'the step of {peak:g} rad exceeds the steering lock '
+                                      f'{limit[0]:g} rad ({limit[2]})'}]
+            continue
+        groups.setdefault(1.0 / p.simulation.physics_rate_hz, []).append(i)
     outputs = np.array([model.OUTPUT_NAMES.index(n) for n in STEP_STEER_SERIES], np.int64)
     for h, rows in groups.items():
         n_steps, d, commands = step_steer_schedule(options, h)
