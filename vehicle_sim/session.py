@@ -34,14 +34,17 @@ last one (and only flags it), `release` switches to torque mode with 0 N m (free
 rear-steer and disturbance commands always hold. Before the first steering command the wheel is
 held at 0 rad (angle mode).
 
-Optional collaborators, all duck-typed, so this module stays ROS-free:
-  codec     builds and serialises messages (vehicle_sim.messages.Codec): outputs(stamp_ns, y, u,
-            params) -> [(name, msg)], applied_inputs(k, u), clock(stamp_ns), command(name, value),
+Optional collaborators, whose contracts are the Protocols below (so this module stays
+ROS-free: any object with these methods will do):
+  codec     a MessageCodec, builds and serialises messages (the node's: vehicle_sim's messages
+            Codec): outputs(stamp_ns, y, u, params) -> [(name, msg)], applied_inputs(k, u),
+            clock(stamp_ns), command(name, value), scalar(value),
             diagnostics(stamp_ns, status_name, level, message, values), serialize(msg) -> bytes.
   publish   callable(name, msg_or_cdr_bytes): the node's publishers (name is a key of TOPICS).
             When a recorder is attached, the CDR bytes are serialised once and published as is.
-  recorder  write(topic, type_name, cdr_bytes, log_time_ns), write_metadata(name, dict[str,str]);
-            an exception or a non-empty `.error` stops recording, never the simulation.
+  recorder  a BagRecorder: write(topic, type_name, cdr_bytes, log_time_ns),
+            write_metadata(name, dict[str,str]); an exception or a non-empty `.error` stops
+            recording, never the simulation.
   on_frame  callable(k, stamp_ns, y, u) at every publish boundary (numeric outputs, no ROS).
   on_recorder_error  callable(message) called once when recording stops (the node logs it at
             ERROR); the message is the recorder's one line, e.g. 'recording stopped: cannot
@@ -58,7 +61,7 @@ from __future__ import annotations
 import json
 import math
 import threading
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Protocol
 
 import numpy as np
 import yaml
@@ -218,10 +221,41 @@ def _finite(name: str, value: Any) -> str | None:
     return None
 
 
+class MessageCodec(Protocol):
+    """Builds the ROS messages of a step and serialises them to CDR (the node's codec; a
+    test may pass any object with these methods)."""
+
+    def outputs(self, t_ns: int, y: np.ndarray, u: np.ndarray,
+                params: Params) -> Iterable[tuple[str, Any]]: ...
+
+    def applied_inputs(self, k: int, u: np.ndarray) -> Any: ...
+
+    def clock(self, t_ns: int) -> Any: ...
+
+    def command(self, name: str, value: Any) -> Any: ...
+
+    def scalar(self, value: float) -> Any: ...
+
+    def diagnostics(self, t_ns: int, status_name: str, level: int, message: str,
+                    values: Mapping[str, str]) -> Any: ...
+
+    def serialize(self, msg: Any) -> bytes: ...
+
+
+class BagRecorder(Protocol):
+    """Where a session records: CDR messages on named topics and metadata records (the MCAP
+    writer). An exception, or a non-empty `error` attribute, stops recording, never the car."""
+
+    def write(self, topic: str, type_name: str, cdr: bytes, log_time_ns: int) -> Any: ...
+
+    def write_metadata(self, name: str, data: Mapping[str, str]) -> Any: ...
+
+
 class Session:
     """One car: a model.Simulator plus command, step, publish and record bookkeeping."""
 
-    def __init__(self, params: Params, *, codec: Any = None, recorder: Any = None,
+    def __init__(self, params: Params, *, codec: MessageCodec | None = None,
+                 recorder: BagRecorder | None = None,
                  publish: Callable[[str, Any], None] | None = None,
                  on_frame: Callable[[int, int, np.ndarray, np.ndarray], None] | None = None,
                  topic_names: Mapping[str, str] | None = None, status_name: str = 'vehicle_sim',
