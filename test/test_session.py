@@ -313,3 +313,36 @@ def test_steady_state_closed_forms_offline(config):
     assert close(y[model.Y_YAW_RATE], yaw_rate)
     assert close(y[model.Y_SIDESLIP], beta)
     assert close(y[model.Y_SW_TORQUE], torque)
+
+
+def test_outputs_are_stamped_with_the_time_of_their_own_state(tmp_path):
+    """A steering-wheel angle command applied at the boundary t_c = 0.5 s moves the wheel
+    within the next physics step (angle mode: the wheel follows its command over one step h),
+    so the output stamped t_c still shows 0 rad and the next one, t_c + 10 ms at 100 Hz, the
+    command. Every output of a frame carries that frame's stamp; the first frame is t = 0.
+    A stamp off by one publish period either way breaks the first or the second equality."""
+    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.messages import Codec
+    from vehicle_sim.recorder import Recorder
+    p = params.load(str(CONFIG / 'default.yaml'))
+    assert decimation_of(p) == 10 and p.simulation.physics_rate_hz == 1000.0
+    rec = Recorder(str(tmp_path / 'bag'))
+    s = Session(p, codec=Codec(), recorder=rec)
+    assert s.submit('steering_wheel_angle_cmd', 0.1, at_step=500) is None
+    s.run_to(1000)
+    s.close()
+    rec.close()
+    with BagReader(str(tmp_path / 'bag')) as bag:
+        data = bag.tables(['/steering_wheel_angle', '/odom', '/yaw_rate'])
+    sw = data['/steering_wheel_angle']
+    t = np.asarray(sw.times, dtype=np.int64)
+    angle = np.asarray(sw.columns['data'])
+    assert t[0] == 0 and np.all(np.diff(t) == 10_000_000)
+    i = int(np.nonzero(t == 500_000_000)[0][0])
+    assert angle[i] == 0.0 and angle[i + 1] == 0.1
+    odom = data['/odom']
+    stamps = (np.asarray(odom.columns['header.stamp.sec'], dtype=np.int64) * 10**9
+              + np.asarray(odom.columns['header.stamp.nanosec'], dtype=np.int64))
+    assert np.array_equal(stamps, np.asarray(odom.times, dtype=np.int64))
+    assert np.array_equal(np.asarray(odom.times), t)
+    assert np.array_equal(np.asarray(data['/yaw_rate'].times), t)

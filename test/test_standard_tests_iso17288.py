@@ -40,6 +40,13 @@ def test_kpis_of_a_decaying_oscillation():
     assert k['time_to_centre'] == pytest.approx(math.pi / (2 * w), abs=1e-6)   # interpolated
     assert k['residual_yaw_rate'] == pytest.approx(
         0.2 * abs(math.exp(-3 * s) * math.cos(3 * w)), rel=1e-6)
+    # a larger yaw rate earlier in the record (a steering correction 1 s before the release):
+    # the overshoot is still relative to the yaw rate at the release, not to the record's peak
+    bump = np.where((t > 0.5) & (t < 1.0), 1.6, x)
+    k2 = iso17288.free_oscillation(Series(t=t, yaw_rate=0.2 * bump,
+                                          steering_wheel_angle=0.5 * bump), t_r)
+    assert k2['yaw_rate_overshoot'] == pytest.approx(k['yaw_rate_overshoot'], rel=1e-12)
+    assert k2['yaw_rate_at_release'] == pytest.approx(0.2, rel=1e-12)
     # a monotonic decay: no overshoot, no damping ratio
     k = iso17288.free_oscillation(Series(t=t, yaw_rate=np.where(tp >= 0, np.exp(-tp), 1.0),
                                          steering_wheel_angle=np.ones_like(t)), t_r)
