@@ -8,7 +8,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={'vehicle_sim': ['msg_definitions/*.msg', 'live/foxglove_layout.json']},
+    package_data={'vehicle_sim': ['msg_definitions/*.msg', 'ros/live/foxglove_layout.json']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -25,8 +25,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'vehicle_sim_node = vehicle_sim.node:main',
-            'vehicle_sim_maneuver = vehicle_sim.maneuver:main',
+            'vehicle_sim_node = vehicle_sim.ros.node:main',
+            'vehicle_sim_maneuver = vehicle_sim.ros.maneuver:main',
             'vehicle_sim_characteristics = vehicle_sim.characteristics:main',
             'vehicle_sim_bag = vehicle_sim.bag_cli:main',
             'vehicle_sim_test = vehicle_sim.standard_tests.cli:main',

@@ -5,7 +5,7 @@
     .venv/bin/python bench/bag.py --quick    # smaller sizes, a smoke run
 
 1. Writer throughput (offline): Recorder.write of pre-serialised messages, (a) Float64 only,
-   (b) the node's per-frame mix (5 Float64, Odometry, Imu, JointState as vehicle_sim.messages
+   (b) the node's per-frame mix (5 Float64, Odometry, Imu, JointState as vehicle_sim.ros.messages
    serialises them), zstd chunks, fsync per chunk. Target >= 100,000 messages/s.
 2. check of a 10-minute bag at 100 Hz: a Session run (1 kHz physics, an input change every 2 s,
    every output topic) written by the Recorder, then `vehicle_sim_bag check` on it, timed in
@@ -42,7 +42,7 @@ def _frame_messages():
     """(topic, type, cdr) of one publish frame, serialised like the node does."""
     from rclpy.serialization import serialize_message
 
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     p = prm.load(str(ROOT / 'config' / 'default.yaml'))
     y = np.linspace(0.1, 2.0, model.NY)
     codec = Codec()
@@ -113,7 +113,7 @@ def bench_writer(tmp: str, n_float: int, n_frames: int, recorder=Recorder, label
 
 def make_long_bag(path: str, minutes: float, rate_hz: float) -> tuple[int, float]:
     """A Session run (all output topics) into a bag; returns (messages, seconds)."""
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.session import Session
     p = prm.load(str(ROOT / 'config' / 'default.yaml')).replace(publish_rate_hz=rate_hz,
                                                                  command_timeout=0.0)
@@ -188,7 +188,7 @@ def bench_overhead(tmp: str, seconds: float) -> None:
     try:
         from rclpy.serialization import serialize_message
 
-        from vehicle_sim.messages import Codec
+        from vehicle_sim.ros.messages import Codec
         from vehicle_sim.session import Session
     except ImportError:
         print('recording overhead: skipped (rclpy not available)')

@@ -5,7 +5,8 @@
     .venv/bin/python bench/node_cpu.py --tree old=/tmp/main --tree new=.   # side by side
 
 Each tree is a directory holding a `vehicle_sim` package (e.g. `git archive main vehicle_sim |
-tar -x -C /tmp/main`); its node runs as `python -m vehicle_sim.node` with PYTHONPATH=<tree>, the
+tar -x -C /tmp/main`); its node runs as `python -m vehicle_sim.ros.node` (`vehicle_sim.node` in a
+tree from before the ROS shell moved into vehicle_sim/ros/) with PYTHONPATH=<tree>, the
 same config as bench/node.py (config/default.yaml, physics 1 kHz, publish 100 Hz, /clock on,
 recording on unless --no-record). Per run, in this order, alternating the trees every repeat:
 
@@ -46,7 +47,7 @@ from rclpy.qos import QoSProfile  # noqa: E402
 from node import Listener, cpu_seconds, stop_node  # noqa: E402  (bench/node.py)
 
 def all_topics():
-    from vehicle_sim.node import VehicleSimNode
+    from vehicle_sim.ros.node import VehicleSimNode
     from vehicle_sim.session import OUTPUT_TOPICS
     out = {}
     for name, (topic, type_name) in OUTPUT_TOPICS.items():
@@ -66,7 +67,10 @@ def all_topics():
 
 def start(tree: str, record: bool, bag_dir: str, rtf: float) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=tree)
-    cmd = [sys.executable, '-m', 'vehicle_sim.node', '--ros-args', '--params-file',
+    # (an older tree, compared side by side, has its node at vehicle_sim/node.py)
+    module = 'vehicle_sim.ros.node' if (pathlib.Path(tree) / 'vehicle_sim' / 'ros' / 'node.py') \
+        .exists() else 'vehicle_sim.node'
+    cmd = [sys.executable, '-m', module, '--ros-args', '--params-file',
            str(ROOT / 'config' / 'default.yaml'), '-p', 'command_timeout:=0.0',
            '-p', 'publish_clock:=true', '-p', f'real_time_factor:={rtf}']
     if record:

@@ -3,7 +3,7 @@
 `simulated_bag` follows docs/design.md's boundary order itself with model.Simulator / model.run:
 at boundary k apply the commands (u_k), emit an applied-inputs record if u changed, publish the
 outputs of (x_k, u_k) every `decimation` steps, then step. The CDR bytes are built by hand
-(Float64 and Float64MultiArray), so this needs neither rclpy nor vehicle_sim.messages.
+(Float64 and Float64MultiArray), so this needs neither rclpy nor vehicle_sim.ros.messages.
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ import pytest
 from conftest import CONFIG, ROOT
 from vehicle_sim import bag_check, model, params
 from vehicle_sim.bag_reader import BagReader
-from vehicle_sim.maneuver import main
+from vehicle_sim.ros.maneuver import main
 from vehicle_sim.session import Session
 
 sys.path.insert(0, str(ROOT / 'tools'))

@@ -111,7 +111,7 @@ def test_check_handles_irregular_output_stamps(tmp_path):
 
 def test_check_of_a_session_run_with_parameter_change_and_reset(tmp_path):
     pytest.importorskip('rclpy')
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.session import Session
     rec = Recorder(str(tmp_path / 's'))
     s = Session(default_params(), codec=Codec(), recorder=rec)
@@ -141,7 +141,7 @@ def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path)
     states are part of x), the hands-on driver and the four stamped JointState outputs
     re-simulate bit for bit, across a parameter change and a reset."""
     pytest.importorskip('rclpy')
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.session import Session
     p = default_params(**{'steering.model': 'complex', 'steering.eps_dead_time_steps': 3.0,
                           'steering.eps_bandwidth': 30.0, 'steering.eps_max_torque_rate': 200.0,
@@ -175,7 +175,7 @@ def test_check_of_a_steer_by_wire_session_run(tmp_path):
     """Steer-by-wire: the rack reference's and the feedback actuator's registers and the
     rack loop re-simulate bit for bit, with the new signals and a switch back to mechanical."""
     pytest.importorskip('rclpy')
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.session import Session
     p = default_params(**{'steering.system': 'steer_by_wire',
                           'steering.rack_actuator_dead_time_steps': 4.0,
@@ -242,7 +242,7 @@ def test_check_of_a_bag_from_before_coasting(tmp_path):
 def test_check_of_an_offline_manoeuvre_run(tmp_path):
     """The manoeuvre engineer's offline runner writes bags that check re-simulates exactly."""
     pytest.importorskip('rclpy')
-    r = subprocess.run([sys.executable, '-m', 'vehicle_sim.maneuver', 'step_steer',
+    r = subprocess.run([sys.executable, '-m', 'vehicle_sim.ros.maneuver', 'step_steer',
                         '--amplitude-deg', '30', '--speed-kmh', '80', '--duration', '3',
                         '--offline', '--params', str(ROOT / 'config' / 'default.yaml'),
                         '-o', str(tmp_path / 'off')],

@@ -16,7 +16,7 @@ rclpy = pytest.importorskip('rclpy')
 from std_msgs.msg import Float64  # noqa: E402
 
 from test_node_subprocess import EXE, start, stop  # noqa: E402
-from vehicle_sim.node import VehicleSimNode  # noqa: E402
+from vehicle_sim.ros.node import VehicleSimNode  # noqa: E402
 
 DEFAULT = str(CONFIG / 'default.yaml')
 

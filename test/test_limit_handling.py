@@ -257,7 +257,7 @@ def test_road_friction_topic_changes_mu_and_the_bag_rechecks(tmp_path):
     pytest.importorskip('rclpy')
     from vehicle_sim.bag_check import check
     from vehicle_sim.bag_reader import BagReader
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.recorder import Recorder
     from vehicle_sim.session import Session
     rec = Recorder(str(tmp_path / 'mu'))

@@ -1,4 +1,4 @@
-"""Live view (vehicle_sim.live): geometry, URDF, /tf bytes, and the running node's markers,
+"""Live view (vehicle_sim.ros.live): geometry, URDF, /tf bytes, and the running node's markers,
 joint_states, robot_description and Foxglove WebSocket server.
 
 Expectations come from outside the code under test: yaw from a quaternion by the textbook ZYX
@@ -29,7 +29,7 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import wait_for
-from vehicle_sim.live import geometry, robot
+from vehicle_sim.ros.live import geometry, robot
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
@@ -345,9 +345,9 @@ def test_foxglove_layout_shows_the_outputs_the_node_serves():
     import importlib.resources
 
     from vehicle_sim import msg_definitions
-    from vehicle_sim.live.markers import TOPIC
+    from vehicle_sim.ros.live.markers import TOPIC
     from vehicle_sim.session import OUTPUT_TOPICS
-    layout = json.loads(importlib.resources.files('vehicle_sim.live')
+    layout = json.loads(importlib.resources.files('vehicle_sim.ros.live')
                         .joinpath('foxglove_layout.json').read_text())
     panels = layout['configById']
 

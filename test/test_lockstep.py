@@ -10,7 +10,7 @@ import time
 import pytest
 
 from vehicle_sim import params
-from vehicle_sim.lockstep import Lockstep
+from vehicle_sim.ros.lockstep import Lockstep
 from vehicle_sim.params import ParameterError
 
 from conftest import CONFIG

@@ -21,7 +21,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import steady_state
-from vehicle_sim import maneuver, params
+from vehicle_sim import params
+from vehicle_sim.ros import maneuver
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DEFAULT = str(ROOT / 'config' / 'default.yaml')

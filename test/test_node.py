@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from vehicle_sim.node import VehicleSimNode  # noqa: E402
+from vehicle_sim.ros.node import VehicleSimNode  # noqa: E402
 
 P = params.load(str(CONFIG / 'default.yaml'))
 V = 80 / 3.6
@@ -208,7 +208,7 @@ def test_float64_data_reads_every_encapsulation():
     each encapsulation, and as rclpy serializes it."""
     import struct
     from rclpy.serialization import serialize_message
-    from vehicle_sim.node import float64_data
+    from vehicle_sim.ros.node import float64_data
     assert float64_data(serialize_message(Float64(data=-0.125))) == -0.125
     assert float64_data(b'\x00\x00\x00\x00' + struct.pack('>d', 2.5)) == 2.5   # CDR, BE
     assert float64_data(b'\x00\x07\x00\x00' + struct.pack('<d', 3.5)) == 3.5   # PLAIN_CDR2
@@ -298,7 +298,7 @@ def test_cdr_codec_equals_message_codec():
     """The node's fast CDR templates decode to exactly what the message builders make."""
     import numpy as np
     from rclpy.serialization import deserialize_message, serialize_message
-    from vehicle_sim import messages
+    from vehicle_sim.ros import messages
     from vehicle_sim.session import TOPICS, Session
     rng = np.random.default_rng(3)
     slow, fast = messages.Codec(), messages.CdrCodec()

@@ -1,4 +1,4 @@
-"""Outputs go out over DDS only while subscribed (vehicle_sim.publishers); the bag records every
+"""Outputs go out over DDS only while subscribed (vehicle_sim.ros.publishers); the bag records every
 output at every publish period regardless, and a subscriber that appears mid-run receives.
 
 Expected values come from a second source, not from the publishing code: the bag's own
@@ -20,10 +20,10 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from vehicle_sim import publishers  # noqa: E402
+from vehicle_sim.ros import publishers  # noqa: E402
 from vehicle_sim.bag_check import check  # noqa: E402
 from vehicle_sim.bag_reader import BagReader  # noqa: E402
-from vehicle_sim.node import VehicleSimNode  # noqa: E402
+from vehicle_sim.ros.node import VehicleSimNode  # noqa: E402
 from vehicle_sim.session import OUTPUT_TOPICS  # noqa: E402
 
 

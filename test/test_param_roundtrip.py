@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 
 from test_node import overrides  # noqa: E402
-from vehicle_sim.node import VehicleSimNode  # noqa: E402
+from vehicle_sim.ros.node import VehicleSimNode  # noqa: E402
 
 BOOST = {'steering.boost_torque': [0.0, 1.0, 3.0, 6.0],
          'steering.boost_assist': [0.0, 0.5, 4.0, 15.0]}

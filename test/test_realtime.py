@@ -21,7 +21,7 @@ pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_setscheduler'), reason='n
 
 PROBE = r'''
 import json, os, threading
-from vehicle_sim import realtime
+from vehicle_sim.ros import pacing as realtime
 out = {}
 ready, done = threading.Event(), threading.Event()
 def other():                      # a thread that exists before enter(): switched too

@@ -133,7 +133,8 @@ def _all_kinds_messages():
     pytest.importorskip('rclpy')
     from rclpy.serialization import serialize_message
 
-    from vehicle_sim import messages, model
+    from vehicle_sim import model
+    from vehicle_sim.ros import messages
     y = np.arange(model.NY, dtype=float) * 0.1 + 0.05
     out = []
     for k in range(50):
@@ -649,7 +650,7 @@ def test_recover_keeps_finalised_files_and_is_idempotent(tmp_path):
 
 def test_session_run_round_trips_through_both_readers(tmp_path):
     pytest.importorskip('rclpy')
-    from vehicle_sim.messages import Codec
+    from vehicle_sim.ros.messages import Codec
     from vehicle_sim.session import Session
     frames = []
     rec = Recorder(str(tmp_path / 's'))

@@ -138,7 +138,7 @@ def test_the_session_publishes_and_records_the_errors_at_every_publish_boundary(
     pytest.importorskip('rclpy')
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64
-    from vehicle_sim.messages import CdrCodec
+    from vehicle_sim.ros.messages import CdrCodec
     # a straight path along y = 1 m: the car (at y = 0, yaw 0) is 1 m right of it
     p = P.replace(**{'reference_path.points': [-10.0, 1.0, 1000.0, 1.0]})
     rec = _Recorder()
@@ -164,7 +164,7 @@ def test_the_node_takes_a_nav_msgs_path_and_publishes_the_errors(ros):
     from nav_msgs.msg import Path
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64
-    from vehicle_sim.node import VehicleSimNode
+    from vehicle_sim.ros.node import VehicleSimNode
     from conftest import wait_for
     flat = params.flat_from_yaml_text((CONFIG / 'default.yaml').read_text())
     flat.update({'real_time_factor': 5.0, 'command_timeout': 0.0})

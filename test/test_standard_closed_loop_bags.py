@@ -213,7 +213,7 @@ def test_no_bags_keeps_none(tmp_path, capsys):
 
 
 def test_a_session_started_from_a_state_records_it_and_resets_to_it(tmp_path):
-    from vehicle_sim.messages import CdrCodec
+    from vehicle_sim.ros.messages import CdrCodec
     from vehicle_sim.recorder import Recorder
     from vehicle_sim.session import Session
 

@@ -25,7 +25,7 @@ import pytest
 import helpers_tf2_msgs
 from conftest import wait_for
 from vehicle_sim import msg_definitions
-from vehicle_sim.live import robot
+from vehicle_sim.ros.live import robot
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import TransformStamped  # noqa: E402

@@ -39,7 +39,7 @@ def test_the_node_warns_once_for_each_bad_topic(ros, capfd):
     (on the shared rclpy throttle the second was dropped)."""
     pytest.importorskip('rclpy')
     from test_node import overrides
-    from vehicle_sim.node import VehicleSimNode
+    from vehicle_sim.ros.node import VehicleSimNode
 
     node = VehicleSimNode(context=ros.context, parameter_overrides=overrides())
     try:

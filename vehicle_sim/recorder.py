@@ -57,7 +57,7 @@ from mcap.writer import MCAP0_MAGIC
 
 from . import __version__
 from . import bag_lock, msg_definitions
-from .realtime import name_os_thread
+from .ros.pacing import name_os_thread
 from .rosbag2_yaml import INT64_MAX, bag_metadata, qos_yaml, to_yaml, write_metadata_yaml
 
 MAGIC = MCAP0_MAGIC

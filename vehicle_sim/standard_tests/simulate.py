@@ -291,7 +291,7 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
     bags the same way. The Session applies every command as given (no command timeout, no
     angle-command interpolation: the table already holds every step's input)."""
-    from ..messages import CdrCodec
+    from ..ros.messages import CdrCodec
     from ..recorder import Recorder, recorder_options
     from ..session import Session
 

@@ -148,7 +148,7 @@ def _flat_overrides(overrides: Mapping[str, Any]) -> list[str]:
 def node_executable() -> list[str]:
     """The installed vehicle_sim_node next to this Python (what pip put in bin/)."""
     exe = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
-    return [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.node']
+    return [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.ros.node']
 
 
 class DiagnosticsProbe:
@@ -242,7 +242,7 @@ class InProcessSimulator:
                  bag_name: str = 'run', record: bool = True):
         from rclpy.parameter import Parameter
 
-        from ..node import VehicleSimNode
+        from ..ros.node import VehicleSimNode
         from ..params import flat_from_yaml_text, read_params_file
         self.ros = ros
         self.bag = pathlib.Path(bag_dir) / bag_name

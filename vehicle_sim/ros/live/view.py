@@ -25,9 +25,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from .. import messages, model, reference_path
+from ... import model, reference_path
+from .. import messages
 from ..publishers import quiet_publisher
-from ..params import ParameterError
+from ...params import ParameterError
 from . import robot
 from .geometry import Pose2D
 from .markers import TOPIC as MARKER_TOPIC

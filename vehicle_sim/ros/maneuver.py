@@ -34,13 +34,13 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, UInt32
 
-from . import analysis, maneuvers, model
-from .input_limits import MAX_SPEED
-from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
+from .. import analysis, maneuvers, model
+from ..input_limits import MAX_SPEED
+from ..maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
 from .messages import CdrCodec
-from .params import ParameterError, Params, load
-from .recorder import Recorder, recorder_options
-from .session import Session
+from ..params import ParameterError, Params, load
+from ..recorder import Recorder, recorder_options
+from ..session import Session
 
 PROG = 'vehicle_sim_maneuver'
 EXIT_UNSTABLE = 3            # the manoeuvre ran, but diverged or went unstable

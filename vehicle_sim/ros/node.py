@@ -63,18 +63,18 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from . import params as params_mod  # noqa: E402
-from . import realtime  # noqa: E402
+from .. import params as params_mod  # noqa: E402
+from . import pacing as realtime  # noqa: E402
 from .live.view import LiveView  # noqa: E402
 from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, \
     Lockstep  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
-from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
+from ..params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .publishers import OutputPublishers  # noqa: E402
-from .reference_path import PathError, ReferencePath  # noqa: E402
-from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
+from ..reference_path import PathError, ReferencePath  # noqa: E402
+from ..session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
                       recording_stopped, step_ns_of)
-from .throttle import Throttle  # noqa: E402
+from ..throttle import Throttle  # noqa: E402
 
 NODE_NAME = 'vehicle_sim'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -336,7 +336,7 @@ class VehicleSimNode(Node):
         name = n.bag_name or time.strftime('vehicle_sim_%Y%m%d_%H%M%S')
         path = os.path.join(n.record_dir, name)
         try:
-            from .recorder import Recorder, recorder_options
+            from ..recorder import Recorder, recorder_options
             rec = Recorder(path, **recorder_options(n))
         except Exception as exc:  # noqa: BLE001 - reported like the recorder's own errors
             return None, recording_stopped(f'cannot record to {path}: {exc}')

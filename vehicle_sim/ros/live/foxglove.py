@@ -10,8 +10,8 @@ time (so Foxglove's clock follows /clock: real time, free running or lockstep al
 """
 from __future__ import annotations
 
-from .. import msg_definitions
-from ..params import ParameterError
+from ... import msg_definitions
+from ...params import ParameterError
 
 
 class FoxgloveServer:

@@ -51,8 +51,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, UInt32
 
-from . import model
-from .session import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
+from .. import model
+from ..session import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
 
 GRAVITY = 9.80665
 JOINT_NAMES = ['steering_wheel', 'road_wheel']

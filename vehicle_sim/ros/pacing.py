@@ -88,7 +88,7 @@ def leave() -> None:
 
 def check(priority: float) -> int:
     """The priority as an int; ParameterError unless it is a whole number (0 = off)."""
-    from .params import ParameterError
+    from ..params import ParameterError
     if priority != int(priority):
         raise ParameterError(f"parameter 'simulation.realtime_priority' = {priority:g} must be "
                              'a whole number')
