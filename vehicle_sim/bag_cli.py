@@ -22,6 +22,7 @@ import sys
 import time
 
 from .bag_reader import BagError, BagReader
+from .ros import runtime
 
 EXIT_OK, EXIT_MISMATCH, EXIT_ERROR = 0, 1, 2
 PROGRESS_MIN_BYTES = 16 << 20     # auto progress bar from this compressed size on
@@ -322,10 +323,9 @@ def _msg_class(type_name: str):
 def _ros_init():
     try:
         import rclpy
-        from rclpy.signals import SignalHandlerOptions
     except ImportError:
         raise BagError('rclpy is not available: source a ROS 2 Jazzy environment') from None
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    runtime.init()
     return rclpy
 
 
@@ -392,8 +392,7 @@ def cmd_play(args) -> int:
             return _play(rclpy, bag, topics, classes, remap, args, stop)
         finally:
             stop.restore()
-            if rclpy.ok():
-                rclpy.shutdown()
+            runtime.shutdown()
     finally:
         bag.close()
 
@@ -566,8 +565,7 @@ def cmd_record(args) -> int:
         if rec is not None:
             rec.close()
         stop.restore()
-        if rclpy.ok():
-            rclpy.shutdown()
+        runtime.shutdown()
     return EXIT_OK
 
 

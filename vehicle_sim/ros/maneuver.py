@@ -26,7 +26,6 @@ import sys
 import time
 from typing import Optional, Sequence
 
-import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -37,6 +36,7 @@ from std_msgs.msg import Float64, UInt32
 from .. import analysis, maneuvers, model
 from ..input_limits import MAX_SPEED
 from ..maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
+from . import runtime
 from .messages import CdrCodec
 from ..params import ParameterError, Params, load
 from ..recorder import Recorder, recorder_options
@@ -291,8 +291,7 @@ def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float,
 
 def run_live(maneuver: Maneuver, rate_hz: float, wait_timeout: float, argv: Sequence[str]) -> dict:
     """Publish the manoeuvre to a running simulator; returns its final outputs by name."""
-    rclpy.init(args=list(argv))
-    try:
+    with runtime.running(argv, signals=True):
         node = ManeuverPublisher(maneuver, rate_hz, wait_timeout)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
@@ -304,8 +303,6 @@ def run_live(maneuver: Maneuver, rate_hz: float, wait_timeout: float, argv: Sequ
         if isinstance(node.result, Exception):
             raise node.result
         return node.result
-    finally:
-        rclpy.try_shutdown()
 
 
 class ManeuverPublisher(Node):

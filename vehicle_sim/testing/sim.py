@@ -65,15 +65,13 @@ class RosContext:
     second on this 2-core machine, against ~1500 on the single-threaded one.)"""
 
     def __init__(self, domain_id: int | None = None):
-        import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+
+        from ..ros import runtime
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.domain_id = domain_id
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        self.context = runtime.init(context=Context(), domain_id=domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list = []
         self.spin_errors: list[str] = []
@@ -113,7 +111,8 @@ class RosContext:
                 self.remove(node)
             except Exception:  # noqa: BLE001
                 pass
-        self.context.try_shutdown()
+        from ..ros import runtime
+        runtime.shutdown(self.context)
         self._thread.join(timeout=5)
 
 
