@@ -20,7 +20,7 @@ import pytest
 
 from conftest import wait_for
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 LAUNCH_FILE = ROOT / 'launch' / 'vehicle_sim.launch.py'
 ROS2 = pathlib.Path(sys.executable).parent / 'ros2'
 

@@ -20,7 +20,7 @@ import pytest
 
 from vehicle_sim import maneuvers, params
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 LAUNCH_FILE = ROOT / 'launch' / 'vehicle_sim.launch.py'
 TREE = ast.parse(LAUNCH_FILE.read_text(), str(LAUNCH_FILE))
 EXPECTED = {   # the module docstring's argument list, with its defaults

@@ -31,7 +31,7 @@ from mcap_ros2.decoder import DecoderFactory
 from conftest import wait_for
 from vehicle_sim.ros.live import geometry, robot
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
 
 

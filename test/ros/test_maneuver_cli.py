@@ -24,7 +24,7 @@ from conftest import steady_state
 from vehicle_sim import params
 from vehicle_sim.ros import maneuver
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 DEFAULT = str(ROOT / 'config' / 'default.yaml')
 BIN = pathlib.Path(sys.executable).parent
 V80 = 80 / 3.6

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_setscheduler'), reason='not Linux')

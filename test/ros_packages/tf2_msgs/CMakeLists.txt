@@ -1,7 +1,7 @@
 # TEST-ONLY build of tf2_msgs, messages only (TFMessage, TF2Error; not the srv/action of the real
 # package, ros2/geometry2 jazzy, whose interface files these are). PyPI has no tf2_msgs wheel, so
 # test/helpers_tf2_msgs.py builds this against the ROS 2 Jazzy wheels in the venv (rosidl
-# generators, type supports, geometry_msgs) for test/test_tf_dds.py. It writes msg/*.msg from
+# generators, type supports, geometry_msgs) for test/ros/test_tf_dds.py. It writes msg/*.msg from
 # vehicle_sim/msg_definitions (the Jazzy definitions) before configuring. Not installed anywhere
 # but the test's cache in the venv; a ROS install has the real tf2_msgs.
 cmake_minimum_required(VERSION 3.21)
