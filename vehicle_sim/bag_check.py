@@ -18,7 +18,7 @@ Compared signals (every one the bag has): the Float64 output topics named after
 lateral_acceleration, ...), and the numeric fields of odom (nav_msgs/Odometry), imu
 (sensor_msgs/Imu), steering/joint_states and the EPS controller's one-joint states
 torsion_bar_torque, motor_torque, rack_force, steering_wheel_rate (sensor_msgs/JointState,
-session.JOINT_TOPICS) as vehicle_sim.messages fills them, plus their header stamps against the
+session.JOINT_TOPICS) as vehicle_sim.ros.messages fills them, plus their header stamps against the
 log times. Bags from before the EPS motor (7 inputs, 15 or 19 states) re-simulate with its
 command and states at 0.
 
@@ -235,7 +235,7 @@ def resimulate(run: Run, steps: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- signal map
 
 def _expected(type_name: str, field_name: str, Y: np.ndarray, base: str = 'joint_states'):
-    """The model-side value of one message field (vehicle_sim.messages), or None if unknown;
+    """The model-side value of one message field (vehicle_sim.ros.messages), or None if unknown;
     base: the topic's last name component (which JointState it is)."""
     yaw = Y[:, model.Y_YAW]
     v, beta = Y[:, model.Y_SPEED], Y[:, model.Y_SIDESLIP]

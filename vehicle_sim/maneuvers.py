@@ -10,7 +10,7 @@ mode with 0 N m (the driver lets go, Fig. 5.17).
 The registry ``MANEUVERS`` maps a name (``step_steer``, ...) to a ``ManeuverType`` with typed,
 documented options; ``ManeuverType.build(options)`` checks them and returns a ``Maneuver``.
 The standard tests (vehicle_sim/standard_tests/) build their open-loop inputs from these
-profiles where they exist; the CLI (vehicle_sim/maneuver.py) and docs/maneuvers.md follow the
+profiles where they exist; the CLI (vehicle_sim/ros/maneuver.py) and docs/maneuvers.md follow the
 registry.
 
 ``Runner`` is the time-stepping shared by the live publisher and offline runs: it holds the

@@ -418,7 +418,7 @@ TyreParams = _group_class('tyres', 'Axle tyre characteristics (per axle).')
 SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its dynamic levels.')
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
 RoadParams = _group_class('road', 'Road surface (friction).')
-FoxgloveParams = _group_class('foxglove', 'Foxglove live view (vehicle_sim.live).')
+FoxgloveParams = _group_class('foxglove', 'Foxglove live view (vehicle_sim.ros.live).')
 ReferencePathParams = _group_class('reference_path', 'Reference path for lateral errors.')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',

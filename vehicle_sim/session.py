@@ -1,8 +1,8 @@
 """Session: one simulated car with the command / step / publish bookkeeping (no ROS imports).
 
-The node (`vehicle_sim.node`) and offline runs (`vehicle_sim_maneuver --offline`) drive the same
-`Session`; the only thing a driver decides is *up to which step* to run (wall-clock pacing in the
-node, as fast as possible offline). Everything else lives here, per docs/design.md:
+The node (`vehicle_sim.ros.node`) and offline runs (`vehicle_sim_maneuver --offline`) drive the
+same `Session`; the only thing a driver decides is *up to which step* to run (wall-clock pacing
+in the node, as fast as possible offline). Everything else lives here, per docs/design.md:
 
 At every step boundary k (t_k = k*h), in this order:
   1. apply the events queued for k, in arrival order: commands (latest wins), parameter changes,
@@ -35,9 +35,10 @@ rear-steer and disturbance commands always hold. Before the first steering comma
 held at 0 rad (angle mode).
 
 Optional collaborators, all duck-typed, so this module stays ROS-free:
-  codec     builds and serialises messages (vehicle_sim.messages.Codec): outputs(stamp_ns, y, u,
-            params) -> [(name, msg)], applied_inputs(k, u), clock(stamp_ns), command(name, value),
-            diagnostics(stamp_ns, status_name, level, message, values), serialize(msg) -> bytes.
+  codec     builds and serialises messages (vehicle_sim.ros.messages.Codec): outputs(stamp_ns,
+            y, u, params) -> [(name, msg)], applied_inputs(k, u), clock(stamp_ns),
+            command(name, value), diagnostics(stamp_ns, status_name, level, message, values),
+            serialize(msg) -> bytes.
   publish   callable(name, msg_or_cdr_bytes): the node's publishers (name is a key of TOPICS).
             When a recorder is attached, the CDR bytes are serialised once and published as is.
   recorder  write(topic, type_name, cdr_bytes, log_time_ns), write_metadata(name, dict[str,str]);
