@@ -25,13 +25,15 @@ from typing import Iterator, Sequence
 
 def init(args: Sequence[str] | None = None, *, context=None, domain_id: int | None = None,
          signals: bool = False):
-    """Start rclpy (on `context`, default the global one); returns the context."""
+    """Start rclpy on `context` (None: the global one); returns `context` as given, for
+    shutdown(): the global context is left to rclpy, which replaces it after a shutdown so that
+    a later init() in the same process starts afresh."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     rclpy.init(args=None if args is None else list(args), context=context, domain_id=domain_id,
                signal_handler_options=SignalHandlerOptions.ALL if signals
                else SignalHandlerOptions.NO)
-    return context if context is not None else rclpy.get_default_context()
+    return context
 
 
 def shutdown(context=None) -> None:
@@ -49,7 +51,7 @@ def ok(context=None) -> bool:
 @contextlib.contextmanager
 def running(args: Sequence[str] | None = None, *, context=None, domain_id: int | None = None,
             signals: bool = False) -> Iterator:
-    """init() on entry, shutdown() on exit (also after an exception); yields the context."""
+    """init() on entry, shutdown() on exit (also after an exception); yields init()'s result."""
     ctx = init(args, context=context, domain_id=domain_id, signals=signals)
     try:
         yield ctx
