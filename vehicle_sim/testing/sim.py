@@ -65,15 +65,13 @@ class RosContext:
     second on this 2-core machine, against ~1500 on the single-threaded one.)"""
 
     def __init__(self, domain_id: int | None = None):
-        import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+
+        from ..ros import runtime
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.domain_id = domain_id
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        self.context = runtime.init(context=Context(), domain_id=domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list = []
         self.spin_errors: list[str] = []
@@ -113,7 +111,8 @@ class RosContext:
                 self.remove(node)
             except Exception:  # noqa: BLE001
                 pass
-        self.context.try_shutdown()
+        from ..ros import runtime
+        runtime.shutdown(self.context)
         self._thread.join(timeout=5)
 
 
@@ -148,7 +147,7 @@ def _flat_overrides(overrides: Mapping[str, Any]) -> list[str]:
 def node_executable() -> list[str]:
     """The installed vehicle_sim_node next to this Python (what pip put in bin/)."""
     exe = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
-    return [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.node']
+    return [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.ros.node']
 
 
 class DiagnosticsProbe:
@@ -242,7 +241,7 @@ class InProcessSimulator:
                  bag_name: str = 'run', record: bool = True):
         from rclpy.parameter import Parameter
 
-        from ..node import VehicleSimNode
+        from ..ros.node import VehicleSimNode
         from ..params import flat_from_yaml_text, read_params_file
         self.ros = ros
         self.bag = pathlib.Path(bag_dir) / bag_name

@@ -14,14 +14,14 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'sched_setscheduler'), reason='not Linux')
 
 PROBE = r'''
 import json, os, threading
-from vehicle_sim import realtime
+from vehicle_sim.ros import pacing as realtime
 out = {}
 ready, done = threading.Event(), threading.Event()
 def other():                      # a thread that exists before enter(): switched too
