@@ -28,7 +28,7 @@ setup(
             'vehicle_sim_node = vehicle_sim.node:main',
             'vehicle_sim_maneuver = vehicle_sim.maneuver:main',
             'vehicle_sim_characteristics = vehicle_sim.characteristics:main',
-            'vehicle_sim_bag = vehicle_sim.bag_cli:main',
+            'vehicle_sim_bag = vehicle_sim.bags.cli:main',
             'vehicle_sim_test = vehicle_sim.standard_tests.cli:main',
             'vehicle_sim_sweep = vehicle_sim.sweep.cli:main',
         ],

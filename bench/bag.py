@@ -35,7 +35,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from vehicle_sim import model, params as prm  # noqa: E402
-from vehicle_sim.recorder import Recorder  # noqa: E402
+from vehicle_sim.bags.writer import Recorder  # noqa: E402
 
 
 def _frame_messages():
@@ -59,15 +59,22 @@ def _type_of(msg) -> str:
 
 
 def recorder_at(rev: str):
-    """The Recorder class of vehicle_sim/recorder.py at git revision rev (loaded as a module of
-    the vehicle_sim package, so its relative imports resolve to today's modules)."""
+    """The Recorder class of vehicle_sim/bags/writer.py (vehicle_sim/recorder.py before the bag
+    layer became a subpackage) at git revision rev, loaded as a module of its package, so its
+    relative imports resolve to today's modules."""
     import importlib.util
-    src = subprocess.run(['git', '-C', str(ROOT), 'show', f'{rev}:vehicle_sim/recorder.py'],
-                         check=True, capture_output=True, text=True).stdout
-    name = 'vehicle_sim._recorder_' + ''.join(c if c.isalnum() else '_' for c in rev)
+    for path, package in (('vehicle_sim/bags/writer.py', 'vehicle_sim.bags'),
+                          ('vehicle_sim/recorder.py', 'vehicle_sim')):
+        proc = subprocess.run(['git', '-C', str(ROOT), 'show', f'{rev}:{path}'],
+                              capture_output=True, text=True)
+        if proc.returncode == 0:
+            break
+    else:
+        raise SystemExit(f'{rev}: no vehicle_sim/bags/writer.py or vehicle_sim/recorder.py')
+    name = f'{package}._recorder_' + ''.join(c if c.isalnum() else '_' for c in rev)
     mod = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
-    mod.__package__ = 'vehicle_sim'
-    exec(compile(src, f'{rev}:vehicle_sim/recorder.py', 'exec'), mod.__dict__)   # noqa: S102
+    mod.__package__ = package
+    exec(compile(proc.stdout, f'{rev}:{path}', 'exec'), mod.__dict__)   # noqa: S102
     sys.modules[name] = mod
     return mod.Recorder
 
@@ -136,8 +143,8 @@ def make_long_bag(path: str, minutes: float, rate_hz: float) -> tuple[int, float
 
 
 def bench_check(tmp: str, minutes: float, rate_hz: float) -> None:
-    from vehicle_sim.bag_check import check
-    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.bags.check import check
+    from vehicle_sim.bags.reader import BagReader
     bag = os.path.join(tmp, 'long')
     try:
         msgs, dt = make_long_bag(bag, minutes, rate_hz)
@@ -155,7 +162,7 @@ def bench_check(tmp: str, minutes: float, rate_hz: float) -> None:
           f'{"identical" if result.ok else "MISMATCH"}, max error '
           f'{max(s.max_error for s in result.signals):.3g})')
     exe = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
-    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.bag_cli']
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.bags.cli']
     t0 = time.perf_counter()
     r = subprocess.run(cmd + ['check', bag], capture_output=True, text=True)
     dt = time.perf_counter() - t0
@@ -174,7 +181,7 @@ def bench_play(tmp: str, seconds: float, rate: float = 2.0) -> None:
     bag = os.path.join(tmp, 'play')
     simulated_bag(bag, seconds=seconds)
     exe = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
-    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.bag_cli']
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'vehicle_sim.bags.cli']
     t0 = time.perf_counter()
     r = subprocess.run(cmd + ['play', bag, '--rate', f'{rate:g}', '--topics', 'yaw_rate',
                               '--delay', '0'], capture_output=True, text=True)
@@ -213,7 +220,7 @@ def bench_overhead(tmp: str, seconds: float) -> None:
 
     run(None)                                   # warm up numba and the codec
     base = min(run(None) for _ in range(2))
-    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.bags.reader import BagReader
     from vehicle_sim.session import TOPICS
     times = []
     for i in range(2):
@@ -244,7 +251,7 @@ def main() -> int:
                          'alternating, --repeat rounds')
     ap.add_argument('--repeat', type=int, default=3, help='rounds of --old')
     args = ap.parse_args()
-    sys.path.insert(0, str(ROOT / 'test'))
+    sys.path.insert(0, str(ROOT / 'test' / 'bags'))
     tmp = tempfile.mkdtemp(prefix='vehicle_sim_bench_')
     try:
         print(f'python {sys.version.split()[0]}, {os.cpu_count()} cores, bench/bag.py'

@@ -37,14 +37,14 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'test' / 'bags'))
 
 from mcap.writer import CompressionType, Writer  # noqa: E402
 
 from bag import make_long_bag  # noqa: E402
 from vehicle_sim import msg_definitions  # noqa: E402
-from vehicle_sim.bag_reader import BagReader  # noqa: E402
-from vehicle_sim.recorder import Recorder  # noqa: E402
+from vehicle_sim.bags.reader import BagReader  # noqa: E402
+from vehicle_sim.bags.writer import Recorder  # noqa: E402
 
 SETTINGS = [  # (label, compression, level)
     ('zstd 1', 'zstd', 1), ('zstd 3', 'zstd', 3), ('zstd 9', 'zstd', 9),

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
-import struct
 import sys
 import tempfile
 import time
@@ -34,9 +33,9 @@ sys.path.insert(0, str(ROOT / 'bench'))
 from bag import make_long_bag  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 
-from vehicle_sim import bag_reader  # noqa: E402
-from vehicle_sim.bag_reader import BagReader, iter_records  # noqa: E402
-from vehicle_sim.bag_cdr import columns  # noqa: E402
+from vehicle_sim.bags.cdr import columns  # noqa: E402
+from vehicle_sim.bags.mcap import MESSAGE_HEAD, OP_MESSAGE, iter_records  # noqa: E402
+from vehicle_sim.bags.reader import BagReader, Message  # noqa: E402
 
 
 def best(fn, repeat: int) -> tuple[float, object]:
@@ -51,18 +50,17 @@ def best(fn, repeat: int) -> tuple[float, object]:
 def hand_messages(bag: BagReader) -> int:
     """BagReader.messages() as it was before (hand-written record loop), counting messages."""
     n = 0
-    msgh = struct.Struct('<HIQQ')
     for f, c in bag._chunks():  # noqa: SLF001
         data = f.chunk_data(c)
         batch = []
         for op, a, b in iter_records(data):
-            if op != 0x05:
+            if op != OP_MESSAGE:
                 continue
-            cid, _, log, pub = msgh.unpack_from(data, a)
-            batch.append((log, len(batch), cid, pub, a + 22, b))
+            cid, _, log, pub = MESSAGE_HEAD.unpack_from(data, a)
+            batch.append((log, len(batch), cid, pub, a + MESSAGE_HEAD.size, b))
         batch.sort(key=lambda m: (m[0], m[1]))
         for log, _, cid, pub, a, b in batch:
-            bag_reader.Message(f.channels[cid].topic, '', log, pub, data[a:b])
+            Message(f.channels[cid].topic, '', log, pub, data[a:b])
             n += 1
     return n
 

@@ -32,7 +32,7 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'test' / 'bags'))
 
 from mcap._chunk_builder import ChunkBuilder  # noqa: E402
 from mcap.data_stream import RecordBuilder  # noqa: E402
@@ -41,7 +41,7 @@ from mcap.writer import CompressionType, Writer  # noqa: E402
 
 from bag import recorder_at  # noqa: E402
 from vehicle_sim import msg_definitions  # noqa: E402
-from vehicle_sim.recorder import Recorder  # noqa: E402
+from vehicle_sim.bags.writer import Recorder  # noqa: E402
 
 
 def streams(n_float: int, n_frames: int):
@@ -136,7 +136,7 @@ def message_index(entries: int) -> tuple[float, float]:
     idx_s = struct.Struct('<QQ')
     for t, o in pairs:
         packed += idx_s.pack(t, o)
-    from vehicle_sim.recorder import message_index_record
+    from vehicle_sim.bags.writer import message_index_record
     t0 = time.perf_counter()
     a = message_index_record(1, bytes(packed))
     hand = time.perf_counter() - t0

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, ROOT
-from vehicle_sim import bag_check, model, params
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim import model, params
+from vehicle_sim.bags import check as bag_check
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.maneuver import main
 from vehicle_sim.session import Session
 

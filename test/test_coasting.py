@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from vehicle_sim import bag_check, model
+from vehicle_sim import model
+from vehicle_sim.bags import check as bag_check
 from vehicle_sim import params as vparams
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.messages import Codec
-from vehicle_sim.recorder import Recorder
+from vehicle_sim.bags.writer import Recorder
 from vehicle_sim.session import Session
 from vehicle_sim.standard_tests import TESTS, drivers, fmvss126, iso3888, simulate
 

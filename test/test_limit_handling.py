@@ -255,10 +255,10 @@ def test_analytic_level_is_rejected_with_nonlinear_tyres():
 
 def test_road_friction_topic_changes_mu_and_the_bag_rechecks(tmp_path):
     pytest.importorskip('rclpy')
-    from vehicle_sim.bag_check import check
-    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.bags.check import check
+    from vehicle_sim.bags.reader import BagReader
     from vehicle_sim.messages import Codec
-    from vehicle_sim.recorder import Recorder
+    from vehicle_sim.bags.writer import Recorder
     from vehicle_sim.session import Session
     rec = Recorder(str(tmp_path / 'mu'))
     s = Session(LIMIT, codec=Codec(), recorder=rec)

@@ -16,7 +16,7 @@ import pytest
 
 from conftest import CONFIG, ROOT
 from vehicle_sim import analysis, model, params, stability
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.maneuver import EXIT_UNSTABLE, main
 
 DEFAULT = str(CONFIG / 'default.yaml')

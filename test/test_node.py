@@ -250,7 +250,7 @@ def test_reset_service(sim):
 
 
 def test_recording_to_a_bag(ros, tmp_path):
-    pytest.importorskip('vehicle_sim.recorder')
+    pytest.importorskip('vehicle_sim.bags.writer')
     from mcap.reader import make_reader
     node = VehicleSimNode(context=ros.context, parameter_overrides=overrides(
         record=True, record_dir=str(tmp_path), bag_name='run1'))

@@ -21,8 +21,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from vehicle_sim import publishers  # noqa: E402
-from vehicle_sim.bag_check import check  # noqa: E402
-from vehicle_sim.bag_reader import BagReader  # noqa: E402
+from vehicle_sim.bags.check import check  # noqa: E402
+from vehicle_sim.bags.reader import BagReader  # noqa: E402
 from vehicle_sim.node import VehicleSimNode  # noqa: E402
 from vehicle_sim.session import OUTPUT_TOPICS  # noqa: E402
 

@@ -25,7 +25,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from test_node import overrides  # noqa: E402
 from test_recorder import _FillingDisk  # noqa: E402
 from vehicle_sim.node import RecordingError, VehicleSimNode  # noqa: E402
-from vehicle_sim.recorder import Recorder  # noqa: E402
+from vehicle_sim.bags.writer import Recorder  # noqa: E402
 
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_node'
 ERROR = 40        # rcl_interfaces/msg/Log level ERROR

@@ -16,7 +16,7 @@ import pytest
 
 from conftest import CONFIG, close, steady_state
 from vehicle_sim import params
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.maneuver import main
 from vehicle_sim.session import OUTPUT_TOPICS, SIGNAL_TOPICS
 

@@ -14,7 +14,7 @@ import re
 import numpy as np
 import pytest
 
-from vehicle_sim import bag_cli
+from vehicle_sim.bags import cli as bag_cli
 from vehicle_sim.standard_tests import TESTS, cli
 from vehicle_sim.standard_tests.evaluate import read
 

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from vehicle_sim import bag_check, bag_cli, model
+from vehicle_sim import model
+from vehicle_sim.bags import check as bag_check, cli as bag_cli
 from vehicle_sim import params as vparams
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.standard_tests import cli, drivers, simulate
 
 DEFAULT = str(CONFIG / 'default.yaml')
@@ -214,7 +215,7 @@ def test_no_bags_keeps_none(tmp_path, capsys):
 
 def test_a_session_started_from_a_state_records_it_and_resets_to_it(tmp_path):
     from vehicle_sim.messages import CdrCodec
-    from vehicle_sim.recorder import Recorder
+    from vehicle_sim.bags.writer import Recorder
     from vehicle_sim.session import Session
 
     p = vparams.load(DEFAULT)

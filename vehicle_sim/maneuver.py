@@ -9,7 +9,7 @@ Exits 0 when the manoeuvre is done, printing the final outputs (beside the close
 --params names the simulator's params file).
 
 Offline (--offline --params FILE -o BAG): the same manoeuvre, commands and rate, run in-process
-through vehicle_sim.session.Session as fast as possible, recorded by vehicle_sim.recorder.Recorder
+through vehicle_sim.session.Session as fast as possible, recorded by vehicle_sim.bags.writer.Recorder
 into the bag format the node writes. No DDS.
 
 Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1; a
@@ -39,7 +39,7 @@ from .input_limits import MAX_SPEED
 from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
 from .messages import CdrCodec
 from .params import ParameterError, Params, load
-from .recorder import Recorder, recorder_options
+from .bags.writer import Recorder, recorder_options
 from .session import Session
 
 PROG = 'vehicle_sim_maneuver'

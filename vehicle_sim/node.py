@@ -336,7 +336,7 @@ class VehicleSimNode(Node):
         name = n.bag_name or time.strftime('vehicle_sim_%Y%m%d_%H%M%S')
         path = os.path.join(n.record_dir, name)
         try:
-            from .recorder import Recorder, recorder_options
+            from .bags.writer import Recorder, recorder_options
             rec = Recorder(path, **recorder_options(n))
         except Exception as exc:  # noqa: BLE001 - reported like the recorder's own errors
             return None, recording_stopped(f'cannot record to {path}: {exc}')

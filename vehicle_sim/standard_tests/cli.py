@@ -266,7 +266,7 @@ def _do_job(i: int):
 
 
 def cmd_run(args) -> list[TestRun]:
-    from ..bag_cli import Progress
+    from ..bags.cli import Progress
 
     tests = list(TESTS.values()) if args.tests == ['all'] else [_test(n) for n in args.tests]
     overrides = _overrides(args.overrides, tests)

@@ -84,10 +84,10 @@ def read(path: str, signals: Iterable[str], mapping: Optional[Mapping[str, str]]
 
 
 def _read_bag(path: str, signals: list[str], mapping: dict) -> Series:
-    from ..bag_reader import BagError, BagReader
+    from ..bags.reader import BagError, BagReader
 
-    from ..bag_check import recovered_losses
-    from ..bag_recover import span_text
+    from ..bags.check import recovered_losses
+    from ..bags.recover import span_text
 
     wanted = {s: mapping.get(s, DEFAULT_MAP[s]) for s in SIGNALS}
     try:
@@ -142,7 +142,7 @@ def linear_tyres(path: str) -> Optional[bool]:
     concerns linear tyres only."""
     if path.lower().endswith('.csv'):
         return None
-    from ..bag_reader import BagError, BagReader
+    from ..bags.reader import BagError, BagReader
     from ..params import ParameterError, flat_from_yaml_text
     try:
         with BagReader(path) as bag:

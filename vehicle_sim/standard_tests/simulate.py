@@ -292,7 +292,7 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     bags the same way. The Session applies every command as given (no command timeout, no
     angle-command interpolation: the table already holds every step's input)."""
     from ..messages import CdrCodec
-    from ..recorder import Recorder, recorder_options
+    from ..bags.writer import Recorder, recorder_options
     from ..session import Session
 
     p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})

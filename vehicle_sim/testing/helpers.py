@@ -12,7 +12,7 @@ import numpy as np
 
 def read_bag(path, topics: Sequence[str] | None = None) -> dict[str, tuple[np.ndarray, dict]]:
     """topic -> (t in s, {field: array}) of a recorded bag (std_msgs/Float64 has field 'data')."""
-    from ..bag_reader import BagReader
+    from ..bags.reader import BagReader
     with BagReader(str(path)) as bag:
         names = list(topics) if topics is not None else [
             t for t in bag.topics if t != '/diagnostics']

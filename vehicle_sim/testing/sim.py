@@ -325,7 +325,7 @@ class PeriodController:
 def bag_messages(path, exclude: Iterable[str] = ('/diagnostics',), until_ns: int | None = None):
     """[(topic, log_time_ns, cdr bytes)] of a bag in log-time order, without the topics that
     carry wall-clock measurements (/diagnostics), up to until_ns (inclusive)."""
-    from ..bag_reader import BagReader
+    from ..bags.reader import BagReader
     skip = set(exclude)
     out = []
     with BagReader(str(path)) as bag:

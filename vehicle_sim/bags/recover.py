@@ -1,6 +1,6 @@
 """Recover a bag left by a killed writer or damaged on disk: keep every intact chunk, say what is lost.
 
-Each ``.mcap`` of the bag (or the single file given) is scanned by `bag_salvage.salvage`: every
+Each ``.mcap`` of the bag (or the single file given) is scanned by :func:`.salvage.salvage`: every
 record's framing, every chunk's decompression and CRC, resynchronising after damage on the next
 intact record (so one flipped byte costs one chunk, not the rest of the file). A file with
 nothing damaged whose summary and message indexes match its data section is kept as it is.
@@ -20,18 +20,18 @@ recovered ones, so the ``.orig`` files are ignored.
 """
 from __future__ import annotations
 
-import glob
 import json
 import os
 from dataclasses import dataclass, field
 
 import yaml
 
-from . import bag_lock
-from .bag_reader import BagError, _split_index
-from .bag_salvage import Chunk, Salvage, chunk_messages, consistency, salvage
-from .recorder import LIBRARY, McapFileWriter, channel_record, schema_record
-from .rosbag2_yaml import INT64_MAX, bag_metadata, to_yaml
+from . import lock
+from .mcap import LIBRARY, channel_record, schema_record
+from .metadata import INT64_MAX, bag_metadata, mcap_files, to_yaml
+from .reader import BagError
+from .salvage import Chunk, Salvage, chunk_messages, consistency, salvage
+from .writer import McapFileWriter
 
 RECOVERED = 'vehicle_sim.recovered'     # metadata record of a rewritten file that lost data
 
@@ -146,7 +146,7 @@ class _Topics:
 
 def bag_files(path: str) -> list[str]:
     if os.path.isdir(path):
-        files = sorted(glob.glob(os.path.join(path, '*.mcap')), key=_split_index)
+        files = mcap_files(path)
         if not files:
             raise BagError(f'{path}: no .mcap file to recover')
         return files
@@ -162,9 +162,9 @@ def _create(path: str):
 
 def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverReport:
     """Recover the bag directory (or single .mcap file) at path; see the module docstring."""
-    who = bag_lock.holder(path)
+    who = lock.holder(path)
     if who is not None:         # replacing files under a live writer loses its data
-        raise BagError(bag_lock.refuse_message(path, who, 'not recovering a live bag'))
+        raise BagError(lock.refuse_message(path, who, 'not recovering a live bag'))
     report = RecoverReport(path)
     topics = _Topics()
     files_info: list[dict] = []
@@ -217,7 +217,7 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
     for f in report.files:
         f.orig = origs.get(f.path, '')
     report.metadata_orig = origs.get(os.path.join(path, 'metadata.yaml'), '')
-    bag_lock.remove_stale(path)     # left by the killed recorder; nobody holds it
+    lock.remove_stale(path)     # left by the killed recorder; nobody holds it
     return report
 
 

@@ -15,7 +15,7 @@ import yaml
 
 from vehicle_sim import __version__, model
 from vehicle_sim import params as prm
-from vehicle_sim.recorder import Recorder
+from vehicle_sim.bags.writer import Recorder
 
 FLOATS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
           'lateral_acceleration')
@@ -48,7 +48,7 @@ def default_params(**changes) -> prm.Params:
 
 def prm_path(name: str):
     import pathlib
-    return pathlib.Path(__file__).resolve().parents[1] / 'config' / name
+    return pathlib.Path(__file__).resolve().parents[2] / 'config' / name
 
 
 def step_commands(n_steps: int, every: int = 400, seed: int = 1):

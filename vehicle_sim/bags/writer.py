@@ -17,10 +17,10 @@ name), each with:
 * a summary section: schemas, channels, statistics, chunk indexes, metadata indexes, summary
   offsets; data-section, chunk and summary CRCs.
 
-Every record is built by the mcap library's record classes (``mcap.records``) and serialised by
-its ``RecordBuilder``, except the two of the hot path, the Message records packed into the open
-chunk and each chunk's MessageIndex from packed pairs (8x and ~100x faster than the library's;
-BENCHMARKS.md, bench/mcap_writer.py). ``mcap.writer.Writer`` is not used: it compresses on the
+Every record is built by :mod:`vehicle_sim.bags.mcap`: by the mcap library's record classes
+(``mcap.records``) serialised by its ``RecordBuilder``, except the two of the hot path, the
+Message records packed into the open chunk and each chunk's MessageIndex from packed pairs (8x
+and ~100x faster than the library's; BENCHMARKS.md, bench/mcap_writer.py). ``mcap.writer.Writer`` is not used: it compresses on the
 caller's thread and has no zstd level or chunk age limit.
 
 The caller's thread only appends messages to the open chunk; compression, file writes and fsync
@@ -30,7 +30,7 @@ for them. Failures (unwritable directory, full disk, ...), on either thread, nev
 nothing, so a simulation can keep running without its bag.
 ``vehicle_sim_bag recover`` turns a bag left by a killed writer back into a valid, indexed one.
 While it writes, a Recorder holds an advisory lock on ``<dir>/.vehicle_sim_recording.lock``
-(:mod:`vehicle_sim.bag_lock`; released on close or failure, dropped by the kernel on SIGKILL), so
+(:mod:`vehicle_sim.bags.lock`; released on close or failure, dropped by the kernel on SIGKILL), so
 the bag tools refuse a bag that is being recorded.
 
     rec = Recorder('bags/run1')
@@ -42,35 +42,23 @@ from __future__ import annotations
 
 import os
 import queue
-import struct
 import threading
 import time
 import zlib
 from time import monotonic as _monotonic
 from typing import Iterable, Mapping
 
-from mcap.data_stream import RecordBuilder
-from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, McapRecord,
-                          Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
-from mcap.writer import MCAP0_MAGIC
+from mcap.records import (Chunk, ChunkIndex, DataEnd, Footer, MetadataIndex, Statistics,
+                          SummaryOffset)
 
-from . import __version__
-from . import bag_lock, msg_definitions
-from .realtime import name_os_thread
-from .rosbag2_yaml import INT64_MAX, bag_metadata, qos_yaml, to_yaml, write_metadata_yaml
-
-MAGIC = MCAP0_MAGIC
-PROFILE = 'ros2'
-LIBRARY = f'vehicle_sim {__version__}'
-
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = map(int, (
-    Opcode.HEADER, Opcode.FOOTER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE))
-OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = map(int, (
-    Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX))
-OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = map(int, (
-    Opcode.STATISTICS, Opcode.METADATA, Opcode.METADATA_INDEX, Opcode.SUMMARY_OFFSET,
-    Opcode.DATA_END))
+from .. import msg_definitions
+from ..realtime import name_os_thread
+from . import lock
+from .mcap import (INDEX_ENTRY, MAGIC, MESSAGE_RECORD_HEAD, OP_CHANNEL, OP_CHUNK_INDEX,
+                   OP_MESSAGE, OP_METADATA_INDEX, OP_SCHEMA, OP_STATISTICS, channel_record,
+                   encode, header_record, message_index_record, metadata_record,
+                   schema_record)
+from .metadata import INT64_MAX, bag_metadata, qos_yaml, to_yaml, write_metadata_yaml
 
 # rmw's "infinite" duration as rosbag2 stores it (RMW_DURATION_INFINITE = INT64_MAX ns)
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
@@ -80,45 +68,10 @@ DEFAULT_QOS = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
                'liveliness': 'automatic', 'liveliness_lease_duration': INFINITE,
                'avoid_ros_namespace_conventions': False}
 
-# The two records of the hot path stay hand-written (bench/mcap_writer.py): a Message record
+# The two records of the hot path are laid out by hand (bench/mcap_writer.py): a Message record
 # packed straight into the open chunk, and the message index entries as packed (time, offset)
-# pairs. mcap's Message.write / MessageIndex.write do the same in ~10 Python calls per message.
-_MSG = struct.Struct('<BQHIQQ')          # opcode, length, channel, sequence, log, publish
-_IDX = struct.Struct('<QQ')
-_MSG_INDEX_HEAD = struct.Struct('<BQHI')  # opcode, length, channel, entries' byte length
-
-
-# ---------------------------------------------------------------- MCAP records (mcap library)
-
-def encode(*records: McapRecord) -> bytes:
-    """The bytes of mcap.records objects, serialised by the library."""
-    builder = RecordBuilder()
-    for r in records:
-        r.write(builder)
-    return builder.end()
-
-
-def header_record(profile: str = PROFILE, library: str = LIBRARY) -> bytes:
-    return encode(Header(profile=profile, library=library))
-
-
-def schema_record(sid: int, name: str, encoding: str, data: bytes) -> bytes:
-    return encode(Schema(id=sid, name=name, encoding=encoding, data=data))
-
-
-def channel_record(cid: int, sid: int, topic: str, encoding: str,
-                   metadata: Mapping[str, str]) -> bytes:
-    return encode(Channel(id=cid, schema_id=sid, topic=topic, message_encoding=encoding,
-                          metadata=dict(metadata)))
-
-
-def metadata_record(name: str, metadata: Mapping[str, str]) -> bytes:
-    return encode(Metadata(name=name, metadata=dict(metadata)))
-
-
-def message_index_record(cid: int, entries: bytes) -> bytes:
-    """A MessageIndex record from packed (log_time, offset) pairs (hand-written, see _MSG)."""
-    return _MSG_INDEX_HEAD.pack(OP_MESSAGE_INDEX, 6 + len(entries), cid, len(entries)) + entries
+# pairs (MESSAGE_RECORD_HEAD, INDEX_ENTRY). mcap's Message.write / MessageIndex.write do the
+# same in ~10 Python calls per message.
 
 
 # ---------------------------------------------------------------- the writer
@@ -329,8 +282,9 @@ class McapFileWriter:
         idx = self.chunk_index.get(cid)
         if idx is None:
             idx = self.chunk_index[cid] = bytearray()
-        idx += _IDX.pack(log_time, len(buf))
-        buf += _MSG.pack(OP_MESSAGE, 22 + len(data), cid, seq, log_time, publish_time)
+        idx += INDEX_ENTRY.pack(log_time, len(buf))
+        buf += MESSAGE_RECORD_HEAD.pack(OP_MESSAGE, 22 + len(data), cid, seq, log_time,
+                                        publish_time)
         buf += data
         if log_time < self.chunk_start:
             self.chunk_start = log_time
@@ -498,7 +452,7 @@ class Recorder:
                     f == 'metadata.yaml' or f.endswith('.mcap') for f in os.listdir(self.path)):
                 raise FileExistsError(f'bag directory already holds a bag: {self.path}')
             os.makedirs(self.path, exist_ok=True)
-            self._lock_fd = bag_lock.acquire(self.path)   # readers refuse the bag until close
+            self._lock_fd = lock.acquire(self.path)   # readers refuse the bag until close
             self._open_file()
         except (OSError, ValueError, ImportError) as exc:
             self._fail(exc, 'cannot create bag')
@@ -572,9 +526,10 @@ class Recorder:
             idx = w.chunk_index.get(cid)
             if idx is None:
                 idx = w.chunk_index[cid] = bytearray()
-            idx += _IDX.pack(log_time_ns, len(buf))
-            buf += _MSG.pack(OP_MESSAGE, 22 + len(cdr_bytes), cid, 0, log_time_ns,
-                             log_time_ns if publish_time_ns is None else publish_time_ns)
+            idx += INDEX_ENTRY.pack(log_time_ns, len(buf))
+            buf += MESSAGE_RECORD_HEAD.pack(
+                OP_MESSAGE, 22 + len(cdr_bytes), cid, 0, log_time_ns,
+                log_time_ns if publish_time_ns is None else publish_time_ns)
             buf += cdr_bytes
             if log_time_ns < w.chunk_start:
                 w.chunk_start = log_time_ns
@@ -632,7 +587,7 @@ class Recorder:
 
     def _unlock(self) -> None:
         if self._lock_fd is not None:
-            bag_lock.release(self._lock_fd, self.path)
+            lock.release(self._lock_fd, self.path)
             self._lock_fd = None
 
     def __enter__(self):

@@ -14,11 +14,11 @@ import pytest
 
 from conftest import wait_for
 from helpers_bag import F64, cdr_float64, simulated_bag
-from vehicle_sim.bag_cli import main
-from vehicle_sim.bag_reader import BagReader
-from vehicle_sim.recorder import Recorder
+from vehicle_sim.bags.cli import main
+from vehicle_sim.bags.reader import BagReader
+from vehicle_sim.bags.writer import Recorder
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 BIN = pathlib.Path(sys.executable).parent
 
 
@@ -27,7 +27,7 @@ EXE = BIN / 'vehicle_sim_bag'
 
 def run_cli(*args, timeout=120):
     """The installed vehicle_sim_bag executable (the module if it is not installed)."""
-    cmd = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'vehicle_sim.bag_cli']
+    cmd = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'vehicle_sim.bags.cli']
     return subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True,
                           cwd=ROOT, timeout=timeout)
 
@@ -102,7 +102,7 @@ def test_clean_errors_for_missing_corrupt_truncated_and_foreign_files(bag, tmp_p
     (tmp_path / 'nofooter.mcap').write_bytes(data[:-5])
     cases['cut footer'] = tmp_path / 'nofooter.mcap'
     # flip bytes inside the first chunk's compressed payload
-    from vehicle_sim.bag_reader import McapFile
+    from vehicle_sim.bags.reader import McapFile
     f = McapFile(str(mcap))
     c = f.chunks[0]
     f.close()
@@ -204,7 +204,7 @@ def test_record_subscribes_raw_and_writes_the_same_format(tmp_path, ros):
     from std_msgs.msg import Float64
     from vehicle_sim import msg_definitions
     out = tmp_path / 'rec'
-    proc = subprocess.Popen([sys.executable, '-m', 'vehicle_sim.bag_cli', 'record', '-o',
+    proc = subprocess.Popen([sys.executable, '-m', 'vehicle_sim.bags.cli', 'record', '-o',
                              str(out), '/rec_test', 'rec_other'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     node = rclpy.create_node('rec_pub', context=ros.context)

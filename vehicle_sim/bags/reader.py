@@ -13,14 +13,13 @@ metadata indexes) and gives:
 Every problem (missing path, not an MCAP, truncated, corrupt chunk, bad CRC, ...) raises
 `BagError` with a one-line message.
 
-`recover` reads damaged files with `bag_salvage`, which uses the record parsers here.
+The MCAP records are parsed by :mod:`vehicle_sim.bags.mcap` (or, for the summary and
+`messages()`, by the mcap library); `recover` reads damaged files with :mod:`.salvage`.
 """
 from __future__ import annotations
 
-import glob
 import io
 import os
-import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -32,35 +31,18 @@ from mcap.exceptions import McapError
 from mcap.reader import breakup_chunk
 from mcap.stream_reader import StreamReader
 
-from . import bag_lock
-from .bag_cdr import CdrError, Schema as CdrSchema, columns
-from .recorder import (MAGIC, OP_CHUNK, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX,
-                       OP_METADATA)
-
-_REC = struct.Struct('<BQ')
-_MSGH = struct.Struct('<HIQQ')
-_FOOTER_LEN = 1 + 8 + 20 + 8
+from . import lock
+from .cdr import CdrError, Schema as CdrSchema, columns, flatten
+from .mcap import (FOOTER_BODY, FOOTER_CRC_SPAN, FOOTER_LEN, HEADER_BODY_AT, MAGIC,
+                   MESSAGE_CHANNEL_AT, MESSAGE_DATA_AT, MESSAGE_HEAD, MESSAGE_LOG_TIME_AT,
+                   OP_CHUNK, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA,
+                   RECORD_HEAD, ChannelInfo, SchemaInfo, chunk_records, iter_records,
+                   parse_chunk, parse_message_index, read_string)
+from .metadata import mcap_files
 
 
 class BagError(Exception):
     """A bag cannot be read; str() is a one-line message for the user."""
-
-
-@dataclass
-class SchemaInfo:
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass
-class ChannelInfo:
-    id: int
-    schema_id: int
-    topic: str
-    encoding: str
-    metadata: dict
 
 
 @dataclass
@@ -105,96 +87,6 @@ class Table:
     columns: dict = field(default_factory=dict)
 
 
-def _string(buf, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from('<I', buf, pos)
-    pos += 4
-    if pos + n > len(buf):
-        raise ValueError('string runs past its record')
-    return bytes(buf[pos:pos + n]).decode('utf-8'), pos + n
-
-
-def _strmap(buf, pos: int) -> tuple[dict, int]:
-    (n,) = struct.unpack_from('<I', buf, pos)
-    pos += 4
-    end = pos + n
-    out = {}
-    while pos < end:
-        k, pos = _string(buf, pos)
-        v, pos = _string(buf, pos)
-        out[k] = v
-    return out, end
-
-
-def parse_schema(body) -> SchemaInfo:
-    (sid,) = struct.unpack_from('<H', body, 0)
-    name, pos = _string(body, 2)
-    enc, pos = _string(body, pos)
-    (n,) = struct.unpack_from('<I', body, pos)
-    return SchemaInfo(sid, name, enc, bytes(body[pos + 4:pos + 4 + n]))
-
-
-def parse_channel(body) -> ChannelInfo:
-    cid, sid = struct.unpack_from('<HH', body, 0)
-    topic, pos = _string(body, 4)
-    enc, pos = _string(body, pos)
-    meta, pos = _strmap(body, pos)
-    return ChannelInfo(cid, sid, topic, enc, meta)
-
-
-def parse_metadata(body) -> tuple[str, dict]:
-    name, pos = _string(body, 0)
-    meta, _ = _strmap(body, pos)
-    return name, meta
-
-
-def iter_records(buf, pos: int = 0, end: int | None = None) -> Iterator[tuple[int, int, int]]:
-    """(opcode, body start, body end) of consecutive records in buf[pos:end]."""
-    end = len(buf) if end is None else end
-    while pos < end:
-        if pos + 9 > end:
-            raise ValueError('record header cut short')
-        op, n = _REC.unpack_from(buf, pos)
-        body = pos + 9
-        if body + n > end:
-            raise ValueError(f'record 0x{op:02x} at {pos} runs past the end')
-        yield op, body, body + n
-        pos = body + n
-
-
-def decompress(compression: str, data: bytes, size: int) -> bytes:
-    """Chunk records; ValueError for an unknown compression or a damaged payload."""
-    if compression == '':
-        return bytes(data)
-    try:
-        if compression == 'zstd':
-            import zstandard
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-        if compression == 'lz4':
-            import lz4.frame
-            return lz4.frame.decompress(data)
-    except ImportError as exc:
-        raise ValueError(f'{compression} decompression needs {exc.name}') from None
-    except Exception as exc:  # noqa: BLE001 - zstd/lz4 raise their own error types
-        raise ValueError(f'{compression} payload damaged: {exc}') from None
-    raise ValueError(f'unsupported chunk compression {compression!r}')
-
-
-def parse_chunk(body) -> tuple[int, int, int, int, str, memoryview]:
-    start, end, usize, crc = struct.unpack_from('<QQQI', body, 0)
-    comp, pos = _string(body, 28)
-    (n,) = struct.unpack_from('<Q', body, pos)
-    return start, end, usize, crc, comp, memoryview(body)[pos + 8:pos + 8 + n]
-
-
-def chunk_records(compression: str, payload, usize: int, crc: int) -> bytes:
-    data = decompress(compression, payload, usize)
-    if len(data) != usize:
-        raise ValueError('chunk size does not match its header')
-    if crc and zlib.crc32(data) != crc:
-        raise ValueError('chunk CRC mismatch')
-    return data
-
-
 class McapFile:
     """One finalised MCAP file, opened through its summary section."""
 
@@ -234,28 +126,30 @@ class McapFile:
         head = self._fh.read(8)
         if head != MAGIC:
             raise BagError(f'{self.path}: not an MCAP file' if size else f'{self.path}: empty file')
-        op, n = _REC.unpack(self._read(8, 9))
+        op, n = RECORD_HEAD.unpack(self._read(len(MAGIC), RECORD_HEAD.size))
         if op != OP_HEADER:
             raise ValueError('no header record')
-        body = self._read(17, n)
-        self.profile, pos = _string(body, 0)
-        self.library, _ = _string(body, pos)
+        body = self._read(HEADER_BODY_AT, n)
+        self.profile, pos = read_string(body, 0)
+        self.library, _ = read_string(body, pos)
         truncated = BagError(f'{self.path}: truncated or not finalised (was the recorder '
                              'killed?); run: vehicle_sim_bag recover ' + self._hint)
-        if size < 17 + n + _FOOTER_LEN:
+        if size < HEADER_BODY_AT + n + FOOTER_LEN:
             raise truncated
-        tail = self._read(size - _FOOTER_LEN, _FOOTER_LEN)
-        if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
+        tail = self._read(size - FOOTER_LEN, FOOTER_LEN)
+        if tail[-len(MAGIC):] != MAGIC or tail[0] != OP_FOOTER:
             raise truncated
-        summary_start, summary_offset_start, summary_crc = struct.unpack_from('<QQI', tail, 9)
-        footer_pos = size - _FOOTER_LEN
+        summary_start, summary_offset_start, summary_crc = FOOTER_BODY.unpack_from(
+            tail, RECORD_HEAD.size)
+        footer_pos = size - FOOTER_LEN
         if summary_start == 0:
             raise BagError(f'{self.path}: MCAP file without a summary section (not indexed); '
                            'run: vehicle_sim_bag recover ' + self._hint)
-        if not 17 + n <= summary_start <= footer_pos:
+        if not HEADER_BODY_AT + n <= summary_start <= footer_pos:
             raise ValueError('summary offset outside the file')
         summary = self._read(summary_start, footer_pos - summary_start)
-        if summary_crc and zlib.crc32(tail[:25], zlib.crc32(summary)) != summary_crc:
+        if summary_crc and \
+                zlib.crc32(tail[:FOOTER_CRC_SPAN], zlib.crc32(summary)) != summary_crc:
             raise ValueError('summary CRC mismatch')
         self.data_end = summary_start
         # the summary's records, parsed by the mcap library (its record classes)
@@ -311,7 +205,7 @@ class McapFile:
     def chunk_data(self, c: ChunkIndex) -> bytes:
         """The chunk's records, decompressed (the fast path of tables() and verify())."""
         rec = self.chunk_bytes(c)
-        _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[9:])
+        _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[RECORD_HEAD.size:])
         return chunk_records(comp, payload, usize, crc)
 
     def message_index(self, c: ChunkIndex) -> dict[int, np.ndarray]:
@@ -323,15 +217,12 @@ class McapFile:
         out = {}
         for cid, off in c.index_offsets.items():
             pos = off - base
-            op, n = _REC.unpack_from(blob, pos)
+            op, n = RECORD_HEAD.unpack_from(blob, pos)
             if op != OP_MESSAGE_INDEX:
                 raise ValueError('message index offset does not point to a message index')
-            (rid,) = struct.unpack_from('<H', blob, pos + 9)
-            (alen,) = struct.unpack_from('<I', blob, pos + 11)
-            if rid != cid or alen % 16:
+            rid, out[cid] = parse_message_index(blob, pos, n)
+            if rid != cid:
                 raise ValueError('malformed message index')
-            out[cid] = np.frombuffer(blob, dtype='<u8', count=alen // 8,
-                                     offset=pos + 15).reshape(-1, 2)
         return out
 
 
@@ -346,9 +237,9 @@ class BagReader:
         self.path = path
         if not os.path.exists(path):
             raise BagError(f'{path}: no such file or directory')
-        who = bag_lock.holder(path)
+        who = lock.holder(path)
         if who is not None:
-            raise BagError(bag_lock.refuse_message(path, who))
+            raise BagError(lock.refuse_message(path, who))
         self.metadata_yaml: dict | None = None
         if os.path.isdir(path):
             paths = self._dir_files(path)
@@ -388,7 +279,7 @@ class BagReader:
             if missing:
                 raise BagError(f'{path}: bag file missing: {os.path.basename(missing[0])}')
             return files
-        files = sorted(glob.glob(os.path.join(path, '*.mcap')), key=_split_index)
+        files = mcap_files(path)
         if not files:
             raise BagError(f'{path}: not a bag (no metadata.yaml and no .mcap file)')
         return files
@@ -553,32 +444,35 @@ class BagReader:
             per: dict[int, list] = {}
             for op, a, b in iter_records(data):
                 if op == OP_MESSAGE:
-                    cid, _, log, _ = _MSGH.unpack_from(data, a)
+                    cid, _, log, _ = MESSAGE_HEAD.unpack_from(data, a)
                     if cid in cids:
-                        per.setdefault(cid, []).append((log, a - 9))
+                        per.setdefault(cid, []).append((log, a - RECORD_HEAD.size))
             index = {cid: np.array(v, dtype=np.uint64).reshape(-1, 2) for cid, v in per.items()}
+        at = MESSAGE_DATA_AT
         for cid, topic in cids.items():
             idx = index.get(cid)
             if idx is None or not len(idx):
                 continue
             offs = idx[:, 1].astype(np.int64)
-            if offs.max() + 31 > len(data) or (u8[offs] != OP_MESSAGE).any():
+            if offs.max() + at > len(data) or (u8[offs] != OP_MESSAGE).any():
                 raise ValueError('message index does not match the chunk')
             lens = u8[(offs + 1)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1) \
-                .astype(np.int64) - 22
+                .astype(np.int64) - MESSAGE_HEAD.size
             if (lens < 0).any():
                 raise ValueError('message record shorter than its header')
-            if (offs + 31 + lens > len(data)).any():
+            if (offs + at + lens > len(data)).any():
                 raise ValueError('message runs past the end of its chunk')
-            chan = u8[(offs + 9)[:, None] + np.arange(2)].copy().view('<u2').reshape(-1)
+            chan = u8[(offs + MESSAGE_CHANNEL_AT)[:, None] + np.arange(2)].copy().view('<u2') \
+                .reshape(-1)
             if (chan != cid).any():
                 raise ValueError('message index points to another channel')
-            log = u8[(offs + 15)[:, None] + np.arange(8)].copy().view('<u8').reshape(-1)
+            log = u8[(offs + MESSAGE_LOG_TIME_AT)[:, None] + np.arange(8)].copy().view('<u8') \
+                .reshape(-1)
             times[topic].append(log)
             if (lens == lens[0]).all():
-                rows[topic].append(u8[(offs + 31)[:, None] + np.arange(int(lens[0]))])
+                rows[topic].append(u8[(offs + at)[:, None] + np.arange(int(lens[0]))])
             else:
-                rows[topic].append([data[o + 31:o + 31 + n]
+                rows[topic].append([data[o + at:o + at + n]
                                     for o, n in zip(offs.tolist(), lens.tolist())])
 
     def _table(self, topic: str, ts: np.ndarray, parts: list) -> Table:
@@ -597,7 +491,6 @@ class BagReader:
             except CdrError:
                 cols = None
         if cols is None:  # messages differ in layout: decode one by one
-            from .bag_cdr import flatten
             msgs = []
             for p in parts:
                 if isinstance(p, np.ndarray):
@@ -628,7 +521,3 @@ class BagReader:
         table.columns = {k: v[order] for k, v in cols.items()}
         return table
 
-
-def _split_index(path: str) -> tuple:
-    m = re.search(r'_(\d+)\.mcap$', path)
-    return (int(m.group(1)) if m else -1, path)

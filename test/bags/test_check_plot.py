@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import ROOT
-from vehicle_sim import bag_check
+from vehicle_sim.bags import check as bag_check
 
 matplotlib = pytest.importorskip('matplotlib')
 
@@ -25,7 +25,7 @@ def test_plot_axes(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
     figs = []
     monkeypatch.setattr(plt, 'close', figs.append)
-    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.bags.reader import BagReader
     with BagReader(str(ROOT / 'bags' / 'ref_step_steer_80kmh')) as bag:
         result = bag_check.check(bag)
     bag_check.plot(result, str(tmp_path / 'c.png'))

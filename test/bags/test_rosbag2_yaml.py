@@ -9,9 +9,9 @@ import pathlib
 import yaml
 from hypothesis import given, settings, strategies as st
 
-from vehicle_sim.rosbag2_yaml import to_yaml
+from vehicle_sim.bags.metadata import to_yaml
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def test_reference_metadata_yaml_byte_for_byte():

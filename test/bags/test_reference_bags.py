@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 BAGS = ('ref_step_steer_80kmh', 'ref_steady_state_circle', 'ref_free_control_release')
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
 
@@ -19,7 +19,7 @@ EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
 def test_reference_bag_checks(name):
     bag = ROOT / 'bags' / name
     assert (bag / 'metadata.yaml').exists() and (bag / f'{name}_0.mcap').exists()
-    cmd = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'vehicle_sim.bag_cli']
+    cmd = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'vehicle_sim.bags.cli']
     r = subprocess.run(cmd + ['check', str(bag)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     # bit for bit: every error exactly 0 (a re-simulation repeats the same float operations)

@@ -16,9 +16,9 @@ import pytest
 from helpers_bag import F64, cdr_float64
 from test_bag_cli import run_cli
 from test_recorder import PY, ROOT, WRITER
-from vehicle_sim import bag_lock
-from vehicle_sim.bag_reader import BagError, BagReader
-from vehicle_sim.recorder import Recorder
+from vehicle_sim.bags import lock as bag_lock
+from vehicle_sim.bags.reader import BagError, BagReader
+from vehicle_sim.bags.writer import Recorder
 
 
 def _files(bag):
@@ -28,7 +28,7 @@ def _files(bag):
 
 def test_live_writer_process_refused_then_recovered_after_sigkill(tmp_path):
     script = tmp_path / 'writer.py'
-    script.write_text(WRITER.format(test_dir=str(ROOT / 'test')))
+    script.write_text(WRITER.format(test_dir=str(ROOT / 'test' / 'bags')))
     bag, log = tmp_path / 'live', tmp_path / 'flushed.txt'
     proc = subprocess.Popen([PY, str(script), str(bag), str(log)], cwd=ROOT)
     try:

@@ -22,9 +22,9 @@ from mcap.stream_reader import StreamReader
 
 from helpers_bag import simulated_bag
 from test_recorder import _FillingDisk
-from vehicle_sim import bag_recover
-from vehicle_sim.bag_cli import main
-from vehicle_sim.bag_reader import BagReader
+from vehicle_sim.bags import recover as bag_recover
+from vehicle_sim.bags.cli import main
+from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.standard_tests import evaluate
 from vehicle_sim.standard_tests.evaluate import SourceError
 

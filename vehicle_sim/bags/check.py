@@ -36,11 +36,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import model
-from .bag_reader import BagError, BagReader, Table
-from .bag_recover import RECOVERED, span_text
-from .params import ParameterError, Params, flat_from_yaml_text, from_flat
-from .session import JOINT_TOPICS
+from .. import model
+from ..params import ParameterError, Params, flat_from_yaml_text, from_flat
+from ..session import JOINT_TOPICS
+from .reader import BagError, BagReader, Table
+from .recover import RECOVERED, span_text
 
 RTOL = 1e-9
 APPLIED_INPUTS = 'applied_inputs'

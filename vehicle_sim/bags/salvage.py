@@ -25,17 +25,20 @@ from typing import Callable
 
 import numpy as np
 
-from .bag_reader import (BagError, McapFile, _MSGH, _REC, _string, chunk_records,
-                         iter_records, parse_channel, parse_chunk, parse_metadata, parse_schema)
-from .recorder import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_DATA_END, OP_FOOTER, OP_HEADER,
-                       OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_SCHEMA)
+from .mcap import (DATA_END_LEN, FOOTER_BODY, FOOTER_LEN, HEAD_LEN, MAGIC, MAGIC_LEN,
+                   MESSAGE_HEAD, OP_ATTACHMENT, OP_ATTACHMENT_INDEX, OP_CHANNEL, OP_CHUNK,
+                   OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER, OP_HEADER, OP_MESSAGE,
+                   OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX, OP_SCHEMA, OP_STATISTICS,
+                   OP_SUMMARY_OFFSET, RECORD_HEAD, chunk_records, iter_records, parse_chunk,
+                   parse_exact, parse_message_index, read_string)
+from .reader import BagError, McapFile
 
-# opcodes that may appear in a data section and are skipped by their framing (attachment,
-# attachment index, chunk index, statistics, metadata index, summary offset)
-_SKIPPED = {0x08, 0x09, 0x0A, 0x0B, 0x0D, 0x0E}
+# records that may appear in a data section and are skipped by their framing
+_SKIPPED = {OP_CHUNK_INDEX, OP_ATTACHMENT, OP_ATTACHMENT_INDEX, OP_STATISTICS, OP_METADATA_INDEX,
+            OP_SUMMARY_OFFSET}
 # records a resync can land on: their content is checked, not only their length
-_TARGETS = re.compile(rb'[\x03\x04\x06\x0c\x0f]')
-_FOOTER_LEN = 1 + 8 + 20 + 8
+_TARGETS = re.compile(b'[' + re.escape(bytes(sorted(
+    (OP_SCHEMA, OP_CHANNEL, OP_CHUNK, OP_METADATA, OP_DATA_END)))) + b']')
 
 
 @dataclass
@@ -96,36 +99,9 @@ class Salvage:
         return [i for i in self.items if isinstance(i, Chunk)]
 
 
-def _check_string_map(body, pos: int, end: int) -> None:
-    (n,) = struct.unpack_from('<I', body, pos)
-    stop = pos + 4 + n
-    if stop != end:
-        raise ValueError('map does not fill its record')
-
-
-def _parse_exact(op: int, body):
-    """The parsed record; ValueError unless it fills its body exactly."""
-    if op == OP_SCHEMA:
-        s = parse_schema(body)
-        if 2 + 4 + len(s.name.encode()) + 4 + len(s.encoding.encode()) + 4 + len(s.data) \
-                != len(body):
-            raise ValueError('schema does not fill its record')
-        return s
-    if op == OP_CHANNEL:
-        c = parse_channel(body)
-        n = 4 + 4 + len(c.topic.encode()) + 4 + len(c.encoding.encode())
-        _check_string_map(body, n, len(body))
-        return c
-    if op == OP_METADATA:
-        name, meta = parse_metadata(body)
-        _check_string_map(body, 4 + len(name.encode()), len(body))
-        return name, meta
-    raise ValueError(f'record 0x{op:02x} is not checkable')
-
-
 def _chunk(buf, pos: int, n: int):
     """(Chunk, [(op, record)]) of the chunk record at pos; ValueError if anything is damaged."""
-    body = memoryview(buf)[pos + 9:pos + 9 + n]
+    body = memoryview(buf)[pos + HEAD_LEN:pos + HEAD_LEN + n]
     start, end, usize, crc, comp, payload = parse_chunk(body)
     if 28 + 4 + len(comp.encode()) + 8 + len(payload) != n:
         raise ValueError('chunk payload does not fill its record')
@@ -134,14 +110,14 @@ def _chunk(buf, pos: int, n: int):
     for iop, a, b in iter_records(data):
         rb = memoryview(data)[a:b]
         if iop in (OP_SCHEMA, OP_CHANNEL):
-            inner.append((iop, _parse_exact(iop, rb)))
+            inner.append((iop, parse_exact(iop, rb)))
         elif iop == OP_MESSAGE:
-            if b - a < 22:
+            if b - a < MESSAGE_HEAD.size:
                 raise ValueError('message record shorter than its header')
-            cid, _, log, _ = _MSGH.unpack_from(data, a)
+            cid, _, log, _ = MESSAGE_HEAD.unpack_from(data, a)
             counts[cid] = counts.get(cid, 0) + 1
-            entries.setdefault(cid, []).append((log, a - 9))
-    ch = Chunk(pos, pos + 9 + n, start, end, comp, usize, len(payload), counts)
+            entries.setdefault(cid, []).append((log, a - HEAD_LEN))
+    ch = Chunk(pos, pos + HEAD_LEN + n, start, end, comp, usize, len(payload), counts)
     ch._entries = {cid: np.array(v, dtype=np.uint64).reshape(-1, 2)
                    for cid, v in entries.items()}
     return ch, inner, data
@@ -152,22 +128,12 @@ def chunk_messages(path: str, c: Chunk):
     with open(path, 'rb') as fh:
         fh.seek(c.offset)
         rec = fh.read(c.end - c.offset)
-    _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[9:])
+    _, _, usize, crc, comp, payload = parse_chunk(memoryview(rec)[HEAD_LEN:])
     data = chunk_records(comp, payload, usize, crc)
     for iop, a, b in iter_records(data):
         if iop == OP_MESSAGE:
-            cid, seq, log, pub = _MSGH.unpack_from(data, a)
-            yield cid, seq, log, pub, data[a + 22:b]
-
-
-def _message_index(buf, pos: int, n: int):
-    """(channel id, (k, 2) uint64 entries) of the message index record at pos, or ValueError."""
-    if n < 6:
-        raise ValueError('message index shorter than its header')
-    cid, alen = struct.unpack_from('<HI', buf, pos + 9)
-    if 6 + alen != n or alen % 16:
-        raise ValueError('malformed message index')
-    return cid, np.frombuffer(buf, dtype='<u8', count=alen // 8, offset=pos + 15).reshape(-1, 2)
+            cid, seq, log, pub = MESSAGE_HEAD.unpack_from(data, a)
+            yield cid, seq, log, pub, data[a + MESSAGE_HEAD.size:b]
 
 
 class _Scanner:
@@ -182,20 +148,20 @@ class _Scanner:
 
     def valid_at(self, p: int) -> bool:
         """Whether a checkable record starts at p."""
-        if p + 9 > self.limit:
+        if p + HEAD_LEN > self.limit:
             return False
-        op, n = _REC.unpack_from(self.buf, p)
-        if p + 9 + n > self.limit:
+        op, n = RECORD_HEAD.unpack_from(self.buf, p)
+        if p + HEAD_LEN + n > self.limit:
             return False
         try:
             if op == OP_CHUNK:
                 _chunk(self.buf, p, n)
             elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA):
-                _parse_exact(op, memoryview(self.buf)[p + 9:p + 9 + n])
+                parse_exact(op, memoryview(self.buf)[p + HEAD_LEN:p + HEAD_LEN + n])
             elif op == OP_DATA_END:
                 return n == 4 and self._data_end_fits(p)
             elif op == OP_MESSAGE_INDEX:
-                _message_index(self.buf, p, n)
+                parse_message_index(self.buf, p, n)
             else:
                 return False
         except (ValueError, struct.error, UnicodeDecodeError):
@@ -204,13 +170,13 @@ class _Scanner:
 
     def _data_end_fits(self, p: int) -> bool:
         """A DataEnd is followed by the summary the footer names, or directly by the footer."""
-        if self.size < p + 13 + _FOOTER_LEN or self.buf[self.size - 8:self.size] != MAGIC:
+        if self.size < p + DATA_END_LEN + FOOTER_LEN or self.buf[self.size - MAGIC_LEN:self.size] != MAGIC:
             return False
-        f = self.size - _FOOTER_LEN
+        f = self.size - FOOTER_LEN
         if self.buf[f] != OP_FOOTER:
             return False
-        (summary_start,) = struct.unpack_from('<Q', self.buf, f + 9)
-        return summary_start == p + 13 or (summary_start == 0 and f == p + 13)
+        summary_start = FOOTER_BODY.unpack_from(self.buf, f + HEAD_LEN)[0]
+        return summary_start == p + DATA_END_LEN or (summary_start == 0 and f == p + DATA_END_LEN)
 
     def resync(self, start: int, after_record: int | None) -> int | None:
         """The first offset >= start where a checkable record starts (None: none left)."""
@@ -221,10 +187,10 @@ class _Scanner:
                 return h
         for m in _TARGETS.finditer(self.buf, start, self.limit):
             p = m.start()
-            if p + 9 > self.limit:
+            if p + HEAD_LEN > self.limit:
                 break
-            (n,) = struct.unpack_from('<Q', self.buf, p + 1)
-            if p + 9 + n <= self.limit and self.valid_at(p):
+            _, n = RECORD_HEAD.unpack_from(self.buf, p)
+            if p + HEAD_LEN + n <= self.limit and self.valid_at(p):
                 return p
         return None
 
@@ -240,7 +206,7 @@ def salvage(path: str, progress: Callable[[int], None] | None = None) -> Salvage
     if res.summary is not None:
         f = res.summary
         hints = sorted([c.offset for c in f.chunks] + [m[0] for m in f.metadata_index] +
-                       [f.data_end - 13])
+                       [f.data_end - DATA_END_LEN])
         limit = f.data_end
         res.schemas.update(f.schemas)
         res.channels.update(f.channels)
@@ -250,7 +216,7 @@ def salvage(path: str, progress: Callable[[int], None] | None = None) -> Salvage
     except OSError as exc:
         raise BagError(f'{path}: cannot open: {exc.strerror}') from None
     with fh:
-        head = fh.read(8)
+        head = fh.read(MAGIC_LEN)
         if head != MAGIC:
             raise BagError(f'{path}: not an MCAP file' if head else f'{path}: empty file')
         res.size = size = fh.seek(0, 2)
@@ -279,20 +245,20 @@ def _borrow_from_damaged_summary(buf, size: int, res: Salvage) -> None:
     summary repeats every one, and each record that still parses to exactly its length is far
     likelier right than not (the damage is somewhere in the summary). Without them the
     messages of every kept chunk after a lost first chunk would have no topic."""
-    if size < 8 + _FOOTER_LEN or buf[size - 8:size] != MAGIC or \
-            buf[size - _FOOTER_LEN] != OP_FOOTER:
+    if size < MAGIC_LEN + FOOTER_LEN or buf[size - MAGIC_LEN:size] != MAGIC or \
+            buf[size - FOOTER_LEN] != OP_FOOTER:
         return
-    (start,) = struct.unpack_from('<Q', buf, size - _FOOTER_LEN + 9)
-    pos, end = start, size - _FOOTER_LEN
-    if not 8 < start <= end:
+    start = FOOTER_BODY.unpack_from(buf, size - FOOTER_LEN + HEAD_LEN)[0]
+    pos, end = start, size - FOOTER_LEN
+    if not MAGIC_LEN < start <= end:
         return
-    while pos + 9 <= end:
-        op, n = _REC.unpack_from(buf, pos)
-        if pos + 9 + n > end:
+    while pos + HEAD_LEN <= end:
+        op, n = RECORD_HEAD.unpack_from(buf, pos)
+        if pos + HEAD_LEN + n > end:
             return
         if op in (OP_SCHEMA, OP_CHANNEL):
             try:
-                item = _parse_exact(op, memoryview(buf)[pos + 9:pos + 9 + n])
+                item = parse_exact(op, memoryview(buf)[pos + HEAD_LEN:pos + HEAD_LEN + n])
             except (ValueError, struct.error, UnicodeDecodeError):
                 item = None
             if op == OP_SCHEMA and item is not None and item.id not in res.schemas:
@@ -300,24 +266,24 @@ def _borrow_from_damaged_summary(buf, size: int, res: Salvage) -> None:
             elif op == OP_CHANNEL and item is not None and item.id not in res.channels:
                 res.channels[item.id] = item
                 res.borrowed.append(item.id)
-        pos += 9 + n
+        pos += HEAD_LEN + n
 
 
 def _scan(sc: _Scanner, progress) -> None:
     res, buf, limit = sc.res, sc.buf, sc.limit
-    pos = 8
+    pos = MAGIC_LEN
     last: Chunk | None = None          # the chunk whose message indexes may follow
     while pos < limit:
         problem, after = '', None
-        if pos + 9 > limit:
+        if pos + HEAD_LEN > limit:
             problem = f'record header at offset {pos} cut short'
         else:
-            op, n = _REC.unpack_from(buf, pos)
-            if pos in sc.known and (op, n) != (OP_CHUNK, sc.known[pos] - 9):
+            op, n = RECORD_HEAD.unpack_from(buf, pos)
+            if pos in sc.known and (op, n) != (OP_CHUNK, sc.known[pos] - HEAD_LEN):
                 res.repaired.append(f'record header of the chunk at offset {pos} damaged '
                                     f'(read with the length its chunk index gives)')
-                op, n = OP_CHUNK, sc.known[pos] - 9
-            after = pos + 9 + n
+                op, n = OP_CHUNK, sc.known[pos] - HEAD_LEN
+            after = pos + HEAD_LEN + n
             if after > limit:
                 problem = f'record 0x{op:02x} at offset {pos} cut short'
                 after = None
@@ -330,17 +296,17 @@ def _scan(sc: _Scanner, progress) -> None:
                         last.index_end = after
                         res.items.append(last)
                     elif op == OP_MESSAGE_INDEX:
-                        cid, entries = _message_index(buf, pos, n)
+                        cid, entries = parse_message_index(buf, pos, n)
                         _attach_index(last, pos, after, cid, entries)
                     elif op in (OP_SCHEMA, OP_CHANNEL):
-                        item = _parse_exact(op, memoryview(buf)[pos + 9:after])
+                        item = parse_exact(op, memoryview(buf)[pos + HEAD_LEN:after])
                         (res.schemas if op == OP_SCHEMA else res.channels)[item.id] = item
                     elif op == OP_METADATA:
-                        name, meta = _parse_exact(op, memoryview(buf)[pos + 9:after])
-                        res.items.append((pos, 9 + n, name, meta))
+                        name, meta = parse_exact(op, memoryview(buf)[pos + HEAD_LEN:after])
+                        res.items.append((pos, HEAD_LEN + n, name, meta))
                     elif op == OP_HEADER:
-                        res.profile, p = _string(buf, pos + 9)
-                        res.library, _ = _string(buf, p)
+                        res.profile, p = read_string(buf, pos + HEAD_LEN)
+                        res.library, _ = read_string(buf, p)
                     elif op == OP_DATA_END:
                         if n != 4:
                             raise ValueError('data end of the wrong length')
@@ -411,29 +377,29 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
                     break
             gap.counts = counts
         return
-    if gap.offset + 9 <= sc.size:
+    if gap.offset + HEAD_LEN <= sc.size:
         gap.chunks = int(buf[gap.offset] == OP_CHUNK)
     if gap.tail:
         return          # without a summary nothing tells what the rest of the file held
-    op, n = _REC.unpack_from(buf, gap.offset)
-    if op == OP_MESSAGE_INDEX and gap.offset + 9 + n == gap.end:
+    op, n = RECORD_HEAD.unpack_from(buf, gap.offset)
+    if op == OP_MESSAGE_INDEX and gap.offset + HEAD_LEN + n == gap.end:
         gap.may_hold_messages = False       # a malformed index only; the chunk before is kept
         return
-    if op != OP_CHUNK or gap.offset + 9 + n > gap.end:
+    if op != OP_CHUNK or gap.offset + HEAD_LEN + n > gap.end:
         return
     # a chunk record with its framing intact: the message indexes after it (outside the gap,
     # where the scan resumed) may still tell what it held
-    p, counts, times = gap.offset + 9 + n, {}, []
+    p, counts, times = gap.offset + HEAD_LEN + n, {}, []
     try:
-        while p + 9 <= sc.limit:
-            op2, n2 = _REC.unpack_from(buf, p)
-            if op2 != OP_MESSAGE_INDEX or p + 9 + n2 > sc.limit:
+        while p + HEAD_LEN <= sc.limit:
+            op2, n2 = RECORD_HEAD.unpack_from(buf, p)
+            if op2 != OP_MESSAGE_INDEX or p + HEAD_LEN + n2 > sc.limit:
                 break
-            cid, idx = _message_index(buf, p, n2)
+            cid, idx = parse_message_index(buf, p, n2)
             counts[cid] = counts.get(cid, 0) + len(idx)
             if len(idx):
                 times += [int(idx[:, 0].min()), int(idx[:, 0].max())]
-            p += 9 + n2
+            p += HEAD_LEN + n2
     except (ValueError, struct.error):
         return
     if counts:
@@ -443,10 +409,10 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
 
 def _indexes_at(buf, offsets, limit: int):
     for off in sorted(offsets):
-        op, n = _REC.unpack_from(buf, off)
-        if op != OP_MESSAGE_INDEX or off + 9 + n > limit:
+        op, n = RECORD_HEAD.unpack_from(buf, off)
+        if op != OP_MESSAGE_INDEX or off + HEAD_LEN + n > limit:
             raise ValueError('no message index there')
-        yield _message_index(buf, off, n)
+        yield parse_message_index(buf, off, n)
 
 
 def _account_gaps(res: Salvage) -> None:
@@ -471,7 +437,7 @@ def consistency(res: Salvage) -> str:
         return res.gaps[0].reason
     if res.repaired:
         return res.repaired[0]
-    if res.data_end is None or res.data_end + 13 != f.data_end:
+    if res.data_end is None or res.data_end + DATA_END_LEN != f.data_end:
         return 'data section does not end where the summary starts'
     chunks = res.chunks
     by_off = {c.offset: c for c in chunks}

@@ -13,12 +13,12 @@ import pytest
 from helpers_bag import (F64, cdr_float64, default_params, params_yaml, simulated_bag,
                          step_commands)
 from vehicle_sim import model
-from vehicle_sim.bag_check import RTOL, check
-from vehicle_sim.bag_cli import main
-from vehicle_sim.bag_reader import BagError, BagReader
-from vehicle_sim.recorder import Recorder
+from vehicle_sim.bags.check import RTOL, check
+from vehicle_sim.bags.cli import main
+from vehicle_sim.bags.reader import BagError, BagReader
+from vehicle_sim.bags.writer import Recorder
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def checked_bit_for_bit(bag, expected_signals):
@@ -32,7 +32,7 @@ def checked_bit_for_bit(bag, expected_signals):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, '-m', 'vehicle_sim.bag_cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'vehicle_sim.bags.cli', *map(str, args)],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
 
 
@@ -64,7 +64,7 @@ def test_check_fails_on_a_tampered_sample(tmp_path, capsys):
 def test_check_fails_when_the_recorded_parameters_are_not_the_ones_simulated(tmp_path):
     simulated_bag(str(tmp_path / 'p'), seconds=2.0)
     # same outputs, but claim a heavier car in the metadata
-    from vehicle_sim.bag_reader import BagReader
+    from vehicle_sim.bags.reader import BagReader
     with BagReader(str(tmp_path / 'p')) as bag:
         tabs = bag.tables(list(bag.topics))
         head = dict(bag.metadata_named('vehicle_sim')[0])

@@ -18,11 +18,11 @@ import yaml
 from helpers_bag import (F64, F64MA, cdr_float64, cdr_float64_array, default_params,
                          simulated_bag)
 from vehicle_sim import msg_definitions
-from vehicle_sim.bag_reader import BagError, BagReader
-from vehicle_sim import recorder as R
-from vehicle_sim.recorder import DEFAULT_QOS, Recorder
+from vehicle_sim.bags.reader import BagError, BagReader
+from vehicle_sim.bags import mcap as M, writer as R
+from vehicle_sim.bags.writer import DEFAULT_QOS, Recorder
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 PY = sys.executable
 
 
@@ -236,15 +236,15 @@ def test_hand_packed_hot_path_records_are_the_mcap_librarys_bytes(tmp_path):
                 data=payload).write(lib)
     assert bytes(w.buf) == lib.end()
     for cid, entries in offsets.items():
-        packed = R.message_index_record(cid, bytes(w.chunk_index[cid]))
-        assert packed == R.encode(MessageIndex(channel_id=cid, records=entries))
+        packed = M.message_index_record(cid, bytes(w.chunk_index[cid]))
+        assert packed == M.encode(MessageIndex(channel_id=cid, records=entries))
     rec.close()
     assert rec.error is None
 
 
 def test_recorder_options_from_the_node_parameters():
     from vehicle_sim import params as prm
-    from vehicle_sim.recorder import recorder_options
+    from vehicle_sim.bags.writer import recorder_options
     p = prm.load(str(ROOT / 'config' / 'default.yaml'))
     assert recorder_options(p.node) == {
         'chunk_duration': 1.0, 'split_size': 0, 'split_duration': 0.0, 'chunk_size': 1 << 20,
@@ -421,7 +421,7 @@ def test_same_bytes_as_the_synchronous_writer(tmp_path, monkeypatch):
     bytes, in name order) and of metadata.yaml. Uncompressed chunks, so the figure does not
     depend on the zstd version; the library string is fixed so it does not depend on ours."""
     import hashlib
-    header = R.header_record
+    header = M.header_record
     monkeypatch.setattr(R, 'header_record', lambda: header(library='vehicle_sim test'))
     rec = Recorder(str(tmp_path / 'bag'), chunk_duration=1e9, chunk_size=4096,
                    split_size=40_000, compression='', ros_distro='jazzy')
@@ -577,7 +577,7 @@ WRITER = r'''
 import sys, time, struct
 sys.path.insert(0, {test_dir!r})
 from helpers_bag import cdr_float64
-from vehicle_sim import recorder as R
+from vehicle_sim.bags import mcap as M, writer as R
 flushed = open(sys.argv[2], 'w', buffering=1)
 orig = R.McapFileWriter._write_chunk
 written = [0]
@@ -599,7 +599,7 @@ while True:
 
 def test_sigkill_mid_run_then_recover_loses_at_most_the_last_chunk(tmp_path):
     script = tmp_path / 'writer.py'
-    script.write_text(WRITER.format(test_dir=str(ROOT / 'test')))
+    script.write_text(WRITER.format(test_dir=str(ROOT / 'test' / 'bags')))
     bag = tmp_path / 'killed'
     log = tmp_path / 'flushed.txt'
     proc = subprocess.Popen([PY, str(script), str(bag), str(log)], cwd=ROOT)
@@ -618,7 +618,7 @@ def test_sigkill_mid_run_then_recover_loses_at_most_the_last_chunk(tmp_path):
     # before recovery: a clean error that points at recover
     with pytest.raises(BagError, match='recover'):
         BagReader(str(bag))
-    from vehicle_sim.bag_cli import main
+    from vehicle_sim.bags.cli import main
     assert main(['recover', str(bag)]) == 0
     got = _read_rosbags(bag)
     values = [m.data for _, _, m in got]
@@ -636,7 +636,7 @@ def test_sigkill_mid_run_then_recover_loses_at_most_the_last_chunk(tmp_path):
 def test_recover_keeps_finalised_files_and_is_idempotent(tmp_path):
     _write_float_bag(tmp_path / 'ok', n=100)
     (tmp_path / 'ok' / 'metadata.yaml').unlink()
-    from vehicle_sim.bag_recover import recover
+    from vehicle_sim.bags.recover import recover
     rep = recover(str(tmp_path / 'ok'))
     assert [f.rewritten for f in rep.files] == [False]
     with BagReader(str(tmp_path / 'ok')) as r:
@@ -668,8 +668,8 @@ def test_session_run_round_trips_through_both_readers(tmp_path):
 
 
 def test_recover_skips_a_damaged_chunk_and_keeps_the_rest(tmp_path):
-    from vehicle_sim.bag_reader import McapFile
-    from vehicle_sim.bag_recover import recover
+    from vehicle_sim.bags.reader import McapFile
+    from vehicle_sim.bags.recover import recover
     _write_float_bag(tmp_path / 'd', n=3000, chunk_size=4096)
     path = tmp_path / 'd' / 'd_0.mcap'
     f = McapFile(str(path))

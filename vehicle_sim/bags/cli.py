@@ -21,7 +21,7 @@ import signal
 import sys
 import time
 
-from .bag_reader import BagError, BagReader
+from .reader import BagError, BagReader
 
 EXIT_OK, EXIT_MISMATCH, EXIT_ERROR = 0, 1, 2
 PROGRESS_MIN_BYTES = 16 << 20     # auto progress bar from this compressed size on
@@ -118,8 +118,8 @@ def cmd_info(args) -> int:
 
 def _print_losses(bag: BagReader) -> None:
     """What `recover` could not keep, from its vehicle_sim.recovered records."""
-    from .bag_check import recovered_losses
-    from .bag_recover import span_text
+    from .check import recovered_losses
+    from .recover import span_text
     try:
         losses = recovered_losses(bag)
     except BagError as exc:
@@ -130,7 +130,7 @@ def _print_losses(bag: BagReader) -> None:
 
 
 def _print_params(head: dict, bag: BagReader) -> None:
-    from .params import SCHEMA, ParameterError, flat_from_yaml_text, from_flat
+    from ..params import SCHEMA, ParameterError, flat_from_yaml_text, from_flat
     print(f'vehicle_sim: model version {head.get("model_version", "?")}, physics rate '
           f'{head.get("physics_rate_hz", "?")} Hz, start step {head.get("start_step", "0")}')
     try:
@@ -177,7 +177,7 @@ def _val(v) -> str:
 # ---------------------------------------------------------------- check
 
 def cmd_check(args) -> int:
-    from .bag_check import check, plot
+    from .check import check, plot
     with BagReader(args.bag) as bag:
         prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'check',
                         args.progress)
@@ -278,7 +278,7 @@ def _select(bag: BagReader, topics) -> list[str]:
 # ---------------------------------------------------------------- recover
 
 def cmd_recover(args) -> int:
-    from .bag_recover import recover, report_lines
+    from .recover import recover, report_lines
     size = 0
     if os.path.isdir(args.bag):
         size = sum(os.path.getsize(os.path.join(args.bag, f)) for f in os.listdir(args.bag)
@@ -467,7 +467,7 @@ def _play(rclpy, bag, topics, classes, remap, args, stop) -> int:
 # ---------------------------------------------------------------- record
 
 def cmd_record(args) -> int:
-    from .recorder import DEFAULT_QOS, Recorder
+    from .writer import DEFAULT_QOS, Recorder
     if not args.topics and not args.all:
         raise BagError('record: give topics, or --all')
     if os.path.exists(args.output) and os.listdir(args.output):

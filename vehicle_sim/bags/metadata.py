@@ -1,10 +1,15 @@
-"""rosbag2's YAML: metadata.yaml (BagMetadata version 9) and the channel QoS text, emitted by PyYAML
-in the layout yaml-cpp (rosbag2) gives, so a vehicle_sim bag's metadata.yaml is the document
-rosbag2 would write (the reference bags' come out byte for byte; test_rosbag2_yaml.py).
+"""rosbag2's bag directory: metadata.yaml (BagMetadata version 9), the channel QoS text and the
+order of its ``<name>_<i>.mcap`` files.
+
+The YAML is emitted by PyYAML in the layout yaml-cpp (rosbag2) gives, so a vehicle_sim bag's
+metadata.yaml is the document rosbag2 would write (the reference bags' come out byte for byte;
+test/bags/test_rosbag2_yaml.py).
 """
 from __future__ import annotations
 
+import glob
 import os
+import re
 from typing import Iterable, Mapping
 
 import yaml
@@ -88,3 +93,14 @@ def write_metadata_yaml(bag_dir: str, metadata: dict) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _split_index(path: str) -> tuple:
+    m = re.search(r'_(\d+)\.mcap$', path)
+    return (int(m.group(1)) if m else -1, path)
+
+
+def mcap_files(bag_dir: str) -> list[str]:
+    """The .mcap files of a bag directory in recording order (``<name>_<i>.mcap`` by i; a file
+    without an index first), for a bag whose metadata.yaml is missing or not trusted."""
+    return sorted(glob.glob(os.path.join(bag_dir, '*.mcap')), key=_split_index)
