@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 import os
-import struct
 import sys
 import threading
 import time
@@ -65,6 +64,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from . import params as params_mod  # noqa: E402
 from . import realtime  # noqa: E402
+from .bags.cdr import float64_data  # noqa: E402
 from .live.view import LiveView  # noqa: E402
 from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLERS, \
     Lockstep  # noqa: E402
@@ -85,21 +85,6 @@ _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
 
 _TYPES = {float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
           list: Parameter.Type.DOUBLE_ARRAY, tuple: Parameter.Type.STRING_ARRAY}
-
-
-# encapsulation id (header byte 1) -> how the double of a serialized std_msgs/Float64 is read:
-# CDR (XCDR1) and PLAIN_CDR2 big / little endian right after the 4-byte header, DELIMITED_CDR2
-# after its 4-byte DHEADER too
-_FLOAT64_CDR = {0: ('>d', 4), 1: ('<d', 4), 6: ('>d', 4), 7: ('<d', 4), 8: ('>d', 8),
-                9: ('<d', 8)}
-
-
-def float64_data(raw: bytes) -> float | None:
-    """The data field of a serialized std_msgs/Float64, or None if these bytes are not one."""
-    fmt, offset = _FLOAT64_CDR.get(raw[1] if len(raw) > 1 and raw[0] == 0 else -1, ('', 0))
-    if not fmt or len(raw) < offset + 8:
-        return None
-    return struct.unpack_from(fmt, raw, offset)[0]
 
 
 def descriptor_of(spec) -> ParameterDescriptor:

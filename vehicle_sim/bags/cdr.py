@@ -1,9 +1,17 @@
-"""ros2msg schema parsing and CDR (XCDR1) decoding, plain Python + numpy, no ROS needed.
+"""ros2msg schema parsing and CDR decoding, plain Python + numpy, no ROS needed: the one place
+that reads serialized ROS messages (bags, and the node's Float64 commands).
 
 `Schema(type_name, text)` parses an MCAP ros2msg schema (the root definition followed by
 ``====\\nMSG: pkg/Name`` sections). `decode(data)` gives a nested dict; `layout(data)` walks one
 message and returns where each primitive field sits, which lets `Table` pull whole columns out
 of many equally laid-out messages at once with numpy (the fast path of `check` and `export`).
+`float64_data(raw)` reads a std_msgs/Float64 without a schema (the node's command hot path).
+
+Every encapsulation a DDS writer may put in front of a ROS message is read (ENCAPSULATIONS):
+CDR (XCDR1) and XCDR2, big and little endian; XCDR2 either PLAIN (final types) or DELIMITED
+(appendable types: a DHEADER, the byte size of what follows, before every struct). XCDR2 aligns
+8-byte primitives to 4 only, and puts a DHEADER before every sequence or array of non-primitive
+elements. Parameter-list encapsulations (mutable types, which ROS messages never are) are refused.
 """
 from __future__ import annotations
 
@@ -25,8 +33,44 @@ _SEPARATOR = re.compile(r'^=+\s*$', re.M)
 _FIELD = re.compile(r'^\s*([A-Za-z0-9_/]+)(<=\d+)?(\[(<=)?(\d*)\])?\s+([A-Za-z0-9_]+)(.*)$')
 
 
+# encapsulation identifier (the first two header bytes, DDS-XTypes 1.3 7.6.3.1.2) ->
+# (struct byte order, XCDR version, DELIMITED: a DHEADER before every struct)
+ENCAPSULATIONS = {
+    b'\x00\x00': ('>', 1, False),    # CDR_BE
+    b'\x00\x01': ('<', 1, False),    # CDR_LE
+    b'\x00\x06': ('>', 2, False),    # PLAIN_CDR2_BE
+    b'\x00\x07': ('<', 2, False),    # PLAIN_CDR2_LE
+    b'\x00\x08': ('>', 2, True),     # DELIMITED_CDR2_BE
+    b'\x00\x09': ('<', 2, True),     # DELIMITED_CDR2_LE
+}
+HEADER_LEN = 4          # encapsulation id and options; alignment counts from after it
+
+# std_msgs/Float64 by encapsulation: its one double right after the header, or after the
+# DHEADER of a DELIMITED encapsulation
+_FLOAT64 = {enc: (order + 'd', HEADER_LEN + (4 if delimited else 0))
+            for enc, (order, _, delimited) in ENCAPSULATIONS.items()}
+
+
 class CdrError(ValueError):
     """A message does not match its schema (short, or malformed)."""
+
+
+def encapsulation(data: bytes) -> tuple[str, int, bool]:
+    """(byte order, XCDR version, delimited) of serialized bytes; CdrError if not known."""
+    enc = ENCAPSULATIONS.get(bytes(data[:2]))
+    if enc is None:
+        if len(data) < HEADER_LEN:
+            raise CdrError('message shorter than its CDR header')
+        raise CdrError(f'unsupported CDR encapsulation 0x{bytes(data[:2]).hex()}')
+    return enc
+
+
+def float64_data(raw: bytes) -> float | None:
+    """The data field of a serialized std_msgs/Float64, or None if these bytes are not one."""
+    fmt, offset = _FLOAT64.get(bytes(raw[:2]), ('', 0))
+    if not fmt or len(raw) < offset + 8:
+        return None
+    return struct.unpack_from(fmt, raw, offset)[0]
 
 
 @dataclass(frozen=True)
@@ -117,21 +161,38 @@ class Schema:
 
 class _Reader:
     def __init__(self, data: bytes, record: bool = False):
-        if len(data) < 4:
+        if len(data) < HEADER_LEN:
             raise CdrError('message shorter than its CDR header')
         self.buf = bytes(data)
-        self.little = self.buf[1] & 1 == 1
-        self.e = '<' if self.little else '>'
-        self.pos = 4
+        self.e, version, self.delimited = encapsulation(self.buf)
+        self.little = self.e == '<'
+        self.xcdr2 = version == 2
+        self.max_align = 4 if self.xcdr2 else 8
+        self.pos = HEADER_LEN
         self.record = record
         self.leaves: list[tuple[str, str, int]] = []
         self.lengths: list[int] = []
         self.path: list[str] = []
 
     def align(self, n: int) -> None:
-        rem = (self.pos - 4) % n
+        n = min(n, self.max_align)
+        rem = (self.pos - HEADER_LEN) % n
         if rem:
             self.pos += n - rem
+
+    def dheader(self) -> int:
+        """Read an XCDR2 DHEADER; the offset where what it delimits ends."""
+        end = self.u32()
+        end += self.pos
+        if end > len(self.buf):
+            raise CdrError('DHEADER runs past the end of the message')
+        return end
+
+    def skip_to(self, end: int) -> None:
+        """Past a delimited part: a newer writer's extra members are skipped."""
+        if self.pos > end:
+            raise CdrError('members run past their DHEADER')
+        self.pos = end
 
     def prim(self, typ: str):
         code, size = _PRIMS[typ]
@@ -177,6 +238,13 @@ class _Reader:
         return self.struct(defs, typ)
 
     def struct(self, defs, typ: str) -> dict:
+        end = self.dheader() if self.delimited else None
+        out = self._members(defs, typ)
+        if end is not None:
+            self.skip_to(end)
+        return out
+
+    def _members(self, defs, typ: str) -> dict:
         fields = defs[typ]
         if not fields:
             self.prim('uint8')
@@ -187,6 +255,7 @@ class _Reader:
             if f.array == '':
                 out[f.name] = self.value(defs, f.type)
             else:
+                end = self.dheader() if self.xcdr2 and f.type not in _PRIMS else None
                 n = f.length if f.array == 'fixed' else self.u32()
                 if n > len(self.buf):
                     raise CdrError(f'{f.name}: sequence length {n} exceeds the message size')
@@ -209,6 +278,8 @@ class _Reader:
                         self.path.pop()
                     self.path.append(base)
                     out[f.name] = vals
+                if end is not None:
+                    self.skip_to(end)
             self.path.pop()
         return out
 
@@ -236,12 +307,12 @@ def columns(schema: Schema, rows: np.ndarray) -> dict[str, np.ndarray] | None:
         return {}
     first = rows[0].tobytes()
     leaves, lengths = schema.layout(first)
-    if not (rows[:, 1] == rows[0, 1]).all():
+    if not (rows[:, :2] == rows[0, :2]).all():
         return None
     for pos in lengths:
         if not (rows[:, pos:pos + 4] == rows[0, pos:pos + 4]).all():
             return None
-    little = first[1] & 1 == 1
+    little = encapsulation(first)[0] == '<'
     out: dict[str, np.ndarray] = {}
     for name, typ, pos in leaves:
         if typ == 'string':
