@@ -321,9 +321,9 @@ def test_outputs_are_stamped_with_the_time_of_their_own_state(tmp_path):
     so the output stamped t_c still shows 0 rad and the next one, t_c + 10 ms at 100 Hz, the
     command. Every output of a frame carries that frame's stamp; the first frame is t = 0.
     A stamp off by one publish period either way breaks the first or the second equality."""
-    from vehicle_sim.bag_reader import BagReader
-    from vehicle_sim.messages import Codec
-    from vehicle_sim.recorder import Recorder
+    from vehicle_sim.bags.reader import BagReader
+    from vehicle_sim.ros.messages import Codec
+    from vehicle_sim.bags.writer import Recorder
     p = params.load(str(CONFIG / 'default.yaml'))
     assert decimation_of(p) == 10 and p.simulation.physics_rate_hz == 1000.0
     rec = Recorder(str(tmp_path / 'bag'))

@@ -26,7 +26,6 @@
 from __future__ import annotations
 
 import os
-import struct
 import sys
 import time
 from typing import Any
@@ -57,25 +56,11 @@ from ..params import ParameterError  # noqa: E402
 from .pacing import PacingLoop  # noqa: E402
 from .params_bridge import NODE_NAME, ParamsBridge, precheck  # noqa: E402
 from .publishers import OutputPublishers  # noqa: E402
+from ..bags.cdr import float64_data  # noqa: E402
 from ..reference_path import PathError, ReferencePath  # noqa: E402
 from ..session import (COMMAND_TOPICS, OUTPUT_TOPICS, Session, recording_stopped,  # noqa: E402
                        step_ns_of)
 from ..throttle import Throttle  # noqa: E402
-
-
-# encapsulation id (header byte 1) -> how the double of a serialized std_msgs/Float64 is read:
-# CDR (XCDR1) and PLAIN_CDR2 big / little endian right after the 4-byte header, DELIMITED_CDR2
-# after its 4-byte DHEADER too
-_FLOAT64_CDR = {0: ('>d', 4), 1: ('<d', 4), 6: ('>d', 4), 7: ('<d', 4), 8: ('>d', 8),
-                9: ('<d', 8)}
-
-
-def float64_data(raw: bytes) -> float | None:
-    """The data field of a serialized std_msgs/Float64, or None if these bytes are not one."""
-    fmt, offset = _FLOAT64_CDR.get(raw[1] if len(raw) > 1 and raw[0] == 0 else -1, ('', 0))
-    if not fmt or len(raw) < offset + 8:
-        return None
-    return struct.unpack_from(fmt, raw, offset)[0]
 
 
 class RecordingError(RuntimeError):
@@ -174,7 +159,7 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
         name = n.bag_name or time.strftime('vehicle_sim_%Y%m%d_%H%M%S')
         path = os.path.join(n.record_dir, name)
         try:
-            from ..recorder import Recorder, recorder_options
+            from ..bags.writer import Recorder, recorder_options
             rec = Recorder(path, **recorder_options(n))
         except Exception as exc:  # noqa: BLE001 - reported like the recorder's own errors
             return None, recording_stopped(f'cannot record to {path}: {exc}')
