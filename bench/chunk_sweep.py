@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """What a chunk close costs the recorder's writer thread, per chunk compression and chunk
-duration, on what the node records at physics 1 kHz / publish 100 Hz (issue 13: "recording must
-not cost the receiver its jitter").
+duration, on what the node records at physics 1 kHz / publish 100 Hz (recording must
+not cost the receiver its jitter).
 
     .venv/bin/python bench/chunk_sweep.py               # 60 s of node data per setting
     .venv/bin/python bench/chunk_sweep.py --seconds 20  # quicker

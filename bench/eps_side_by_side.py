@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The model with the issue-12 steering interfaces unused, against another checkout, side by
+"""The model with the steering interfaces (EPS motor input, steer-by-wire, driver) unused, against another checkout, side by
 side in one process.
 
     git archive <commit> | tar -x -C /tmp/base
@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(ROOT, 'bench'))
 
 from linear_side_by_side import cases, load_package, side_by_side  # noqa: E402
 
-N_STATES = 19          # the states of the base (pre-issue-12) model
+N_STATES = 19          # the states of the base (mechanical-steering) model
 
 
 def main(argv=None):

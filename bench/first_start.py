@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """First start of vehicle_sim_node: wall time from launching the executable to the first /yaw_rate
-message received over DDS (issue 13: <= 2 s on a fresh install, after tools/bootstrap.sh).
+message received over DDS (target: <= 2 s on a fresh install, after tools/bootstrap.sh).
 
     .venv/bin/python bench/first_start.py              # 3 starts with the cache bootstrap filled
     .venv/bin/python bench/first_start.py --cold       # also 1 start after deleting numba's cache

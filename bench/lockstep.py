@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the lockstep round trip (issue 11, Performance): control periods per wall second.
+"""Benchmark of the lockstep round trip: control periods per wall second.
 
     .venv/bin/python bench/lockstep.py                  # 3000 periods at 100 Hz and at 1 kHz
     .venv/bin/python bench/lockstep.py --periods 1000   # quicker

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The mcap library against vehicle_sim's hand-written MCAP code, side by side in one process, on
-the 10-minute, 100 Hz bag of bench/bag.py (issue 13: "the mcap library where it does the job").
+the 10-minute, 100 Hz bag of bench/bag.py (the mcap library is used where it does the job).
 
     .venv/bin/python bench/mcap_reader.py              # 10 min bag (480 k messages)
     .venv/bin/python bench/mcap_reader.py --minutes 1  # a quick check

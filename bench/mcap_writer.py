@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""The mcap library's writer against vehicle_sim's Recorder, side by side in one process (issue
-13: "the mcap library where it does the job").
+"""The mcap library's writer against vehicle_sim's Recorder, side by side in one process
+(the mcap library is used where it does the job).
 
     .venv/bin/python bench/mcap_writer.py                 # 2 M Float64 / 100 k node frames
     .venv/bin/python bench/mcap_writer.py --quick         # a smoke run

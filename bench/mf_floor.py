@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The Magic Formula's own cost per step: the floor under issue 10's 3000x target.
+"""The Magic Formula's own cost per step: the floor under the nonlinear tyres' 3000x speed target.
 
     .venv/bin/python bench/mf_floor.py [--config config/limit_handling.yaml] [--repeats 5]
 

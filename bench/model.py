@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the vehicle_sim model kernels (issue 2, Performance).
+"""Benchmark of the vehicle_sim model kernels.
 
     .venv/bin/python bench/model.py [--config config/complex.yaml] [--seconds 10]
                                     [--batch 10000] [--batch-steps 200] [--repeats 5]
@@ -16,7 +16,7 @@
    vehicle at the config's steering level (each block runs that level's code only), b) the
    levels analytic, simple, complex in turn (every block mixed: all levels' code in every lane).
    Target: >= 20 million.
-3. Nonlinear tyres (issue 10), --tyres-config (default config/limit_handling.yaml, MF 5.2, two
+3. Nonlinear tyres, --tyres-config (default config/limit_handling.yaml, MF 5.2, two
    tyres per axle, complex steering): one vehicle through model.run, and the batch.
    Targets: >= 3000x real time, >= 12 million vehicle-steps/s. Also whether the batch's loop
    over lanes compiled to SIMD (its packed vs scalar divisions; x86-64 only).
@@ -188,7 +188,7 @@ def lane_loop_simd(p, tyre):
     A branch around loads in any inlined lane function (e.g. `if ...: x = P[...]`, as in
     _assist_torque) is enough to keep LLVM from vectorising the whole loop (its remark: "control
     flow cannot be substituted for a select"). This compiles the stage on its own; whether
-    run_batch's copy vectorises too is not shown (BENCHMARKS.md, issue 10 tyres session)."""
+    run_batch's copy vectorises too is not shown (BENCHMARKS.md, nonlinear tyres)."""
     import re
 
     from vehicle_sim.model import dynamics, integrate

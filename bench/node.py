@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Benchmark of vehicle_sim_node at physics 1 kHz / publish 100 Hz (issue 3, Performance).
+"""Benchmark of vehicle_sim_node at physics 1 kHz / publish 100 Hz.
 
     .venv/bin/python bench/node.py                 # 60 s real-time run, recording on, + 10 s free run
     .venv/bin/python bench/node.py --duration 10   # a quick check
     .venv/bin/python bench/node.py --runs 4 --duration 60 --free-duration 0
-                                    # issue 13's jitter acceptance: 4 one-minute runs, recording on
+                                    # the jitter acceptance: 4 one-minute runs, recording on
     .venv/bin/python bench/node.py --duration 30 -p bag_compression:=lz4 -p bag_chunk_duration:=0.5
                                     # any node parameter for the real-time runs (repeatable)
     .venv/bin/python bench/node.py --params-file config/limit_handling.yaml -p tyres.model:=linear
@@ -26,10 +26,10 @@ measures from a separate process, over DDS, as a client would:
   (main thread), the pacing loop, the recorder's writer (chunk CRC, compression, writes, fsync),
   Fast DDS's threads and the rest (thread_cpu_seconds);
 * with --eps-command on: the receiver answers every torsion_bar_torque (the EPS controller's
-  sensor, subscribed in every run) with an eps_motor_torque_cmd (issue 12: an EPS controller at
+  sensor, subscribed in every run) with an eps_motor_torque_cmd (an EPS controller at
   the 100 Hz output rate, a new value each period, so the node applies and records a new input
   every period); `alternate` runs without and with it in turn,
-  for issue 12's "node at 1 kHz with EPS input within 1 point of CPU";
+  for the target "node at 1 kHz with EPS input within 1 point of CPU";
 * with --floor: before each real-time run, the same receiver and command loop against a minimal
   rclpy process that does nothing but sleep to an absolute 10 ms schedule and publish /clock
   (floor_publisher below). Its receiver jitter is what this machine's scheduler and DDS allow

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""What receiving a command every period costs any rclpy process on this machine (issue 12's
+"""What receiving a command every period costs any rclpy process on this machine (the EPS input's
 "node at 1 kHz with EPS input within 1 point of CPU").
 
     .venv/bin/python bench/receive_floor.py [--runs 6] [--duration 15] [--rate 100]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Node CPU with recording off and on, every output published at 1 kHz (issue 4, Performance).
+"""Node CPU with recording off and on, every output published at 1 kHz.
 
     .venv/bin/python bench/recording_cpu.py [--seconds 20]
 

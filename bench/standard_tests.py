@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the standard-test catalogue offline (issue 9, Performance).
+"""Benchmark of the standard-test catalogue offline.
 
     .venv/bin/python bench/standard_tests.py [--config config/default.yaml] [--repeats 3]
                                              [--bags]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of vehicle_sim.sweep (issue 14, Performance).  Prints; asserts nothing.
+"""Benchmark of vehicle_sim.sweep.  Prints; asserts nothing.
 
     .venv/bin/python bench/sweep.py [--cars 10000] [--duration 5] [--repeats 2] [--no-cluster]
 

@@ -1,4 +1,4 @@
-# Limit handling: the Table 5.2 car on nonlinear tyres (issue 10; docs/tyres.md).
+# Limit handling: the Table 5.2 car on nonlinear tyres (docs/tyres.md).
 # The chapter's Table 5.2 car (Pfeffer & Braess, Steering Handbook ch. 5): m = 1700 kg,
 # l = 2.8 m, lF = lR = 1.4 m, Jz = 2600 kg m^2, CaF = CaR = 220000 N/rad, with the steering of
 # config/complex.yaml (iS = 16, r = 0.020 m caster + 0.025 m pneumatic trail, CR = 30000,

@@ -1,4 +1,4 @@
-"""Issue 8: steering-wheel angle commands sent at controller rate. Expectations from the
+"""Steering-wheel angle commands sent at controller rate. Expectations from the
 command stream itself: a 1 rad/s ramp sent at 100 Hz has the wheel moving at 1 rad/s at every
 physics step when angle_command_interpolation is on (one command period late), with a torque
 free of steps (second difference ~0, against several N m when each command is applied at its

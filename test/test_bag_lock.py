@@ -1,4 +1,4 @@
-"""Issue 8, bug 2: a bag that is still being recorded is detected and left alone.
+"""A bag that is still being recorded is detected and left alone.
 
 Expected (from the issue): `vehicle_sim_bag recover` on a live bag refuses with one line and
 does not touch its files; `info` says "being recorded" instead of suggesting recover; once the

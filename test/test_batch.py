@@ -1,4 +1,4 @@
-"""Vectorised batch (issue 2, "Model"): model.run_batch of N different parameter sets and inputs
+"""Vectorised batch: model.run_batch of N different parameter sets and inputs
 equals N single runs bit for bit, whatever else is in the batch (a diverging car included)."""
 import os
 import sys
@@ -86,7 +86,7 @@ def test_batch_equals_single_runs_bit_for_bit():
 
 
 def test_plain_blocks_equal_the_per_lane_interface_code():
-    """A block whose cars leave issue 12's interfaces unused skips their code (model._plain_lane);
+    """A block whose cars leave the steering interfaces (EPS motor input, steer-by-wire, driver) unused skips their code (model._plain_lane);
     the same cars in a block with one EPS-commanded car run all of it per lane: equal states.
     So do cars that start with their actuators not yet marked at rest (a state of before the
     flags were set at rest: their first step runs the actuator update)."""
@@ -260,7 +260,7 @@ def test_single_kernels_reject_short_arrays(kernel, message):
 
 
 # --------------------------------------------------------------------------------------------
-# run_batch_outputs: the recording batch (issue 14): per car the outputs of a single model.run
+# run_batch_outputs: the recording batch: per car the outputs of a single model.run
 # with outputs every `decimation` steps and its inputs per step, bit for bit
 # --------------------------------------------------------------------------------------------
 def _commands(n_steps):

@@ -137,7 +137,7 @@ def test_check_of_a_session_run_with_parameter_change_and_reset(tmp_path):
 
 
 def test_check_of_a_session_run_with_the_eps_motor_and_hands_on_driver(tmp_path):
-    """Issue 12: the EPS motor command (with dead time, lag and rate limit, whose discrete
+    """The EPS motor command (with dead time, lag and rate limit, whose discrete
     states are part of x), the hands-on driver and the four stamped JointState outputs
     re-simulate bit for bit, across a parameter change and a reset."""
     pytest.importorskip('rclpy')

@@ -1,4 +1,4 @@
-"""Issue 8: `vehicle_sim_bag check --plot` labels each y axis with its unit, draws the error as
+"""`vehicle_sim_bag check --plot` labels each y axis with its unit, draws the error as
 its own trace, and prints no offset tick labels such as '+2.2222e1' (the speed at 80 km/h)."""
 from __future__ import annotations
 

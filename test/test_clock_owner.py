@@ -1,4 +1,4 @@
-"""Issue 8, bug 6 and the node-name item: one /clock owner by default, shipped configs for any
+"""One /clock owner by default, shipped configs for any
 node name.
 
 Expected (the issue): the README's second car (`-r __ns:=/car2`, no publish_clock given) does

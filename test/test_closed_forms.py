@@ -1,4 +1,4 @@
-"""Closed forms against the simulation of the analytic level (issue 2, "Acceptance", first item).
+"""Closed forms against the simulation of the analytic level.
 
 Several parameter sets (helpers_model.parameter_sets: the Table 5.2 understeering car, the same
 with power assist, a neutral car and an oversteering car below its critical speed) at 20..200

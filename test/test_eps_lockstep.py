@@ -1,4 +1,4 @@
-"""Issue 12 acceptance over DDS: an external assist law in a lockstep controller node.
+"""An external assist law in a lockstep controller node.
 
 vehicle_sim_node runs as a subprocess (pytest plugin fixture, docs/testing.md) with
 steering.assist_source external; a PeriodController in this process reads

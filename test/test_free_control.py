@@ -1,4 +1,4 @@
-"""Free control (issue 2, "Acceptance", fourth item; the chapter's Fig. 5.17).
+"""Free control (the chapter's Fig. 5.17).
 
 * Released after steady cornering at 4 m/s^2 (80 km/h), the wheel returns toward the centre; the
   simple model's oscillation decays more slowly than the complex model's, whose friction stops it.
@@ -48,7 +48,7 @@ def test_no_config_is_unstable_in_free_control_below_200_kmh(path):
     from vehicle_sim import params
     p = params.load(str(path))
     if p.tyres.model != 'linear':
-        # nonlinear tyres (config/limit_handling.yaml, issue 10) scaled to match_linear: at
+        # nonlinear tyres (config/limit_handling.yaml) scaled to match_linear: at
         # small slip the car is its linear configuration, whose lateral states are these
         p = p.replace(**{'tyres.model': 'linear'})
     worst = []

@@ -1,4 +1,4 @@
-"""Issue 8, bug 5: free control at the complex level stops off-centre; the closed-form bound of
+"""Free control at the complex level stops off-centre; the closed-form bound of
 the residual (vehicle_sim/free_control.py, derived there from 5.21/5.22 and the friction limits)
 holds for the simulated release, and the README states the simulated resting angle."""
 from __future__ import annotations

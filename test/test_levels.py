@@ -1,4 +1,4 @@
-"""Level consistency (issue 2, "Acceptance", third item; the chapter's Table 5.2 and Fig. 5.10).
+"""Level consistency (the chapter's Table 5.2 and Fig. 5.10).
 
 * Without friction the simple and complex levels have the analytic level's steady states (the
   closed forms, to 1e-6) and slow quasi-steady ramps of them converge to it, first order in the

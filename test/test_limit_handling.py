@@ -1,4 +1,4 @@
-"""Vehicle level with nonlinear tyres (issue 10): closed forms of the axle characteristics
+"""Vehicle level with nonlinear tyres: closed forms of the axle characteristics
 against TYRES.md's worked example, small-slip equivalence with the linear car, the steady-state
 circle to the limit against the load-transfer closed form, the steering going light before
 the force limit, a sine with dwell that spins an oversteering car and not an understeering

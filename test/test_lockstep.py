@@ -1,4 +1,4 @@
-"""Lockstep stepping (issue 11): the bookkeeping class, its parameters, and the node over DDS.
+"""Lockstep stepping: the bookkeeping class, its parameters, and the node over DDS.
 
 The node tests run the installed vehicle_sim_node as a subprocess through the pytest plugin's
 fixture (vehicle_sim.testing), with controllers in this process."""

@@ -1,4 +1,4 @@
-"""Issue 8: vehicle_sim_maneuver says when a run left the linear range, exits non-zero when it
+"""vehicle_sim_maneuver says when a run left the linear range, exits non-zero when it
 went unstable (free-control flutter raises its own status), and offline runs start at the
 manoeuvre's speed.
 

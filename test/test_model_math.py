@@ -1,5 +1,5 @@
 """The model's own cos/sin (lane_math.cos_sin, written so that the batch's loop over vehicles
-vectorises; issue 2, "Performance") against libm: within 2 ulp wherever a course angle can be
+vectorises) against libm: within 2 ulp wherever a course angle can be
 (and within 1e-24 absolute next to the zeros, where the reduction by pi/2 limits the relative
 accuracy; a position rate v cos is then off by 1e-24 v)."""
 import math

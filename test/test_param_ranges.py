@@ -1,4 +1,4 @@
-"""Issue 8, misleading behaviour: plausibility ranges, the RK4 rejection naming the parameter
+"""Plausibility ranges, the RK4 rejection naming the parameter
 that was set, readable numbers, and the README's CS figures equal to what 5.27 gives."""
 from __future__ import annotations
 

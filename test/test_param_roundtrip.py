@@ -1,4 +1,4 @@
-"""Issue 8, bugs 3 and 4: a dump of the running node loads back unchanged, and the boost curve
+"""A dump of the running node loads back unchanged, and the boost curve
 can be changed with the ordinary parameter services.
 
 No ros2cli here: the dump is built the way `ros2 param dump` builds it (get_parameters of every

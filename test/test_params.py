@@ -1,5 +1,5 @@
 """Parameters: the config files load, reproduce Table 5.2, and bad files are rejected with a
-one-line message that names the key (issue 2, "Parameters" and "Acceptance")."""
+one-line message that names the key."""
 import os
 import sys
 

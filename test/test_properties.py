@@ -1,4 +1,4 @@
-"""Property tests (issue 2, "Acceptance", fifth item): mirror symmetry, small-input linearity,
+"""Property tests: mirror symmetry, small-input linearity,
 determinism, no NaN/inf anywhere in the documented input ranges, and divergence reported as a
 status for an oversteering car above its critical speed.
 

@@ -1,4 +1,4 @@
-"""Issue 8, bugs 1 and 7: an unusable recording target or a full disk is never silent.
+"""An unusable recording target or a full disk is never silent.
 
 Expected behaviour (from the issue, not from the code): a bad target at start-up ends the node
 with exit code 2 and one line naming it, unless record_failure_action is continue; then, and for

@@ -92,7 +92,7 @@ def test_bad_commands_never_reach_the_state(name, value):
 
 
 def test_limits_come_from_parameters():
-    # finite commands beyond the limit saturate at it (issue 8), counted, never rejected
+    # finite commands beyond the limit saturate at it, counted, never rejected
     s, _ = make(P.replace(**{'steering.max_wheel_angle': 1.0, 'steering.max_wheel_torque': 5.0}))
     assert s.submit('steering_wheel_angle_cmd', 1.0) is None and s.saturated[
         'steering_wheel_angle_cmd'] == 0

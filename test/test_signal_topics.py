@@ -1,4 +1,4 @@
-"""Issue 8: the signals engineers need (torsion-bar and assist torque, axle forces and slip
+"""The signals engineers need (torsion-bar and assist torque, axle forces and slip
 angles, road-wheel angle and rate, status bits) are published on their own topics and recorded.
 
 Expected values at steady cornering (30 deg held at 80 km/h, default.yaml) from the closed forms,

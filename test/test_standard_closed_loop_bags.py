@@ -1,4 +1,4 @@
-"""Closed-loop standard tests keep bags (issue 9 follow-up): every `vehicle_sim_test run` run of
+"""Closed-loop standard tests keep bags: every `vehicle_sim_test run` run of
 ISO 4138, ISO 17288, FMVSS 126 and ISO 3888 is kept as a vehicle_sim bag that
 `vehicle_sim_bag check` re-simulates bit for bit (the lane change from its recorded initial
 state 30 m before the entry gate), `vehicle_sim_test evaluate` gives the run's KPIs from it, and

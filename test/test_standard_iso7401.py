@@ -1,4 +1,4 @@
-"""ISO 7401 tests of the catalogue against independent linear theory (issue 9 acceptance).
+"""ISO 7401 tests of the catalogue against independent linear theory.
 
 Expected values: the chapter's yaw-rate transfer function (analysis.yaw_rate_frequency_response,
 5.45) and a 2-state single-track model built here from 5.12/5.13 with the effective front

@@ -1,4 +1,4 @@
-"""standard_tests/kpis.py on synthetic signals whose KPIs are known by hand (issue 9 acceptance).
+"""standard_tests/kpis.py on synthetic signals whose KPIs are known by hand.
 
 Every expected value is a closed form written here (or a root of one, found by bisection), never
 a number the code under test produced.

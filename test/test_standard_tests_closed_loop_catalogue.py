@@ -1,4 +1,4 @@
-"""The closed-loop part of the catalogue as the CLI sees it (issue 9 "Interface (fixed)"): every
+"""The closed-loop part of the catalogue as the CLI sees it (its fixed interface): every
 test registered under its fixed name, both directions, JSON-ready runs with `speed` in `run`
 and the issue's KPI keys, deterministic re-simulation, one-line option errors."""
 import json

@@ -1,4 +1,4 @@
-"""FMVSS 126 sine with dwell (issue 9): the regulation's amplitude series, profile and timing
+"""FMVSS 126 sine with dwell: the regulation's amplitude series, profile and timing
 computed by hand (GB/T 30677-2014 7.4-7.10 / FMVSS 126 S7.11), the KPIs on synthetic signals
 with known answers, and the simulated series on the default car."""
 import math

@@ -1,4 +1,4 @@
-"""ISO 17288 free control (issue 9): the free-oscillation KPIs on a decaying oscillation with
+"""ISO 17288 free control: the free-oscillation KPIs on a decaying oscillation with
 hand-computed extrema, and the simulated release and pulse against the eigenvalues of the
 free-control linearisation, derived here from model.derivatives (helpers_model.jacobian:
 central differences, exact for the linear simple level)."""

@@ -1,4 +1,4 @@
-"""ISO 3888-1/-2 lane changes (issue 9): the cone layout from the vehicle width (section
+"""ISO 3888-1/-2 lane changes: the cone layout from the vehicle width (section
 lengths and widths of MANEUVERS_AND_KPIS.md section 6, checked by hand here), the gate check on
 hand-made paths whose clearances are computed by hand, and the closed-loop run: the default
 car (config/default.yaml) passes ISO 3888-2 at 60 km/h both ways."""

@@ -1,4 +1,4 @@
-"""ISO 4138 steady-state circular driving (issue 9): the KPIs of simulated runs against the
+"""ISO 4138 steady-state circular driving: the KPIs of simulated runs against the
 chapter's closed forms, derived here from the parameters (helpers_model.Car: 5.28, 5.30, 5.42,
 5.21/5.22), not from vehicle_sim.analysis or the code under test.
 

@@ -1,4 +1,4 @@
-"""Issue 12 acceptance: EPS motor input, external assist, motor limits, hands-on driver.
+"""EPS motor input, external assist, motor limits, hands-on driver.
 
 Every expected value is derived here from the chapter's equations (numbers as in
 shared/PHYSICS.md) and the parameter values; the model is touched through Session, Simulator

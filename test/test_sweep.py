@@ -1,4 +1,4 @@
-"""vehicle_sim.sweep and vehicle_sim_sweep (issue 14).
+"""vehicle_sim.sweep and vehicle_sim_sweep.
 
 Expectations come from elsewhere than the code under test: single runs of the same cars through
 vehicle_sim.analysis / model.run, hand-computed derived values, scipy.stats for the
@@ -415,7 +415,7 @@ batch_size: 1
 def test_standard_test_rows_equal_direct_simulate(tmp_path):
     from vehicle_sim.standard_tests import TESTS
     if not TESTS:
-        pytest.skip('standard_tests.TESTS is empty in this tree (issue 9 not merged yet); this '
+        pytest.skip('standard_tests.TESTS is empty in this tree (no standard tests in this checkout); this '
                     'test runs the first catalogue test through a study once it is')
     name = sorted(TESTS)[0]
     test = TESTS[name]

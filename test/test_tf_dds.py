@@ -1,4 +1,4 @@
-"""/tf over DDS (issue 13, REP 105): the node's odom -> base_link transform, received by a DDS
+"""/tf over DDS (REP 105): the node's odom -> base_link transform, received by a DDS
 subscriber with a generated tf2_msgs.
 
 PyPI has no tf2_msgs, so helpers_tf2_msgs builds a messages-only one (TEST-ONLY, from

@@ -1,4 +1,4 @@
-"""Tyre level (issue 10): vehicle_sim.tyres against a hand evaluation of MF 5.2, the derived
+"""Tyre level: vehicle_sim.tyres against a hand evaluation of MF 5.2, the derived
 values of shared/reference/TYRES.md Table 2.2 (set A, the ADAMS pac2002_235_60R16 file), and
 CommonRoad's formula_lateral (an external implementation) for the load-linear tyre."""
 import math

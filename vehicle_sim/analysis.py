@@ -456,7 +456,7 @@ def characteristics(p: Params, speed: float, with_step: bool = True) -> dict:
 
 
 # ----------------------------------------------------------------------------------------------
-# nonlinear tyres (issue 10): MF 5.2 axle characteristics with lateral load transfer
+# nonlinear tyres: MF 5.2 axle characteristics with lateral load transfer
 # ----------------------------------------------------------------------------------------------
 # Steady state, no longitudinal load transfer, small steer angles (cos d = 1): the axles carry
 # FY_F = m ay lR / l and FY_R = m ay lF / l (5.12, 5.13), and the lateral load transfer of an

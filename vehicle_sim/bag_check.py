@@ -92,8 +92,8 @@ def _state(text: str, where: str) -> np.ndarray:
     except (ValueError, TypeError):
         raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
     if x.shape in ((model.NX_LINEAR,), (model.NX_RK,)):
-        # a bag from before the nonlinear tyres' states (issue 10) or the EPS motor's (issue
-        # 12): they start at 0 (the actuator at rest)
+        # a bag from before the nonlinear tyres' states or the EPS motor's: they start at 0
+        # (the actuator at rest)
         x = np.concatenate([x, np.zeros(model.NX - x.size)])
     if x.shape != (model.NX,):
         raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
@@ -149,7 +149,7 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
         cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
         for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST):
             if cols[1 + before] is None and all(c is not None for c in cols[:1 + before]):
-                # a bag from before the EPS motor input (issue 12; its commands were 0) or
+                # a bag from before the EPS motor input (its commands were 0) or
                 # from before coasting (its speed followed speed_cmd: U_COAST 0)
                 cols[1 + before:] = [np.zeros(len(inputs.times))] * (model.NU - before)
         if any(c is None for c in cols):

@@ -104,7 +104,7 @@ SIGNAL_TOPICS = {
     'road_wheel_angle_reference': 'steering/road_wheel_angle_reference',  # rad
     'feedback_torque': 'steering/feedback_torque',            # N m, applied at the wheel
 }
-# The EPS controller's signals (issue 12, docs/steering_interfaces.md): one sensor_msgs/JointState
+# The EPS controller's signals (docs/steering_interfaces.md): one sensor_msgs/JointState
 # per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,
 # the model.OUTPUT_NAMES of its position, velocity and effort).
 JOINT_TOPICS = {

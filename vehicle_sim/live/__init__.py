@@ -1,4 +1,4 @@
-"""Live view of a running car (issue 13): markers, URDF, joint states, /tf, Foxglove server.
+"""Live view of a running car: markers, URDF, joint states, /tf, Foxglove server.
 
     geometry.py  where the body and the wheels are (plain math, no ROS): the functional core
     markers.py   visualization_msgs/MarkerArray on `vehicle_markers` (frame `odom`, REP 105)

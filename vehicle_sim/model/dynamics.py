@@ -87,7 +87,7 @@ def _assist_torque(MT, v, P, j, level, ext=-1.0):
 def _steering_torques(x, u, P, j, level, v, sw, rack, ext=-1.0):
     """(MT, MA, MH) of the simple and complex levels: torsion-bar, assist and driver torque.
 
-    ext: 0.0 if every lane has the plain mechanical steering of before issue 12 (a constant: the
+    ext: 0.0 if every lane has the plain mechanical steering: no EPS motor command, no steer-by-wire, no driver model (a constant: the
     interfaces' code drops out of run_batch's SIMD blocks and the single car's step): no
     steer-by-wire, no hands-on driver, the internal assist, and the actuators at rest without a
     command (_plain_lane in integrate.py); -1.0 to read all of that per lane."""
@@ -585,7 +585,7 @@ def _outputs(x, u, P, y):
     y[Y_POS_Y] = x[X_POS_Y, 0]
     y[Y_YAW] = x[X_YAW, 0]
     y[Y_YAW_ACC] = dx[X_YAW_RATE, 0]
-    # the EPS controller's signals (issue 12): at the analytic level the algebraic angles'
+    # the EPS controller's signals: at the analytic level the algebraic angles'
     # rates by the same central difference as the road-wheel rate
     iS, c_R = P[P_RATIO, 0], P[P_RACK_TRAVEL, 0]
     rack = x[X_RACK_ANGLE, 0]

@@ -79,13 +79,13 @@ def _actuators_busy(x, u, j):
 
 @numba.njit(**_LANE)
 def _plain_lane(x, u, P, j):
-    """Whether lane j has the plain mechanical steering of before issue 12 while its inputs stay
+    """Whether lane j has the plain mechanical steering (no EPS motor command, steer-by-wire or driver model) while its inputs stay
     as they are (ext 0.0 in _step_lanes and dynamics._steering_torques): no steer-by-wire, no
     hands-on driver, the internal assist, and all three actuators at rest without a command (so
     they stay at rest: their update would not run). Its steps then skip the actuators' code,
     and the RK4 stages leave the motor's term out of the rack's torque balance instead of adding
-    its 0: the same numbers but for the sign of a zero sum, whose -0.0 stays -0.0 as it did
-    before issue 12."""
+    its 0: the same numbers but for the sign of a zero sum, whose -0.0 stays -0.0 as in
+    the mechanical-steering model without these interfaces."""
     return (P[P_SBW_ON, j] == 0.0 and P[P_DRIVER_ON, j] == 0.0 and P[P_ASSIST_ON, j] == 1.0
             and u[U_EPS_MOTOR_TORQUE, j] == 0.0 and x[X_MOTOR_SETTLED, j] != 0.0
             and x[X_MOTOR_TORQUE, j] == 0.0
@@ -128,7 +128,7 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     ext: 0.0 if every lane is plain (_plain_lane: no steer-by-wire, no hands-on driver, internal
     assist, actuators at rest without a command), -1.0 to read all of that per lane."""
     nx = NX_LINEAR if tyre == 0.0 else NX_RK
-    # the discrete actuators (issue 12: EPS motor, steer-by-wire rack reference and feedback
+    # the discrete actuators (EPS motor, steer-by-wire rack reference and feedback
     # torque) in a loop of their own, run only in a step in which one of them is not at rest in
     # some lane: their branches and dead-time registers kept the loop below from vectorising.
     # Plain lanes (ext 0.0) skip it all: no actuator has work, no stage reads their outputs.
@@ -310,7 +310,7 @@ def run(x, U, P, h, n_steps, Y, decimation):
             for i in range(NU):
                 us[i, 0] = U[k, i]
         if k == 0 or U.shape[0] > 1 or not plain:
-            # issue 12's interfaces' code only while they are in use (a plain lane stays plain
+            # the steering interfaces' code only while they are in use (a plain lane stays plain
             # under the same inputs)
             plain = _plain_lane(xs, us, Ps, 0)
         # the tyre model as a constant: the linear car runs exactly its own code
@@ -351,7 +351,7 @@ def _advance_block(S, h, n_steps):
         if not _plain_lane(xs, us, Ps, j):
             n_ext += 1
     if n_ext > 0:
-        # issue 12's interfaces in use in the block (_plain_lane): everything per lane
+        # the steering interfaces in use in the block (_plain_lane): everything per lane
         for _ in range(n_steps):
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
     elif n_linear == 0 and level == 2.0:

@@ -1,4 +1,4 @@
-"""Closed-loop offline simulation and the drivers of the closed-loop standard tests (issue 9).
+"""Closed-loop offline simulation and the drivers of the closed-loop standard tests.
 
 The loop is deterministic and has no wall clock: a driver acts at a fixed control rate (default
 100 Hz); between two of its decisions the model runs in one `model.run` call (RK4 at

@@ -1,4 +1,4 @@
-"""Steering actuators and driver models beside the steering system of model/ (issue 12).
+"""Steering actuators and driver models beside the steering system of model/.
 
 * eps.py: the actuator element shared by the EPS motor (and later actuators): dead time in
   steps, saturation, first-order lag, rate limit, updated once per step outside RK4.

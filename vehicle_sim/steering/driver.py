@@ -1,6 +1,6 @@
 """Hands-on driver: the driver's arms as a spring-damper holding a target steering-wheel angle.
 
-    M_driver = M_cmd + k_d (dH_target - dH) - d_d dH/dt                  (issue 12)
+    M_driver = M_cmd + k_d (dH_target - dH) - d_d dH/dt                 
     (JH + J_d) d2H/dt2 = M_driver - MT - dH_col dH/dt - F_column          (model/dynamics.py, 5.23)
 
 M_cmd is the steering_wheel_torque_cmd (the driver's own extra effort, 0 = just holding); J_d,

@@ -1,4 +1,4 @@
-"""Steer-by-wire: the rack position actuator (steering.system steer_by_wire; issue 12).
+"""Steer-by-wire: the rack position actuator (steering.system steer_by_wire).
 
 In steer-by-wire the column and the rack are decoupled: no torsion-bar torque reaches the rack
 (MT = 0, no assist), the steering wheel carries its inertia, damping and friction, the driver's

@@ -1,4 +1,4 @@
-"""Parameter studies: sweeps, designs of experiments and Monte Carlo over vehicle_sim cars (issue 14).
+"""Parameter studies: sweeps, designs of experiments and Monte Carlo over vehicle_sim cars.
 
     study = sweep.load_study('study.yaml')          # study.py: the file, checked (StudyError)
     table = sweep.run_study(study, 'results/')      # execute.py: batches, local or Dask, resumable
