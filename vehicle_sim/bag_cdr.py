@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InvalidInput
+
 _PRIMS = {  # name -> (struct code, size)
     'bool': ('?', 1), 'byte': ('B', 1), 'char': ('B', 1), 'uint8': ('B', 1), 'int8': ('b', 1),
     'int16': ('h', 2), 'uint16': ('H', 2), 'int32': ('i', 4), 'uint32': ('I', 4),
@@ -25,7 +27,7 @@ _SEPARATOR = re.compile(r'^=+\s*$', re.M)
 _FIELD = re.compile(r'^\s*([A-Za-z0-9_/]+)(<=\d+)?(\[(<=)?(\d*)\])?\s+([A-Za-z0-9_]+)(.*)$')
 
 
-class CdrError(ValueError):
+class CdrError(InvalidInput):
     """A message does not match its schema (short, or malformed)."""
 
 

@@ -22,56 +22,16 @@ import sys
 import time
 
 from .bag_reader import BagError, BagReader
-
-EXIT_OK, EXIT_MISMATCH, EXIT_ERROR = 0, 1, 2
+from .cli import ArgumentParser, run
+from .errors import EXIT_FAILED as EXIT_MISMATCH, EXIT_OK
+from .progress import Progress
 PROGRESS_MIN_BYTES = 16 << 20     # auto progress bar from this compressed size on
 
 
-class Progress:
-    """A progress bar on stderr: redrawn in place on a TTY, a line per 10 % otherwise."""
-
-    def __init__(self, total: int, label: str, mode: str | None = 'auto'):
-        self.total = max(1, total)
-        self.label = label
-        tty = sys.stderr.isatty()
-        if mode == 'always':
-            self.enabled = True
-        elif mode == 'never':
-            self.enabled = False
-        else:
-            self.enabled = total >= PROGRESS_MIN_BYTES
-        self.tty = tty
-        self.t0 = time.monotonic()
-        self.last = 0.0
-        self.last_decile = -1
-        self.shown = False
-
-    def __call__(self, done: int) -> None:
-        if not self.enabled:
-            return
-        frac = min(1.0, done / self.total)
-        now = time.monotonic()
-        if self.tty:
-            if now - self.last < 0.1 and frac < 1.0:
-                return
-            self.last = now
-            width = 30
-            fill = int(frac * width)
-            sys.stderr.write(f'\r{self.label} [{"#" * fill}{"." * (width - fill)}] '
-                             f'{100 * frac:5.1f}% {now - self.t0:5.1f}s')
-            sys.stderr.flush()
-            self.shown = True
-        else:
-            decile = int(frac * 10)
-            if decile != self.last_decile:
-                self.last_decile = decile
-                sys.stderr.write(f'{self.label}: {10 * decile}%\n')
-                sys.stderr.flush()
-
-    def finish(self) -> None:
-        if self.enabled and self.tty and self.shown:
-            sys.stderr.write('\n')
-            sys.stderr.flush()
+def _progress(total: int, label: str, mode: str | None = 'auto') -> Progress:
+    """The bar of --progress (always), --no-progress (never) or neither (auto: a big bag)."""
+    return Progress(total, label, mode == 'always' or (mode != 'never' and
+                                                       total >= PROGRESS_MIN_BYTES))
 
 
 def _fmt_size(n: int) -> str:
@@ -97,7 +57,7 @@ def cmd_info(args) -> int:
         print(f'messages:  {bag.message_count}')
         _print_losses(bag)
         if args.verify:
-            prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'verify',
+            prog = _progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'verify',
                             args.progress)
             n = bag.verify(prog)
             prog.finish()
@@ -179,7 +139,7 @@ def _val(v) -> str:
 def cmd_check(args) -> int:
     from .bag_check import check, plot
     with BagReader(args.bag) as bag:
-        prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'check',
+        prog = _progress(sum(c.compressed_size for f in bag.files for c in f.chunks), 'check',
                         args.progress)
         t0 = time.perf_counter()
         result = check(bag, rtol=args.rtol, progress=prog)
@@ -214,7 +174,7 @@ def cmd_check(args) -> int:
 APPLIED_COLUMNS = ('k', 'mode', 'steering_wheel_angle', 'steering_wheel_torque', 'speed',
                    'rear_steer_angle', 'side_force', 'yaw_moment', 'eps_motor_torque',
                    'road_wheel_angle', 'feedback_torque')
-APPLIED_COLUMNS_BEFORE_EPS = 8       # bags from before issue 12 hold the first 8
+APPLIED_COLUMNS_BEFORE_EPS = 8       # bags from before the EPS motor input hold the first 8
 
 
 def cmd_export(args) -> int:
@@ -225,7 +185,7 @@ def cmd_export(args) -> int:
             os.makedirs(args.csv, exist_ok=True)
         except OSError as exc:
             raise BagError(f'{args.csv}: cannot create directory: {exc.strerror}') from None
-        prog = Progress(sum(c.compressed_size for f in bag.files for c in f.chunks) * len(topics),
+        prog = _progress(sum(c.compressed_size for f in bag.files for c in f.chunks) * len(topics),
                         'export', args.progress)
         base = 0
         for topic in topics:
@@ -285,7 +245,7 @@ def cmd_recover(args) -> int:
                    if f.endswith('.mcap'))
     elif os.path.exists(args.bag):
         size = os.path.getsize(args.bag)
-    prog = Progress(size, 'recover', args.progress)
+    prog = _progress(size, 'recover', args.progress)
     report = recover(args.bag, progress=prog)
     prog.finish()
     for f in report.files:
@@ -574,7 +534,7 @@ def cmd_record(args) -> int:
 # ---------------------------------------------------------------- main
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='vehicle_sim_bag', description=__doc__.split('\n')[0],
+    p = ArgumentParser(prog='vehicle_sim_bag', description=__doc__.split('\n')[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog='See docs/bags.md for the bag layout and examples.')
     sub = p.add_subparsers(dest='command', required=True, metavar='COMMAND')
@@ -648,23 +608,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except BagError as exc:
-        print(f'vehicle_sim_bag {args.command}: error: {exc}', file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
-        print(f'vehicle_sim_bag {args.command}: interrupted', file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return EXIT_OK
-    except OSError as exc:
-        where = f'{exc.filename}: ' if getattr(exc, 'filename', None) else ''
-        print(f'vehicle_sim_bag {args.command}: error: {where}{exc.strerror or exc}',
-              file=sys.stderr)
-        return EXIT_ERROR
+    # the error line names the command once it is known
+    return run(lambda args: 'vehicle_sim_bag' + (f' {args.command}' if args else ''),
+               lambda args: args.func(args), argv, parser=build_parser())
 
 
 if __name__ == '__main__':

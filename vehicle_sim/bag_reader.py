@@ -34,6 +34,7 @@ from mcap.stream_reader import StreamReader
 
 from . import bag_lock
 from .bag_cdr import CdrError, Schema as CdrSchema, columns
+from .errors import VehicleSimError
 from .recorder import (MAGIC, OP_CHUNK, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX,
                        OP_METADATA)
 
@@ -42,7 +43,7 @@ _MSGH = struct.Struct('<HIQQ')
 _FOOTER_LEN = 1 + 8 + 20 + 8
 
 
-class BagError(Exception):
+class BagError(VehicleSimError):
     """A bag cannot be read; str() is a one-line message for the user."""
 
 

@@ -13,10 +13,10 @@ labelled); --json prints SI units only.  See docs/characteristics.md.
 --limit-plot draws, for files with tyres.model magic_formula, the axle characteristics with
 lateral load transfer (the handling diagram's axle curves: the lateral acceleration each axle
 carries over its slip angle) and the quasi-static steering-wheel and aligning torque over
-lateral acceleration up to the front axle's limit (issue 10, docs/tyres.md).
+lateral acceleration up to the front axle's limit (docs/tyres.md).
 
-Exit codes: 0 ok, 2 bad arguments or a bad params file (one line on stderr), 1 other errors
-(e.g. the plot file cannot be written).
+Exit codes (vehicle_sim.cli): 0 ok, 2 bad arguments, a bad params file or a plot file that cannot
+be written (one line on stderr).
 """
 from __future__ import annotations
 
@@ -26,9 +26,11 @@ import math
 import sys
 
 from . import params as params_mod
+from .cli import ArgumentParser, run
+from .constants import DEG, KMH
+from .errors import UsageError
 
-KMH = 1.0 / 3.6
-DEG = 180.0 / math.pi
+PROG = 'vehicle_sim_characteristics'
 
 
 def parse_speeds(text: str) -> list[float]:
@@ -59,8 +61,8 @@ def _speed_kmh(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog='vehicle_sim_characteristics',
+    ap = ArgumentParser(
+        prog=PROG,
         description='Closed-form characteristics (analytic steering level) of vehicle_sim params '
                     'files over speed: self-steering gradient, characteristic speed, yaw gain, '
                     'natural yaw frequency and damping, step-response times, steering-torque '
@@ -94,7 +96,7 @@ def compute(files: list[str], speeds_kmh: list[float]) -> list[dict]:
         for kmh in speeds_kmh:
             row = {'params_file': f, 'steering_model': p.steering.model}
             row.update(analysis.characteristics(p, kmh * KMH))
-            row.update(free_control.residual(p, kmh * KMH))   # friction's dead band (issue 8)
+            row.update(free_control.residual(p, kmh * KMH))   # friction's dead band
             rows.append(row)
     return rows
 
@@ -136,7 +138,7 @@ def format_table(rows: list[dict]) -> str:
         ssg = r0['self_steering_gradient']
         kind = 'understeer' if ssg > 0 else ('oversteer' if ssg < 0 else 'neutral')
         lines.append(f"  stability factor K {r0['stability_factor']:.4e} s2/m2; self-steering "
-                     f'gradient {ssg:.5f} rad/(m/s2) = {ssg * DEG:.4f} deg/(m/s2) at the road '
+                     f'gradient {ssg:.5f} rad/(m/s2) = {ssg / DEG:.4f} deg/(m/s2) at the road '
                      f'wheel ({kind})')
         if r0['characteristic_speed'] is not None:
             vs = f"characteristic speed {r0['characteristic_speed']:.2f} m/s " \
@@ -215,7 +217,7 @@ def limit_plot(files: list[str], path: str, frictions: list[float] | None = None
         for axle, lever, style in (('front', p.vehicle.cg_to_rear_axle, '-'),
                                    ('rear', p.vehicle.cg_to_front_axle, '--')):
             FY, _ = analysis.axle_characteristic(analysis.axle_tyres(p, axle), alpha)
-            ax1.plot(alpha * DEG, FY * l / (m * lever), style,
+            ax1.plot(alpha / DEG, FY * l / (m * lever), style,
                      label=f'{f}: {axle} (mu {p.road.friction:g})')
         cf = analysis.steering_torque_over_lateral_acceleration(p)
         line, = ax2.plot(cf['lateral_acceleration'], cf['steering_wheel_torque'],
@@ -247,19 +249,12 @@ def _json_value(v):
     return v
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def _main(args: argparse.Namespace) -> int:
     speeds = [args.speed_kmh] if args.speed_kmh is not None else args.speeds_kmh
     for kmh in speeds:
         if not (math.isfinite(kmh) and kmh > 0.0):
-            print(f'vehicle_sim_characteristics: speeds must be > 0 km/h, got {kmh:g}',
-                  file=sys.stderr)
-            return 2
-    try:
-        rows = compute(args.params, speeds)
-    except params_mod.ParameterError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
+            raise UsageError(f'speeds must be > 0 km/h, got {kmh:g}')
+    rows = compute(args.params, speeds)
     if args.json:
         out = [{k: _json_value(v) for k, v in row.items()} for row in rows]
         print(json.dumps(out, indent=1))
@@ -269,20 +264,20 @@ def main(argv: list[str] | None = None) -> int:
         try:
             plot(rows, args.plot)
         except OSError as exc:
-            print(f'vehicle_sim_characteristics: cannot write {args.plot}: {exc.strerror or exc}',
-                  file=sys.stderr)
-            return 1
+            raise OSError(f'cannot write {args.plot}: {exc.strerror or exc}') from None
     if args.limit_plot:
         try:
             skipped = limit_plot(args.params, args.limit_plot, args.road_friction)
         except OSError as exc:
-            print(f'vehicle_sim_characteristics: cannot write {args.limit_plot}: '
-                  f'{exc.strerror or exc}', file=sys.stderr)
-            return 1
+            raise OSError(f'cannot write {args.limit_plot}: {exc.strerror or exc}') from None
         for f in skipped:
-            print(f'vehicle_sim_characteristics: {f}: not in --limit-plot (tyres.model is not '
-                  'magic_formula)', file=sys.stderr)
+            print(f'{PROG}: {f}: not in --limit-plot (tyres.model is not magic_formula)',
+                  file=sys.stderr)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(PROG, _main, argv, parser=build_parser())
 
 
 if __name__ == '__main__':

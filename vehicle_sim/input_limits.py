@@ -19,6 +19,7 @@ from typing import Optional
 import numpy as np
 
 from . import model
+from .errors import InvalidInput
 from .params import Params
 
 MAX_SPEED = 100.0             # m/s, speed_cmd in [0, MAX_SPEED]
@@ -53,7 +54,7 @@ def saturate(params: Params, name: str, value: float) -> tuple[float, Optional[s
     return clipped, f'{name}: {value:g} {unit} saturated at {clipped:g} {unit} ({why})'
 
 
-class InputError(ValueError):
+class InputError(InvalidInput):
     """An input no car can be given (one line naming the command and its range)."""
 
 

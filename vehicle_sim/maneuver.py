@@ -9,7 +9,7 @@ Exits 0 when the manoeuvre is done, printing the final outputs (beside the close
 --params names the simulator's params file).
 
 Offline (--offline --params FILE -o BAG): the same manoeuvre, commands and rate, run in-process
-through vehicle_sim.session.Session as fast as possible, recorded by vehicle_sim.recorder.Recorder
+through vehicle_sim.session.Session as fast as possible, recorded (vehicle_sim.offline.run_into_bag)
 into the bag format the node writes. No DDS.
 
 Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1; a
@@ -35,12 +35,13 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, UInt32
 
 from . import analysis, maneuvers, model
+from .cli import ArgumentParser, error, run
+from .constants import DEG, KMH
+from .errors import NoResult, UsageError
 from .input_limits import MAX_SPEED
 from .maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
-from .messages import CdrCodec
-from .params import ParameterError, Params, load
-from .recorder import Recorder, recorder_options
-from .session import Session
+from .offline import run_into_bag
+from .params import Params, load
 
 PROG = 'vehicle_sim_maneuver'
 EXIT_UNSTABLE = 3            # the manoeuvre ran, but diverged or went unstable
@@ -50,19 +51,10 @@ DISCOVERY_GRACE = 0.5        # s (wall clock) between seeing the simulator and s
 STEADY_MARGIN = 1.0          # s: final values count as steady this long after the last change
 STEERING_TOPIC = {ANGLE: 'steering_wheel_angle_cmd', TORQUE: 'steering_wheel_torque_cmd'}
 # human-facing variants of SI options: (suffix, factor to SI, unit label); angle mode only for deg
-HUMAN_UNITS = {'command': ('-deg', math.pi / 180.0, 'deg'),
-               'command/s': ('-deg-s', math.pi / 180.0, 'deg/s'),
-               'm/s': ('-kmh', 1.0 / 3.6, 'km/h')}
+HUMAN_UNITS = {'command': ('-deg', DEG, 'deg'),
+               'command/s': ('-deg-s', DEG, 'deg/s'),
+               'm/s': ('-kmh', KMH, 'km/h')}
 SUMMARY_SIGNALS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle')
-
-
-class UsageError(Exception):
-    """Bad options: one line, exit 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
 
 
 def _flag(name: str) -> str:
@@ -70,11 +62,10 @@ def _flag(name: str) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description='Drive vehicle_sim through a manoeuvre (SI units; '
+    parser = ArgumentParser(prog=PROG, description='Drive vehicle_sim through a manoeuvre (SI units; '
                      '-deg and -kmh variants for people). Topics are relative: use '
                      '--ros-args -r __ns:=/car1 for a namespaced car.')
-    sub = parser.add_subparsers(dest='maneuver', metavar='MANEUVER', required=True,
-                                parser_class=_Parser)
+    sub = parser.add_subparsers(dest='maneuver', metavar='MANEUVER', required=True)
     for mtype in maneuvers.MANEUVERS.values():
         p = sub.add_parser(mtype.name, help=f'{mtype.standard}: {mtype.doc}',
                            description=f'{mtype.standard}: {mtype.doc}.')
@@ -254,36 +245,22 @@ def run_offline(maneuver: Maneuver, params: Params, bag: str, rate_hz: float,
     if steps < 1 or abs(steps * rate_hz - rate) > 1e-9 * rate:
         raise UsageError(f'--publish-rate-hz = {rate_hz:g} must divide '
                          f'simulation.physics_rate_hz = {rate:g}')
-    n = params.node
-    recorder = Recorder(bag, **recorder_options(n))
-    if recorder.error:
-        raise UsageError(recorder.error)
-    try:
-        session = Session(params, codec=CdrCodec(), recorder=recorder)
-        runner = Runner(maneuver)
-        diagnostics_steps = round(rate)
+    runner = Runner(maneuver)
+
+    def drive(session):
         k = 0
         y = session.outputs
         while (command := runner.command(
                 k * session.h_ns * 1e-9, float(session.x[model.X_SPEED]),
                 (y[model.Y_SW_ANGLE], y[model.Y_SW_TORQUE]))) is not None:
-            for name, value in commands(command):
-                reason = session.submit(name, value, at_step=k)
-                if reason is not None:
-                    raise UsageError(f'command rejected by the simulator: {reason}')
-            session.run_to(k)
-            if k % diagnostics_steps == 0:
-                session.publish_diagnostics()
+            yield k, list(commands(command))
             k += steps
-        final = dict(zip(model.OUTPUT_NAMES, session.outputs))
-        left = session.left_linear_range_at
-        final.update(status_seen=session.status_seen, left_linear_range_at=None if left is None
-                     else left - (runner.start or 0.0))      # s since the profile started
-        session.close()
-    finally:
-        recorder.close()
-    if session.recorder_error or recorder.error:
-        raise OSError(f'recording to {bag} failed: {session.recorder_error or recorder.error}')
+
+    session = run_into_bag(params, bag, drive)
+    final = dict(zip(model.OUTPUT_NAMES, session.outputs))
+    left = session.left_linear_range_at
+    final.update(status_seen=session.status_seen, left_linear_range_at=None if left is None
+                 else left - (runner.start or 0.0))      # s since the profile started
     return final
 
 
@@ -403,7 +380,7 @@ class ManeuverPublisher(Node):
                                                          self.final.get('steering_wheel_torque')))
         if command is None:
             missing = [n for n in SUMMARY_SIGNALS if n not in self.final]
-            self.result = RuntimeError(f'no {missing[0]} received from the simulator') \
+            self.result = NoResult(f'no {missing[0]} received from the simulator') \
                 if missing else dict(self.final, status_seen=self.status_seen,
                                      left_linear_range_at=self.left_linear_range_at)
             return
@@ -417,45 +394,32 @@ class ManeuverPublisher(Node):
             what = 'no simulator seen' if self.speed is None else \
                 'the simulator stopped publishing'
             odom = self.resolve_topic_name('odom')
-            self.result = TimeoutError(f'{what} ({odom}) for {self.wait_timeout:g} s')
+            self.result = NoResult(f'{what} ({odom}) for {self.wait_timeout:g} s')
         elif self.ended is not None and now - self.ended > self.wait_timeout:
-            self.result = TimeoutError('the simulator did not show the final command within '
+            self.result = NoResult('the simulator did not show the final command within '
                                        f'{self.wait_timeout:g} s')
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    try:
-        maneuver, args = parse(remove_ros_args(argv)[1:])
-        params = _load(args.params) if args.params else None
-        if args.offline:
-            final = run_offline(maneuver, params, args.output, args.publish_rate_hz,
-                                args.from_initial_speed)
-            print(f'offline run written to {args.output}')
-        else:
-            final = run_live(maneuver, args.publish_rate_hz, args.wait_timeout, argv)
-    except UsageError as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError, TimeoutError) as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print(f'{PROG}: interrupted before the manoeuvre ended', file=sys.stderr)
-        return 130
+def _main(argv: list[str]) -> int:
+    maneuver, args = parse(remove_ros_args(argv)[1:])
+    params = load(*args.params) if args.params else None
+    if args.offline:
+        final = run_offline(maneuver, params, args.output, args.publish_rate_hz,
+                            args.from_initial_speed)
+        print(f'offline run written to {args.output}')
+    else:
+        final = run_live(maneuver, args.publish_rate_hz, args.wait_timeout, argv)
     print(summary(maneuver, final, params))
     if unstable(final):
-        print(f'{PROG}: error: the run diverged or went unstable (see the summary)',
-              file=sys.stderr)
+        error(PROG, 'the run diverged or went unstable (see the summary)')
         return EXIT_UNSTABLE
     return 0
 
 
-def _load(paths: Sequence[str]) -> Params:
-    try:
-        return load(*paths)
-    except ParameterError as exc:
-        raise UsageError(str(exc)) from None
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    return run(PROG, _main, list(sys.argv if argv is None else argv),
+               interrupted='interrupted before the manoeuvre ended',
+               interrupts=(ExternalShutdownException,))
 
 
 if __name__ == '__main__':

@@ -27,6 +27,8 @@ from typing import Callable, Mapping, Optional
 
 import numpy as np
 
+from .errors import InvalidInput
+
 ANGLE = 'angle'
 TORQUE = 'torque'
 MODES = (ANGLE, TORQUE)
@@ -36,7 +38,7 @@ OPEN_ENDED_DURATION = 10.0   # s, default duration of a profile that never becom
 SPEED_TOLERANCE = 0.01   # m/s: the profile starts once |v - speed| is below this
 
 
-class ManeuverError(ValueError):
+class ManeuverError(InvalidInput):
     """An invalid manoeuvre option; the message is one line naming the option."""
 
 

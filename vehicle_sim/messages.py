@@ -52,9 +52,10 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, UInt32
 
 from . import model
+from .constants import G
 from .session import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
 
-GRAVITY = 9.80665
+GRAVITY = G       # the IMU at rest reads standard gravity upwards
 JOINT_NAMES = ['steering_wheel', 'road_wheel']
 _FLOAT_INDEX = {'yaw_rate': model.Y_YAW_RATE, 'sideslip_angle': model.Y_SIDESLIP,
                 'steering_wheel_torque': model.Y_SW_TORQUE,

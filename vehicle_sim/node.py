@@ -71,12 +71,15 @@ from .lockstep import OFF, STEPPING, WAITING_FOR_COMMANDS, WAITING_FOR_CONTROLLE
 from .messages import CdrCodec  # noqa: E402
 from .params import SCHEMA, SPECS, ParameterError  # noqa: E402
 from .publishers import OutputPublishers  # noqa: E402
+from . import cli  # noqa: E402
+from .errors import VehicleSimError  # noqa: E402
 from .reference_path import PathError, ReferencePath  # noqa: E402
 from .session import (COMMAND_TOPICS, OUTPUT_TOPICS, STARTUP_ONLY, Session,  # noqa: E402
                       recording_stopped, step_ns_of)
 from .throttle import Throttle  # noqa: E402
 
 NODE_NAME = 'vehicle_sim'
+PROG = 'vehicle_sim_node'
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
 DIAGNOSTICS_PERIOD_S = 1.0
 JITTER_BIN_S = 1e-5
@@ -117,7 +120,7 @@ def descriptor_of(spec) -> ParameterDescriptor:
     return d
 
 
-class RecordingError(RuntimeError):
+class RecordingError(VehicleSimError, RuntimeError):
     """The bag cannot be created at start-up (record_failure_action exit): one line."""
 
 
@@ -674,23 +677,9 @@ def _arg_values(argv: list[str], flag: str) -> list[str]:
     return out
 
 
-def _sections_for(doc: Any, namespace: str, node_name: str) -> dict:
-    """The params-file sections that apply to this node: its fully qualified name, '/**',
-    '/**/<name>', and (unlike rcl, which matches it only in the root namespace) the bare node
-    name, so one file serves every `-r __ns:=/carN`. Sections for other namespaces are ignored."""
-    fqn = (namespace.rstrip('/') + '/' + node_name).lstrip('/')
-    out = {}
-    for section, body in (doc.items() if isinstance(doc, dict) else ()):
-        name = str(section).lstrip('/')
-        if name in (fqn, node_name, '**', '**/' + node_name):
-            out[section] = body
-    return out
-
-
 def _precheck(argv: list[str]) -> tuple[str, dict]:
     """Read the --params-file files with vehicle_sim's own loader (one-line errors naming the
     parameter). Returns (a description of the parameter source, the files' flat values)."""
-    import yaml
     files = _arg_values(argv, '--params-file')
     node_name, namespace = NODE_NAME, '/'
     for remap in _arg_values(argv, '-r') + _arg_values(argv, '--remap'):
@@ -702,9 +691,9 @@ def _precheck(argv: list[str]) -> tuple[str, dict]:
     for path in files:
         text = params_mod.read_params_file(path)
         params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)  # syntax, layout
-        mine = _sections_for(yaml.safe_load(text), namespace, node_name)
-        flat = params_mod.flat_from_yaml_text(yaml.safe_dump(mine), source=path,
-                                              node_name=node_name) if mine else {}
+        # the sections for this node's namespace (a file may hold other cars' too)
+        flat = params_mod.flat_from_yaml_text(text, source=path, node_name=node_name,
+                                              namespace=namespace, required=False)
         for name, value in flat.items():
             if name in _ROS_OWNED or name.startswith('qos_overrides.'):
                 continue
@@ -716,8 +705,8 @@ def _precheck(argv: list[str]) -> tuple[str, dict]:
 
 
 def _fail(message: str) -> int:
-    print(f'vehicle_sim_node: error: {message}', file=sys.stderr, flush=True)
-    return 2
+    cli.error(PROG, message)
+    return cli.EXIT_USAGE
 
 
 USAGE = """usage: vehicle_sim_node [-h] --ros-args --params-file FILE [-p NAME:=VALUE ...]
@@ -817,7 +806,7 @@ def run(argv: list[str]) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    code = run(sys.argv if args is None else args)
+    code = cli.run(PROG, run, sys.argv if args is None else args)
     # Everything is closed (bag, node, context): skip the interpreter's slow teardown of numba,
     # llvmlite and the DDS libraries (seconds), so a stop request is answered promptly.
     sys.stdout.flush()

@@ -25,6 +25,9 @@ from typing import Any, Mapping
 
 import yaml
 
+from .constants import KMH, MAX_DEAD_TIME_STEPS
+from .errors import InvalidInput
+
 STEERING_MODELS = ('analytic', 'simple', 'complex')
 TYRE_MODELS = ('linear', 'magic_formula', 'load_linear')
 TIMEOUT_ACTIONS = ('hold', 'release')
@@ -41,17 +44,12 @@ ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
-MAX_DEAD_TIME_STEPS = 16  # actuator dead-time register length (vehicle_sim.steering.eps)
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
 
-class ParameterError(ValueError):
+class ParameterError(InvalidInput):
     """A parameter file or value is invalid. The message is one line naming the key."""
-
-    def __init__(self, message: str):
-        # names and values quoted from a file may hold line breaks: keep the message one line
-        super().__init__(message.replace('\r', '\\r').replace('\n', '\\n'))
 
 
 @dataclass(frozen=True)
@@ -164,7 +162,7 @@ SCHEMA: tuple[Spec, ...] = (
     _f('tyres.relaxation_length', 0.0, 'm', 'sigma', 'tyre lag',
        'first-order tyre lag dF/dt = v/sigma (C*alpha - F) on both axles; 0 switches it off, '
        'otherwise >= 0.05 m (RK4 stability at 1 kHz up to 100 m/s)', 0.0, 10.0),
-    # --- nonlinear tyres, load transfer, road (issue 10; vehicle_sim/tyres.py, docs/tyres.md) ---
+    # --- nonlinear tyres, load transfer, road (vehicle_sim/tyres.py, docs/tyres.md) ---
     Spec('tyres.model', str, 'linear', '-', '', '5.4 / MF 5.2',
          'tyre model: linear (5.4, CaF/CaR), magic_formula (MF 5.2 pure lateral slip and '
          'pneumatic trail, two tyres per axle, load transfer, road.friction), load_linear '
@@ -259,7 +257,7 @@ SCHEMA: tuple[Spec, ...] = (
        'the closed forms and the step-response KPIs assume', 0.0, 1000.0),
     _f('steering.max_wheel_torque', 40.0, 'N m', 'MH_max', 'input limit',
        'steering-wheel torque command limit; larger commands saturate at it', 0.0, 1000.0, True),
-    # --- steering: EPS motor, hands-on driver (issue 12, docs/steering_interfaces.md) ---
+    # --- steering: EPS motor, hands-on driver (docs/steering_interfaces.md) ---
     Spec('steering.assist_source', str, 'internal', '-', '', 'Sect. 5.3',
          'internal: the model\'s assist (AS or the boost curve) acts; external: it is off and '
          'only eps_motor_torque_cmd assists (a user\'s assist law); simple and complex levels',
@@ -290,7 +288,7 @@ SCHEMA: tuple[Spec, ...] = (
        "the driver's arms' damping", 0.0, 50.0),
     _f('steering.driver_target_angle', 0.0, 'rad', 'dH_d', 'hands-on driver',
        'the steering-wheel angle the hands-on driver holds', -50.0, 50.0),
-    # --- steering: steer-by-wire (issue 12, vehicle_sim/steering/steer_by_wire.py) ---
+    # --- steering: steer-by-wire (vehicle_sim/steering/steer_by_wire.py) ---
     Spec('steering.system', str, 'mechanical', '-', '', 'Sect. 5.3',
          'mechanical: steering wheel and rack coupled by the torsion bar; steer_by_wire: '
          'decoupled, the rack follows road_wheel_angle_cmd through the rack actuator and the '
@@ -312,9 +310,9 @@ SCHEMA: tuple[Spec, ...] = (
     # --- simulation ---
     _f('simulation.physics_rate_hz', 1000.0, 'Hz', '1/h', 'integrator',
        'fixed integration rate (RK4, inputs held over each step)', 10.0, 100000.0),
-    _f('simulation.initial_speed', 80.0 / 3.6, 'm/s', 'v0', '5.11',
+    _f('simulation.initial_speed', 80.0 * KMH, 'm/s', 'v0', '5.11',
        'speed at start and after reset; speed_cmd starts here too', 0.0, 100.0),
-    # --- simulation: stepping against controllers (issue 11, docs/testing.md) ---
+    # --- simulation: stepping against controllers (docs/testing.md) ---
     Spec('simulation.sync', str, 'realtime', '-', '', 'stepping',
          'realtime: paced by real_time_factor; free: as fast as possible (= realtime with '
          'real_time_factor 0); lockstep: each control period waits for one message on every '
@@ -328,7 +326,7 @@ SCHEMA: tuple[Spec, ...] = (
     _f('simulation.lockstep_timeout', 2.0, 's', '', 'stepping',
        'lockstep: wall time to wait for the answers of one period before stepping on without '
        'them (reported on /diagnostics)', 0.0, 3600.0, True),
-    # --- reference path for path-following controllers (issue 11, vehicle_sim/reference_path.py)
+    # --- reference path for path-following controllers (vehicle_sim/reference_path.py)
     Spec('reference_path.points', list, [], 'm', 'x_i, y_i', 'lateral errors',
          'path points in the odom frame as one list x0, y0, x1, y1, ... (one parameter, so '
          '`ros2 param set` changes it at once); a closed path repeats its first point; '
@@ -384,7 +382,7 @@ SCHEMA: tuple[Spec, ...] = (
     _f('bag_chunk_size', 1048576.0, 'B', '', 'recorder',
        'uncompressed bytes after which a chunk is written even before bag_chunk_duration',
        1024.0, 1073741824.0),
-    # --- live view and real-time scheduling (issue 13; ROS adapter only, not physics) ---
+    # --- live view and real-time scheduling (ROS adapter only, not physics) ---
     _f('foxglove.port', 0.0, '-', '', 'live view',
        'Foxglove WebSocket server port (a whole number); 0 = no server', 0.0, 65535.0),
     Spec('foxglove.host', str, '127.0.0.1', '-', '', 'live view',
@@ -713,9 +711,26 @@ def _flatten(tree: Mapping[str, Any], prefix: str, out: dict[str, Any], source: 
             out[name] = value
 
 
+def section_applies(section: Any, node_name: str = 'vehicle_sim',
+                    namespace: str | None = None) -> bool:
+    """Whether a params-file section holds the node's parameters (docs/node.md, *Parameters*):
+    its fully qualified name, '/**', '/**/<name>', or the bare node name, which (unlike rcl, which
+    matches it only in the root namespace) applies under any namespace, so one file serves every
+    `-r __ns:=/carN`. Sections for other namespaces do not apply; with `namespace` None (a file
+    read offline, for no running node) the node's name under any namespace does."""
+    name = str(section).lstrip('/')
+    if name in (node_name, '**', '**/' + node_name):
+        return True
+    if namespace is None:
+        return name.endswith('/' + node_name)
+    return name == (namespace.rstrip('/') + '/' + node_name).lstrip('/')
+
+
 def flat_from_yaml_text(text: str, source: str = 'params file',
-                        node_name: str = 'vehicle_sim') -> dict[str, Any]:
-    """Dotted name -> raw value from a ROS 2 params file (node name or /** sections)."""
+                        node_name: str = 'vehicle_sim', namespace: str | None = None,
+                        required: bool = True) -> dict[str, Any]:
+    """Dotted name -> raw value from a ROS 2 params file: the sections that apply to the node
+    (section_applies); `required`: a file without one is an error."""
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -729,14 +744,13 @@ def flat_from_yaml_text(text: str, source: str = 'params file',
     flat: dict[str, Any] = {}
     found = False
     for section, body in doc.items():
-        name = str(section).lstrip('/')
-        if name not in (node_name, '**') and not name.endswith('/' + node_name):
+        if not section_applies(section, node_name, namespace):
             continue
         if not isinstance(body, Mapping) or not isinstance(body.get('ros__parameters'), Mapping):
             raise ParameterError(f"{source}: section '{section}' has no 'ros__parameters' mapping")
         found = True
         _flatten(body['ros__parameters'], '', flat, source)
-    if not found:
+    if not found and required:
         raise ParameterError(f'{source}: no "{node_name}:" or "/**:" section with '
                              '"ros__parameters:"')
     flat.pop('use_sim_time', None)  # a standard ROS parameter, owned by rclpy

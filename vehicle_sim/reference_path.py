@@ -1,4 +1,4 @@
-"""Reference path and the car's lateral errors to it: pure geometry, no ROS (issue 11).
+"""Reference path and the car's lateral errors to it: pure geometry, no ROS.
 
 A path is the polyline through points (x_i, y_i) in the odom frame (metres); it is closed when
 its last point repeats its first (to 1e-9 of its extent). For a controller the node publishes, at every publish
@@ -30,10 +30,12 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import InvalidInput
+
 OUTPUTS = ('lateral_offset', 'heading_error', 'path_curvature', 'path_curvature_preview')
 
 
-class PathError(ValueError):
+class PathError(InvalidInput):
     """An unusable path; str() is one line naming what is wrong."""
 
 

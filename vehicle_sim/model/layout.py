@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .. import tyres
+from ..constants import ROAD_GRAVITY
 from ..steering import eps as _eps
 from ..params import MAX_CURVE_POINTS, Params
 
@@ -31,14 +32,14 @@ X_FY_REAR = 11       # N, rear axle lateral force state (tyre lag on)
 X_Z_COLUMN = 12      # rad, column friction pre-sliding deflection
 X_Z_RACK = 13        # rad, rack friction pre-sliding deflection
 X_DIVERGED = 14      # 1.0 once the lateral states left the model's range (held from then on)
-# nonlinear tyres (tyres.model magic_formula / load_linear; issue 10), appended so that states
+# nonlinear tyres (tyres.model magic_formula / load_linear), appended so that states
 # 0..14 keep their meaning (old bags' 15-entry initial states are padded with zeros)
 X_SLIP_FRONT_LAG = 15  # rad, front tyres' slip angle after relaxation (feeds force and trail)
 X_SLIP_REAR_LAG = 16   # rad, rear tyres' slip angle after relaxation
 X_LAT_ACC_LAG = 17     # m/s^2, lateral acceleration that transfers load, after its lag
 X_LON_ACC_LAG = 18     # m/s^2, longitudinal acceleration that transfers load, after its lag
 NX_RK = 19             # the states RK4 integrates (those after it are updated once per step)
-# EPS motor (issue 12; vehicle_sim/steering/eps.py), discrete: outside RK4, held over a step.
+# EPS motor (vehicle_sim/steering/eps.py), discrete: outside RK4, held over a step.
 # Old bags' shorter initial states are padded with zeros (the actuator at rest).
 X_MOTOR_TORQUE = 19    # N m, applied EPS motor torque (after dead time, limit, lag, rate limit)
 X_MOTOR_SETTLED = 20   # 1.0 while the motor actuator is at rest (its update is skipped)
@@ -62,7 +63,7 @@ U_SPEED = 3          # m/s, commanded speed
 U_REAR_STEER = 4     # rad, rear-axle steer angle dR
 U_FY_AERO = 5        # N, aerodynamic side force FYa at the CG (e.g. a crosswind gust)
 U_MZ_AERO = 6        # N m, aerodynamic yaw moment MZa
-U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd; issue 12)
+U_EPS_MOTOR_TORQUE = 7   # N m at the EPS motor, command (eps_motor_torque_cmd)
 U_RW_ANGLE_CMD = 8       # rad, steer-by-wire road-wheel angle command (road_wheel_angle_cmd)
 U_FEEDBACK_TORQUE = 9    # N m, steer-by-wire feedback torque on the wheel (feedback_torque_cmd)
 # 0: the speed follows U_SPEED (the speed law of 5.11); 1: throttle released (coast_cmd), no drive
@@ -90,7 +91,7 @@ P_BOOST_ASSIST_SLOPE = P_BOOST_ASSIST + MAX_CURVE_POINTS
 P_BOOST_SPEED = P_BOOST_ASSIST_SLOPE + MAX_CURVE_POINTS
 P_BOOST_FACTOR = P_BOOST_SPEED + MAX_CURVE_POINTS
 P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
-# nonlinear tyres (issue 10): model, road mu, MF scale factors LKY (per axle) and LTR, caster
+# nonlinear tyres: model, road mu, MF scale factors LKY (per axle) and LTR, caster
 # trail, static axle loads, m h / l, lateral transfer per ay, 1/tau_LT, lift per v^2, 1/sigma,
 # then the MF coefficient block (tyres.COEFFICIENTS)
 (P_TYRE_MODEL, P_MU, P_LKY_F, P_LKY_R, P_LTR, P_CASTER, P_FZ_F, P_FZ_R, P_MH_L, P_LLT_F,
@@ -98,7 +99,7 @@ P_BOOST_FACTOR_SLOPE = P_BOOST_FACTOR + MAX_CURVE_POINTS
     range(P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS, P_BOOST_FACTOR_SLOPE + MAX_CURVE_POINTS + 16)
 P_MF = P_INV_SIGMA_R + 1
 P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
-# EPS motor and hands-on driver (issue 12): 1 = internal assist on (0: external), motor
+# EPS motor and hands-on driver: 1 = internal assist on (0: external), motor
 # torque -> torque about the steering axes (= motor angle per rack angle d*), motor limit, lag
 # factor, max change per step, dead time (steps), rack travel per d*; hands-on driver on (1),
 # arm stiffness, damping, target angle
@@ -115,14 +116,14 @@ P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
 P_ROLL_ACC = P_FB_DEAD + 1
 P_DRAG_PER_V2 = P_FB_DEAD + 2
 NP = P_DRAG_PER_V2 + 1
-GRAVITY = 9.81      # m/s^2 (CommonRoad's value, so its STD model checks the loads exactly)
+GRAVITY = ROAD_GRAVITY      # m/s^2 (constants.ROAD_GRAVITY: why it is not standard gravity)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
 # --- outputs ---
 (Y_YAW_RATE, Y_SIDESLIP, Y_LAT_ACC, Y_SW_ANGLE, Y_SW_RATE, Y_SW_TORQUE, Y_RW_ANGLE, Y_RW_RATE,
  Y_ALIGNING_TORQUE, Y_TORSION_BAR_TORQUE, Y_ASSIST_TORQUE, Y_FY_FRONT, Y_FY_REAR, Y_SLIP_FRONT,
  Y_SLIP_REAR, Y_SPEED, Y_LON_ACC, Y_POS_X, Y_POS_Y, Y_YAW, Y_YAW_ACC, Y_STATUS) = range(22)
-# EPS controller's signals (issue 12, docs/steering_interfaces.md): motor torque, angle, rate
+# EPS controller's signals (docs/steering_interfaces.md): motor torque, angle, rate
 # at the motor; torsion-bar twist dH - iS d* and its rate; rack travel c_R d*, its velocity,
 # and the tie-rod force on the rack MS / c_R (5.24); steer-by-wire: the rack actuator's force
 # (N, at the rack), its road-wheel angle reference, the applied feedback torque

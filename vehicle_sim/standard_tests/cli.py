@@ -39,6 +39,8 @@ from typing import Optional, Sequence
 
 import yaml
 
+from ..cli import ArgumentParser, run
+from ..errors import UsageError
 from ..params import ParameterError, load
 from . import TESTS, report, validity
 from .catalogue import TestRun
@@ -49,19 +51,10 @@ PROG = 'vehicle_sim_test'
 DEFAULT_DIR = 'standard_tests'
 
 
-class UsageError(Exception):
-    """A bad command line or input; printed as one line, exit code 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description='Standard lateral-dynamics test manoeuvres (ISO 7401, '
+    p = ArgumentParser(prog=PROG, description='Standard lateral-dynamics test manoeuvres (ISO 7401, '
                 'ISO 13674-1, ISO 4138, ISO 17288, ISO 3888, FMVSS 126) and their KPIs.')
-    sub = p.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest='command', required=True)
     sp = sub.add_parser('list', help='the test catalogue with each test\'s options')
     sp.add_argument('--json', action='store_true', help='print the catalogue as JSON')
     sp = sub.add_parser('run', help='simulate tests on cars, keep the bags, write the report')
@@ -266,7 +259,7 @@ def _do_job(i: int):
 
 
 def cmd_run(args) -> list[TestRun]:
-    from ..bag_cli import Progress
+    from ..progress import Progress
 
     tests = list(TESTS.values()) if args.tests == ['all'] else [_test(n) for n in args.tests]
     overrides = _overrides(args.overrides, tests)
@@ -285,7 +278,7 @@ def cmd_run(args) -> list[TestRun]:
     os.makedirs(os.path.join(args.output, 'runs'), exist_ok=True)
     jobs = [(c, t, d) for c in cars for t in tests for d in directions]
     _JOBS.update(jobs=jobs, output=args.output, no_bags=args.no_bags, overrides=overrides)
-    bar = Progress(len(jobs), f'{PROG} run', args.progress)
+    bar = Progress(len(jobs), f'{PROG} run', args.progress != 'never')
     runs: list[TestRun] = []
     if args.jobs == 1 or len(jobs) == 1:
         results = map(_do_job, range(len(jobs)))
@@ -435,25 +428,16 @@ def no_answer_summary(runs: list[TestRun]) -> Optional[str]:
            f'({counts}); see kpis.json'
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        args = _parser().parse_args(argv)
-        if args.command == 'list':
-            cmd_list(args)
-            return 0
-        if args.command == 'layout':
-            path, cones = cmd_layout(args)
-            print(f'{path}\n{cones}\nlive node: -p reference_path.file:={path} '
-                  f'-p reference_path.cones_file:={cones}')
-            return 0
-        runs = {'run': cmd_run, 'evaluate': cmd_evaluate, 'report': cmd_report}[args.command](args)
-    except UsageError as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'{PROG}: error: {str(exc).splitlines()[0]}', file=sys.stderr)
-        return 2
+def _main(args) -> int:
+    if args.command == 'list':
+        cmd_list(args)
+        return 0
+    if args.command == 'layout':
+        path, cones = cmd_layout(args)
+        print(f'{path}\n{cones}\nlive node: -p reference_path.file:={path} '
+              f'-p reference_path.cones_file:={cones}')
+        return 0
+    runs = {'run': cmd_run, 'evaluate': cmd_evaluate, 'report': cmd_report}[args.command](args)
     if getattr(args, 'json', False):
         print(json.dumps(report.as_json(runs), indent=1))
     elif args.command != 'report':
@@ -465,6 +449,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'{PROG}: {summary}', file=sys.stderr)
         return 1
     return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    return run(PROG, _main, sys.argv[1:] if argv is None else list(argv), parser=_parser())
 
 
 if __name__ == '__main__':

@@ -28,6 +28,7 @@ from typing import Iterable, Mapping, Optional
 
 import numpy as np
 
+from ..errors import InvalidInput
 from .catalogue import SIGNALS, Series
 
 DEFAULT_MAP = {
@@ -45,7 +46,7 @@ TIME_COLUMNS = ('t', 'time', 'timestamp')
 STATUS_TOPIC = '/status'         # vehicle_sim's model.STATUS_* bits, std_msgs/UInt32 `data`
 
 
-class SourceError(ValueError):
+class SourceError(InvalidInput):
     """A recorded source cannot give the requested signals; one line naming what is missing."""
 
 

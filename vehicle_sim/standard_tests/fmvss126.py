@@ -42,6 +42,8 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import model
+from ..constants import DEG, G, KMH
+from ..errors import InvalidInput
 from ..params import Params
 from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
@@ -49,8 +51,6 @@ from .validity import NoAnswer
 
 STANDARD = 'FMVSS 126 / UN R140 / GTR 8'
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration')
-G = 9.80665
-DEG = math.pi / 180.0
 
 EVALUATION = {'steering_cutoff_hz': 10.0, 'response_cutoff_hz': 6.0, 'filter_order': 6,
               'filter': True, 'rate_threshold': 75.0 * DEG, 'rate_hold': 0.2,
@@ -58,14 +58,14 @@ EVALUATION = {'steering_cutoff_hz': 10.0, 'response_cutoff_hz': 6.0, 'filter_ord
               'yaw_rate_ratio_1s_limit': 0.35, 'yaw_rate_ratio_1_75s_limit': 0.20,
               'displacement_limit': None, 'sis_amplitude': None, 'responsiveness_factor': 5.0,
               'peak_threshold': 0.1}
-DEFAULTS = {**EVALUATION, 'speed': 80.0 / 3.6, 'frequency': 0.7, 'dwell': 0.5,
+DEFAULTS = {**EVALUATION, 'speed': 80.0 * KMH, 'frequency': 0.7, 'dwell': 0.5,
             'sis_rate': 13.5 * DEG, 'sis_end': 0.5 * G, 'sis_window': (0.1 * G, 0.375 * G),
             'sis_level': 0.3 * G, 'amplitude': None, 'start_factor': 1.5, 'factor_step': 0.5,
             'end_factor': 6.5, 'end_angle': 270.0 * DEG, 'max_angle': 300.0 * DEG,
             'lead_time': 2.0, 'after_time': 3.0}
 
 
-class SineWithDwellError(ValueError):
+class SineWithDwellError(InvalidInput):
     """A series the procedure cannot evaluate (one-line message)."""
 
 

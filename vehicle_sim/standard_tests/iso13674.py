@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from ..constants import G, KMH
 from ..params import Params
 from . import kpis, search, validity
 from .catalogue import Series, StandardTest, TestRun
@@ -41,9 +42,8 @@ from .simulate import OpenLoop, direction_sign, options, simulate
 from .validity import NoAnswer
 
 STANDARD = 'ISO 13674-1:2023'
-G = 9.80665
 SIGNALS = ('steering_wheel_angle', 'steering_wheel_torque', 'yaw_rate', 'lateral_acceleration')
-DEFAULTS = {'speed': 100.0 / 3.6, 'frequency': 0.2, 'lateral_acceleration': 2.0,
+DEFAULTS = {'speed': 100.0 * KMH, 'frequency': 0.2, 'lateral_acceleration': 2.0,
             'amplitude': None, 'settle_cycles': 1, 'cycles': 2, 'start_time': 1.0,
             'fit_half_width': 0.03 * G}
 EVALUATION = ('frequency', 'settle_cycles', 'cycles', 'fit_half_width')

@@ -37,6 +37,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import model
+from ..constants import KMH
 from ..params import Params
 from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
@@ -44,7 +45,6 @@ from .validity import NoAnswer
 
 STANDARDS = {'iso17288-release': 'ISO 17288-1:2011', 'iso17288-pulse': 'ISO 17288-2:2011'}
 SIGNALS = ('steering_wheel_angle', 'yaw_rate')
-KMH = 1.0 / 3.6
 
 EVALUATION = {'release_time_instant': None, 'release_torque': 0.05, 'residual_time': 3.0,
               'peak_floor': 1e-3}

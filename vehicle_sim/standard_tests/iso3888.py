@@ -52,6 +52,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import model
+from ..constants import KMH
 from ..params import SPECS, Params
 from . import drivers
 from .catalogue import Series, StandardTest, TestRun
@@ -59,7 +60,6 @@ from .validity import INPUT_LIMITED, OK
 
 STANDARDS = {'iso3888-1': 'ISO 3888-1:2018', 'iso3888-2': 'ISO 3888-2:2011'}
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration', 'speed', 'x', 'y')
-KMH = 1.0 / 3.6
 
 
 @dataclass(frozen=True)

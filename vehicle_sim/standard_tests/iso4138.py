@@ -35,6 +35,8 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import model
+from ..constants import KMH
+from ..errors import InvalidInput
 from ..params import Params
 from . import drivers, validity
 from .catalogue import Series, StandardTest, TestRun
@@ -56,11 +58,11 @@ CONSTANT_RADIUS = {**COMMON, 'radius': 100.0, 'start_speed': 5.0, 'acceleration'
 CONSTANT_STEER = {**COMMON, 'steering_wheel_angle': None, 'reference_radius': 100.0,
                   'start_speed': 5.0, 'acceleration': 0.2, 'max_speed': 70.0,
                   'plateau_time': 2.0}
-CONSTANT_SPEED = {**COMMON, 'speed': 80.0 / 3.6, 'steer_rate': math.radians(1.0),
+CONSTANT_SPEED = {**COMMON, 'speed': 80.0 * KMH, 'steer_rate': math.radians(1.0),
                   'plateau_time': 2.0}
 
 
-class Iso4138Error(ValueError):
+class Iso4138Error(InvalidInput):
     """A recorded series cannot be evaluated (the message is one line)."""
 
 

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constants import KMH
 from ..maneuvers import Pulse, RandomSteer, Sweep
 from ..params import Params
 from . import kpis
@@ -45,7 +46,7 @@ from .simulate import (OpenLoop, amplitude_for_lateral_acceleration, direction_s
 STANDARD = 'ISO 7401:2011'
 SIGNALS = ('steering_wheel_angle', 'yaw_rate', 'lateral_acceleration')
 RESPONSES = ('yaw_rate', 'lateral_acceleration')
-COMMON = {'speed': 80.0 / 3.6,              # m/s
+COMMON = {'speed': 80.0 * KMH,              # m/s
           'lateral_acceleration': 4.0,      # m/s², steady level the input size is chosen for
           'amplitude': None,                # rad, overrides the automatic choice
           'start_time': 1.0}                # s of straight running before the input

@@ -13,8 +13,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..errors import InvalidInput
 
-class KpiError(ValueError):
+
+class KpiError(InvalidInput):
     """A KPI cannot be computed from the given series; the message is one line saying why."""
 
 

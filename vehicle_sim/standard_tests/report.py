@@ -23,11 +23,11 @@ from typing import Any, Iterable, Optional
 
 import numpy as np
 
+from ..constants import DEG, G
 from . import kpis as _kpis
 from .catalogue import TestRun
 
-G = 9.80665                      # m/s² per g, for the engineers' units
-DEG = 180.0 / math.pi
+TO_DEG = 1.0 / DEG               # the engineers' units: deg per rad (and g = G m/s²)
 
 
 @dataclass(frozen=True)
@@ -44,12 +44,12 @@ class Band:
 # units
 # ----------------------------------------------------------------------------------------------
 
-RAD = ('rad', DEG, 'deg')
-RAD_S = ('rad/s', DEG, 'deg/s')
+RAD = ('rad', TO_DEG, 'deg')
+RAD_S = ('rad/s', TO_DEG, 'deg/s')
 ACC = ('m/s^2', 1.0 / G, 'g')
-PER_ACC = ('rad/(m/s^2)', DEG * G, 'deg/g')
+PER_ACC = ('rad/(m/s^2)', TO_DEG * G, 'deg/g')
 TORQUE_PER_ACC = ('N m/(m/s^2)', G, 'N m/g')
-ACC_PER_RAD = ('(m/s^2)/rad', 100.0 / (G * DEG), 'g/100deg')
+ACC_PER_RAD = ('(m/s^2)/rad', 100.0 / (G * TO_DEG), 'g/100deg')
 SECONDS, HERTZ, METRES = ('s', 1.0, 's'), ('Hz', 1.0, 'Hz'), ('m', 1.0, 'm')
 SPEED, TORQUE, RATIO = ('m/s', 3.6, 'km/h'), ('N m', 1.0, 'N m'), ('-', 1.0, '-')
 VERDICT, FLAG = ('bool', 1.0, 'pass/fail'), ('bool', 1.0, 'yes/no')
@@ -58,12 +58,12 @@ SIGNAL = {'yaw_rate': RAD_S, 'lateral_acceleration': ACC, 'sideslip_angle': RAD,
           RAD_S, 'speed': SPEED}
 GAIN = {'yaw_rate': ('1/s', 1.0, '(deg/s)/deg'), 'lateral_acceleration': ACC_PER_RAD,
         'sideslip_angle': ('rad/rad', 1.0, 'deg/deg'), 'steering_wheel_torque':
-        ('N m/rad', 1.0 / DEG, 'N m/deg')}
+        ('N m/rad', DEG, 'N m/deg')}
 # names no pattern below gives (ISO 13674's loop widths, ISO 3888's and FMVSS 126's own)
 EXPLICIT = {
     'angle_hysteresis': RAD, 'torque_deadband': RAD, 'torque_hysteresis': TORQUE,
     'lateral_acceleration_at_0nm': ACC, 'steering_sensitivity': ACC_PER_RAD,
-    'steering_stiffness': ('N m/rad', 1.0 / DEG, 'N m/deg'),
+    'steering_stiffness': ('N m/rad', DEG, 'N m/deg'),
     'understeer_gradient': PER_ACC, 'sideslip_gradient': PER_ACC,
     'steering_wheel_angle_gradient': PER_ACC, 'self_steering_gradient': PER_ACC,
     'minimum_clearance': METRES, 'lateral_displacement': METRES, 'radius': METRES,
@@ -166,13 +166,13 @@ def write_kpis(runs: list[TestRun], directory: str) -> None:
 # plots
 # ----------------------------------------------------------------------------------------------
 
-TRACES = (('steering_wheel_angle', DEG, 'δH [deg]'), ('yaw_rate', DEG, 'ψ̇ [deg/s]'),
+TRACES = (('steering_wheel_angle', TO_DEG, 'δH [deg]'), ('yaw_rate', TO_DEG, 'ψ̇ [deg/s]'),
           ('lateral_acceleration', 1.0, 'ay [m/s²]'), ('steering_wheel_torque', 1.0, 'MH [N m]'),
-          ('sideslip_angle', DEG, 'β [deg]'))
+          ('sideslip_angle', TO_DEG, 'β [deg]'))
 CROSS = (('lateral_acceleration', 'steering_wheel_angle'),
          ('lateral_acceleration', 'steering_wheel_torque'),
          ('steering_wheel_angle', 'steering_wheel_torque'))
-SCALE = {'steering_wheel_angle': (DEG, 'δH [deg]'), 'steering_wheel_torque': (1.0, 'MH [N m]'),
+SCALE = {'steering_wheel_angle': (TO_DEG, 'δH [deg]'), 'steering_wheel_torque': (1.0, 'MH [N m]'),
          'lateral_acceleration': (1.0, 'ay [m/s²]')}
 CROSS_PLOT_TESTS = ('iso13674', 'iso4138', 'fmvss126')
 
@@ -399,7 +399,7 @@ def bode_plots(runs: list[TestRun]) -> str:
             f, H = np.asarray(b['f']), np.asarray(b[name])
             style = 'o-' if len(f) < 40 else '-'
             axes[0, col].plot(f, np.abs(H), style, ms=3, lw=1.0, label=_label(r))
-            axes[1, col].plot(f, DEG * np.unwrap(np.angle(H)), style, ms=3, lw=1.0)
+            axes[1, col].plot(f, TO_DEG * np.unwrap(np.angle(H)), style, ms=3, lw=1.0)
         unit = '1/s' if name == 'yaw_rate' else '(m/s²)/rad'
         axes[0, col].set_ylabel(f'|{name} / δH| [{unit}]')
         axes[1, col].set_ylabel('phase [deg]')

@@ -16,7 +16,7 @@ boundaries. It imports the ROS message layer lazily; the rest of this module doe
 Why not `model.run_batch`: it returns no outputs and holds the inputs constant over a call, so
 time-varying profiles would need one batch call per step; the single-lane kernel runs a whole
 profile in one call at ~0.2 us per step (BENCHMARKS.md), which keeps the whole catalogue well
-inside the issue's time budget (bench/standard_tests.py).
+inside its time budget (bench/standard_tests.py).
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .. import input_limits, model
+from ..errors import InvalidInput
 from ..params import Params
 from . import search, validity
 from .catalogue import Series
@@ -36,7 +37,7 @@ ANGLE, TORQUE = 'angle', 'torque'
 DIRECTIONS = ('left', 'right')
 
 
-class TestOptionError(ValueError):
+class TestOptionError(InvalidInput):
     """An unknown or invalid test option; the message is one line naming it."""
 
 
@@ -291,21 +292,14 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
     bags the same way. The Session applies every command as given (no command timeout, no
     angle-command interpolation: the table already holds every step's input)."""
-    from ..messages import CdrCodec
-    from ..recorder import Recorder, recorder_options
-    from ..session import Session
+    from ..offline import run_into_bag
 
     p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
-    n = p.node
-    recorder = Recorder(bag, **recorder_options(n))
-    if recorder.error:
-        raise OSError(recorder.error)
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
              model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
              model.U_COAST: 'coast_cmd'}
-    try:
-        session = Session(p, codec=CdrCodec(), recorder=recorder, initial_state=initial_state)
-        rate = round(p.simulation.physics_rate_hz)
+
+    def drive(session):
         prev = None
         coasting = 0.0                   # the Session's U_COAST (a speed_cmd resets it to 0)
         for k in range(len(U)):
@@ -320,18 +314,10 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
             steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
             if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
                 changed.append(steer)
-            for index in changed:
-                reason = session.submit(names[index], float(u[index]), at_step=k)
-                if reason is not None:
-                    raise TestOptionError(f'command rejected by the simulator: {reason}')
+            # a step without a change runs only where the Session publishes (every decimation-th)
             if changed or k % session.decimation == 0:
-                session.run_to(k)
-            if k % rate == 0:
-                session.publish_diagnostics()
+                yield k, [(names[i], float(u[i])) for i in changed]
             prev = u
-        session.run_to(len(U))
-        session.close()
-    finally:
-        recorder.close()
-    if session.recorder_error or recorder.error:
-        raise OSError(f'recording to {bag} failed: {session.recorder_error or recorder.error}')
+        return len(U)
+
+    run_into_bag(p, bag, drive, initial_state)

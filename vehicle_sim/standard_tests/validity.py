@@ -29,6 +29,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from .. import model
+from ..errors import NoResult
 from .kpis import KpiError
 
 OK, SPUN, FAILED_GATE = 'ok', 'spun', 'failed gate'
@@ -39,7 +40,7 @@ NO_ANSWER = (DIVERGED, UNSTABLE, TARGET_NOT_REACHED, INPUT_LIMITED, INVALID, FAI
 STATUSES = ANSWERED + NO_ANSWER
 
 
-class NoAnswer(ValueError):
+class NoAnswer(NoResult, ValueError):
     """Raised by a procedure that cannot answer: `status` one of NO_ANSWER, a one-line message.
     `run` (optional): identifying values of the run (TestRun.run), `kpis`: the KPI names."""
 

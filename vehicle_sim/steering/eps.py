@@ -28,7 +28,8 @@ import math
 
 import numba
 
-MAX_DEAD_TIME_STEPS = 16          # length of the dead-time register (steps)
+from ..constants import MAX_DEAD_TIME_STEPS  # noqa: F401 - the register length layout.py sizes
+
 _LANE = dict(forceinline=True, error_model='numpy')
 
 

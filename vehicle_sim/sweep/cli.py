@@ -7,17 +7,23 @@ plots, and DIR/batches/ (finished batches: run the same command again to resume 
 study).  Without --scheduler the batches run on N local processes (default: every core); with
 --scheduler tcp://host:port on that Dask distributed cluster.  See docs/sweep.md.
 
-Exit codes: 0 ok, 2 bad arguments or a bad study file (one line on stderr), 1 other errors.
+Exit codes (vehicle_sim.cli): 0 ok, 2 bad arguments, a bad study file or an output directory that
+cannot be written (one line on stderr), 1 the study cannot run (pyarrow missing).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
+from ..cli import ArgumentParser, run
+from ..errors import NoResult, UsageError
+
+PROG = 'vehicle_sim_sweep'
+
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog='vehicle_sim_sweep',
+    ap = ArgumentParser(
+        prog=PROG,
         description='Run a vehicle_sim parameter study: grids, lists, Latin hypercube and random '
                     'designs over params-file parameters, tests at several speeds, KPIs into '
                     'DIR/results.parquet with plots and an HTML index; local processes or a Dask '
@@ -34,43 +40,37 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    prog = 'vehicle_sim_sweep'
+def _main(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
-        print(f'{prog}: --workers must be >= 1, got {args.workers}', file=sys.stderr)
-        return 2
+        raise UsageError(f'--workers must be >= 1, got {args.workers}')
     if args.workers is not None and args.scheduler:
-        print(f'{prog}: --workers is for local runs; the cluster has its own workers',
-              file=sys.stderr)
-        return 2
+        raise UsageError('--workers is for local runs; the cluster has its own workers')
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        print(f'{prog}: needs pyarrow for the Parquet table: pip install pyarrow', file=sys.stderr)
-        return 1
+        raise NoResult('needs pyarrow for the Parquet table: pip install pyarrow') from None
     from .execute import run_study
-    from .study import StudyError, load_study
-    try:
-        study = load_study(args.study)
-        table = run_study(study, args.output, scheduler=args.scheduler, workers=args.workers,
-                          progress=not args.quiet, plots=not args.no_plots)
-    except StudyError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'{prog}: {exc.filename or args.output}: {exc.strerror or exc}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f'\n{prog}: interrupted; the finished batches are kept in {args.output}/batches: '
-              'run the same command again to resume', file=sys.stderr)
-        return 130
+    from .study import load_study
+    study = load_study(args.study)
+    table = run_study(study, args.output, scheduler=args.scheduler, workers=args.workers,
+                      progress=not args.quiet, plots=not args.no_plots)
     statuses: dict[str, int] = {}
     for s in table.column('status').to_pylist():
         statuses[s] = statuses.get(s, 0) + 1
     summary = ', '.join(f'{k} {v}' for k, v in sorted(statuses.items()))
     print(f'{args.output}/results.parquet: {table.num_rows} rows ({summary})')
     return 0
+
+
+def _interrupted(args) -> str:
+    if args is None:
+        return 'interrupted'
+    return f'interrupted; the finished batches are kept in {args.output}/batches: run the same ' \
+        'command again to resume'
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(PROG, _main, argv, parser=build_parser(), interrupted=_interrupted)
 
 
 if __name__ == '__main__':

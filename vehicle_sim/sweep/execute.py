@@ -27,12 +27,12 @@ import json
 import math
 import os
 import sys
-import time
 from dataclasses import dataclass
 from typing import Any, Optional
 
 import numpy as np
 
+from ..progress import Progress
 from . import procedures
 from .sampling import design
 from .study import Study, StudyError
@@ -150,48 +150,6 @@ def execute_batch(payload: dict):
         numba.set_num_threads(threads)
 
 
-class Progress:
-    """A progress bar with ETA on stderr (one updating line on a terminal, else a line every
-    few seconds)."""
-
-    def __init__(self, batches: int, rows: int, done: int, done_rows: int, stream=None,
-                 enabled: bool = True):
-        self.total, self.rows, self.done, self.done_rows = batches, rows, done, done_rows
-        self.first = done
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.t0 = time.monotonic()
-        self.last = -math.inf
-        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
-        if done and enabled:
-            self._print(f'resuming: {done} of {batches} batches already in the output directory')
-
-    def _print(self, text, end='\n'):
-        print(text, end=end, file=self.stream, flush=True)
-
-    def update(self, rows: int) -> None:
-        self.done += 1
-        self.done_rows += rows
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if not self.tty and now - self.last < 5.0 and self.done < self.total:
-            return
-        self.last = now
-        elapsed = now - self.t0
-        new = self.done - self.first
-        eta = elapsed / new * (self.total - self.done) if new else math.nan
-        width = 30
-        filled = int(width * self.done / max(1, self.total))
-        line = (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} batches, "
-                f'{self.done_rows}/{self.rows} runs, {elapsed:.1f} s, ETA '
-                + ('-' if math.isnan(eta) else f'{eta:.0f} s'))
-        if self.tty:
-            self._print('\r' + line, end='\n' if self.done == self.total else '')
-        else:
-            self._print(line)
-
-
 def _in_flight(workers: int) -> int:
     """Batches submitted ahead of the finished ones: enough to keep every worker busy, few
     enough that payloads and results never pile up in memory (a million-run study included)."""
@@ -285,8 +243,12 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
     batch_dir = os.path.join(out_dir, BATCH_DIR)
     present = set(os.listdir(batch_dir))
     todo = [b for b in batches if b.filename not in present]
-    bar = Progress(len(batches), sum(b.rows for b in batches), len(batches) - len(todo),
-                   sum(b.rows for b in batches if b.filename in present), enabled=progress)
+    done, rows = len(batches) - len(todo), sum(b.rows for b in batches)
+    done_rows = sum(b.rows for b in batches if b.filename in present)
+    if done and progress:
+        print(f'resuming: {done} of {len(batches)} batches already in the output directory',
+              file=sys.stderr, flush=True)
+    bar = Progress(len(batches), enabled=progress, start=done)
     if todo:
         if progress and client is None and scheduler is None:
             compile_notice(study)
@@ -301,8 +263,10 @@ def run_study(study: Study, out_dir: str, scheduler: Optional[str] = None, clien
                 results = _local_results(todo, max(1, min(n, len(todo))))
             for batch, table in results:
                 output.write_parquet(table, os.path.join(batch_dir, batch.filename))
-                bar.update(batch.rows)
+                done, done_rows = done + 1, done_rows + batch.rows
+                bar(done, f'{done}/{len(batches)} batches, {done_rows}/{rows} runs')
         finally:
+            bar.finish()
             if own_client is not None:
                 own_client.close()
     table = output.combine([os.path.join(batch_dir, b.filename) for b in batches], study)

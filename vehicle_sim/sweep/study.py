@@ -33,6 +33,8 @@ from typing import Any, Mapping, Optional
 import yaml
 
 from .. import params as params_mod
+from ..constants import KMH
+from ..errors import InvalidInput
 
 TOP_KEYS = ('base', 'set', 'vary', 'cars', 'samples', 'seed', 'sampling', 'derived', 'speeds_kmh',
             'tests', 'batch_size')
@@ -45,11 +47,8 @@ DISTRIBUTIONS = {          # name -> its parameters (all required)
 MAX_CARS = 10_000_000
 
 
-class StudyError(ValueError):
+class StudyError(InvalidInput):
     """A bad study file; the message is one line naming the entry."""
-
-    def __init__(self, message: str):
-        super().__init__(message.replace('\r', '\\r').replace('\n', '\\n'))
 
 
 @dataclass(frozen=True)
@@ -367,7 +366,7 @@ def parse_study(doc: Any, path: str = '') -> Study:
     if not isinstance(speeds_doc, (list, tuple)) or not speeds_doc:
         raise StudyError(f'{src}: speeds_kmh must be a non-empty list of speeds in km/h, '
                          f'got {speeds_doc!r}')
-    speeds = tuple(_number(f'{src}: speeds_kmh[{i}]', v, positive=True) / 3.6
+    speeds = tuple(_number(f'{src}: speeds_kmh[{i}]', v, positive=True) * KMH
                    for i, v in enumerate(speeds_doc))
     if len(set(speeds)) != len(speeds):
         raise StudyError(f'{src}: speeds_kmh: a speed is listed twice')
