@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidInput
+
 _PRIMS = {  # name -> (struct code, size)
     'bool': ('?', 1), 'byte': ('B', 1), 'char': ('B', 1), 'uint8': ('B', 1), 'int8': ('b', 1),
     'int16': ('h', 2), 'uint16': ('H', 2), 'int32': ('i', 4), 'uint32': ('I', 4),
@@ -51,7 +53,7 @@ _FLOAT64 = {enc: (order + 'd', HEADER_LEN + (4 if delimited else 0))
             for enc, (order, _, delimited) in ENCAPSULATIONS.items()}
 
 
-class CdrError(ValueError):
+class CdrError(InvalidInput):
     """A message does not match its schema (short, or malformed)."""
 
 

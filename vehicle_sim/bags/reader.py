@@ -31,6 +31,7 @@ from mcap.exceptions import McapError
 from mcap.reader import breakup_chunk
 from mcap.stream_reader import StreamReader
 
+from ..errors import VehicleSimError
 from . import lock
 from .cdr import CdrError, Schema as CdrSchema, columns, flatten
 from .mcap import (FOOTER_BODY, FOOTER_CRC_SPAN, FOOTER_LEN, HEADER_BODY_AT, MAGIC,
@@ -41,7 +42,7 @@ from .mcap import (FOOTER_BODY, FOOTER_CRC_SPAN, FOOTER_LEN, HEADER_BODY_AT, MAG
 from .metadata import mcap_files
 
 
-class BagError(Exception):
+class BagError(VehicleSimError):
     """A bag cannot be read; str() is a one-line message for the user."""
 
 

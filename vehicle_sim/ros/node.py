@@ -52,6 +52,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from .live.view import LiveView  # noqa: E402
 from .lockstep import Lockstep, LockstepPeriods  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
+from .. import cli  # noqa: E402
+from ..errors import VehicleSimError  # noqa: E402
 from ..params import ParameterError  # noqa: E402
 from .pacing import PacingLoop  # noqa: E402
 from .params_bridge import NODE_NAME, ParamsBridge, precheck  # noqa: E402
@@ -62,8 +64,10 @@ from ..session import (COMMAND_TOPICS, OUTPUT_TOPICS, Session, recording_stopped
                        step_ns_of)
 from ..throttle import Throttle  # noqa: E402
 
+PROG = 'vehicle_sim_node'
 
-class RecordingError(RuntimeError):
+
+class RecordingError(VehicleSimError, RuntimeError):
     """The bag cannot be created at start-up (record_failure_action exit): one line."""
 
 
@@ -255,8 +259,8 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
 
 
 def _fail(message: str) -> int:
-    print(f'vehicle_sim_node: error: {message}', file=sys.stderr, flush=True)
-    return 2
+    cli.error(PROG, message)
+    return cli.EXIT_USAGE
 
 
 USAGE = """usage: vehicle_sim_node [-h] --ros-args --params-file FILE [-p NAME:=VALUE ...]
@@ -348,7 +352,7 @@ def run(argv: list[str]) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    code = run(sys.argv if args is None else args)
+    code = cli.run(PROG, run, sys.argv if args is None else args)
     # Everything is closed (bag, node, context): skip the interpreter's slow teardown of numba,
     # llvmlite and the DDS libraries (seconds), so a stop request is answered promptly.
     sys.stdout.flush()

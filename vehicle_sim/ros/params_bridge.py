@@ -174,23 +174,9 @@ def _arg_values(argv: list[str], flag: str) -> list[str]:
     return out
 
 
-def _sections_for(doc: Any, namespace: str, node_name: str) -> dict:
-    """The params-file sections that apply to this node: its fully qualified name, '/**',
-    '/**/<name>', and (unlike rcl, which matches it only in the root namespace) the bare node
-    name, so one file serves every `-r __ns:=/carN`. Sections for other namespaces are ignored."""
-    fqn = (namespace.rstrip('/') + '/' + node_name).lstrip('/')
-    out = {}
-    for section, body in (doc.items() if isinstance(doc, dict) else ()):
-        name = str(section).lstrip('/')
-        if name in (fqn, node_name, '**', '**/' + node_name):
-            out[section] = body
-    return out
-
-
 def precheck(argv: list[str]) -> tuple[str, dict]:
     """Read the --params-file files with vehicle_sim's own loader (one-line errors naming the
     parameter). Returns (a description of the parameter source, the files' flat values)."""
-    import yaml
     files = _arg_values(argv, '--params-file')
     node_name, namespace = NODE_NAME, '/'
     for remap in _arg_values(argv, '-r') + _arg_values(argv, '--remap'):
@@ -202,9 +188,9 @@ def precheck(argv: list[str]) -> tuple[str, dict]:
     for path in files:
         text = params_mod.read_params_file(path)
         params_mod.flat_from_yaml_text(text, source=path, node_name=node_name)  # syntax, layout
-        mine = _sections_for(yaml.safe_load(text), namespace, node_name)
-        flat = params_mod.flat_from_yaml_text(yaml.safe_dump(mine), source=path,
-                                              node_name=node_name) if mine else {}
+        # the sections for this node's namespace (a file may hold other cars' too)
+        flat = params_mod.flat_from_yaml_text(text, source=path, node_name=node_name,
+                                              namespace=namespace, required=False)
         for name, value in flat.items():
             if name in _ROS_OWNED or name.startswith('qos_overrides.'):
                 continue
