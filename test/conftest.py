@@ -1,19 +1,34 @@
 """Test isolation for DDS, plus helpers shared by the node tests.
 
 At import, before anything imports rclpy: every test session gets its own ROS_DOMAIN_ID (random
-1..230 unless already set) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so parallel runs and
-other ROS programs on the machine never see each other's traffic. Subprocesses inherit both.
+1..230 unless already set; each pytest-xdist worker a locked one of its own) and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so parallel runs and other ROS programs on the machine
+never see each other's traffic. Subprocesses inherit both.
+
+Markers (pytest.ini), applied here at collection so they cannot go stale: `ros` on every test
+that needs a DDS graph (see `_needs_ros`); `slow` is set by hand on tests of more than ~5 s, and
+the terminal summary lists unmarked tests that took longer.
 """
 from __future__ import annotations
 
 import os
 import random
 
+if os.environ.get('PYTEST_XDIST_WORKER'):
+    # a pytest-xdist worker inherits the controller's ROS_DOMAIN_ID: each worker needs its own,
+    # else one worker's nodes would answer the other's probes. A locked id (held until this
+    # worker exits) cannot collide with the plugin fixtures' ids or another run's workers.
+    from vehicle_sim.testing.sim import private_domain
+    _WORKER_DOMAIN = private_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(_WORKER_DOMAIN.domain_id)
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 230)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
+import inspect  # noqa: E402
 import math  # noqa: E402
 import pathlib  # noqa: E402
+import sys  # noqa: E402
+import types  # noqa: E402
 
 import pytest  # noqa: E402
 
@@ -113,3 +128,78 @@ def ros():
     runner = RosRunner()
     yield runner
     runner.shutdown()
+
+
+# --- markers ------------------------------------------------------------------------------------
+# A test needs a DDS graph when it (or a fixture it uses, or a function of the test modules
+# either calls) names one of these, or runs the node's executable, a command with ROS arguments
+# or the lane-keeping example (a closed loop over DDS).
+_ROS_FIXTURES = frozenset({'ros', 'vehicle_sim_node', 'vehicle_sim_inprocess', 'vehicle_sim_ros'})
+_ROS_NAMES = frozenset({'RosContext', 'RosRunner', 'SimulatorProcess', 'InProcessSimulator',
+                        'create_node', 'ros2_launch'})
+_ROS_STRINGS = ('vehicle_sim_node', '--ros-args', 'lane_keeping')
+SLOW_SECONDS = 5.0
+
+
+def _names_ros(value) -> bool:
+    return isinstance(value, (str, pathlib.PurePath)) and any(s in str(value) for s in _ROS_STRINGS)
+
+
+def _needs_ros(func, seen: set) -> bool:
+    """Whether `func` (a test or fixture function) names a ROS graph, directly, in a nested
+    function, or through a module-level function or constant of the test's own files."""
+    func = inspect.unwrap(func)
+    code = getattr(func, '__code__', None)
+    if code is None or code in seen:
+        return False
+    seen.add(code)
+    module_globals = getattr(func, '__globals__', {})
+    stack = [code]
+    while stack:
+        c = stack.pop()
+        if _ROS_NAMES.intersection(c.co_names):
+            return True
+        for const in c.co_consts:
+            if isinstance(const, types.CodeType):
+                stack.append(const)
+            elif _names_ros(const):
+                return True
+        for name in c.co_names:
+            value = module_globals.get(name)
+            if _names_ros(value):
+                return True
+            if inspect.isfunction(value) and _is_test_code(value) and _needs_ros(value, seen):
+                return True
+    return False
+
+
+def _is_test_code(func) -> bool:
+    path = getattr(sys.modules.get(func.__module__), '__file__', None) or ''
+    return pathlib.Path(path).resolve().is_relative_to(ROOT / 'test')
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker('ros'):
+            continue
+        fixtures = getattr(item, '_fixtureinfo', None)
+        funcs = [getattr(item, 'function', None)]
+        if fixtures is not None:
+            funcs += [d.func for defs in fixtures.name2fixturedefs.values() for d in defs]
+        seen: set = set()
+        if _ROS_FIXTURES.intersection(item.fixturenames) or any(
+                f is not None and _needs_ros(f, seen) for f in funcs):
+            item.add_marker(pytest.mark.ros)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """List the tests that took more than SLOW_SECONDS without the `slow` marker (timings are
+    noisy on a busy machine: a hint for where the marker belongs, not a failure)."""
+    unmarked = []
+    for report in terminalreporter.stats.get('passed', []) + terminalreporter.stats.get('failed', []):
+        if report.when == 'call' and report.duration > SLOW_SECONDS and 'slow' not in report.keywords:
+            unmarked.append((report.duration, report.nodeid))
+    if unmarked:
+        terminalreporter.write_sep('-', f'over {SLOW_SECONDS:g} s without the slow marker')
+        for duration, nodeid in sorted(unmarked, reverse=True):
+            terminalreporter.write_line(f'{duration:7.1f} s  {nodeid}')
