@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# Run the whole test suite (installs .venv first if needed). Extra arguments go to pytest.
+# Run the whole test suite (installs .venv and fills numba's cache first if needed) on two
+# pytest-xdist workers, a test file per worker at a time (module fixtures start once). Extra
+# arguments go to pytest and win: `./test.sh -m "not ros and not slow"` is the quick loop,
+# `./test.sh -n 0` runs in one process, `./test.sh -n auto` on every core (docs/testing.md).
 set -euo pipefail
 cd "$(dirname "$0")"
 bash tools/bootstrap.sh
-exec .venv/bin/python -m pytest -q -p no:cacheprovider test "$@"
+exec .venv/bin/python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile test "$@"

@@ -2,7 +2,9 @@
 # Create .venv (if missing) with everything vehicle_sim needs, from PyPI, at the exact versions of
 # requirements.lock (regenerate it with `bash tools/update_lock.sh` after changing
 # requirements.txt), install the package in editable mode so its executables are on .venv/bin,
-# and fill numba's cache for the node's kernels (so its first start does not compile).
+# and fill numba's cache for every kernel variant the node, the CLIs and the tests run (so the
+# node's first start does not compile, and the test workers load the batch kernels instead of
+# each compiling them: tools/warm_numba_cache.py).
 # Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
