@@ -15,6 +15,7 @@ import pytest
 
 from conftest import RosRunner, wait_for
 
+pytestmark = pytest.mark.slow          # a colcon build of the package first
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 COLCON = pathlib.Path(sys.executable).parent / 'colcon'
 NOT_SOURCES = ('.git', '.venv', 'build', 'install', 'log', 'bags', '__pycache__', '*.egg-info',

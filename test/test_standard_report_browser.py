@@ -16,6 +16,7 @@ from vehicle_sim.standard_tests import cli
 
 from conftest import CONFIG
 
+pytestmark = pytest.mark.slow          # headless chromium
 HARNESS = """<!DOCTYPE html><html><head><meta charset="utf-8"></head><body>
 <iframe id="r" src="{url}" style="width:1000px;height:800px"></iframe>
 <script>

@@ -352,6 +352,7 @@ batch_size: 5
 """
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_table_equals_local_run_bit_for_bit(tmp_path):
     distributed = pytest.importorskip('distributed')
     study = load_study(_study(tmp_path, MIXED))

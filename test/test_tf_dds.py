@@ -35,6 +35,8 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
+pytestmark = pytest.mark.slow          # builds a tf2_msgs with cmake first
+
 
 @pytest.fixture(scope='module')
 def tf2_msgs_prefix():
