@@ -64,8 +64,10 @@ def free_control_matrix(p, v):
 @pytest.mark.parametrize('name, kmh', [('default.yaml', 263.0), ('power_assist.yaml', 255.0)])
 def test_flutter_speed_matches_a_hand_built_linearisation(name, kmh):
     """The speed where the largest real part of free_control_matrix's eigenvalues crosses 0
-    (brentq between 50 m/s, stable, and 100 m/s, unstable) against the code's (its bisection
-    stops within 1 mm/s and returns the unstable end: 2 mm/s allowed). README: 263 km/h, 255 km/h
+    (brentq between 50 m/s, stable, and 100 m/s, unstable) against the code's: its bisection
+    stops within 1 mm/s and returns the unstable end, so the code's speed lies in
+    [v_hand, v_hand + 1 mm/s] (1e-6 m/s either way for the two linearisations' rounding; the
+    growth tolerance, 1e-9 max|lambda|, moves the crossing by ~1e-7 m/s). README: 263 km/h, 255 km/h
     with assist ratio 2 (power_assist.yaml's friction is not in the simple level linearised)."""
     from scipy.optimize import brentq
     p = params.load(str(CONFIG / name))
@@ -77,7 +79,7 @@ def test_flutter_speed_matches_a_hand_built_linearisation(name, kmh):
     v_hand = brentq(growth, 50.0, 100.0, xtol=1e-9)
     assert v_hand * 3.6 == pytest.approx(kmh, abs=0.5)            # README, Table 5.2
     v = stability.free_control_unstable_speed(p)
-    assert v == pytest.approx(v_hand, abs=2e-3)
+    assert v_hand - 1e-6 <= v <= v_hand + 1e-3 + 1e-6, (v, v_hand)
     assert stability.free_control_unstable_speed(params.load(str(CONFIG / 'analytic.yaml'))) \
         is None
 
