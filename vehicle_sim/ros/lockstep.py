@@ -231,7 +231,8 @@ class LockstepPeriods:
             if reason:
                 return            # the period stays open: waited for and re-sent next time
             if now >= deadline:
-                names = (lambda t: self._subs_by_name[t].topic_name)
+                def names(topic):
+                    return self._subs_by_name[topic].topic_name
                 log.warning('lockstep timeout: ' + ls.timed_out(missing, names, s.time))
                 self._diagnostics_tick(now, force=True)
                 break

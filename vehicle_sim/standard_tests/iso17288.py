@@ -36,7 +36,6 @@ from typing import Any, Optional
 
 import numpy as np
 
-from .. import model
 from ..constants import KMH
 from ..params import Params
 from . import drivers, validity
