@@ -9,5 +9,6 @@ cli.py is `vehicle_sim_sweep`.  docs/sweep.md has the study file format.  No ROS
 """
 from __future__ import annotations
 
-from .study import Study, StudyError, load_study, parse_study  # noqa: F401
+from .spec import Study, StudyError  # noqa: F401
+from .study import load_study, parse_study  # noqa: F401
 from .execute import run_study  # noqa: F401

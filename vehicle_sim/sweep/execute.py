@@ -35,7 +35,7 @@ import numpy as np
 from ..progress import Progress
 from . import procedures
 from .sampling import design
-from .study import Study, StudyError
+from .spec import Study, StudyError
 
 DEFAULT_BATCH = {'batched': 512, 'single': 32}
 BATCH_DIR = 'batches'

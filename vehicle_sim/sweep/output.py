@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .study import Study
+from .spec import Study
 
 MAIN_KPIS = {
     'characteristics': ('yaw_gain', 'lateral_acceleration_gain', 'sideslip_gain',

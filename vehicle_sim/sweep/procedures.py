@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import params as params_mod
-from .study import StudyError
+from .spec import StudyError
 
 STEP_STEER_DEFAULTS = {
     'amplitude': 0.1,                    # rad, steering-wheel angle, + = left
