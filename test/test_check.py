@@ -239,6 +239,7 @@ def test_check_of_a_bag_from_before_coasting(tmp_path):
     assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
 
 
+@pytest.mark.slow
 def test_check_of_an_offline_manoeuvre_run(tmp_path):
     """The manoeuvre engineer's offline runner writes bags that check re-simulates exactly."""
     pytest.importorskip('rclpy')

@@ -21,6 +21,7 @@ def test_signal_units(name, unit):
     assert bag_check.signal_unit(name) == unit
 
 
+@pytest.mark.slow
 def test_plot_axes(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
     figs = []

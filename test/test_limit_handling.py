@@ -30,6 +30,7 @@ def tyres_md_car(**changes):
                             'tyres.magic_formula.match_linear': False, **changes})
 
 
+@pytest.mark.slow
 def test_axle_closed_forms_against_tyres_md_example():
     # TYRES.md 3.3 table (its own evaluation; peaks to the printed 1 N / 0.1 deg)
     p = tyres_md_car()

@@ -177,6 +177,7 @@ def test_report_redraws_from_the_kept_runs(step_runs, capsys):
     assert (step_runs / 'report.html').read_text().count('<img') >= 1
 
 
+@pytest.mark.slow
 def test_measured_run_is_overlaid_with_the_tolerance_band(step_runs, tmp_path, capsys):
     """The default car's bag as 'measurement' against the analytic car's simulation."""
     bag = str(step_runs / 'runs' / '002-default-iso7401-step-left')
@@ -290,6 +291,7 @@ def test_report_draws_a_lane_change_path_with_its_cones():
     assert '<td>pass</td>' in b and '<td>72</td>' in b          # 20 m/s shown in km/h
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_same_runs(tmp_path, capsys):
     outs = []
     for jobs in ('1', '2'):

@@ -60,6 +60,7 @@ def _bits(table):
 # the issue's minimal study through the CLI; KPIs equal single runs
 # ----------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_minimal_study_cli_rows_columns_and_kpis_equal_single_runs(tmp_path):
     study = _study(tmp_path, MINIMAL)
     out = tmp_path / 'out'
@@ -370,6 +371,7 @@ def test_dask_local_cluster_table_equals_local_run_bit_for_bit(tmp_path):
     assert set(local.column('status').to_pylist()) == {'ok'}
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill(tmp_path):
     text = f"""base: {DEFAULT}
 vary:

@@ -33,13 +33,17 @@ CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'default.yaml'
 def warm_node() -> None:
     """model.run, model.outputs, model.derivatives: the node's path (Session.warm_up(), then a
     few publish periods) and vehicle_sim_sweep's characteristics (closed forms, simulated step:
-    one car at a time, model.run)."""
-    from vehicle_sim import params
+    one car at a time, model.run); model.step, which the tests call (and which compiles its own
+    run with literal arguments)."""
+    from vehicle_sim import model, params
     from vehicle_sim.session import Session
     from vehicle_sim.sweep import procedures
-    session = Session(params.load(str(CONFIG)))
+    p = params.load(str(CONFIG))
+    session = Session(p)
     session.warm_up()
     session.run_steps(2 * session.decimation)
+    model.step(model.initial_state(p, 20.0), model.inputs(model.MODE_ANGLE, speed=20.0),
+               model.pack(p), 1.0 / p.simulation.physics_rate_hz)
     procedures.run_rows({'test': 'characteristics', 'options': {}, 'base': _base(),
                          'car': [0], 'speed': [20.0], 'columns': {}})
 
