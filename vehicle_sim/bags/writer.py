@@ -52,7 +52,7 @@ from mcap.records import (Chunk, ChunkIndex, DataEnd, Footer, MetadataIndex, Sta
                           SummaryOffset)
 
 from .. import msg_definitions
-from ..ros.pacing import name_os_thread
+from ..threads import name_os_thread
 from . import lock
 from .mcap import (INDEX_ENTRY, MAGIC, MESSAGE_RECORD_HEAD, OP_CHANNEL, OP_CHUNK_INDEX,
                    OP_MESSAGE, OP_METADATA_INDEX, OP_SCHEMA, OP_STATISTICS, channel_record,

@@ -8,9 +8,9 @@ that imports rclpy or ROS message packages, apart from the bag tools.
     publishers.py     output publishers that publish only while subscribed
     messages.py       model outputs -> ROS messages (and their CDR bytes)
     maneuver.py       executable `vehicle_sim_maneuver`
+    offline.py        a Session run offline into a bag (the manoeuvre's --offline, kept runs)
     runtime.py        the one place rclpy is started and shut down (every executable, testing)
     live/             live view: markers, URDF, /tf, Foxglove server
 
-This package's __init__ imports nothing: `vehicle_sim.ros.pacing` (name_os_thread) is used by
-the recorder without ROS.
+This package's __init__ imports nothing.
 """

@@ -9,7 +9,7 @@ Exits 0 when the manoeuvre is done, printing the final outputs (beside the close
 --params names the simulator's params file).
 
 Offline (--offline --params FILE -o BAG): the same manoeuvre, commands and rate, run in-process
-through vehicle_sim.session.Session as fast as possible, recorded (vehicle_sim.offline.run_into_bag)
+through vehicle_sim.session.Session as fast as possible, recorded (vehicle_sim.ros.offline.run_into_bag)
 into the bag format the node writes. No DDS.
 
 Bad options give a one-line error and exit code 2; a simulator that does not appear exits 1; a
@@ -39,9 +39,9 @@ from ..constants import DEG, KMH
 from ..errors import NoResult, UsageError
 from ..input_limits import MAX_SPEED
 from ..maneuvers import ANGLE, TORQUE, Command, Maneuver, ManeuverError, Runner
-from ..offline import run_into_bag
 from ..params import Params, load
 from . import runtime
+from .offline import run_into_bag
 
 PROG = 'vehicle_sim_maneuver'
 EXIT_UNSTABLE = 3            # the manoeuvre ran, but diverged or went unstable

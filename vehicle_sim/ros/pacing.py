@@ -1,6 +1,6 @@
 """The node's pacing: its pacing thread (PacingLoop, a part of VehicleSimNode) and the opt-in
 real-time scheduling of its threads (parameter `simulation.realtime_priority`). No ROS imports:
-the recorder names its writer thread with name_os_thread too.
+the bag writer names its thread the same way (vehicle_sim.threads).
 
 PacingLoop runs the Session one publish period at a time. With real_time_factor r > 0, publish
 boundary K is due at wall time T0 + (K - K0) h / r, measured from an absolute anchor (T0, K0) so
@@ -32,20 +32,13 @@ import os
 import threading
 import time
 
+from ..threads import name_os_thread
+
 MCL_CURRENT, MCL_FUTURE = 1, 2       # <sys/mman.h>, Linux
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
 DIAGNOSTICS_PERIOD_S = 1.0
 JITTER_BIN_S = 1e-5
 JITTER_BINS = 2000
-
-
-def name_os_thread(name: bytes) -> None:
-    """Name the calling thread for the OS (/proc/<pid>/task/<tid>/comm, at most 15 bytes), so its
-    CPU time can be read from outside the process (bench/node.py); best effort, Linux only."""
-    try:
-        ctypes.CDLL(None).prctl(15, name, 0, 0, 0)      # PR_SET_NAME
-    except (OSError, AttributeError):
-        pass
 
 
 def _mlockall() -> str | None:

@@ -292,7 +292,7 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
     bags the same way. The Session applies every command as given (no command timeout, no
     angle-command interpolation: the table already holds every step's input)."""
-    from ..offline import run_into_bag
+    from ..ros.offline import run_into_bag
 
     p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',

@@ -9,11 +9,11 @@ from typing import Callable, Iterator, Optional, Sequence
 
 import numpy as np
 
-from .errors import InvalidInput, NoResult
-from .ros.messages import CdrCodec
-from .params import Params
-from .bags.writer import Recorder, recorder_options
-from .session import Session
+from ..bags.writer import Recorder, recorder_options
+from ..errors import InvalidInput, NoResult
+from ..params import Params
+from ..session import Session
+from .messages import CdrCodec
 
 
 class BagNotCreated(InvalidInput):
