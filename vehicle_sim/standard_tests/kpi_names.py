@@ -1,6 +1,6 @@
 """The KPI names of every test of the catalogue (what its evaluate returns), so a run
 without an answer lists every KPI as null instead of none at all. Each definition lives in
-its test's module; test/test_standard_units.py runs every test and checks this table against
+its test's module; test/standard_tests/test_standard_units.py runs every test and checks this table against
 the names its runs produce."""
 from __future__ import annotations
 

@@ -79,7 +79,7 @@ EXPLICIT = {
 
 def units(key: str) -> tuple[str, float, str]:
     """(SI unit, factor to the engineers' unit, engineers' unit) of a KPI key or a run value
-    (TestRun.run). Every KPI of the catalogue has one (test/test_standard_units.py runs every
+    (TestRun.run). Every KPI of the catalogue has one (test/standard_tests/test_standard_units.py runs every
     test and checks): '-' is dimensionless, 'bool' a verdict (pass/fail) or a flag (yes/no);
     '' only for a name no test produces."""
     k = key

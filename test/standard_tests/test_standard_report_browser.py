@@ -64,5 +64,7 @@ def test_report_loads_in_headless_chromium_and_shows_its_plots(tmp_path):
     found = re.search(r'<pre id="result">(.*?)</pre>', result.stdout)
     assert found, result.stderr[-2000:]
     got = json.loads(found.group(1).replace('&quot;', '"'))
+    # tables: the status summary at the top, then one KPI table per test (two tests here)
+    assert page.count('<table class="summary">') == 1
     assert got == {'title': 'vehicle_sim standard tests', 'images': n_images,
-                   'loaded': n_images, 'tables': 2, 'errors': []}
+                   'loaded': n_images, 'tables': 1 + 2, 'errors': []}

@@ -10,7 +10,7 @@ import pytest
 from vehicle_sim import params
 from vehicle_sim.standard_tests import TESTS
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DEFAULT = params.load(os.path.join(ROOT, 'config', 'default.yaml'))
 
 KEYS = {

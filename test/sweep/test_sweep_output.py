@@ -18,7 +18,7 @@ import pyarrow.parquet as pq  # noqa: E402
 from vehicle_sim import analysis, params  # noqa: E402
 from vehicle_sim.sweep import execute, load_study, output, run_study  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DEFAULT = os.path.join(ROOT, 'config', 'default.yaml')
 REAR = 60000.0          # N/rad: far below the front axle's, so the car oversteers
 

@@ -25,7 +25,7 @@ from vehicle_sim import analysis, model, params  # noqa: E402
 from vehicle_sim.sweep import StudyError, load_study, parse_study, run_study  # noqa: E402
 from vehicle_sim.sweep import sampling  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DEFAULT = os.path.join(ROOT, 'config', 'default.yaml')
 CLI = os.path.join(os.path.dirname(sys.executable), 'vehicle_sim_sweep')
 
