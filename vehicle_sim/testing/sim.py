@@ -292,10 +292,12 @@ class PeriodController:
         self._lock = threading.Lock()
         self.node = ros.node(name)
         qos = QoSProfile(depth=100)
-        self.pubs = {t: self.node.create_publisher(Float64, t, qos) for t in outputs}
+        # subscriptions first: the simulator starts stepping once every command topic has a
+        # publisher, and a period's outputs sent before this controller listens are missed
         for topic in self.inputs:
             cls = Odometry if topic.endswith('odom') else Float64
             self.node.create_subscription(cls, topic, self._callback(topic), qos)
+        self.pubs = {t: self.node.create_publisher(Float64, t, qos) for t in outputs}
 
     def _callback(self, topic: str):
         def callback(msg):
