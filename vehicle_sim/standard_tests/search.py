@@ -86,11 +86,12 @@ def most_reached(measure: Measure, lock: float, best: tuple[float, float] = (0.0
     and a grid of GRID_POINTS amplitudes, refined by golden-section search between the grid
     neighbours of the grid's best (the response peaks where the tyres saturate; an invalid
     run counts as no response)."""
-    grid = np.linspace(lock / GRID_POINTS, lock, GRID_POINTS)
-    values = []
-    for a in grid:
+    def score(a):
         value, valid = measure(float(a))
-        values.append(value if valid else -np.inf)
+        return value if valid else -np.inf
+
+    grid = np.linspace(lock / GRID_POINTS, lock, GRID_POINTS)
+    values = [score(a) for a in grid]
     i = int(np.argmax(values))
     if values[i] > best[0]:
         best = (float(values[i]), float(grid[i]))
@@ -99,10 +100,6 @@ def most_reached(measure: Measure, lock: float, best: tuple[float, float] = (0.0
     lo, hi = (grid[i - 1] if i else 0.0), (grid[i + 1] if i + 1 < len(grid) else grid[i])
     r = 0.5 * (np.sqrt(5.0) - 1.0)
     c, d = hi - r * (hi - lo), lo + r * (hi - lo)
-
-    def score(a):
-        value, valid = measure(float(a))
-        return value if valid else -np.inf
     fc, fd = score(c), score(d)
     for _ in range(REFINE_ITERATIONS):
         for a, f in ((c, fc), (d, fd)):

@@ -195,15 +195,6 @@ def series_from_outputs(t: np.ndarray, Y: np.ndarray) -> Series:
                   status=Y[:, model.Y_STATUS].copy())
 
 
-def steady_lateral_acceleration_gain(params: Params, speed: float, probe: float = 0.01,
-                                     settle: float = 8.0) -> float:
-    """Steady (ay / δH) of the car at `speed`, m/s² per rad: simulated, holding a small angle
-    `probe` (rad) for `settle` s, so it holds for every level and tyre model (at the analytic
-    level it equals 5.46 to rounding)."""
-    s = simulate(params, OpenLoop(speed, settle, lambda t: np.full_like(t, probe)))
-    return float(s.lateral_acceleration[-1]) / probe
-
-
 def _key(params: Params) -> tuple:
     return tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
                         for k, v in params.to_flat().items()))
@@ -212,7 +203,7 @@ def _key(params: Params) -> tuple:
 def amplitude_for_lateral_acceleration(params: Params, speed: float, target: float,
                                        settle: float = 8.0) -> float:
     """Steering-wheel angle (rad, > 0, within the steering lock) whose steady state at `speed`
-    is the lateral acceleration `target` (m/s²), to SEARCH_TOLERANCE of the target: see
+    is the lateral acceleration `target` (m/s²), to search.SEARCH_TOLERANCE of the target: see
     `_amplitude`. A car that cannot reach the target raises NoAnswer('target_not_reached') with
     the most it reaches; one with no steady state, NoAnswer('unstable'). Remembered per car,
     speed and target (the ISO 7401 tests all ask for the same one)."""
@@ -231,7 +222,6 @@ def amplitude_for_lateral_acceleration(params: Params, speed: float, target: flo
 
 
 _AMPLITUDES: dict[tuple, object] = {}
-SEARCH_TOLERANCE = search.SEARCH_TOLERANCE   # the searches' tolerance (search.py)
 STEADY_SPREAD = 0.01         # relative: a held run is steady where ay's last second varies less
 
 
@@ -250,7 +240,7 @@ def _amplitude(params: Params, speed: float, target: float, settle: float) -> fl
     """The search: a linear first guess target / gain from a small probe, then
     search.converge on held runs (a run is valid where its last second is steady and the
     model flags nothing), so the angle keeps the requested direction and the lock and ends at
-    the target to 1e-9 (SEARCH_TOLERANCE at most), or NoAnswer('target_not_reached') with the
+    the target to 1e-9 (search.SEARCH_TOLERANCE at most), or NoAnswer('target_not_reached') with the
     most the car reaches. A probe the model flags, or without a steady state, is no car to
     search on: NoAnswer with the model's verdict or 'unstable'."""
     where = {'speed': float(speed)}

@@ -87,12 +87,25 @@ def model_notes(bits: int, linear_tyres: bool = True) -> list[str]:
     return out
 
 
-def series_bits(series) -> int:
-    """The model status bits or-ed over a series (0 where the series has none)."""
-    status = getattr(series, 'status', None)
+def bits_of(status) -> int:
+    """The model status bits or-ed over a sequence of samples (0 where there is none)."""
     if status is None or len(status) == 0:
         return 0
     return int(np.bitwise_or.reduce(np.asarray(status).astype(np.int64)))
+
+
+def series_bits(series) -> int:
+    """The model status bits or-ed over a series (0 where the series has none)."""
+    return bits_of(getattr(series, 'status', None))
+
+
+def model_status(bits: int, linear_tyres: bool = True) -> tuple[str, str]:
+    """(status, message) of a run judged by its model bits alone: the verdict where they say
+    it has no answer, else 'ok' with what the model flagged."""
+    verdict = model_verdict(bits)
+    if verdict is not None:
+        return verdict
+    return OK, '; '.join(model_notes(bits, linear_tyres))
 
 
 def void(kpis: dict) -> dict:

@@ -329,13 +329,10 @@ def step_steer_rows(t, sw, yaw, y_end, amplitude: float, linear_tyres=None) -> l
     lists = [[v if math.isfinite(v) else None for v in col.tolist()] for col in columns]
     rows = []
     for j, values in enumerate(zip(*lists)):
-        verdict = validity.model_verdict(int(status[j]))
-        if verdict is not None:        # no answer: the row carries no KPI
-            rows.append({'status': verdict[0], 'message': verdict[1]})
-            continue
         linear = True if linear_tyres is None else linear_tyres[j]
-        row = {'status': 'ok',
-               'message': '; '.join(validity.model_notes(int(status[j]), linear))}
-        row.update(zip(STEP_STEER_KPIS, values))
+        verdict, message = validity.model_status(int(status[j]), linear)
+        row = {'status': verdict, 'message': message}
+        if verdict == validity.OK:     # a row without an answer carries no KPI
+            row.update(zip(STEP_STEER_KPIS, values))
         rows.append(row)
     return rows

@@ -108,9 +108,4 @@ def run_status(bag, prefix: str = '', linear_tyres: bool = True) -> tuple[str, s
     data = read_bag(bag, [topic])
     if topic not in data:
         raise AssertionError(f'{bag}: no {topic} topic: not a vehicle_sim bag')
-    bits = int(np.bitwise_or.reduce(data[topic][1]['data'].astype(np.int64))) \
-        if len(data[topic][0]) else 0
-    verdict = validity.model_verdict(bits)
-    if verdict is not None:
-        return verdict
-    return validity.OK, '; '.join(validity.model_notes(bits, linear_tyres))
+    return validity.model_status(validity.bits_of(data[topic][1]['data']), linear_tyres)
