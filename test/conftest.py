@@ -38,6 +38,26 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
 
 
+def stability_factor(p) -> float:
+    """5.42: K = m (CR lR - CF lF) / (CF CR l^2), s^2/m^2, the front axle's stiffness in series
+    with the steering compliance (5.27, 5.28), derived here."""
+    m, lF, lR = p.vehicle.mass, p.vehicle.cg_to_front_axle, p.vehicle.cg_to_rear_axle
+    l = lF + lR
+    s = p.steering
+    r = s.caster_trail + s.pneumatic_trail
+    CS = 1.0 / (1.0 / s.axle_stiffness + 1.0 / (s.torsion_bar_stiffness * s.ratio ** 2
+                                                * s.assist_ratio))            # 5.27
+    CF = 1.0 / (1.0 / p.tyres.cornering_stiffness_front + r / CS)             # 5.28
+    CR = p.tyres.cornering_stiffness_rear
+    return m * (CR * lR - CF * lF) / (CF * CR * l * l)                         # 5.42
+
+
+def critical_speed(p) -> float:
+    """5.42: v_crit = sqrt(-1/K) of an oversteering car (K < 0), m/s; inf for K >= 0."""
+    K = stability_factor(p)
+    return math.sqrt(-1.0 / K) if K < 0.0 else math.inf
+
+
 def steady_state(p, v: float, *, sw_angle: float | None = None, sw_torque: float | None = None):
     """Closed forms of steady cornering (shared/PHYSICS.md 5.21-5.28, 5.42, 5.45), derived here.
 
@@ -48,11 +68,8 @@ def steady_state(p, v: float, *, sw_angle: float | None = None, sw_torque: float
     l = lF + lR
     s = p.steering
     r = s.caster_trail + s.pneumatic_trail
-    CS = 1.0 / (1.0 / s.axle_stiffness + 1.0 / (s.torsion_bar_stiffness * s.ratio ** 2
-                                                * s.assist_ratio))            # 5.27
-    CF = 1.0 / (1.0 / p.tyres.cornering_stiffness_front + r / CS)             # 5.28
     CR = p.tyres.cornering_stiffness_rear
-    K = m * (CR * lR - CF * lF) / (CF * CR * l * l)                            # 5.42
+    K = stability_factor(p)
     gain = v / (s.ratio * l * (1.0 + K * v * v))                               # 5.45
     # steady state: FYF lF = FYR lR (5.13), FYF + FYR = m v yaw_rate (5.12, 5.16)
     # so FYF = m v yaw_rate lR / l; MS = r FYF (5.21); MH = MS / (iS AS) (5.22)

@@ -1,27 +1,15 @@
 """Every run carries a validity status: the offline standard tests, the sweeps' rows and the
 pytest kit's `run_status` of a bag agree on runs that cannot answer (no ROS: bags are written
 offline through the Session)."""
-import math
-
 import pytest
 
+from conftest import critical_speed
 from vehicle_sim.params import load
 from vehicle_sim.standard_tests import TESTS, validity
 from vehicle_sim.standard_tests.simulate import OpenLoop, write_bag
 from vehicle_sim.testing.helpers import run_status
 
 DEFAULT = 'config/default.yaml'
-
-
-def critical_speed(p) -> float:
-    """5.42: v_crit = sqrt(-1/K) for K = m (CR lR - CF lF) / (CF CR l^2) < 0, with the front
-    stiffness in series with the steering compliance (5.28) as the analytic level has none."""
-    v, t = p.vehicle, p.tyres
-    lF, lR = v.cg_to_front_axle, v.cg_to_rear_axle
-    l = lF + lR
-    CF, CR = t.cornering_stiffness_front, t.cornering_stiffness_rear
-    K = v.mass * (CR * lR - CF * lF) / (CF * CR * l * l)
-    return math.sqrt(-1.0 / K) if K < 0.0 else math.inf
 
 
 @pytest.fixture(scope='module')

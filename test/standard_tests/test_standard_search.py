@@ -24,7 +24,7 @@ from vehicle_sim import params
 from vehicle_sim.standard_tests import TESTS, iso13674, iso7401
 from vehicle_sim.standard_tests import simulate as S
 
-from conftest import CONFIG
+from conftest import CONFIG, critical_speed
 
 G = 9.80665
 LIMIT = params.load(str(CONFIG / 'limit_handling.yaml'))
@@ -78,16 +78,23 @@ def _steady_ay(p, speed: float, angle: float) -> float:
 # searches that reach their targets
 # ----------------------------------------------------------------------------------------------
 
+def _searched(test: str, p, direction: str):
+    """The run of a test whose amplitude is searched, and that amplitude signed by the
+    requested direction; the search answered within the lock."""
+    (run,) = TESTS[test].simulate(p, direction)
+    assert run.status == 'ok', run.message
+    a = run.run['amplitude']
+    assert 0.0 < a <= p.steering.max_wheel_angle
+    return run, (1.0 if direction == 'left' else -1.0) * a
+
+
 @pytest.mark.parametrize('car', sorted(CARS))
 @pytest.mark.parametrize('direction', ['left', 'right'])
 def test_iso7401_search_reaches_its_steady_target(car, direction):
     p = CARS[car]
-    (run,) = TESTS['iso7401-step'].simulate(p, direction)
-    assert run.status == 'ok', run.message
-    a = run.run['amplitude']
-    assert 0.0 < a <= p.steering.max_wheel_angle
-    sign = 1.0 if direction == 'left' else -1.0
-    ay = _steady_ay(p, iso7401.COMMON['speed'], sign * a)
+    run, amplitude = _searched('iso7401-step', p, direction)
+    sign = math.copysign(1.0, amplitude)
+    ay = _steady_ay(p, iso7401.COMMON['speed'], amplitude)
     assert sign * ay == pytest.approx(iso7401.COMMON['lateral_acceleration'], rel=TOLERANCE)
 
 
@@ -110,12 +117,8 @@ def test_weave_search_reaches_its_peak_target(car, direction):
     """The weave's amplitude gives the standard's peak lateral acceleration of the measured
     periods (2 m/s^2), in phase with the steer's direction (left: ay and dH of one sign)."""
     p = CARS[car]
-    (run,) = TESTS['iso13674-weave'].simulate(p, direction)
-    assert run.status == 'ok', run.message
-    a = run.run['amplitude']
-    assert 0.0 < a <= p.steering.max_wheel_angle
-    sign = 1.0 if direction == 'left' else -1.0
-    peak, product = _weave_peak(p, dict(iso13674.DEFAULTS), sign * a)
+    run, amplitude = _searched('iso13674-weave', p, direction)
+    peak, product = _weave_peak(p, dict(iso13674.DEFAULTS), amplitude)
     assert peak == pytest.approx(2.0, rel=TOLERANCE)
     assert product > 0.0                       # ay follows dH: the direction kept
     assert run.kpis['lateral_acceleration_amplitude'] == pytest.approx(2.0, rel=TOLERANCE)
@@ -276,7 +279,7 @@ def test_every_test_on_a_diverging_car_has_no_answer():
     """`vehicle_sim_test run all` over the car at 100 km/h: every run diverged or unstable,
     without a KPI. The ISO 4138 speed ramps (no `speed` option) start slow: such a run may
     answer, but only from samples below the critical speed, where the car has a steady state."""
-    v_crit = _critical_speed(DIVERGING)
+    v_crit = critical_speed(DIVERGING)
     for name, test in sorted(TESTS.items()):
         at_speed = 'speed' in test.defaults
         speed = {'speed': 100.0 / 3.6} if at_speed else {}
@@ -288,17 +291,3 @@ def test_every_test_on_a_diverging_car_has_no_answer():
             assert run.status in ('diverged', 'unstable'), (name, run.status, run.message)
             assert all(v is None for v in run.kpis.values()), name
 
-
-def _critical_speed(p) -> float:
-    """5.42: v_crit = sqrt(-1/K), K = m (CR lR - CF lF) / (CF CR l^2), with the front axle's
-    stiffness in series with the steering compliance (5.28: 1/CF' = 1/CF + (nK + nT) / CS,
-    CS = 1 / (1/CR + 1/(CT iS^2 AS)) of 5.27, the steering system's own stiffness)."""
-    v, t, s = p.vehicle, p.tyres, p.steering
-    lF, lR = v.cg_to_front_axle, v.cg_to_rear_axle
-    l = lF + lR
-    from vehicle_sim.analysis import steering_stiffness   # 5.27: checked in test_analysis
-    CF = 1.0 / (1.0 / t.cornering_stiffness_front
-                + (s.caster_trail + s.pneumatic_trail) / steering_stiffness(p))
-    CR = t.cornering_stiffness_rear
-    K = v.mass * (CR * lR - CF * lF) / (CF * CR * l * l)
-    return math.sqrt(-1.0 / K)
