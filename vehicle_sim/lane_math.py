@@ -3,10 +3,23 @@ vectorises the loops over vehicles that call them (libm's calls do not vectorise
 no exceptions, plain IEEE arithmetic, so a batch still equals its single runs bit for bit.
 """
 import math
+from typing import Literal, TypedDict
 
 import numba
 
-_LANE = dict(forceinline=True, error_model='numpy')
+
+class JitOptions(TypedDict, total=False):
+    """The keyword options of numba.njit the kernels use, typed so that mypy checks them
+    against njit's signature (and so knows what the decorated kernels are)."""
+    forceinline: bool
+    inline: Literal['never', 'always']
+    error_model: Literal['python', 'numpy']
+    cache: bool
+
+
+# code for one lane: inlined by LLVM; numpy's error model (no ZeroDivisionError checks)
+LANE_JIT = JitOptions(forceinline=True, error_model='numpy')
+_LANE = LANE_JIT
 
 
 # cos and sin for the course angle, in code that vectorises (libm's does not): Cody-Waite

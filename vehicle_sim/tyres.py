@@ -31,7 +31,7 @@ import math
 import numba
 import numpy as np
 
-from .lane_math import atan, cos_sin
+from .lane_math import LANE_JIT, atan, cos_sin
 
 # .tir names (lower case) of the coefficients the model uses, in the order of the packed vector
 COEFFICIENTS = ('fnomin', 'unloaded_radius', 'pcy1', 'pdy1', 'pdy2', 'pey1', 'pey2', 'pky1',
@@ -57,7 +57,7 @@ ALPHA_MAX = 0.5 * math.pi - 0.01   # rad, slip angles are clamped to +-(pi/2 - 0
 MODEL_LINEAR, MODEL_MAGIC_FORMULA, MODEL_LOAD_LINEAR = 0.0, 1.0, 2.0
 MODELS = {'linear': MODEL_LINEAR, 'magic_formula': MODEL_MAGIC_FORMULA,
           'load_linear': MODEL_LOAD_LINEAR}
-_LANE = dict(forceinline=True, error_model='numpy')
+_LANE = LANE_JIT
 
 
 def coefficients(values: dict) -> np.ndarray:

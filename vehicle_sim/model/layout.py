@@ -338,6 +338,56 @@ def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
     u[U_REAR_STEER], u[U_FY_AERO], u[U_MZ_AERO] = rear_steer_angle, side_force, yaw_moment
     return u
 
-# what model/__init__.py re-exports (`from .layout import *`): every constant, and the packers
-__all__ = sorted([n for n in globals() if n.isupper()]
-                 + ['effective_steering_stiffness', 'pack', 'initial_state', 'inputs'])
+# what model/__init__.py re-exports (`from .layout import *`), a literal so that type checkers
+# see it: every upper-case constant, and the packers (test/test_layout.py checks it names
+# every one)
+__all__ = [
+    # state vector
+    'X_DIVERGED', 'X_FEEDBACK_DELAY', 'X_FEEDBACK_SETTLED', 'X_FEEDBACK_TORQUE', 'X_FY_FRONT',
+    'X_FY_REAR', 'X_LAT_ACC_LAG', 'X_LON_ACC_LAG', 'X_MOTOR_DELAY', 'X_MOTOR_SETTLED',
+    'X_MOTOR_TORQUE', 'X_POS_X', 'X_POS_Y', 'X_RACK_ANGLE', 'X_RACK_RATE', 'X_RACK_REF',
+    'X_RACK_REF_DELAY', 'X_RACK_REF_SETTLED', 'X_SIDESLIP', 'X_SLIP_FRONT_LAG', 'X_SLIP_REAR_LAG',
+    'X_SPEED', 'X_SW_ANGLE', 'X_SW_RATE', 'X_YAW', 'X_YAW_RATE', 'X_Z_COLUMN', 'X_Z_RACK',
+    'NX', 'NX_LINEAR', 'NX_RK',
+    # inputs
+    'U_COAST', 'U_EPS_MOTOR_TORQUE', 'U_FEEDBACK_TORQUE', 'U_FY_AERO', 'U_MODE', 'U_MZ_AERO',
+    'U_REAR_STEER', 'U_RW_ANGLE_CMD', 'U_SPEED', 'U_SW_ANGLE', 'U_SW_TORQUE',
+    'NU', 'NU_BEFORE_COAST', 'NU_BEFORE_EPS',
+    'MODE_ANGLE', 'MODE_TORQUE',
+    # packed parameters
+    'P_AS', 'P_ASSIST_ON', 'P_A_MAX', 'P_BOOST_ASSIST', 'P_BOOST_ASSIST_SLOPE', 'P_BOOST_FACTOR',
+    'P_BOOST_FACTOR_SLOPE', 'P_BOOST_SPEED', 'P_BOOST_TAIL_SLOPE', 'P_BOOST_TORQUE', 'P_CASTER',
+    'P_CF', 'P_CR_AXLE', 'P_CR_TYRE', 'P_CS', 'P_CT', 'P_C_STOP', 'P_DH', 'P_DR', 'P_DRAG_PER_V2',
+    'P_DRIVER_D', 'P_DRIVER_K', 'P_DRIVER_ON', 'P_DRIVER_TARGET', 'P_EPS_DEAD', 'P_EPS_GAIN',
+    'P_EPS_LAG', 'P_EPS_MAX', 'P_EPS_STEP', 'P_FB_DEAD', 'P_FB_LAG', 'P_FB_MAX', 'P_FB_STEP',
+    'P_FZ_F', 'P_FZ_R', 'P_INV_CR_AXLE', 'P_INV_CS', 'P_INV_HALF_V_KIN', 'P_INV_JH', 'P_INV_JR',
+    'P_INV_MASS', 'P_INV_RATIO', 'P_INV_RATIO_AS', 'P_INV_SIGMA', 'P_INV_SIGMA_F', 'P_INV_SIGMA_R',
+    'P_INV_TAU_LT', 'P_INV_TAU_V', 'P_INV_TRAIL', 'P_INV_WHEELBASE', 'P_INV_YAW_INERTIA',
+    'P_INV_Z_COLUMN', 'P_INV_Z_RACK', 'P_K_STOP', 'P_LEVEL', 'P_LF', 'P_LF_L', 'P_LIFT_F',
+    'P_LIFT_R', 'P_LKY_F', 'P_LKY_R', 'P_LLT_F', 'P_LLT_R', 'P_LR', 'P_LR_L', 'P_LTR', 'P_MASS',
+    'P_MAX_SW_RATE', 'P_MF', 'P_MH_L', 'P_MU', 'P_N_BOOST', 'P_N_BOOST_SPEED', 'P_RACK_C',
+    'P_RACK_DEAD', 'P_RACK_FMAX', 'P_RACK_K', 'P_RACK_REF_MAX', 'P_RACK_REF_STEP', 'P_RACK_TRAVEL',
+    'P_RATIO', 'P_ROLL_ACC', 'P_SBW_ON', 'P_SIGMA', 'P_SIGMA0_COLUMN', 'P_SIGMA0_RACK',
+    'P_SIGMA1_COLUMN', 'P_SIGMA1_RACK', 'P_SW_LOCK', 'P_TRAIL', 'P_TYRE_MODEL', 'P_V_KIN',
+    'P_Z_COLUMN', 'P_Z_RACK',
+    'NP',
+    # outputs
+    'Y_ALIGNING_TORQUE', 'Y_ASSIST_TORQUE', 'Y_FEEDBACK_TORQUE', 'Y_FY_FRONT', 'Y_FY_REAR',
+    'Y_LAT_ACC', 'Y_LON_ACC', 'Y_MOTOR_ANGLE', 'Y_MOTOR_RATE', 'Y_MOTOR_TORQUE', 'Y_POS_X',
+    'Y_POS_Y', 'Y_RACK_ACTUATOR_FORCE', 'Y_RACK_FORCE', 'Y_RACK_TRAVEL', 'Y_RACK_VELOCITY',
+    'Y_RW_ANGLE', 'Y_RW_ANGLE_REF', 'Y_RW_RATE', 'Y_SIDESLIP', 'Y_SLIP_FRONT', 'Y_SLIP_REAR',
+    'Y_SPEED', 'Y_STATUS', 'Y_SW_ANGLE', 'Y_SW_RATE', 'Y_SW_TORQUE', 'Y_TORSION_BAR_TORQUE',
+    'Y_TWIST', 'Y_TWIST_RATE', 'Y_YAW', 'Y_YAW_ACC', 'Y_YAW_RATE',
+    'NY',
+    'OUTPUT_NAMES', 'OUTPUT_UNITS',
+    # status bits
+    'STATUS_ABOVE_CRITICAL_SPEED', 'STATUS_BEYOND_LINEAR_RANGE', 'STATUS_DIVERGED',
+    'STATUS_FREE_CONTROL_UNSTABLE', 'STATUS_LOW_SPEED', 'STATUS_NAMES', 'STATUS_SPINNING',
+    'STATUS_UNSTABLE', 'STATUS_WHEEL_LIFT',
+    # limits, constants
+    'DIVERGED_SIDESLIP', 'DIVERGED_SW_ANGLE', 'DIVERGED_YAW_RATE', 'END_STOP_FREQUENCY', 'GRAVITY',
+    'KINEMATIC_RATE', 'LEVELS', 'LINEAR_RANGE_LAT_ACC', 'MAX_CURVE_POINTS',
+    'NONLINEAR_DIVERGED_YAW_RATE', 'RATE_DIFFERENCE_STEP', 'ROAD_GRAVITY', 'SPIN_SIDESLIP',
+    # the packers
+    'effective_steering_stiffness', 'initial_state', 'inputs', 'pack',
+]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numba
 
-_LANE = dict(forceinline=True, error_model='numpy')
+from ..lane_math import LANE_JIT as _LANE
 
 
 @numba.njit(**_LANE)

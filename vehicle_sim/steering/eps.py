@@ -30,7 +30,7 @@ import numba
 
 from ..constants import MAX_DEAD_TIME_STEPS  # noqa: F401 - the register length layout.py sizes
 
-_LANE = dict(forceinline=True, error_model='numpy')
+from ..lane_math import LANE_JIT as _LANE
 
 
 def lag_factor(bandwidth_hz: float, h: float) -> float:
