@@ -108,7 +108,7 @@ def _fmt(value, scale=1.0, spec='.3f', width=8):
 
 
 def format_table(rows: list[dict]) -> str:
-    lines = []
+    lines: list[str] = []
     by_file: dict[str, list[dict]] = {}
     for row in rows:
         by_file.setdefault(row['params_file'], []).append(row)

@@ -54,6 +54,14 @@ def saturate(params: Params, name: str, value: float) -> tuple[float, Optional[s
     return clipped, f'{name}: {value:g} {unit} saturated at {clipped:g} {unit} ({why})'
 
 
+def _limit(params: Params, name: str) -> tuple[float, str, str]:
+    """saturation_limit of a command of COLUMNS (each of them saturates)."""
+    limit = saturation_limit(params, name)
+    if limit is None:
+        raise ValueError(f'{name} has no saturation limit')
+    return limit
+
+
 class InputError(InvalidInput):
     """An input no car can be given (one line naming the command and its range)."""
 
@@ -73,7 +81,7 @@ def limit_table(params: Params, U: np.ndarray) -> tuple[np.ndarray, dict[str, in
     saturated: dict[str, int] = {}
     out = U
     for name, column in COLUMNS.items():
-        lim = saturation_limit(params, name)[0]
+        lim = _limit(params, name)[0]
         over = np.abs(U[:, column]) > lim
         if name == 'steering_wheel_angle_cmd':
             over &= U[:, model.U_MODE] == model.MODE_ANGLE
@@ -97,6 +105,6 @@ def describe(saturated: dict[str, int], params: Params, rate_hz: float) -> str:
     """One line: which commands were held at their limits and for how long."""
     parts = []
     for name, n in saturated.items():
-        lim, unit, why = saturation_limit(params, name)
+        lim, unit, why = _limit(params, name)
         parts.append(f'{name} held at {lim:g} {unit} ({why}) for {n / rate_hz:.3g} s')
     return '; '.join(parts)

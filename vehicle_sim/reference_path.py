@@ -114,8 +114,8 @@ class ReferencePath:
         return cls(xs, ys, source=path)
 
     def _segment_at(self, s: float) -> int:
-        return int(min(max(np.searchsorted(self.s, s, side='right') - 1, 0),
-                       self.seg_length.size - 1))
+        return min(max(int(np.searchsorted(self.s, s, side='right')) - 1, 0),
+                   self.seg_length.size - 1)
 
     def heading_at(self, i: int, t: float) -> float:
         return float(self.vertex_heading[i] + t * self.turn[i])

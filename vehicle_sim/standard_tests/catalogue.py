@@ -12,6 +12,8 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
+from ..errors import InvalidInput
+
 # The signals a test may need (fixed names: `vehicle_sim_test evaluate --map SIGNAL=...`).
 SIGNALS = ('steering_wheel_angle', 'steering_wheel_torque', 'yaw_rate', 'lateral_acceleration',
            'sideslip_angle', 'speed', 'x', 'y')
@@ -41,6 +43,19 @@ class Series:
 
     def missing(self, signals) -> list[str]:
         return [s for s in signals if getattr(self, s) is None]
+
+    def where(self, keep: np.ndarray) -> Series:
+        """The samples where `keep` (a mask over t) is true; a missing signal stays missing."""
+        return Series(**{name: np.asarray(value)[keep] for name, value in vars(self).items()
+                         if value is not None})
+
+    def signal(self, name: str) -> np.ndarray:
+        """The signal `name`, which the caller needs (a simulated run has every one; a KPI on a
+        recording checked `missing` first): one line naming it where the series lacks it."""
+        value = getattr(self, name)
+        if value is None:
+            raise InvalidInput(f'the series has no {name} signal')
+        return value
 
 
 @dataclass

@@ -35,7 +35,7 @@ import json
 import os
 import shutil
 import sys
-from typing import Optional, Sequence
+from typing import Iterable, Optional, Sequence
 
 import yaml
 
@@ -153,7 +153,7 @@ def _overrides(items: Sequence[str], tests, check: bool = True) -> dict[str, dic
     """--set NAME=VALUE -> per test name its overrides; a NAME no given test has is an error
     (check=False: every NAME goes to every test, whose evaluate names an unknown one: the
     evaluation options of a recording, e.g. the car's dimensions, are not all run options)."""
-    per = {t.name: {} for t in tests}
+    per: dict[str, dict] = {t.name: {} for t in tests}
     for item in items:
         name, sep, text = item.partition('=')
         if not sep:
@@ -184,7 +184,7 @@ def evaluate_source(test, path: str, mapping: dict, overrides: dict) -> TestRun:
     a vehicle_sim bag by its /status bits (Series.status) and its KPIs, any other source by
     its KPIs only; a record the test cannot answer from (validity.NoAnswer) has null KPIs."""
     series = read(path, tuple(test.signals) + ('speed',), mapping)
-    speed = float(series.speed.mean())
+    speed = float(series.signal('speed').mean())
     try:
         kp = test.evaluate(series, **overrides)
         extra = {}
@@ -224,7 +224,7 @@ REPORT_EXTRAS = ('bode', 'cones', 'path', 'measured_mask', 'evaluation')   # wha
 _JOBS: dict = {}       # the run's jobs, set before worker processes fork (Params do not pickle)
 
 
-def _do_job(i: int):
+def _do_job(i: int) -> list[TestRun] | str:
     """Job i of the run: simulate, keep each run as a bag with its JSON; returns the TestRuns
     (extra cut to what the report draws, so they pickle) or a one-line error."""
     (path, params), test, direction = _JOBS['jobs'][i]
@@ -280,6 +280,7 @@ def cmd_run(args) -> list[TestRun]:
     _JOBS.update(jobs=jobs, output=args.output, no_bags=args.no_bags, overrides=overrides)
     bar = Progress(len(jobs), f'{PROG} run', args.progress != 'never')
     runs: list[TestRun] = []
+    results: Iterable[list[TestRun] | str]
     if args.jobs == 1 or len(jobs) == 1:
         results = map(_do_job, range(len(jobs)))
         pool = None

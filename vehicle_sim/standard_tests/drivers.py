@@ -67,9 +67,9 @@ class Run:
     from t = 0, as model.run takes them), the state it started from and the car."""
     t: np.ndarray
     Y: np.ndarray
-    U: Optional[np.ndarray] = None
-    initial_state: Optional[np.ndarray] = None
-    params: Optional[Params] = None
+    U: np.ndarray
+    initial_state: np.ndarray
+    params: Params
     # physics steps at which the driver asked for more than a limit (input_limits), per command
     saturated: dict = field(default_factory=dict)
 
@@ -373,7 +373,7 @@ class PathFollower:
     slow against the car's yaw response. lock = steering.max_wheel_angle and, for the grip
     limit, cg_to_front_axle and max_front_slip go to the loop (CurvatureLoop)."""
 
-    def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], float],
+    def __init__(self, path: Polyline, speed: Callable[[float, np.ndarray], Optional[float]],
                  steering_ratio: float, wheelbase: float, preview_time: float = 0.3,
                  min_preview: float = 3.0, integral_gain: float = 2.0, lock: float = math.inf,
                  cg_to_front_axle: Optional[float] = None,
@@ -419,7 +419,7 @@ class Released:
 
     def __init__(self, driver: Driver, t_release: float):
         self.driver, self.t_release = driver, t_release
-        self.speed = 0.0
+        self.speed: Optional[float] = 0.0     # the last speed command (None: coasting)
 
     def __call__(self, t: float, y: np.ndarray) -> Optional[Command]:
         if t < self.t_release - 1e-9:

@@ -225,7 +225,7 @@ def rising_part(series: Series) -> np.ndarray:
     """Mask of the SIS record up to its largest |ay|: past it the car is beyond its limit (the
     steering still rises, |ay| no longer does) and |ay| falling back into the regression window
     belongs to no steady state."""
-    ay = np.abs(series.lateral_acceleration)
+    ay = np.abs(series.signal('lateral_acceleration'))
     return np.arange(len(ay)) <= int(np.argmax(ay))
 
 
@@ -233,8 +233,8 @@ def sis_amplitude_of(series: Series, window, level: float) -> float:
     """A of one SIS run: the |dH| at which the regression line of |ay| on |dH| over
     window[0] <= |ay| <= window[1] (up to the run's largest |ay|) reaches level (rad)."""
     rising = rising_part(series)
-    sw = np.abs(series.steering_wheel_angle)[rising]
-    ay = np.abs(series.lateral_acceleration)[rising]
+    sw = np.abs(series.signal('steering_wheel_angle'))[rising]
+    ay = np.abs(series.signal('lateral_acceleration'))[rising]
     sel = (ay >= window[0]) & (ay <= window[1])
     if np.count_nonzero(sel) < 3:
         raise SineWithDwellError('slowly increasing steer: fewer than 3 points in the '
@@ -288,13 +288,14 @@ def _sis_covers_window(series: Series, params: Params, direction: str, o: dict) 
     """A car whose SIS never reaches the top of the regression window (a low-friction road)
     has no linear-range fit to read A from: say so (the fit over its saturating points gives an
     A whose sine with dwell is too small to be evaluated, an unrelated-looking error)."""
-    ay = np.abs(series.lateral_acceleration)
+    ay = np.abs(series.signal('lateral_acceleration'))
     i = int(np.argmax(ay))
     if ay[i] >= o['sis_window'][1]:
         return
+    sw = abs(series.signal('steering_wheel_angle')[i])
     raise NoAnswer(validity.TARGET_NOT_REACHED,
                    f'the slowly increasing steer ({direction}) peaks at |ay| = {ay[i] / G:.3f} g '
-                   f'({ay[i]:.3g} m/s^2, at dH = {abs(series.steering_wheel_angle[i]) / DEG:.1f} '
+                   f'({ay[i]:.3g} m/s^2, at dH = {sw / DEG:.1f} '
                    f'deg, road.friction {params.road.friction:g}, steering lock '
                    f'{params.steering.max_wheel_angle / DEG:.4g} deg), below the top of its '
                    f"regression window {o['sis_window'][1] / G:.3f} g (sis_window) and the {o['sis_end'] / G:.3g} g "
@@ -331,7 +332,7 @@ def simulate(params: Params, direction: str, **overrides) -> list[TestRun]:
         limit = 1.83 if params.vehicle.mass <= 3500.0 else 1.52
     ev = {k: o[k] for k in EVALUATION}
     ev.update(displacement_limit=limit, sis_amplitude=A)
-    out = []
+    out: list[TestRun] = []
     series_ = amplitude_series(A, o['start_factor'], o['factor_step'], o['end_factor'],
                                o['end_angle'], o['max_angle'])
     last = series_[-1]

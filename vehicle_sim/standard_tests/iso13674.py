@@ -52,7 +52,7 @@ EVALUATION = ('frequency', 'settle_cycles', 'cycles', 'fit_half_width')
 def measured(series: Series, frequency: float, settle_cycles: float, cycles: float
              ) -> np.ndarray:
     """Mask of the measured periods: from the input's start + settle_cycles periods on."""
-    d = np.abs(series.steering_wheel_angle)
+    d = np.abs(series.signal('steering_wheel_angle'))
     start = series.t[np.nonzero(d > 1e-3 * d.max())[0][0]]
     # the first sample above 0.1 % lies within asin(1e-3)/(2 pi f) of the sine's start
     start -= math.asin(1e-3) / (2.0 * math.pi * frequency)
@@ -65,8 +65,8 @@ def evaluate_weave(series: Series, frequency: float = 0.2, settle_cycles: float 
     """The weave KPIs of the measured periods of a recorded or simulated run."""
     sel = measured(series, frequency, settle_cycles, cycles)
     t = series.t[sel]
-    d, mh = series.steering_wheel_angle[sel], series.steering_wheel_torque[sel]
-    ay, r = series.lateral_acceleration[sel], series.yaw_rate[sel]
+    d, mh = series.signal('steering_wheel_angle')[sel], series.signal('steering_wheel_torque')[sel]
+    ay, r = series.signal('lateral_acceleration')[sel], series.signal('yaw_rate')[sel]
     a01 = 0.1 * G
     out = {
         'torque_at_0g': 0.5 * kpis.loop_width(ay, mh, 0.0),
@@ -97,7 +97,7 @@ def _profile(o: dict, amplitude: float) -> tuple[SineInput, float]:
 
 def _peak_lateral_acceleration(series: Series, o: dict) -> float:
     sel = measured(series, o['frequency'], o['settle_cycles'], o['cycles'])
-    return float(np.max(np.abs(series.lateral_acceleration[sel])))
+    return float(np.max(np.abs(series.signal('lateral_acceleration')[sel])))
 
 
 PROBE = 0.01      # rad: the small weave whose peak gives the linear first guess

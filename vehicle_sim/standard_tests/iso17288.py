@@ -65,7 +65,8 @@ def extrema(t: np.ndarray, x: np.ndarray, t0: float, floor: float) -> tuple[np.n
     xs = x[i]
     d = np.diff(xs)
     k = np.nonzero(((d[:-1] > 0.0) & (d[1:] <= 0.0)) | ((d[:-1] < 0.0) & (d[1:] >= 0.0)))[0] + 1
-    times, values = [], []
+    times: list[float] = []
+    values: list[float] = []
     for j in k:
         y0, y1, y2 = xs[j - 1], xs[j], xs[j + 1]
         if abs(y1) <= floor:
@@ -210,8 +211,8 @@ def simulate_release(params: Params, direction: str, **overrides) -> list[TestRu
                               'lateral_acceleration': o['lateral_acceleration']})
     series = run.series()
     kp = free_oscillation(series, t_r, o['residual_time'], o['peak_floor'])
-    kp['lateral_acceleration_at_release'] = float(np.interp(t_r, series.t,
-                                                            series.lateral_acceleration))
+    kp['lateral_acceleration_at_release'] = float(np.interp(
+        t_r, series.t, series.signal('lateral_acceleration')))
     return [TestRun(name, '', direction, {'speed': o['speed'],
                                           'lateral_acceleration': o['lateral_acceleration']},
                     kp, series, {'release_time': t_r, 'status': run.status,

@@ -239,6 +239,12 @@ def _peak(a) -> Optional[float]:
     return None if a is None else float(np.max(np.abs(a)))
 
 
+def _direction(series: Series) -> str:
+    """The side the car swerves to first: where its lateral position goes furthest."""
+    y = series.signal('y')
+    return 'left' if np.max(y) >= -np.min(y) else 'right'
+
+
 def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: float,
              cg_to_front_axle: float, cg_to_rear_axle: float, yaw=None,
              side_lane_offset: float = 3.5,
@@ -253,17 +259,18 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
         raise ValueError(f"{test}: missing signal(s) {', '.join(missing)}")
     t = np.asarray(series.t, dtype=float)
     if yaw is None:
-        r = np.asarray(series.yaw_rate, dtype=float)
+        r = np.asarray(series.signal('yaw_rate'), dtype=float)
         yaw = np.concatenate(([0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(t))))
     if direction is None:
-        direction = 'left' if np.max(series.y) >= -np.min(series.y) else 'right'
+        direction = _direction(series)
     track = lanes(test, vehicle_width, side_lane_offset, side_lane_gap, direction)
     front, rear = body_ends(cg_to_front_axle, cg_to_rear_axle, vehicle_length)
-    on = (series.x >= -front) & (series.x <= track[-1].x_end + rear)
+    x, y = series.signal('x'), series.signal('y')
+    on = (x >= -front) & (x <= track[-1].x_end + rear)
     if not np.any(on):
         raise ValueError(f'{test}: the car never reaches the track (x = 0..'
                          f'{track[-1].x_end:g} m)')
-    kp = gate_check(series.x[on], series.y[on], np.asarray(yaw)[on], track,
+    kp = gate_check(x[on], y[on], np.asarray(yaw)[on], track,
                     cones(track, cone_spacing), front, rear, vehicle_width)
     sw = np.asarray(series.steering_wheel_angle, dtype=float)
     rate = np.gradient(sw, t)
@@ -277,8 +284,8 @@ def evaluate(series: Series, test: str, vehicle_width: float, vehicle_length: fl
         'yaw_rate_peak': _peak(np.asarray(series.yaw_rate)[on]),
         'sideslip_angle_peak': None if series.sideslip_angle is None
         else _peak(np.asarray(series.sideslip_angle)[on]),
-        'entry_speed': float(np.interp(0.0, series.x, v)),
-        'exit_speed': float(np.interp(track[-1].x_end, series.x, v)),
+        'entry_speed': float(np.interp(0.0, x, v)),
+        'exit_speed': float(np.interp(track[-1].x_end, x, v)),
     })
     return kp
 
@@ -498,7 +505,7 @@ def _details(test: str):
         kp = evaluate(series, test, **{k: v for k, v in o.items() if k not in LAYOUT_KEYS})
         direction = o['direction']
         if direction is None:
-            direction = 'left' if np.max(series.y) >= -np.min(series.y) else 'right'
+            direction = _direction(series)
         track = lanes(test, o['vehicle_width'], o['side_lane_offset'], o['side_lane_gap'],
                       direction)
         front, rear = body_ends(o['cg_to_front_axle'], o['cg_to_rear_axle'],

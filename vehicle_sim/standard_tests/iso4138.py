@@ -87,10 +87,10 @@ def understeer_gradient(series: Series, steering_ratio: float, wheelbase: float,
                         fit_range) -> float:
     """U = d(dH/iS - l/R)/d(ay), rad per m/s^2, with 1/R = yaw_rate/v at every point (the
     Ackermann angle of the path actually driven)."""
-    v = np.asarray(series.speed, dtype=float)
-    curvature = np.where(v > 0.0, series.yaw_rate / np.where(v > 0.0, v, 1.0), 0.0)
-    return gradient(series.lateral_acceleration,
-                    series.steering_wheel_angle / steering_ratio - wheelbase * curvature,
+    v = np.asarray(series.signal('speed'), dtype=float)
+    curvature = np.where(v > 0.0, series.signal('yaw_rate') / np.where(v > 0.0, v, 1.0), 0.0)
+    return gradient(series.signal('lateral_acceleration'),
+                    series.signal('steering_wheel_angle') / steering_ratio - wheelbase * curvature,
                     fit_range)
 
 
@@ -114,13 +114,12 @@ def evaluate(series: Series, fit_range=EVALUATION['fit_range'], steering_ratio=N
     missing = series.missing(SIGNALS)
     if missing:
         raise Iso4138Error(f"iso4138: missing signal(s) {', '.join(missing)}")
-    keep = series.t >= series.t[0] + settle_time
-    series = Series(**{name: None if value is None else np.asarray(value)[keep]
-                       for name, value in vars(series).items()})
-    ay = series.lateral_acceleration
+    series = series.where(series.t >= series.t[0] + settle_time)
+    ay = series.signal('lateral_acceleration')
     U = understeer_gradient(series, steering_ratio, wheelbase, fit_range)
     out: dict[str, Any] = {
-        'steering_wheel_angle_gradient': gradient(ay, series.steering_wheel_angle, fit_range),
+        'steering_wheel_angle_gradient': gradient(ay, series.signal('steering_wheel_angle'),
+                                                  fit_range),
         'understeer_gradient': U,
         'characteristic_speed': characteristic_speed(U, wheelbase),
         'critical_speed': critical_speed(U, wheelbase),
@@ -194,14 +193,13 @@ class _Until:
 
 def _held(series: Series, t_held: float) -> Series:
     """The part of a series up to t_held (the part of the run that met the test's condition)."""
-    keep = series.t <= t_held + 1e-9
-    return Series(**{name: None if value is None else np.asarray(value)[keep]
-                     for name, value in vars(series).items()})
+    return series.where(series.t <= t_held + 1e-9)
 
 
-WHY = {'limit': {'radius': 'the path curvature left the circle by more than {tol:g} %',
-                 'steer': 'the lateral acceleration stopped rising (the car at its limit)'},
-       'lock': 'the driver reached the steering lock ({lock:g} rad)',
+# why a run stopped (driver.reason), with 'limit' per procedure (WHY_LIMIT)
+WHY_LIMIT = {'radius': 'the path curvature left the circle by more than {tol:g} %',
+             'steer': 'the lateral acceleration stopped rising (the car at its limit)'}
+WHY = {'lock': 'the driver reached the steering lock ({lock:g} rad)',
        'max speed': 'the speed reached max_speed = {max_speed:g} m/s',
        'time': 'the run reached max_duration = {max_duration:g} s'}
 
@@ -209,20 +207,28 @@ WHY = {'limit': {'radius': 'the path curvature left the circle by more than {tol
 def _limit_message(what: str, held: Series, reason: str, o: dict, lock: float) -> str:
     """'the car holds the 100 m circle up to 7.9 m/s^2 (at 101 km/h); the run stopped there:
     <why>'."""
-    i = int(np.argmax(np.abs(held.lateral_acceleration)))
-    ay, v = abs(float(held.lateral_acceleration[i])), float(held.speed[i])
-    why = WHY[reason]
-    if isinstance(why, dict):
-        why = why['radius' if what.startswith('the car holds') else 'steer']
+    ay_held = held.signal('lateral_acceleration')
+    i = int(np.argmax(np.abs(ay_held)))
+    ay, v = abs(float(ay_held[i])), float(held.signal('speed')[i])
+    why = (WHY_LIMIT['radius' if what.startswith('the car holds') else 'steer']
+           if reason == 'limit' else WHY[reason])
     why = why.format(tol=100.0 * o.get('curvature_tolerance', 0.0), lock=lock,
                      max_speed=o.get('max_speed', math.inf), max_duration=o['max_duration'])
     return (f'{what} up to {ay:.3g} m/s^2 (at {v * 3.6:.4g} km/h, steering-wheel angle '
-            f'{abs(float(held.steering_wheel_angle[i])):.3g} rad); the run stopped there: {why}')
+            f'{abs(float(held.signal("steering_wheel_angle")[i])):.3g} rad); the run stopped '
+            f'there: {why}')
 
 
 def _end_message(o: dict) -> str:
     return (f"the run ended at lateral_acceleration_end = {o['lateral_acceleration_end']:g} "
             'm/s^2')
+
+
+def _model_no_answer(bits: int, where: dict) -> NoAnswer:
+    """The NoAnswer of a run the driver stopped for the model's status bits."""
+    verdict = validity.model_verdict(bits)
+    assert verdict is not None, 'the driver stops for the model only on a verdict'
+    return NoAnswer(*verdict, where)
 
 
 def _run(name: str, params: Params, direction: str, o: dict, driver: _Until, speed: float,
@@ -237,9 +243,9 @@ def _run(name: str, params: Params, direction: str, o: dict, driver: _Until, spe
     reason = driver.reason or 'time'
     where = {'speed': speed, **ident}
     if reason == 'model':
-        raise NoAnswer(*validity.model_verdict(run.status), where)
+        raise _model_no_answer(run.status, where)
     held = _held(series, driver.held)
-    reached = float(np.max(np.abs(held.lateral_acceleration)))
+    reached = float(np.max(np.abs(held.signal('lateral_acceleration'))))
     message = '' if reason == 'end' else _limit_message(what, held, reason, o,
                                                         params.steering.max_wheel_angle)
     if reached < o['fit_range'][1]:
@@ -247,8 +253,8 @@ def _run(name: str, params: Params, direction: str, o: dict, driver: _Until, spe
                        f"{message or _end_message(o)}; the gradients need |ay| up to "
                        f"{o['fit_range'][1]:g} m/s^2 (fit_range)", where)
     kp = evaluate(held, o['fit_range'], o['steering_ratio'], o['wheelbase'], o['settle_time'])
-    ident = {**where, 'speed_end': float(held.speed[-1]),
-             'lateral_acceleration_end': float(held.lateral_acceleration[-1])}
+    ident = {**where, 'speed_end': float(held.signal('speed')[-1]),
+             'lateral_acceleration_end': float(held.signal('lateral_acceleration')[-1])}
     return [TestRun(name, '', direction, ident, kp, series,
                     {'cross_plot_x': 'lateral_acceleration', 'fit_range': o['fit_range'],
                      'status': run.status, 'evaluation': _evaluation(o), **run.recording()},
@@ -301,10 +307,11 @@ def simulate_constant_radius(params: Params, direction: str, **overrides) -> lis
     series = run.series()
     where = {'speed': float(speeds[0]), 'radius': R, 'lateral_acceleration_step': step}
     if driver.reason == 'model':
-        raise NoAnswer(*validity.model_verdict(run.status), where)
+        raise _model_no_answer(run.status, where)
     k = np.floor(series.t / T - 1e-9)
     last = series.t - k * T > T - o['average_time']
-    off = np.abs(series.yaw_rate / np.maximum(series.speed, 1e-9) * sign * R - 1.0)
+    off = np.abs(series.signal('yaw_rate') / np.maximum(series.signal('speed'), 1e-9) * sign * R
+                 - 1.0)
     # a step holds the circle where its whole averaging window was driven and stayed on it
     held = 0
     while held < len(speeds) and np.count_nonzero((k == held) & last) and \
@@ -314,14 +321,14 @@ def simulate_constant_radius(params: Params, direction: str, **overrides) -> lis
     message = ''
     if held < len(speeds):
         why = (WHY['lock'].format(lock=lock) if driver.reason == 'lock' else
-               WHY['limit']['radius'].format(tol=100.0 * o['curvature_tolerance']))
+               WHY_LIMIT['radius'].format(tol=100.0 * o['curvature_tolerance']))
         message = (f'{what} up to {levels[held - 1] if held else 0.0:.3g} m/s^2 (the step at '
                    f'{speeds[held] * 3.6:.4g} km/h does not: {why}); the series stopped there')
     if held == 0 or levels[held - 1] < o['fit_range'][1]:
         raise NoAnswer(validity.TARGET_NOT_REACHED,
                        f"{message}; the gradients need |ay| up to {o['fit_range'][1]:g} m/s^2 "
                        '(fit_range)', where)
-    means = {name_: np.array([np.mean(getattr(series, name_)[(k == i) & last])
+    means = {name_: np.array([np.mean(series.signal(name_)[(k == i) & last])
                               for i in range(held)])
              for name_ in ('steering_wheel_angle', 'steering_wheel_torque', 'yaw_rate',
                            'lateral_acceleration', 'sideslip_angle', 'speed')}

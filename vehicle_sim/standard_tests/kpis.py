@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
 
@@ -133,8 +134,8 @@ def reach_time(t: np.ndarray, y: np.ndarray, level: float) -> Optional[float]:
     return float(t[i - 1] + (t[i] - t[i - 1]) * (level - y0) / (y1 - y0))
 
 
-def step_response_measures(t: Sequence[float], steering_wheel_angle: Sequence[float],
-                           yaw_rate: Sequence[float], steering_wheel_angle_steady=None,
+def step_response_measures(t: ArrayLike, steering_wheel_angle: ArrayLike,
+                           yaw_rate: ArrayLike, steering_wheel_angle_steady=None,
                            yaw_rate_steady=None, peak_tolerance: float = 1e-9,
                            step_time: Optional[float] = None) -> StepResponse:
     """The step-response measures (see above) of a response (`yaw_rate`, or any signal) to a
@@ -216,7 +217,7 @@ def _first_peaks(t, swn, yn, peak_tolerance, t_ref):
     return peak_time, overshoot
 
 
-def step_response_measures_batch(t: Sequence[float], steering_wheel_angle: np.ndarray,
+def step_response_measures_batch(t: ArrayLike, steering_wheel_angle: np.ndarray,
                                  yaw_rate: np.ndarray, peak_tolerance: float = 1e-9):
     """step_response_measures of many series at once (steady values the last samples).
 
@@ -295,7 +296,8 @@ def cross_spectrum_response(t, x, y, segment_time: float, overlap: float = 0.75
                        f'({len(t)} samples of {dt:g} s)')
     hop = max(1, int(round(n * (1.0 - overlap))))
     win = _hann(n)
-    sxx = syy = sxy = 0.0
+    # the averaged spectra of the segments (rfft: n // 2 + 1 bins)
+    sxx, syy, sxy = np.zeros(n // 2 + 1), np.zeros(n // 2 + 1), np.zeros(n // 2 + 1, complex)
     for i in range(0, len(t) - n + 1, hop):
         X = np.fft.rfft(win * (x[i:i + n] - np.mean(x[i:i + n])))
         Y = np.fft.rfft(win * (y[i:i + n] - np.mean(y[i:i + n])))
@@ -411,7 +413,8 @@ def branches(x: np.ndarray) -> np.ndarray:
 def _branch_values(x, y, x0: float) -> tuple[list[float], list[float]]:
     """y interpolated at every crossing of x = x0, split by the sign of dx/dt there."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    rising, falling = [], []
+    rising: list[float] = []
+    falling: list[float] = []
     s = x - x0
     for i in range(1, len(x)):
         if (s[i - 1] < 0.0 <= s[i]) or (s[i - 1] > 0.0 >= s[i]):

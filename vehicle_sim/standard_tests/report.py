@@ -19,13 +19,16 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Iterable, Optional
+from typing import TYPE_CHECKING, Any, Iterable, Optional
 
 import numpy as np
 
 from ..constants import DEG, G
 from . import kpis as _kpis
 from .catalogue import TestRun
+
+if TYPE_CHECKING:                       # matplotlib is imported where a report draws
+    from matplotlib.colors import Normalize
 
 TO_DEG = 1.0 / DEG               # the engineers' units: deg per rad (and g = G m/s²)
 
@@ -245,7 +248,9 @@ class Styles:
         self.runs = runs
         self.many = len(runs) > LEGEND_MAX
         self.groups = list(dict.fromkeys((r.source, r.direction) for r in runs))
-        self.key, self.norm = None, None
+        # the run value the colours show, and its range (many runs of one car and direction)
+        self.key: Optional[str] = None
+        self.norm: Optional[Normalize] = None
         if self.many:
             keys = [k for k in runs[0].run if k != 'speed'
                     and all(isinstance(r.run.get(k), (int, float)) for r in runs)
@@ -263,7 +268,7 @@ class Styles:
         import matplotlib.pyplot as plt
         group = self.groups.index((r.source, r.direction))
         color = plt.get_cmap('viridis')(self.norm(float(r.run[self.key]))) \
-            if self.key else f'C{group % 10}'
+            if self.key and self.norm is not None else f'C{group % 10}'
         return {'ls': LINESTYLES[group % len(LINESTYLES)], 'color': color, 'lw': 0.8}
 
     def legend(self, fig, axes, ax, ncol: int = 1) -> None:
@@ -285,10 +290,12 @@ class Styles:
         right = 0.9 if self.key else 1.0
         fig.tight_layout(rect=(0.0, bottom, right, 1.0))
         fig._laid_out = True
-        if self.key:
+        if self.key and self.norm is not None:
             _, factor, unit = units(self.key)
             import matplotlib.colors as mcolors
-            norm = mcolors.Normalize(self.norm.vmin * factor, self.norm.vmax * factor)
+            vmin, vmax = self.norm.vmin, self.norm.vmax
+            assert vmin is not None and vmax is not None, '__init__ gave the Normalize both ends'
+            norm = mcolors.Normalize(vmin * factor, vmax * factor)
             sm = plt.cm.ScalarMappable(norm=norm, cmap='viridis')
             # the plots laid out first, the colour bar in the margin they leave (a colour bar
             # stolen from the axes breaks tight_layout and overlaps them)
@@ -326,6 +333,7 @@ def _cross(r: TestRun, xn: str, yn: str) -> tuple[np.ndarray, np.ndarray, np.nda
     """x, y and t of a cross plot: the evaluated part of the run (extra['measured_mask'], e.g.
     the weave's measured periods) where the test marks one, else the whole run."""
     s = r.series
+    assert s is not None, 'cross_plots draws the runs that have a series'
     sel = r.extra.get('measured_mask')
     if sel is None or len(sel) != len(s.t):
         # a test that evaluates from settle_time on (ISO 4138: the entry onto the circle is no
@@ -419,6 +427,7 @@ def path_plot(runs: list[TestRun]) -> str:
     ax = axes[0, 0]
     for r in runs:
         s = r.series
+        assert s is not None, 'runs above: those with a series'
         ax.plot(s.x, s.y, lw=1.0, label=_label(r))
         ref = np.asarray(r.extra.get('path', []), float).reshape(-1, 2)
         if len(ref):

@@ -69,6 +69,7 @@ def converge(measure: Measure, target: float, first: float, lock: float, quantit
             a_new = 0.5 * (lo + hi)
         a = a_new if lo < a_new < hi else 0.5 * (lo + hi)
     if f_hi is not None and abs(f_hi) <= SEARCH_TOLERANCE * target:
+        assert hi is not None             # f_hi is only ever set together with hi
         return hi
     if lo > 0.0 and abs(f_lo) <= SEARCH_TOLERANCE * target:
         return lo

@@ -221,7 +221,7 @@ def amplitude_for_lateral_acceleration(params: Params, speed: float, target: flo
     return found
 
 
-_AMPLITUDES: dict[tuple, object] = {}
+_AMPLITUDES: dict[tuple, float | NoAnswer] = {}
 STEADY_SPREAD = 0.01         # relative: a held run is steady where ay's last second varies less
 
 
@@ -230,10 +230,11 @@ def _held_lateral_acceleration(params: Params, speed: float, angle: float, settl
     """(ay at the end, whether its last second is steady, the model's status bits) of the
     steering-wheel angle `angle` held from straight running for `settle` s."""
     s = simulate(params, OpenLoop(speed, settle, lambda t: np.full_like(t, angle)))
-    tail = s.lateral_acceleration[s.t >= s.t[-1] - 1.0]
-    end = float(s.lateral_acceleration[-1])
+    ay = s.signal('lateral_acceleration')
+    tail = ay[s.t >= s.t[-1] - 1.0]
+    end = float(ay[-1])
     steady = bool(np.ptp(tail) <= STEADY_SPREAD * max(abs(end), 1e-9))
-    return end, steady, int(np.bitwise_or.reduce(s.status.astype(np.int64)))
+    return end, steady, int(np.bitwise_or.reduce(s.signal('status').astype(np.int64)))
 
 
 def _amplitude(params: Params, speed: float, target: float, settle: float) -> float:

@@ -24,13 +24,16 @@ run (Series.status), decide diverged and unstable after the KPIs are computed.
 from __future__ import annotations
 
 import functools
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import model
 from ..errors import NoResult
 from .kpis import KpiError
+
+if TYPE_CHECKING:                  # catalogue imports nothing of this module, but judged()
+    from .catalogue import TestRun  # imports TestRun late: keep the module import order
 
 OK, SPUN, FAILED_GATE = 'ok', 'spun', 'failed gate'
 DIVERGED, UNSTABLE, TARGET_NOT_REACHED = 'diverged', 'unstable', 'target_not_reached'
@@ -108,12 +111,12 @@ def model_status(bits: int, linear_tyres: bool = True) -> tuple[str, str]:
     return OK, '; '.join(model_notes(bits, linear_tyres))
 
 
-def void(kpis: dict) -> dict:
+def void(kpis: Iterable[str]) -> dict:
     """The KPIs of a run without an answer: every name kept, every value None."""
     return {k: None for k in kpis}
 
 
-def judge(run, linear_tyres: bool = True) -> object:
+def judge(run: TestRun, linear_tyres: bool = True) -> TestRun:
     """Set run.status and run.message from the model's bits in its series and its KPIs'
     own verdicts ('spun', 'passed'): a run the model flags as diverged or unstable loses its
     KPIs. Runs already without an answer are left as they are."""
@@ -154,8 +157,8 @@ def gate_message(kpis: dict, limits: dict) -> str:
     y, y_min = kpis.get('lateral_displacement'), limits.get('displacement_limit')
     amplitude, sis = kpis.get('steering_wheel_angle_amplitude'), limits.get('sis_amplitude')
     factor = limits.get('responsiveness_factor')
-    if None not in (y, y_min, amplitude, sis, factor) and amplitude >= factor * sis * 0.999 \
-            and y < y_min:
+    if y is not None and y_min is not None and amplitude is not None and sis is not None \
+            and factor is not None and amplitude >= factor * sis * 0.999 and y < y_min:
         out.append(f'lateral displacement {y:.3f} m < {y_min:g} m')
     return 'failed: ' + ('; '.join(out) if out else 'passed is false')
 

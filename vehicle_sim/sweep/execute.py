@@ -166,8 +166,8 @@ def _local_results(todo: list[Batch], workers: int):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     queue = iter(todo)
     if workers <= 1:
-        for b in queue:
-            yield b, execute_batch(b.payload)
+        for one in queue:
+            yield one, execute_batch(one.payload)
         return
     ctx = multiprocessing.get_context('spawn')     # numba's thread pools are not fork-safe
     with ProcessPoolExecutor(max_workers=workers - 1, mp_context=ctx) as pool:

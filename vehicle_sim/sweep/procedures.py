@@ -64,6 +64,7 @@ def check_test(where: str, name: str, options: Mapping[str, Any]) -> dict:
             raise StudyError(f"{where}: unknown option '{sorted(options)[0]}' (characteristics "
                              'takes none)')
         return {}
+    defaults: dict[str, Any]
     if name == 'step_steer':
         defaults = STEP_STEER_DEFAULTS
     elif name in _standard_tests():
@@ -131,7 +132,8 @@ def _car_params(batch: Mapping[str, Any]):
         base_values = params_mod.checked_values(base, source='base')
     except params_mod.ParameterError as exc:
         return [str(exc)] * len(batch['car'])
-    out, cache = [], {}
+    out: list[params_mod.Params | str] = []
+    cache: dict[Any, params_mod.Params | str] = {}
     for i, car in enumerate(batch['car']):
         if car not in cache:
             source = f'car {car}'
@@ -307,7 +309,9 @@ def _step_steer(cars, speeds, options) -> list[list[dict]]:
         for i, row in zip(rows, step_steer_rows(t, sw, yaw, y_end, options['amplitude'],
                                                 linear)):
             results[i] = [row]
-    return results
+    done = [r for r in results if r is not None]
+    assert len(done) == len(results), 'every row is invalid, input-limited or simulated'
+    return done
 
 
 def step_steer_rows(t, sw, yaw, y_end, amplitude: float, linear_tyres=None) -> list[dict]:

@@ -76,7 +76,7 @@ def design(study: Study) -> tuple[dict[str, np.ndarray], list[str]]:
     grids: list[Grid] = list(study.grids)
     dists: list[Distribution] = list(study.distributions)
     n_samples = study.samples if dists else 1
-    samples = None
+    samples: dict[str, np.ndarray] = {}    # per distribution (none without them)
     if dists:
         u = probabilities(n_samples, len(dists), study.seed, study.sampling == 'latin_hypercube')
         samples = {d.name: inverse_cdf(d, u[:, k]) for k, d in enumerate(dists)}

@@ -67,6 +67,11 @@ def _number(where: str, value, *, positive=False, integer=False) -> float:
     return int(value) if integer else float(value)
 
 
+def _whole(where: str, value, *, positive=False) -> int:
+    """_number for a whole number (a count, a seed), as an int."""
+    return int(_number(where, value, positive=positive, integer=True))
+
+
 def _parameter(where: str, name) -> params_mod.Spec:
     """The spec of a model parameter that a study may vary; StudyError naming it otherwise."""
     if not isinstance(name, str) or name not in params_mod.SPECS:
@@ -106,7 +111,8 @@ def _vary_entry(src: str, name, body):
         raise StudyError(f"{where}: distribution {body['distribution']!r} is not one of "
                          f"{', '.join(DISTRIBUTIONS)}")
     allowed = {'values': {'values'}, 'range': {'range', 'count'},
-               'distribution': {'distribution', *DISTRIBUTIONS.get(body.get('distribution'), ())}}
+               'distribution': {'distribution', *DISTRIBUTIONS.get(str(body.get('distribution')),
+                                                                   ())}}
     extra = sorted(set(body) - allowed[kind], key=str)
     if extra:
         raise StudyError(f"{where}: unknown key {extra[0]!r} for a {kind} entry")
@@ -125,7 +131,7 @@ def _vary_entry(src: str, name, body):
         lo, hi = (_number(f'{where}: range', v) for v in rng)
         if 'count' not in body:
             raise StudyError(f'{where}: range needs count (number of grid points)')
-        count = _number(f'{where}: count', body['count'], positive=True, integer=True)
+        count = _whole(f'{where}: count', body['count'], positive=True)
         if hi < lo or (hi == lo and count > 1):
             raise StudyError(f'{where}: empty range [{lo:g}, {hi:g}] (need low < high, or '
                              'low = high with count 1)')
@@ -249,10 +255,10 @@ def parse_study(doc: Any, path: str = '') -> Study:
     if samples is not None:
         if not dists:
             raise StudyError(f'{src}: samples: given, but no vary entry is a distribution')
-        samples = _number(f'{src}: samples', samples, positive=True, integer=True)
+        samples = _whole(f'{src}: samples', samples, positive=True)
     seed = doc.get('seed')
     if seed is not None:
-        seed = _number(f'{src}: seed', seed, integer=True)
+        seed = _whole(f'{src}: seed', seed)
         if seed < 0:
             raise StudyError(f'{src}: seed must be >= 0, got {seed}')
     elif dists:
@@ -286,7 +292,7 @@ def parse_study(doc: Any, path: str = '') -> Study:
     tests = _tests(src, doc.get('tests'))
     batch_size = doc.get('batch_size')
     if batch_size is not None:
-        batch_size = _number(f'{src}: batch_size', batch_size, positive=True, integer=True)
+        batch_size = _whole(f'{src}: batch_size', batch_size, positive=True)
     study = Study(path, base_files, base, tuple(entries), tuple(cars), int(samples or 1), seed,
                   sampling, tuple(derived), speeds, tests, batch_size)
     if study.n_cars > MAX_CARS:

@@ -49,10 +49,12 @@ def private_domain(candidates: Iterable[int] = DOMAIN_RANGE) -> _DomainLock:
     raise RuntimeError(f'no free ROS_DOMAIN_ID in {candidates}')
 
 
-def ros_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment for a process on the private domain, LOCALHOST discovery."""
+def ros_env(domain_id: int | None, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment for a process on the private domain (None: the ROS_DOMAIN_ID the
+    environment has, as for RosContext(None)), LOCALHOST discovery."""
     env = dict(os.environ if base is None else base)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)
     return env
