@@ -152,10 +152,11 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
                 # a bag from before the EPS motor input (its commands were 0) or
                 # from before coasting (its speed followed speed_cmd: U_COAST 0)
                 cols[1 + before:] = [np.zeros(len(inputs.times))] * (model.NU - before)
-        if any(c is None for c in cols):
+        present = [c for c in cols if c is not None]
+        if len(present) != len(cols):
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} messages do not hold [k, u_0 .. '
                            f'u_{model.NU - 1}]')
-        ks = cols[0]
+        ks = present[0]
         kk = np.rint(ks).astype(np.int64)
         if (kk != ks).any():
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} step index is not an integer')
@@ -163,7 +164,7 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
             bad = int(np.argmax(kk * h_ns != inputs.times))
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} record for step {kk[bad]} is logged at '
                            f'{inputs.times[bad]} ns, not at t_k = {kk[bad] * h_ns} ns')
-        U = np.stack(cols[1:], axis=1)
+        U = np.stack(present[1:], axis=1)
         for k, u in zip(kk.tolist(), U):
             at(k)['u'] = u.copy()
         last = int(kk.max())

@@ -193,6 +193,8 @@ class McapFile:
             if rec[0] != OP_METADATA:
                 raise ValueError(f'metadata index points to record 0x{rec[0]:02x}')
             record = next(StreamReader(io.BytesIO(rec), skip_magic=True).records)
+            if not isinstance(record, mcap_records.Metadata):
+                raise ValueError(f'metadata index points to a {type(record).__name__} record')
             out.append((record.name, dict(record.metadata)))
         return out
 
@@ -299,7 +301,7 @@ class BagReader:
         self.topics: dict[str, TopicInfo] = {}
         self.message_count = 0
         start, end = None, None
-        self._schema_cache: dict[tuple[str, bytes], CdrSchema] = {}
+        self._schema_cache: dict[tuple[str, str], CdrSchema] = {}
         for f in self.files:
             st = f.statistics
             counts = st['channel_message_counts']
@@ -396,6 +398,8 @@ class BagReader:
                 # the chunk's records, decompressed, CRC-checked and parsed by the mcap library
                 chunk = next(StreamReader(io.BytesIO(f.chunk_bytes(c)), skip_magic=True,
                                           emit_chunks=True).records)
+                if not isinstance(chunk, mcap_records.Chunk):
+                    raise ValueError(f'chunk index points to a {type(chunk).__name__} record')
                 records = breakup_chunk(chunk, validate_crc=True)
             except Exception as exc:  # noqa: BLE001 - mcap, zstd, lz4 raise their own types
                 raise BagError(f'{f.path}: corrupt chunk at offset {c.offset} '
@@ -511,9 +515,10 @@ class BagReader:
             cols = {}
             for n in names:
                 vals = [d.get(n) for d in flat]
-                if all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
-                    cols[n] = np.array(vals, dtype=np.int64 if min(vals) < 2**63 and
-                                       max(vals) < 2**63 else np.uint64)
+                ints = [v for v in vals if isinstance(v, int) and not isinstance(v, bool)]
+                if len(ints) == len(vals):
+                    cols[n] = np.array(vals, dtype=np.int64 if min(ints) < 2**63 and
+                                       max(ints) < 2**63 else np.uint64)
                 elif all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None
                          for v in vals):
                     cols[n] = np.array([np.nan if v is None else v for v in vals], dtype=float)

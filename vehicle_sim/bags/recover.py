@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import yaml
 
@@ -160,6 +161,11 @@ def _create(path: str):
     return open(path, 'xb', buffering=0)
 
 
+def _shifted(progress: Callable[[int], None], base: int) -> Callable[[int], None]:
+    """progress of one file of a bag: its offsets after the bytes of the files before it."""
+    return lambda p: progress(base + p)
+
+
 def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverReport:
     """Recover the bag directory (or single .mcap file) at path; see the module docstring."""
     who = lock.holder(path)
@@ -174,7 +180,7 @@ def recover(path: str, progress=None, ros_distro: str | None = None) -> RecoverR
     base = 0
     try:
         for fpath in bag_files(path):
-            res = salvage(fpath, (lambda p, b=base: progress(b + p)) if progress else None)
+            res = salvage(fpath, _shifted(progress, base) if progress else None)
             base += res.size
             why = consistency(res)
             if not why:
@@ -271,9 +277,10 @@ def _commit(staged: list[tuple[str, str]]) -> dict:
 
 
 def _keep(fpath: str, res: Salvage, topics: _Topics, files_info: list) -> FileReport:
+    assert res.summary is not None, 'a file kept as it is is consistent: it has its summary'
     st = res.summary.statistics
     counts = st['channel_message_counts']
-    kept = {}
+    kept: dict[str, int] = {}
     for cid, ch in res.channels.items():
         sch = res.schemas.get(ch.schema_id)
         topics.add(ch.topic, sch.name if sch else '', ch.metadata, counts.get(cid, 0))
@@ -322,10 +329,10 @@ def _rewrite(fpath: str, tmp: str, res: Salvage, why: str, topics: _Topics, file
         for cid, ch in res.channels.items():
             sch = res.schemas.get(ch.schema_id)
             topics.add(ch.topic, sch.name if sch else '', ch.metadata, w.channel_counts.get(cid, 0))
-        info = {'path': os.path.basename(fpath),
-                'starting_time': w.start if w.message_count else INT64_MAX,
-                'duration': w.end - w.start if w.message_count else 0,
-                'message_count': w.message_count}
+        info: dict[str, Any] = {'path': os.path.basename(fpath),
+                                'starting_time': w.start if w.message_count else INT64_MAX,
+                                'duration': w.end - w.start if w.message_count else 0,
+                                'message_count': w.message_count}
         files_info.append(info)
         w.close(to_yaml(bag_metadata(topics=topics.list(), files=files_info,
                                      ros_distro=distro)))
@@ -343,16 +350,18 @@ def _account(fpath: str, res: Salvage, why: str, w: McapFileWriter, orphans: dic
         ch = res.channels.get(cid)
         return ch.topic if ch else f'channel {cid}'
 
-    kept = {}
+    kept: dict[str, int] = {}
     for cid, n in w.channel_counts.items():
         kept[topic(cid)] = kept.get(topic(cid), 0) + n
-    losses, lost, unknown, dropped = [], {}, False, 0
+    losses: list[Loss] = []
+    lost: dict[str, int] = {}
+    unknown, dropped = False, 0
     f = res.summary
     for g in res.gaps:
         if not g.may_hold_messages:
             continue
         dropped += g.chunks
-        counts = None
+        counts: dict[str, int] | None = None
         if g.counts is not None:
             counts = {}
             for cid, n in g.counts.items():

@@ -106,7 +106,9 @@ def _chunk(buf, pos: int, n: int):
     if 28 + 4 + len(comp.encode()) + 8 + len(payload) != n:
         raise ValueError('chunk payload does not fill its record')
     data = chunk_records(comp, payload, usize, crc)
-    inner, counts, entries = [], {}, {}
+    inner: list = []
+    counts: dict[int, int] = {}
+    entries: dict = {}
     for iop, a, b in iter_records(data):
         rb = memoryview(data)[a:b]
         if iop in (OP_SCHEMA, OP_CHANNEL):
@@ -323,6 +325,7 @@ def _scan(sc: _Scanner, progress) -> None:
                 except (ValueError, struct.error, UnicodeDecodeError, IndexError) as exc:
                     problem = f'record 0x{op:02x} at offset {pos} damaged ({exc})'
         if not problem:
+            assert after is not None        # only a record with a problem has no end
             pos = after
             if progress:
                 progress(pos)
@@ -367,15 +370,16 @@ def _describe(sc: _Scanner, gap: Gap) -> None:
         else:
             gap.start_ns = min(c.start for c in inside)
             gap.end_ns = max(c.end for c in inside)
-            counts = {}
+            counts: dict[int, int] = {}
+            known = True                    # every chunk's message indexes readable
             for c in inside:
                 try:
                     for cid, idx in _indexes_at(buf, c.index_offsets.values(), sc.limit):
                         counts[cid] = counts.get(cid, 0) + len(idx)
                 except ValueError:
-                    counts = None
+                    known = False
                     break
-            gap.counts = counts
+            gap.counts = counts if known else None
         return
     if gap.offset + HEAD_LEN <= sc.size:
         gap.chunks = int(buf[gap.offset] == OP_CHUNK)
