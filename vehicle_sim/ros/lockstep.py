@@ -22,6 +22,7 @@ import threading
 import time
 from typing import Callable, Iterable
 
+from .host import NodeHost
 from .pacing import MAX_LAG_S
 
 OFF = 'off'                   # simulation.sync is not lockstep
@@ -138,7 +139,7 @@ class Lockstep:
         }
 
 
-class LockstepPeriods:
+class LockstepPeriods(NodeHost):
     """The lockstep side of VehicleSimNode's pacing thread. Uses the node's session, _lockstep,
     _outputs, _subs_by_name, _latest, _last_msgs, _lockstep_open, _stop, _anchor, _h and the
     pacing's _diagnostics_tick."""

@@ -24,7 +24,7 @@ import argparse
 import math
 import sys
 import time
-from typing import Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -154,15 +154,18 @@ def closed_form(params: Params, speed: float, command: Command) -> Optional[dict
     vehicle.kinematic_speed, where the simulator blends in the kinematic model.
     """
     gain = analysis.yaw_gain(params, speed)
-    if gain is None or speed <= params.vehicle.kinematic_speed:
-        return None
+    sideslip_gain = analysis.sideslip_gain(params, speed)
     torque_gain = analysis.steering_torque_gain(params, speed)
+    # (each None above the critical speed, where the car has no steady state)
+    if gain is None or sideslip_gain is None or torque_gain is None \
+            or speed <= params.vehicle.kinematic_speed:
+        return None
     if command.mode == ANGLE:
         angle = command.value
     else:
         angle = command.value / torque_gain
     return {'yaw_rate': gain * angle,
-            'sideslip_angle': analysis.sideslip_gain(params, speed) * angle,
+            'sideslip_angle': sideslip_gain * angle,
             'steering_wheel_torque': torque_gain * angle,
             'steering_wheel_angle': angle}
 
@@ -290,29 +293,34 @@ class ManeuverPublisher(Node):
         self.runner = Runner(maneuver)
         self.period = 1.0 / rate_hz
         self.wait_timeout = wait_timeout
-        self.result = None          # final outputs (dict) or an Exception: the spin loop ends
-        self.speed = None           # m/s, from odom
-        self.final = {}             # latest SUMMARY_SIGNALS values
-        self.sim_time = None        # s, from /clock
-        self.ready_since = None     # wall time at which the simulator was seen up
-        self.clock_source = None    # 'sim' or 'wall' once the profile has started
+        # final outputs or an Exception: the spin loop ends
+        self.result: dict[str, Any] | Exception | None = None
+        self.speed: float | None = None             # m/s, from odom
+        self.final: dict[str, float] = {}           # latest SUMMARY_SIGNALS values
+        self.sim_time: float | None = None          # s, from /clock
+        self.ready_since: float | None = None       # wall time at which the simulator was up
+        self.clock_source: str | None = None        # 'sim' or 'wall' once the profile started
         self.wall_start = 0.0
-        self.next_tick = None
-        self.ended = None           # wall time at which the profile's duration was over
+        self.next_tick: float | None = None
+        self.ended: float | None = None     # wall time at which the profile's duration was over
         self.last_heard = time.monotonic()
         self.pubs = {name: self.create_publisher(Float64, name, 10)
                      for name in ('speed_cmd', *STEERING_TOPIC.values())}
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Clock, '/clock', self._on_clock, 10)
         self.status_seen = 0
-        self.left_linear_range_at = None    # s of the profile
+        self.left_linear_range_at: float | None = None    # s of the profile
         self.create_subscription(UInt32, 'status', self._on_status, 10)
         for name in SUMMARY_SIGNALS:
-            self.create_subscription(Float64, name,
-                                     lambda msg, name=name: self.final.__setitem__(name, msg.data),
-                                     10)
+            self.create_subscription(Float64, name, self._keep_final(name), 10)
         self.create_timer(self.period, self._on_wall_timer)
         self.create_timer(0.02, self._poll_ready)
+
+    def _keep_final(self, name: str) -> Callable[[Float64], None]:
+        """The callback that keeps the latest value of SUMMARY_SIGNALS' `name`."""
+        def keep(msg: Float64) -> None:
+            self.final[name] = msg.data
+        return keep
 
     def _on_odom(self, msg):
         twist = msg.twist.twist.linear
@@ -370,6 +378,7 @@ class ManeuverPublisher(Node):
         if self.next_tick is not None and now < self.next_tick:
             return
         self.next_tick = now + self.period
+        assert self.speed is not None, 'the profile is timed once odom arrived (_poll_ready)'
         if self.ended is None and self.runner.start is not None \
                 and now - self.runner.start > self.runner.maneuver.duration:
             self.ended = time.monotonic()
@@ -401,6 +410,7 @@ def _main(argv: list[str]) -> int:
     maneuver, args = parse(remove_ros_args(argv)[1:])
     params = load(*args.params) if args.params else None
     if args.offline:
+        assert params is not None, 'parse() requires --params with --offline'
         final = run_offline(maneuver, params, args.output, args.publish_rate_hz,
                             args.from_initial_speed)
         print(f'offline run written to {args.output}')

@@ -217,8 +217,7 @@ class Codec:
     def command(name: str, value):
         return command(name, value)
 
-    @staticmethod
-    def scalar(value: float):
+    def scalar(self, value: float):
         """A std_msgs/Float64 output (the reference-path errors)."""
         return float64(value)
 
@@ -343,7 +342,8 @@ class CdrCodec(Codec):
 
     def __init__(self, frame_id: str | None = None, child_frame_id: str | None = None):
         super().__init__(frame_id, child_frame_id)
-        self._frames = None
+        # ((frame, child), odometry, imu): the templates of the frames last published
+        self._frames: tuple[tuple[str, str], _Template, _Template] | None = None
         f = Float64()
         self._float = _Template.of_fields(f, [(f, 'data')])
         # sequences: set to lists of sentinels and located in the serialised bytes
@@ -364,7 +364,8 @@ class CdrCodec(Codec):
         self._clock_t = _Template(c, [], c.clock)
         self._signal_index = [(name, model.OUTPUT_NAMES.index(name)) for name in SIGNAL_TOPICS]
 
-    def _frame_templates(self, frame: str, child: str):
+    def _frame_templates(self, frame: str, child: str
+                         ) -> tuple[tuple[str, str], _Template, _Template]:
         o = Odometry()
         o.header.frame_id, o.child_frame_id = frame, child
         pose, tw = o.pose.pose, o.twist.twist

@@ -191,26 +191,28 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
         session = self.session
         answered = self._lockstep.answered
         if name == 'disturbance':
-            def callback(msg: Wrench):
+            def on_wrench(msg: Wrench):
                 reason = session.submit(name, (msg.force.y, msg.torque.z), msg, self._step_now())
                 answered(name)   # after submit: the period may step on at once
                 if reason is not None:
                     self._warn((name, 'rejected'), f'input rejected: {reason}')
-        else:
-            def callback(msg: bytes):
-                saturated = session.saturated[name]
-                value = float64_data(msg)
-                if value is None:
-                    reason = f'{name}: not a serialized std_msgs/Float64 ({len(msg)} bytes)'
-                    session.reject(name, reason)
-                else:
-                    reason = session.submit(name, value, msg, self._step_now())
-                answered(name)
-                if reason is not None:
-                    self._warn((name, 'rejected'), f'input rejected: {reason}')
-                elif session.saturated[name] != saturated:
-                    self._warn((name, 'saturated'), f'input {session.last_saturation}')
-        return callback
+            return on_wrench
+
+        def on_float64(msg: bytes):
+            saturated = session.saturated[name]
+            value = float64_data(msg)
+            reason: str | None
+            if value is None:
+                reason = f'{name}: not a serialized std_msgs/Float64 ({len(msg)} bytes)'
+                session.reject(name, reason)
+            else:
+                reason = session.submit(name, value, msg, self._step_now())
+            answered(name)
+            if reason is not None:
+                self._warn((name, 'rejected'), f'input rejected: {reason}')
+            elif session.saturated[name] != saturated:
+                self._warn((name, 'saturated'), f'input {session.last_saturation}')
+        return on_float64
 
     def _on_reference_path(self, msg: Path) -> None:
         """A new reference path (poses' x, y in the odom frame); empty = none. Applied at the

@@ -33,6 +33,7 @@ import threading
 import time
 
 from ..threads import name_os_thread
+from .host import NodeHost
 
 MCL_CURRENT, MCL_FUTURE = 1, 2       # <sys/mman.h>, Linux
 MAX_LAG_S = 1.0          # wall seconds behind schedule before the pacing re-anchors
@@ -133,7 +134,7 @@ class PacingScheduling:
                        'a whole core): normal scheduling')
 
 
-class PacingLoop:
+class PacingLoop(NodeHost):
     """The pacing side of VehicleSimNode (see the module doc): _init_pacing() while the node is
     built, start() once it is in an executor. Uses the node's session, params, _latest, _h,
     _anchor, _outputs, _lockstep, _recorder and its LockstepPeriods."""

@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 from .. import params as params_mod
 from ..params import SCHEMA, SPECS
 from ..session import STARTUP_ONLY
+from .host import NodeHost
 
 NODE_NAME = 'vehicle_sim'
 _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
@@ -53,7 +54,7 @@ def _coerce(spec, value):
     return value
 
 
-class ParamsBridge:
+class ParamsBridge(NodeHost):
     """The parameter side of VehicleSimNode (an rclpy Node): _declare_parameters() at start-up
     (reads _params_source, _file_values), then the set callbacks (use the node's session,
     _lockstep and _step_now())."""
@@ -71,9 +72,9 @@ class ParamsBridge:
         for name in list(overrides):
             if name in _ROS_OWNED or name.startswith('qos_overrides.'):
                 continue
-            spec = SPECS.get(name)
-            if spec is None:
+            if name not in SPECS:
                 params_mod.check_value(name, None, self._params_source)  # raises: unknown name
+            spec = SPECS[name]
             value = _coerce(spec, overrides[name].value)
             if spec.kind is list and value is None:
                 value = []

@@ -28,7 +28,7 @@ class FoxgloveServer:
         self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context,
                                             capabilities=[foxglove.Capability.Time])
         self.port = self.server.port
-        self._channels: dict[str, object] = {}
+        self._channels: dict[str, foxglove.Channel] = {}
 
     def add_channel(self, topic: str, type_name: str) -> None:
         encoding, text = msg_definitions.definition(type_name)
@@ -41,7 +41,7 @@ class FoxgloveServer:
         channel = self._channels.get(topic)
         return channel is not None and channel.has_sinks()
 
-    def log(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
+    def log(self, topic: str, cdr: bytes | bytearray | memoryview, log_time_ns: int) -> None:
         channel = self._channels.get(topic)
         if channel is not None and channel.has_sinks():
             channel.log(bytes(cdr), log_time=int(log_time_ns))

@@ -40,6 +40,10 @@ MAX_PATH_POINTS = 20000    # the oldest points are dropped beyond (5 km at PATH_
 DESCRIPTION_PERIOD_S = 1.0  # robot_description re-sent to Foxglove clients (no latching there)
 
 
+# the state the view draws, as on_frame hands it over: (stamp_ns, x, y, yaw, d, dd, dR, dH, ddH)
+_Frame = tuple[int, float, float, float, float, float, float, float, float]
+
+
 def _tf_class():
     try:
         from tf2_msgs.msg import TFMessage
@@ -72,8 +76,8 @@ class LiveView:
             'markers': self._marker_pub.topic_name, 'joint_states': self._joint_pub.topic_name,
             'robot_description': self._description_pub.topic_name, 'tf': '/tf'}
         self._lock = threading.Lock()
-        self._frame = None           # (stamp_ns, x, y, yaw, d, dd, dR, dH, ddH)
-        self._drawn_stamp = None
+        self._frame: _Frame | None = None
+        self._drawn_stamp: int | None = None
         self._reference_drawn = (None, '')   # (reference path object, cones file) drawn
         self._path: list[Point] = []
         self._resets_seen = session.resets
@@ -179,7 +183,7 @@ class LiveView:
         if tf_to_dds or fox is not None:
             tf_cdr = robot.tf_message_cdr(stamp_ns, self.frame_id, self.child_frame_id, x, y,
                                           yaw)
-            if tf_to_dds:
+            if tf_to_dds and self._tf_pub is not None:
                 self._tf_pub.publish(tf_cdr)      # rclpy publishes serialised bytes as they are
             if fox is not None:
                 fox.log('/tf', tf_cdr, stamp_ns)
