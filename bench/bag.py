@@ -221,7 +221,7 @@ def bench_overhead(tmp: str, seconds: float) -> None:
     run(None)                                   # warm up numba and the codec
     base = min(run(None) for _ in range(2))
     from vehicle_sim.bags.reader import BagReader
-    from vehicle_sim.session import TOPICS
+    from vehicle_sim.topics import TOPICS
     times = []
     for i in range(2):
         published.clear()

@@ -48,7 +48,7 @@ from node import Listener, cpu_seconds, stop_node  # noqa: E402  (bench/node.py)
 
 def all_topics():
     from vehicle_sim.ros.node import VehicleSimNode
-    from vehicle_sim.session import OUTPUT_TOPICS
+    from vehicle_sim.topics import OUTPUT_TOPICS
     out = {}
     for name, (topic, type_name) in OUTPUT_TOPICS.items():
         if name != 'diagnostics':

@@ -10,7 +10,8 @@ import yaml
 
 from conftest import CONFIG, close, steady_state
 from vehicle_sim import model, params
-from vehicle_sim.session import Session, decimation_of, params_yaml
+from vehicle_sim.session import Session
+from vehicle_sim.session_params import decimation_of, params_yaml
 
 P = params.load(str(CONFIG / 'default.yaml'))
 

@@ -18,7 +18,7 @@ from conftest import CONFIG, close, steady_state
 from vehicle_sim import params
 from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.ros.maneuver import main
-from vehicle_sim.session import OUTPUT_TOPICS, SIGNAL_TOPICS
+from vehicle_sim.topics import OUTPUT_TOPICS, SIGNAL_TOPICS
 
 DEFAULT = str(CONFIG / 'default.yaml')
 

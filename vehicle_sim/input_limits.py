@@ -14,13 +14,14 @@ force no road could apply) are not saturated but refused: they are no car's inpu
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
 from . import model
 from .errors import InvalidInput
-from .params import Params
+from .params import ParameterError, Params, check_value
+from .topics import COMMAND_TOPICS
 
 MAX_SPEED = 100.0             # m/s, speed_cmd in [0, MAX_SPEED]
 MAX_REAR_STEER = 0.2          # rad, |rear_steer_angle_cmd|
@@ -100,3 +101,51 @@ def describe(saturated: dict[str, int], params: Params, rate_hz: float) -> str:
         lim, unit, why = saturation_limit(params, name)
         parts.append(f'{name} held at {lim:g} {unit} ({why}) for {n / rate_hz:.3g} s')
     return '; '.join(parts)
+
+
+def _finite(name: str, value: Any) -> Optional[str]:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f'{name}: {value!r} is not a number'
+    if not math.isfinite(value):
+        return f'{name}: {value!r} is not a finite number'
+    return None
+
+
+def check_command(p: Params, name: str, value: Any) -> Optional[str]:
+    """None if the command is acceptable under the parameters p, else a one-line reason."""
+    if name not in COMMAND_TOPICS:
+        return f'unknown command {name!r}'
+    if name == 'disturbance':
+        try:
+            fy, mz = value
+        except (TypeError, ValueError):
+            return f'disturbance: {value!r} is not (force_y, torque_z)'
+        reason = _finite('disturbance force.y', fy) or _finite('disturbance torque.z', mz)
+        if reason:
+            return reason
+        if abs(fy) > MAX_SIDE_FORCE:
+            return f'disturbance: force.y = {fy:g} N is outside [-{MAX_SIDE_FORCE:g}, ' \
+                   f'{MAX_SIDE_FORCE:g}] N'
+        if abs(mz) > MAX_YAW_MOMENT:
+            return f'disturbance: torque.z = {mz:g} N m is outside [-{MAX_YAW_MOMENT:g}, ' \
+                   f'{MAX_YAW_MOMENT:g}] N m'
+        return None
+    reason = _finite(name, value)
+    if reason:
+        return reason
+    if name == 'speed_cmd' and not 0.0 <= value <= MAX_SPEED:
+        return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
+    if name == 'coast_cmd' and value not in (0.0, 1.0):
+        return f'coast_cmd: {value:g} is neither 1 (throttle released) nor 0 (speed law)'
+    if name == 'road_friction_cmd':
+        try:
+            check_value('road.friction', value, 'road_friction_cmd')
+        except ParameterError as exc:
+            return str(exc)
+    if name == 'eps_motor_torque_cmd' and p.steering.model == 'analytic':
+        return ('eps_motor_torque_cmd: steering.model analytic has no rack dynamics for the '
+                'motor to act on (use simple or complex)')
+    if name in ('road_wheel_angle_cmd', 'feedback_torque_cmd') and \
+            p.steering.system != 'steer_by_wire':
+        return f'{name}: needs steering.system steer_by_wire (it is {p.steering.system})'
+    return None

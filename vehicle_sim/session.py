@@ -64,161 +64,19 @@ import threading
 from typing import Any, Callable, Iterable, Mapping, Protocol
 
 import numpy as np
-import yaml
 
-from . import __version__, input_limits, model, stability
+from . import __version__, input_limits, model, session_diagnostics, stability
 from . import reference_path as path_mod
-from .input_limits import MAX_REAR_STEER, MAX_SIDE_FORCE, MAX_SPEED, MAX_YAW_MOMENT  # noqa: F401
 from .params import ParameterError, Params, check_value, from_flat
-
-# name -> (relative topic name, ROS type name). Names starting with '/' are absolute.
-COMMAND_TOPICS = {
-    'steering_wheel_angle_cmd': ('steering_wheel_angle_cmd', 'std_msgs/msg/Float64'),
-    'steering_wheel_torque_cmd': ('steering_wheel_torque_cmd', 'std_msgs/msg/Float64'),
-    'speed_cmd': ('speed_cmd', 'std_msgs/msg/Float64'),
-    'rear_steer_angle_cmd': ('rear_steer_angle_cmd', 'std_msgs/msg/Float64'),
-    'disturbance': ('disturbance', 'geometry_msgs/msg/Wrench'),
-    # road.friction from a topic (a low-mu patch); applied and recorded as a parameter change
-    'road_friction_cmd': ('road_friction_cmd', 'std_msgs/msg/Float64'),
-    # EPS motor torque at the motor, N m (docs/steering_interfaces.md)
-    'eps_motor_torque_cmd': ('eps_motor_torque_cmd', 'std_msgs/msg/Float64'),
-    # steer-by-wire: road-wheel angle (rad) and hand-wheel feedback torque (N m) commands
-    'road_wheel_angle_cmd': ('road_wheel_angle_cmd', 'std_msgs/msg/Float64'),
-    'feedback_torque_cmd': ('feedback_torque_cmd', 'std_msgs/msg/Float64'),
-    # 1 = throttle released (no drive force: the car coasts, 5.11), 0 = back to the speed law;
-    # any speed_cmd returns to the speed law too
-    'coast_cmd': ('coast_cmd', 'std_msgs/msg/Float64'),
-}
-FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
-                 'lateral_acceleration')
-# More model outputs engineers look at, each a Float64 on its own topic (name = the
-# model.OUTPUT_NAMES entry, so `vehicle_sim_bag check` compares them like the others).
-SIGNAL_TOPICS = {
-    'torsion_bar_torque': 'steering/torsion_bar_torque',      # N m, MT (5.22, 5.23)
-    'assist_torque': 'steering/assist_torque',                # N m, MA at the pinion
-    'road_wheel_angle': 'steering/road_wheel_angle',          # rad, delta (5.19)
-    'road_wheel_rate': 'steering/road_wheel_rate',            # rad/s
-    'lateral_force_front': 'tyres/lateral_force_front',       # N, FYF (5.4)
-    'lateral_force_rear': 'tyres/lateral_force_rear',         # N, FYR
-    'slip_angle_front': 'tyres/slip_angle_front',             # rad, alpha_F (5.8)
-    'slip_angle_rear': 'tyres/slip_angle_rear',               # rad, alpha_R (5.9)
-    # steer-by-wire (docs/steering_interfaces.md)
-    'rack_actuator_force': 'steering/rack_actuator_force',    # N, at the rack
-    'road_wheel_angle_reference': 'steering/road_wheel_angle_reference',  # rad
-    'feedback_torque': 'steering/feedback_torque',            # N m, applied at the wheel
-}
-# The EPS controller's signals (docs/steering_interfaces.md): one sensor_msgs/JointState
-# per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,
-# the model.OUTPUT_NAMES of its position, velocity and effort).
-JOINT_TOPICS = {
-    'torsion_bar': ('torsion_bar_torque',      # twist rad, rad/s; MT N m (5.23)
-                    ('torsion_bar_twist', 'torsion_bar_twist_rate', 'torsion_bar_torque')),
-    'eps_motor': ('motor_torque',              # at the motor: rad, rad/s, applied torque N m
-                  ('motor_angle', 'motor_rate', 'motor_torque')),
-    'rack': ('rack_force',                     # rack travel m, m/s; tie-rod force N (5.24)
-             ('rack_travel', 'rack_velocity', 'rack_force')),
-    'steering_wheel': ('steering_wheel_rate',  # dH rad, rad/s; driver torque MH N m
-                       ('steering_wheel_angle', 'steering_wheel_rate', 'steering_wheel_torque')),
-}
-OUTPUT_TOPICS = {
-    **{name: (name, 'std_msgs/msg/Float64') for name in FLOAT_OUTPUTS},
-    **{name: (topic, 'std_msgs/msg/Float64') for name, topic in SIGNAL_TOPICS.items()},
-    'status': ('status', 'std_msgs/msg/UInt32'),    # model.STATUS_* bits
-    'odom': ('odom', 'nav_msgs/msg/Odometry'),
-    'imu': ('imu', 'sensor_msgs/msg/Imu'),
-    'joint_states': ('steering/joint_states', 'sensor_msgs/msg/JointState'),
-    **{name: (topic, 'sensor_msgs/msg/JointState') for name, (topic, _) in JOINT_TOPICS.items()},
-    'applied_inputs': ('applied_inputs', 'std_msgs/msg/Float64MultiArray'),
-    # lateral errors to the reference path (vehicle_sim.reference_path), when there is one
-    **{name: (name, 'std_msgs/msg/Float64') for name in path_mod.OUTPUTS},
-    'clock': ('/clock', 'rosgraph_msgs/msg/Clock'),
-    'diagnostics': ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
-}
-# the reference path input (nav_msgs/Path), recorded at the boundary that applied it
-PATH_TOPIC = {'reference_path': ('reference_path', 'nav_msgs/msg/Path')}
-TOPICS = {**COMMAND_TOPICS, **OUTPUT_TOPICS, **PATH_TOPIC}
-
-# Parameters that cannot change while running (the step size defines t_k; the bag is opened once).
-STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name',
-                'record_failure_action', 'bag_split_size', 'bag_split_duration',
-                'bag_chunk_duration', 'bag_compression', 'bag_compression_level',
-                'bag_chunk_size', 'foxglove.port', 'foxglove.host',
-                'simulation.realtime_priority')
-
-# Lists that form one table (x points, values): set together, validated as a pair.
-CURVE_PAIRS = (('steering.boost_torque', 'steering.boost_assist'),
-               ('steering.boost_speed', 'steering.boost_speed_factor'))
-
-LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
-
-
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        return list(a) == list(b)
-    return type(a) is type(b) and a == b or (isinstance(a, (int, float)) and not isinstance(
-        a, bool) and isinstance(b, float) and float(a) == b)
-
-
-def _length(value: Any) -> int:
-    return len(value) if isinstance(value, (list, tuple)) else -1
-
-
-def decimation_of(params: Params) -> int:
-    """Physics steps per publish period; raises ParameterError unless it is a whole number."""
-    ratio = params.simulation.physics_rate_hz / params.node.publish_rate_hz
-    d = round(ratio)
-    if d < 1 or abs(ratio - d) > 1e-9 * ratio:
-        raise ParameterError(f"parameter 'publish_rate_hz' = {params.node.publish_rate_hz:g} Hz "
-                             'must divide simulation.physics_rate_hz = '
-                             f'{params.simulation.physics_rate_hz:g} Hz')
-    return d
-
-
-def step_ns_of(params: Params) -> int:
-    """The physics step in whole nanoseconds; raises ParameterError otherwise."""
-    rate = params.simulation.physics_rate_hz
-    h_ns = round(1e9 / rate)
-    if abs(h_ns * rate - 1e9) > 1e-6:
-        raise ParameterError(f"parameter 'simulation.physics_rate_hz' = {rate:g} Hz must divide "
-                             '1e9 (the step must be a whole number of nanoseconds)')
-    return h_ns
-
-
-def reference_path_of(params: Params) -> path_mod.ReferencePath | None:
-    """The reference path of the reference_path.* parameters; ParameterError if unusable."""
-    try:
-        path_mod.cones_from_params(params)          # checked here, drawn by the live view
-        return path_mod.from_params(params)
-    except path_mod.PathError as exc:
-        raise ParameterError(str(exc)) from None
-
-
-def params_yaml(params: Params, node_name: str = 'vehicle_sim') -> str:
-    """The full parameter set as a ROS 2 params file (nested keys)."""
-    tree: dict[str, Any] = {}
-    for name, value in params.to_flat().items():
-        *groups, leaf = name.split('.')
-        node = tree
-        for g in groups:
-            node = node.setdefault(g, {})
-        if isinstance(value, (list, tuple)):
-            value = [v if isinstance(v, str) else float(v) for v in value]
-        node[leaf] = value
-    return yaml.safe_dump({node_name: {'ros__parameters': tree}}, sort_keys=False)
+from .session_params import (CURVE_PAIRS, STARTUP_ONLY, decimation_of, list_length, params_yaml,
+                             reference_path_of, same_value, step_ns_of)
+from .topics import COMMAND_TOPICS, TOPICS
 
 
 def recording_stopped(error: Any) -> str:
     """The one-line reason recording stopped, worded once: 'recording stopped: <what>'."""
     text = str(error).splitlines()[0] if str(error) else repr(error)
     return text if text.startswith('recording stopped') else 'recording stopped: ' + text
-
-
-def _finite(name: str, value: Any) -> str | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f'{name}: {value!r} is not a number'
-    if not math.isfinite(value):
-        return f'{name}: {value!r} is not a finite number'
-    return None
 
 
 class MessageCodec(Protocol):
@@ -373,43 +231,7 @@ class Session:
     # ----- inputs from other threads -----
     def check_command(self, name: str, value: Any) -> str | None:
         """None if the command is acceptable, else a one-line reason."""
-        p = self._latest_params
-        if name not in COMMAND_TOPICS:
-            return f'unknown command {name!r}'
-        if name == 'disturbance':
-            try:
-                fy, mz = value
-            except (TypeError, ValueError):
-                return f'disturbance: {value!r} is not (force_y, torque_z)'
-            reason = _finite('disturbance force.y', fy) or _finite('disturbance torque.z', mz)
-            if reason:
-                return reason
-            if abs(fy) > MAX_SIDE_FORCE:
-                return f'disturbance: force.y = {fy:g} N is outside [-{MAX_SIDE_FORCE:g}, ' \
-                       f'{MAX_SIDE_FORCE:g}] N'
-            if abs(mz) > MAX_YAW_MOMENT:
-                return f'disturbance: torque.z = {mz:g} N m is outside [-{MAX_YAW_MOMENT:g}, ' \
-                       f'{MAX_YAW_MOMENT:g}] N m'
-            return None
-        reason = _finite(name, value)
-        if reason:
-            return reason
-        if name == 'speed_cmd' and not 0.0 <= value <= MAX_SPEED:
-            return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
-        if name == 'coast_cmd' and value not in (0.0, 1.0):
-            return f'coast_cmd: {value:g} is neither 1 (throttle released) nor 0 (speed law)'
-        if name == 'road_friction_cmd':
-            try:
-                check_value('road.friction', value, 'road_friction_cmd')
-            except ParameterError as exc:
-                return str(exc)
-        if name == 'eps_motor_torque_cmd' and p.steering.model == 'analytic':
-            return ('eps_motor_torque_cmd: steering.model analytic has no rack dynamics for the '
-                    'motor to act on (use simple or complex)')
-        if name in ('road_wheel_angle_cmd', 'feedback_torque_cmd') and \
-                p.steering.system != 'steer_by_wire':
-            return f'{name}: needs steering.system steer_by_wire (it is {p.steering.system})'
-        return None
+        return input_limits.check_command(self._latest_params, name, value)
 
     def saturation_limit(self, name: str) -> tuple[float, str, str] | None:
         """(limit, unit, parameter) of a command that saturates at +-limit, else None."""
@@ -459,14 +281,14 @@ class Session:
             proposal = {**self._held_curves}
             for name, value in changes.items():
                 if name in STARTUP_ONLY:
-                    if _same(value, current.get(name)):
+                    if same_value(value, current.get(name)):
                         continue
                     return f"parameter '{name}' can only be set at startup"
                 proposal[name] = value
             held = {}
             for a, b in CURVE_PAIRS:
                 va, vb = proposal.get(a, current[a]), proposal.get(b, current[b])
-                if (a in proposal or b in proposal) and _length(va) != _length(vb):
+                if (a in proposal or b in proposal) and list_length(va) != list_length(vb):
                     held.update({n: proposal.pop(n) for n in (a, b) if n in proposal})
             try:
                 for name, value in held.items():
@@ -753,57 +575,11 @@ class Session:
     def diagnostics(self, extra: Mapping[str, Any] | None = None,
                     warnings: list[str] | tuple = ()) -> tuple[int, str, list[tuple[str, str]]]:
         """(level, message, [(key, value)]) of the session state, plus the driver's extras."""
-        level, notes = LEVEL_OK, list(warnings)
-        if notes:
-            level = LEVEL_WARN
         with self._lock:
             fresh_rejections, self._rejected_since_diag = self._rejected_since_diag, 0
             fresh_saturations, self._saturated_since_diag = self._saturated_since_diag, 0
-        if fresh_rejections:
-            level = max(level, LEVEL_WARN)
-            notes.append(f'{fresh_rejections} input(s) rejected: {self.last_rejection}')
-        if fresh_saturations:
-            level = max(level, LEVEL_WARN)
-            notes.append(f'{fresh_saturations} input(s) saturated: {self.last_saturation}')
-        for bit, text in model.STATUS_NAMES.items():
-            if self.status & bit and bit != model.STATUS_LOW_SPEED:
-                bad = bool(bit & model.STATUS_UNSTABLE)
-                level = max(level, LEVEL_ERROR if bad else LEVEL_WARN)
-                notes.append(text)
-        held = self.held_curve_lists
-        if held:
-            level = max(level, LEVEL_WARN)
-            notes.append('curve change waiting for its partner list: ' + ', '.join(
-                f'{name} has {len(value)} values' for name, value in held.items()))
-        if self.timed_out and self.params.node.timeout_action == 'release':
-            notes.append('steering command timed out: wheel released')
-        if self.recorder_error:
-            level = LEVEL_ERROR
-            notes.append(self.recorder_error)
-        u = self.sim.u
-        values = [
-            ('sim_time_s', f'{self.time:.6f}'), ('step', str(self.k)),
-            ('physics_rate_hz', f'{self.params.simulation.physics_rate_hz:g}'),
-            ('publish_rate_hz', f'{self.params.node.publish_rate_hz:g}'),
-            ('publishes', str(self.publishes)),
-            ('mode', 'torque' if u[model.U_MODE] == model.MODE_TORQUE else 'angle'),
-            ('commands_applied', str(self.commands_applied)),
-            ('rejected_inputs', str(self.rejected_total)),
-            *[(f'rejected.{name}', str(n)) for name, n in self.rejected.items()],
-            ('last_rejection', self.last_rejection),
-            ('saturated_inputs', str(sum(self.saturated.values()))),
-            ('last_saturation', self.last_saturation),
-            ('command_timed_out', str(self.timed_out).lower()),
-            ('command_timeouts', str(self.timeouts)),
-            ('status', str(self.status)),
-            ('status_text', ', '.join(t for b, t in model.STATUS_NAMES.items()
-                                      if self.status & b) or 'ok'),
-            ('param_changes', str(self.param_changes)), ('resets', str(self.resets)),
-            ('recording', str(self.recorder is not None).lower()),
-            ('recorder_error', self.recorder_error),
-        ]
-        values += [(key, str(value)) for key, value in (extra or {}).items()]
-        return level, '; '.join(notes) if notes else 'ok', values
+        return session_diagnostics.summary(self, fresh_rejections, fresh_saturations,
+                                           self.held_curve_lists, extra, warnings)
 
     def publish_diagnostics(self, extra: Mapping[str, Any] | None = None,
                             warnings: list[str] | tuple = ()) -> None:

@@ -346,7 +346,7 @@ def test_foxglove_layout_shows_the_outputs_the_node_serves():
 
     from vehicle_sim import msg_definitions
     from vehicle_sim.ros.live.markers import TOPIC
-    from vehicle_sim.session import OUTPUT_TOPICS
+    from vehicle_sim.topics import OUTPUT_TOPICS
     layout = json.loads(importlib.resources.files('vehicle_sim.ros.live')
                         .joinpath('foxglove_layout.json').read_text())
     panels = layout['configById']

@@ -81,7 +81,7 @@ def test_stepping_parameters_are_validated_with_one_line_errors():
 
 
 def test_the_lockstep_topics_are_the_session_command_topics():
-    from vehicle_sim.session import COMMAND_TOPICS
+    from vehicle_sim.topics import COMMAND_TOPICS
     assert params.LOCKSTEP_TOPICS == tuple(COMMAND_TOPICS)
 
 

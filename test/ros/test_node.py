@@ -299,7 +299,8 @@ def test_cdr_codec_equals_message_codec():
     import numpy as np
     from rclpy.serialization import deserialize_message, serialize_message
     from vehicle_sim.ros import messages
-    from vehicle_sim.session import TOPICS, Session
+    from vehicle_sim.session import Session
+    from vehicle_sim.topics import TOPICS
     rng = np.random.default_rng(3)
     slow, fast = messages.Codec(), messages.CdrCodec()
     s = Session(P)

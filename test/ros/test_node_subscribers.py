@@ -24,7 +24,7 @@ from vehicle_sim.ros import publishers  # noqa: E402
 from vehicle_sim.bags.check import check  # noqa: E402
 from vehicle_sim.bags.reader import BagReader  # noqa: E402
 from vehicle_sim.ros.node import VehicleSimNode  # noqa: E402
-from vehicle_sim.session import OUTPUT_TOPICS  # noqa: E402
+from vehicle_sim.topics import OUTPUT_TOPICS  # noqa: E402
 
 
 def overrides(**extra):

@@ -18,7 +18,7 @@ Compared signals (every one the bag has): the Float64 output topics named after
 lateral_acceleration, ...), and the numeric fields of odom (nav_msgs/Odometry), imu
 (sensor_msgs/Imu), steering/joint_states and the EPS controller's one-joint states
 torsion_bar_torque, motor_torque, rack_force, steering_wheel_rate (sensor_msgs/JointState,
-session.JOINT_TOPICS) as vehicle_sim.ros.messages fills them, plus their header stamps against the
+topics.JOINT_TOPICS) as vehicle_sim.ros.messages fills them, plus their header stamps against the
 log times. Bags from before the EPS motor (7 inputs, 15 or 19 states) re-simulate with its
 command and states at 0.
 
@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import model
 from ..params import ParameterError, Params, flat_from_yaml_text, from_flat
-from ..session import JOINT_TOPICS
+from ..topics import JOINT_TOPICS
 from .reader import BagError, BagReader, Table
 from .recover import RECOVERED, span_text
 
@@ -260,7 +260,7 @@ def _expected(type_name: str, field_name: str, Y: np.ndarray, base: str = 'joint
         }.get(field_name)
     joint = next((fields for topic, fields in JOINT_TOPICS.values() if topic == base), None)
     if type_name == 'sensor_msgs/msg/JointState' and joint is not None:
-        # the EPS controller's one-joint states (session.JOINT_TOPICS)
+        # the EPS controller's one-joint states (topics.JOINT_TOPICS)
         i = {'position[0]': 0, 'velocity[0]': 1, 'effort[0]': 2}.get(field_name)
         return None if i is None else (lambda: Y[:, model.OUTPUT_NAMES.index(joint[i])])
     if type_name == 'sensor_msgs/msg/JointState':

@@ -22,11 +22,11 @@ acceleration are positive in a left turn. SI units everywhere.
 * Float64: yaw_rate (rad/s), sideslip_angle (rad), steering_wheel_torque (N m, the torque the driver
   applies; positive turns the wheel left), steering_wheel_angle (rad), lateral_acceleration (m/s^2).
 * torsion_bar_torque, motor_torque, rack_force, steering_wheel_rate (sensor_msgs/JointState,
-  session.JOINT_TOPICS; docs/steering_interfaces.md): one joint each, stamped with simulation
+  topics.JOINT_TOPICS; docs/steering_interfaces.md): one joint each, stamped with simulation
   time: torsion_bar (twist rad, twist rate rad/s, torsion-bar torque N m), eps_motor (motor
   angle rad, rate rad/s, applied motor torque N m), rack (travel m, velocity m/s, tie-rod force
   N), steering_wheel (angle rad, rate rad/s, driver torque N m).
-* Float64 (SI units, session.SIGNAL_TOPICS): steering/torsion_bar_torque, steering/assist_torque
+* Float64 (SI units, topics.SIGNAL_TOPICS): steering/torsion_bar_torque, steering/assist_torque
   (N m), steering/road_wheel_angle (rad), steering/road_wheel_rate (rad/s),
   tyres/lateral_force_front, tyres/lateral_force_rear (N, axle), tyres/slip_angle_front,
   tyres/slip_angle_rear (rad).
@@ -53,7 +53,7 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, UInt32
 
 from .. import model
 from ..constants import G
-from ..session import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
+from ..topics import FLOAT_OUTPUTS, JOINT_TOPICS, SIGNAL_TOPICS
 
 GRAVITY = G       # the IMU at rest reads standard gravity upwards
 JOINT_NAMES = ['steering_wheel', 'road_wheel']
@@ -128,7 +128,7 @@ JOINT_INDEX = {name: tuple(model.OUTPUT_NAMES.index(n) for n in fields)
 
 
 def joint(t_ns: int, y, name: str, msg: JointState | None = None) -> JointState:
-    """One of the EPS controller's JointState outputs (session.JOINT_TOPICS)."""
+    """One of the EPS controller's JointState outputs (topics.JOINT_TOPICS)."""
     msg = msg or JointState()
     stamp(t_ns, msg.header.stamp)
     msg.name = [name]

@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 
 from .. import params as params_mod
 from ..params import SCHEMA, SPECS
-from ..session import STARTUP_ONLY
+from ..session_params import STARTUP_ONLY
 
 NODE_NAME = 'vehicle_sim'
 _ROS_OWNED = ('use_sim_time', 'start_type_description_service')
