@@ -19,7 +19,7 @@ from helpers_bag import (F64, F64MA, cdr_float64, cdr_float64_array, default_par
                          simulated_bag)
 from vehicle_sim import msg_definitions
 from vehicle_sim.bags.reader import BagError, BagReader
-from vehicle_sim.bags import mcap as M, writer as R
+from vehicle_sim.bags import file_writer as FW, mcap as M
 from vehicle_sim.bags.writer import DEFAULT_QOS, Recorder
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -423,7 +423,7 @@ def test_same_bytes_as_the_synchronous_writer(tmp_path, monkeypatch):
     depend on the zstd version; the library string is fixed so it does not depend on ours."""
     import hashlib
     header = M.header_record
-    monkeypatch.setattr(R, 'header_record', lambda: header(library='vehicle_sim test'))
+    monkeypatch.setattr(FW, 'header_record', lambda: header(library='vehicle_sim test'))
     rec = Recorder(str(tmp_path / 'bag'), chunk_duration=1e9, chunk_size=4096,
                    split_size=40_000, compression='', ros_distro='jazzy')
     _fixed_stream(rec)
@@ -489,17 +489,17 @@ def test_a_disk_slower_than_the_producer_blocks_it_and_changes_no_byte(tmp_path,
         elif type(r).__name__ == 'MessageIndex':
             per_chunk[-1] += len(r.records)
     # held: one chunk taken by the thread, QUEUE_DEPTH queued, the producer blocked on the next
-    held = sum(per_chunk[:R.QUEUE_DEPTH + 2])
+    held = sum(per_chunk[:FW.QUEUE_DEPTH + 2])
     assert held < 8000
 
     gate = threading.Event()
-    write_chunk = R.McapFileWriter._write_chunk
+    write_chunk = FW.McapFileWriter._write_chunk
 
     def slow_disk(self, *args):
         gate.wait()
         write_chunk(self, *args)
 
-    monkeypatch.setattr(R.McapFileWriter, '_write_chunk', slow_disk)
+    monkeypatch.setattr(FW.McapFileWriter, '_write_chunk', slow_disk)
     rec = Recorder(str(tmp_path / 'slow' / 'bag'), **kw)
     producer = threading.Thread(target=_fixed_stream, args=(rec,))
     producer.start()
@@ -578,15 +578,15 @@ WRITER = r'''
 import sys, time, struct
 sys.path.insert(0, {test_dir!r})
 from helpers_bag import cdr_float64
-from vehicle_sim.bags import mcap as M, writer as R
+from vehicle_sim.bags import file_writer as FW, mcap as M, writer as R
 flushed = open(sys.argv[2], 'w', buffering=1)
-orig = R.McapFileWriter._write_chunk
+orig = FW.McapFileWriter._write_chunk
 written = [0]
 def write_chunk(self, data, chunk_index, start, end):   # on the writer thread, once on disk
     orig(self, data, chunk_index, start, end)
     written[0] += sum(len(e) // 16 for e in chunk_index.values())
     flushed.write(f'{{written[0]}}\n')
-R.McapFileWriter._write_chunk = write_chunk
+FW.McapFileWriter._write_chunk = write_chunk
 rec = R.Recorder(sys.argv[1], chunk_duration=0.05)
 rec.write_metadata('vehicle_sim', {{'a': '1'}})
 i = 0
