@@ -341,3 +341,22 @@ def test_randomly_damaged_files_give_a_result_or_a_one_line_error(bag, tmp_path,
             assert code in (0, 1, 2), (cmd, code)
             if code == 2:
                 assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err
+
+
+def test_bag_layer_loads_no_ros():
+    """Every bag command but play and record runs without ROS: importing the bag layer (its
+    CLI included) loads neither rclpy nor vehicle_sim.ros; play and record are found by name."""
+    code = ('import sys, vehicle_sim.bags.cli, vehicle_sim.bags.check, vehicle_sim.bags.recover\n'
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
+            " or m.startswith('vehicle_sim.ros')))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == '[]'
+    import importlib
+
+    from vehicle_sim.bags.cli import ROS_COMMANDS
+    assert sorted(ROS_COMMANDS) == ['play', 'record']
+    for target in ROS_COMMANDS.values():
+        module, func = target.split(':')
+        assert callable(getattr(importlib.import_module(module), func))

@@ -14,17 +14,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
+import importlib
 import os
 import posixpath
-import signal
 import sys
 import time
 
 from ..cli import ArgumentParser, run
 from ..errors import EXIT_FAILED as EXIT_MISMATCH, EXIT_OK
 from ..progress import Progress
-from ..ros import runtime
 from .reader import BagError, BagReader
 PROGRESS_MIN_BYTES = 16 << 20     # auto progress bar from this compressed size on
 
@@ -181,7 +179,7 @@ APPLIED_COLUMNS_BEFORE_EPS = 8       # bags from before the EPS motor input hold
 def cmd_export(args) -> int:
     import numpy as np
     with BagReader(args.bag) as bag:
-        topics = _select(bag, args.topics)
+        topics = bag.select_topics(args.topics)
         try:
             os.makedirs(args.csv, exist_ok=True)
         except OSError as exc:
@@ -223,19 +221,6 @@ def _cell_list(a) -> list:
     return a.tolist()
 
 
-def _select(bag: BagReader, topics) -> list[str]:
-    if not topics:
-        return sorted(bag.topics)
-    out = []
-    for t in topics:
-        name = t if t.startswith('/') else '/' + t
-        match = name if name in bag.topics else (t if t in bag.topics else None)
-        if match is None:
-            raise BagError(f'{bag.path}: no topic {t!r} (topics: {", ".join(sorted(bag.topics))})')
-        out.append(match)
-    return out
-
-
 # ---------------------------------------------------------------- recover
 
 def cmd_recover(args) -> int:
@@ -264,269 +249,21 @@ def cmd_recover(args) -> int:
     return EXIT_OK
 
 
-# ---------------------------------------------------------------- ROS helpers
+# ---------------------------------------------------------------- play, record
 
-def _msg_class(type_name: str):
-    import importlib
-    parts = type_name.split('/')
-    if len(parts) == 2:
-        parts = [parts[0], 'msg', parts[1]]
-    if len(parts) != 3:
-        raise BagError(f'message type {type_name!r} is not pkg/msg/Name')
-    try:
-        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
-    except (ImportError, AttributeError):
-        raise BagError(f'message type {type_name} is not installed (Python package '
-                       f'{parts[0]})') from None
+# play and record speak ROS: they live in the ROS shell and are loaded by name when one of them
+# runs, so the bag layer (everything above) never imports rclpy nor vehicle_sim.ros.
+ROS_COMMANDS = {'play': 'vehicle_sim.ros.bag_transport:cmd_play',
+                'record': 'vehicle_sim.ros.bag_transport:cmd_record'}
 
 
-def _ros_init():
-    try:
-        import rclpy
-    except ImportError:
-        raise BagError('rclpy is not available: source a ROS 2 Jazzy environment') from None
-    runtime.init()
-    return rclpy
-
-
-class _Stop:
-    def __init__(self):
-        self.flag = False
-        self.old = {}
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self.old[sig] = signal.signal(sig, self._handler)
-
-    def _handler(self, signum, frame):
-        self.flag = True
-
-    def restore(self):
-        for sig, h in self.old.items():
-            signal.signal(sig, h)
-
-
-def _qos_from_yaml(text: str, depth: int = 100):
-    import yaml
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    qos = QoSProfile(depth=depth)
-    try:
-        profiles = yaml.safe_load(text) if text else []
-    except yaml.YAMLError:
-        profiles = []
-    if isinstance(profiles, list) and profiles and isinstance(profiles[0], dict):
-        rel = {str(p.get('reliability')) for p in profiles}
-        dur = {str(p.get('durability')) for p in profiles}
-        if rel & {'best_effort', '2'}:
-            qos.reliability = ReliabilityPolicy.BEST_EFFORT
-        if dur <= {'transient_local', '1'}:
-            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
-    return qos
-
-
-def _parse_remaps(items) -> dict[str, str]:
-    out = {}
-    for item in items or []:
-        if ':=' not in item:
-            raise BagError(f'--remap {item!r}: expected from:=to')
-        a, b = item.split(':=', 1)
-        a = a if a.startswith('/') else '/' + a
-        b = b if b.startswith('/') else '/' + b
-        out[a] = b
-    return out
-
-
-# ---------------------------------------------------------------- play
-
-def cmd_play(args) -> int:
-    if args.rate <= 0:
-        raise BagError('--rate must be > 0')
-    remap = _parse_remaps(args.remap)
-    bag = BagReader(args.bag)
-    try:
-        topics = _select(bag, args.topics)
-        if args.clock is not None:
-            topics = [t for t in topics if t != '/clock']
-        classes = {t: _msg_class(bag.topics[t].type) for t in topics}
-        rclpy = _ros_init()
-        stop = _Stop()
-        try:
-            return _play(rclpy, bag, topics, classes, remap, args, stop)
-        finally:
-            stop.restore()
-            runtime.shutdown()
-    finally:
-        bag.close()
-
-
-def _play(rclpy, bag, topics, classes, remap, args, stop) -> int:
-    from rclpy.node import Node
-    node = Node('vehicle_sim_bag_play')
-    pubs = {}
-    for t in topics:
-        pubs[t] = node.create_publisher(classes[t], remap.get(t, t),
-                                        _qos_from_yaml(bag.topics[t].offered_qos_profiles))
-    clock_pub = None
-    if args.clock is not None:
-        from rclpy.qos import QoSProfile
-        from rosgraph_msgs.msg import Clock
-        clock_pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
-        clock_msg = Clock()
-    if args.wait_for_subscribers is not None:
-        end_wait = time.monotonic() + args.wait_for_subscribers
-        while not stop.flag and time.monotonic() < end_wait and \
-                not all(p.get_subscription_count() > 0 for p in pubs.values()):
-            rclpy.spin_once(node, timeout_sec=0.02)
-        lonely = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
-        if lonely:
-            print(f'play: no subscriber on {", ".join(remap.get(t, t) for t in lonely)} '
-                  f'after {args.wait_for_subscribers:g} s; playing anyway', file=sys.stderr)
-    # let subscribers discover the publishers before the first message
-    end_wait = time.monotonic() + args.delay
-    while time.monotonic() < end_wait and not stop.flag:
-        rclpy.spin_once(node, timeout_sec=0.02)
-    published = 0
-    clock_period = 1.0 / args.clock if args.clock else 0.0
-    t_first = bag.start_ns
-    while not stop.flag:
-        wall0 = time.monotonic()
-        last_clock = -math.inf
-
-        def publish_clock(bag_t_ns: int) -> None:
-            clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(int(bag_t_ns), 1_000_000_000)
-            clock_pub.publish(clock_msg)
-
-        for msg in bag.messages(topics):
-            target = wall0 + (msg.log_time - t_first) * 1e-9 / args.rate
-            while True:
-                now = time.monotonic()
-                if clock_pub is not None and now - last_clock >= clock_period:
-                    last_clock = now
-                    publish_clock(t_first + (now - wall0) * args.rate * 1e9
-                                  if now < target else msg.log_time)
-                if now >= target or stop.flag:
-                    break
-                time.sleep(min(target - now, clock_period or 0.05, 0.05))
-            if stop.flag:
-                break
-            pubs[msg.topic].publish(msg.data)
-            published += 1
-        if not args.loop:
-            break
-    # reliable subscribers may still be catching up: wait for their acks before leaving
-    from rclpy.duration import Duration
-    for pub in pubs.values():
-        try:
-            pub.wait_for_all_acked(Duration(seconds=3.0))
-        except Exception:  # noqa: BLE001 - best effort (best-effort QoS, older rmw)
-            pass
-    print(f'published {published} messages', file=sys.stderr)
-    node.destroy_node()
-    return EXIT_OK
-
-
-# ---------------------------------------------------------------- record
-
-def cmd_record(args) -> int:
-    from .writer import DEFAULT_QOS, Recorder
-    if not args.topics and not args.all:
-        raise BagError('record: give topics, or --all')
-    if os.path.exists(args.output) and os.listdir(args.output):
-        raise BagError(f'{args.output}: exists and is not empty')
-    rclpy = _ros_init()
-    stop = _Stop()
-    rec = None
-    try:
-        from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        node = Node('vehicle_sim_bag_record')
-        rec = Recorder(args.output, chunk_duration=args.chunk_duration,
-                       split_size=args.max_bag_size, split_duration=args.max_bag_duration,
-                       fsync=True)
-        if rec.error:
-            raise BagError(rec.error)
-        wanted = set()
-        for t in args.topics:
-            try:
-                wanted.add(node.resolve_topic_name(t))
-            except Exception:  # noqa: BLE001 - older rclpy
-                wanted.add(t if t.startswith('/') else '/' + t)
-        subs = {}
-
-        def qos_dict(q) -> dict:
-            def dur(d):
-                ns = d.nanoseconds
-                return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
-            names = {'history': q.history, 'reliability': q.reliability,
-                     'durability': q.durability, 'liveliness': q.liveliness}
-            out = dict(DEFAULT_QOS)
-            for k, v in names.items():
-                out[k] = getattr(v, 'name', str(v)).lower()
-            out['depth'] = int(q.depth)
-            out['deadline'] = dur(q.deadline)
-            out['lifespan'] = dur(q.lifespan)
-            out['liveliness_lease_duration'] = dur(q.liveliness_lease_duration)
-            out['avoid_ros_namespace_conventions'] = bool(q.avoid_ros_namespace_conventions)
-            return out
-
-        def discover():
-            for name, types in node.get_topic_names_and_types():
-                if name in subs or not types or (not args.all and name not in wanted):
-                    continue
-                if args.all and name in ('/rosout', '/parameter_events') and not args.include_ros:
-                    continue
-                type_name = types[0]
-                infos = node.get_publishers_info_by_topic(name)
-                if not infos:
-                    continue
-                try:
-                    cls = _msg_class(type_name)
-                except BagError as exc:
-                    print(f'record: skipping {name}: {exc}', file=sys.stderr)
-                    subs[name] = None
-                    continue
-                offered = [qos_dict(i.qos_profile) for i in infos]
-                thash = str(getattr(infos[0], 'topic_type_hash', '') or '')
-                qos = QoSProfile(depth=1000)
-                if any(o['reliability'] == 'best_effort' for o in offered):
-                    qos.reliability = ReliabilityPolicy.BEST_EFFORT
-                if all(o['durability'] == 'transient_local' for o in offered):
-                    qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
-                rec.add_topic(name, type_name, qos=offered,
-                              type_hash=thash if thash.startswith('RIHS01_') else None)
-
-                def callback(data, info, name=name, type_name=type_name):
-                    rec.write(name, type_name, data, int(info['received_timestamp']),
-                              int(info['source_timestamp']))
-                subs[name] = node.create_subscription(cls, name, callback, qos, raw=True)
-                print(f'record: subscribed to {name} [{type_name}]', file=sys.stderr)
-
-        discover()
-        t_end = time.monotonic() + args.duration if args.duration else math.inf
-        last_discovery = time.monotonic()
-        while not stop.flag and time.monotonic() < t_end and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
-            now = time.monotonic()
-            if now - last_discovery > 0.5:
-                last_discovery = now
-                discover()
-            rec.poll()
-            if rec.error:
-                print(f'record: {rec.error}', file=sys.stderr)
-                break
-        rec.close()
-        node.destroy_node()
-        print(f'record: {rec.messages_written} messages written to {args.output}',
-              file=sys.stderr)
-        if rec.error:
-            raise BagError(rec.error)
-        missing = sorted(t for t in wanted if t not in subs)
-        if missing:
-            print(f'record: never saw a publisher on {", ".join(missing)}', file=sys.stderr)
-    finally:
-        if rec is not None:
-            rec.close()
-        stop.restore()
-        runtime.shutdown()
-    return EXIT_OK
+def _ros_command(name: str):
+    """The `func` of subcommand `name`: loads ROS_COMMANDS[name] and runs it on the args."""
+    def command(args) -> int:
+        module, func = ROS_COMMANDS[name].split(':')
+        return getattr(importlib.import_module(module), func)(args)
+    command.__name__ = f'cmd_{name}'
+    return command
 
 
 # ---------------------------------------------------------------- main
@@ -565,7 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument('--wait-for-subscribers', type=float, nargs='?', const=10.0, default=None,
                     metavar='TIMEOUT', help='first wait until every topic has a subscriber '
                     '(at most TIMEOUT s, default 10)')
-    sp.set_defaults(func=cmd_play)
+    sp.set_defaults(func=_ros_command('play'))
 
     sp = sub.add_parser('check', help='re-simulate from the bag and compare every output')
     sp.add_argument('bag')
@@ -601,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help='split files at this duration')
     sp.add_argument('--chunk-duration', type=float, default=1.0, metavar='S',
                     help='write the open chunk at least this often (1 s)')
-    sp.set_defaults(func=cmd_record)
+    sp.set_defaults(func=_ros_command('record'))
     return p
 
 

@@ -341,6 +341,21 @@ class BagReader:
     def metadata_named(self, name: str) -> list[dict]:
         return [m for n, m in self.metadata if n == name]
 
+    def select_topics(self, topics: Iterable[str] | None) -> list[str]:
+        """The bag's topic names for `topics` as given on a command line ('/x' or 'x'; None or
+        empty: all, sorted); BagError naming the first one the bag does not have."""
+        if not topics:
+            return sorted(self.topics)
+        out = []
+        for t in topics:
+            name = t if t.startswith('/') else '/' + t
+            match = name if name in self.topics else (t if t in self.topics else None)
+            if match is None:
+                raise BagError(f'{self.path}: no topic {t!r} (topics: '
+                               f'{", ".join(sorted(self.topics))})')
+            out.append(match)
+        return out
+
     def schema(self, topic: str) -> CdrSchema:
         t = self.topics[topic]
         key = (t.type, t.definition)
