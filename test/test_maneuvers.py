@@ -6,6 +6,7 @@ and compared to 1e-12 (a few ulps of the numbers involved).
 import math
 import pathlib
 
+import numpy as np
 import pytest
 
 from vehicle_sim import maneuvers
@@ -191,3 +192,81 @@ def test_docs_cover_every_manoeuvre_and_option():
         assert f'| `{mtype.name}` |' in text
         for option in mtype.all_options:
             assert '`--' + option.name.replace('_', '-') + '`' in text, option.name
+
+
+# ----- the profiles on arrays of times (the standard tests' open-loop inputs) -----
+# The formulas standard_tests/iso7401.py evaluated with its own copies of these profiles until
+# it used maneuvers' (written out again here as they stood): the ISO 7401 runs, and so their
+# KPIs, must not change in a single bit.
+
+def _old_iso7401_step(a, rise_time, start, t):
+    return a * np.clip((np.asarray(t) - start) / (rise_time / 0.8), 0.0, 1.0)
+
+
+def _old_iso7401_sine(a, f, start, cycles, t):
+    tau = np.asarray(t) - start
+    on = (tau >= 0.0) & (tau < cycles / f)
+    return np.where(on, a * np.sin(2.0 * math.pi * f * tau), 0.0)
+
+
+def _old_iso7401_swept_sine(a, f0, f1, sweep_time, start, t):
+    tau = np.asarray(t) - start
+    length = maneuvers.Sweep(a, f0, f1, sweep_time, 0.0).constant_after
+    on = (tau >= 0.0) & (tau < length)
+    return np.where(on, a * np.sin(2.0 * math.pi * (f0 * tau + (f1 - f0) * tau * tau
+                                                    / (2.0 * sweep_time))), 0.0)
+
+
+# the grids `simulate` samples at (t_k = k h): 1 kHz and 500 Hz, 60 s
+GRIDS = [np.arange(60001) * 1e-3, np.arange(30001) * 2e-3]
+
+
+def test_step_on_arrays_by_hand_and_as_iso7401_had_it():
+    # 0.8 rad with a 0.2 s rise time: the whole ramp lasts 0.25 s from 1 s
+    p = maneuvers.Step(0.8, 0.2, 1.0)
+    assert list(p(np.array([0.5, 1.0, 1.125, 1.25, 3.0]))) == [0.0, 0.0, 0.4, 0.8, 0.8]
+    assert p(1.0625) == pytest.approx(0.2, abs=TOL) and p.constant_after == 1.25
+    for t in GRIDS:
+        for a, rise, start in ((0.8, 0.2, 1.0), (-0.137, 0.15, 1.0), (0.05, 0.3, 0.7)):
+            np.testing.assert_array_equal(maneuvers.Step(a, rise, start)(t),
+                                          _old_iso7401_step(a, rise, start, t))
+
+
+def test_ramp_on_arrays_equals_its_scalar_values():
+    p = maneuvers.Ramp(1.0, 0.5, 0.25)          # 0.5 rad/s from 1 s, held at 0.25 rad from 1.5 s
+    assert list(p(np.array([0.0, 1.0, 1.5, 2.0]))) == [0.0, 0.0, 0.25, 0.25]
+    assert p(np.array([1.2]))[0] == pytest.approx(0.1, abs=TOL)
+    t = GRIDS[0][:4000]
+    for q in (p, maneuvers.Ramp(1.0, -2.0), maneuvers.Ramp(0.3, 8.7, 0.52)):
+        np.testing.assert_array_equal(q(t), [q(float(x)) for x in t])
+
+
+def test_sine_on_arrays_by_hand_and_as_iso7401_had_it():
+    # 2 sin(2 pi 0.25 (t - 1)) for one 4 s period: a quarter period (1 s) in, the peak
+    p = maneuvers.Sine(2.0, 0.25, 1.0, 1.0)
+    v = p(np.array([0.5, 1.0, 1.5, 2.0, 4.0, 5.0, 6.0]))
+    np.testing.assert_allclose(v, [0.0, 0.0, math.sqrt(2.0), 2.0, -2.0, 0.0, 0.0],
+                               rtol=0, atol=TOL)
+    for t in GRIDS:
+        for a, f, start, cycles in ((2.0, 0.25, 1.0, 1.0), (-0.0931, 0.5, 1.0, 1.0),
+                                    (0.07, 1.7, 0.5, 3.0)):
+            new = maneuvers.Sine(a, f, start, cycles)
+            np.testing.assert_array_equal(new(t), _old_iso7401_sine(a, f, start, cycles, t))
+            # the live (scalar, math.sin) path agrees to a rounding of sin
+            np.testing.assert_allclose(new(t[::97]), [new(float(x)) for x in t[::97]],
+                                       rtol=0, atol=4e-16 * abs(a))
+
+
+def test_sweep_on_arrays_by_hand_and_as_iso7401_had_it():
+    # phase/2pi = 0.5 tau + 0.25 tau^2: 2 cycles at T = 2 s, so it ends right there
+    p = maneuvers.Sweep(1.0, 0.5, 1.5, 2.0, 0.0)
+    assert p.length == pytest.approx(2.0, abs=TOL)
+    v = p(np.array([-0.1, 1.0, 2.5]))            # tau = 1: 0.75 cycles, sin(3 pi / 2)
+    np.testing.assert_allclose(v, [0.0, -1.0, 0.0], rtol=0, atol=TOL)
+    for t in GRIDS:
+        for args in ((1.0, 0.5, 1.5, 2.0, 0.0), (0.0412, 0.1, 3.0, 40.0, 1.0),
+                     (-0.03, 0.2, 2.0, 17.3, 1.0)):
+            new = maneuvers.Sweep(*args)
+            np.testing.assert_array_equal(new(t), _old_iso7401_swept_sine(*args, t))
+            np.testing.assert_allclose(new(t[::97]), [new(float(x)) for x in t[::97]],
+                                       rtol=0, atol=4e-16 * abs(args[0]))

@@ -58,17 +58,22 @@ class Hold:
 @dataclass(frozen=True)
 class Ramp:
     """0 until start_time, then rate*(t - start_time), limited to +-limit (inf: no limit).
+    Called with a time or a numpy array of times.
 
-    With a fast rate this is the ISO 7401 step input ("a fast steering-wheel angle ramp").
+    With a fast rate this is the ISO 7401 step input ("a fast steering-wheel angle ramp");
+    `Step` is that input given by its rise time, as the standard gives it.
     """
     start_time: float
     rate: float
     limit: float = math.inf
 
-    def __call__(self, t: float) -> float:
-        if t < self.start_time:
-            return 0.0
-        return max(-self.limit, min(self.limit, self.rate * (t - self.start_time)))
+    def __call__(self, t):
+        if np.ndim(t) == 0:
+            if t < self.start_time:
+                return 0.0
+            return max(-self.limit, min(self.limit, self.rate * (t - self.start_time)))
+        tau = np.asarray(t, dtype=float) - self.start_time
+        return np.where(tau < 0.0, 0.0, np.clip(self.rate * tau, -self.limit, self.limit))
 
     @property
     def constant_after(self) -> float:
@@ -76,21 +81,48 @@ class Ramp:
 
 
 @dataclass(frozen=True)
+class Step:
+    """The ISO 7401 step input (clause 10) by its rise time: a ramp from 0 to `amplitude` from
+    start_time whose 10 % -> 90 % part takes `rise_time` (the whole ramp rise_time / 0.8), then
+    held. A Ramp of rate amplitude / (rise_time / 0.8) to the limit |amplitude|, scaled from the
+    amplitude down (amplitude * fraction of the ramp done) so the held value is the amplitude
+    exactly. Called with a time or a numpy array of times."""
+    amplitude: float
+    rise_time: float
+    start_time: float
+
+    def __call__(self, t):
+        ramp = self.rise_time / 0.8
+        value = self.amplitude * np.clip((np.asarray(t, dtype=float) - self.start_time) / ramp,
+                                         0.0, 1.0)
+        return float(value) if np.ndim(value) == 0 else value
+
+    @property
+    def constant_after(self) -> float:
+        return self.start_time + self.rise_time / 0.8
+
+
+@dataclass(frozen=True)
 class Sine:
     """amplitude*sin(2 pi f (t - start_time)) for `cycles` periods from start_time, else 0.
 
     cycles is a whole number of half periods (so the command ends at 0) or inf (continuous).
+    Called with a time or a numpy array of times (the ISO 7401 sine input, clause 11).
     """
     amplitude: float
     frequency: float
     start_time: float
     cycles: float = 1.0
 
-    def __call__(self, t: float) -> float:
-        tau = t - self.start_time
-        if tau < 0.0 or tau >= self.cycles / self.frequency:
-            return 0.0
-        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * tau)
+    def __call__(self, t):
+        if np.ndim(t) == 0:
+            tau = t - self.start_time
+            if tau < 0.0 or tau >= self.cycles / self.frequency:
+                return 0.0
+            return self.amplitude * math.sin(2.0 * math.pi * self.frequency * tau)
+        tau = np.asarray(t, dtype=float) - self.start_time
+        on = (tau >= 0.0) & (tau < self.cycles / self.frequency)
+        return np.where(on, self.amplitude * np.sin(2.0 * math.pi * self.frequency * tau), 0.0)
 
     @property
     def constant_after(self) -> float:
@@ -103,6 +135,7 @@ class Sweep:
 
     Phase phi(tau) = 2 pi (f0 tau + (f1 - f0) tau^2 / (2 T)). The chirp runs on past T to its
     next zero crossing (phi a multiple of pi), so the command ends at 0 without a jump.
+    Called with a time or a numpy array of times (the ISO 7401 swept-sine input).
     """
     amplitude: float
     start_frequency: float
@@ -110,29 +143,33 @@ class Sweep:
     sweep_time: float
     start_time: float
 
-    def _cycles(self, tau: float) -> float:
+    def _cycles(self, tau):
         """phi(tau) / (2 pi)."""
         return (self.start_frequency * tau
                 + (self.end_frequency - self.start_frequency) * tau * tau / (2 * self.sweep_time))
 
     @property
-    def _end(self) -> float:
-        """tau of the first zero crossing at or after sweep_time."""
+    def length(self) -> float:
+        """tau of the first zero crossing at or after sweep_time: how long the input lasts."""
         half_cycles = math.ceil(2.0 * self._cycles(self.sweep_time) - 1e-9)
         # smallest positive root of a tau^2 + b tau + c = 0, in the form that also holds at a = 0
         a = (self.end_frequency - self.start_frequency) / (2 * self.sweep_time)
         b, c = self.start_frequency, -half_cycles / 2.0
         return -2.0 * c / (b + math.sqrt(b * b - 4.0 * a * c))
 
-    def __call__(self, t: float) -> float:
-        tau = t - self.start_time
-        if tau < 0.0 or tau >= self._end:
-            return 0.0
-        return self.amplitude * math.sin(2.0 * math.pi * self._cycles(tau))
+    def __call__(self, t):
+        if np.ndim(t) == 0:
+            tau = t - self.start_time
+            if tau < 0.0 or tau >= self.length:
+                return 0.0
+            return self.amplitude * math.sin(2.0 * math.pi * self._cycles(tau))
+        tau = np.asarray(t, dtype=float) - self.start_time
+        on = (tau >= 0.0) & (tau < self.length)
+        return np.where(on, self.amplitude * np.sin(2.0 * math.pi * self._cycles(tau)), 0.0)
 
     @property
     def constant_after(self) -> float:
-        return self.start_time + self._end
+        return self.start_time + self.length
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from vehicle_sim import params
+from vehicle_sim.maneuvers import Sine
 from vehicle_sim.standard_tests import TESTS, iso13674, iso7401
 from vehicle_sim.standard_tests import simulate as S
 
@@ -102,7 +103,7 @@ def _weave_peak(p, o: dict, amplitude: float) -> tuple[float, float]:
     """(largest |ay|, mean of ay * dH) over the weave's measured periods, re-simulated here:
     the sine starts at start_time, settle_cycles periods are skipped, cycles are measured."""
     n = o['settle_cycles'] + o['cycles']
-    profile = iso7401.SineInput(amplitude, o['frequency'], o['start_time'], n)
+    profile = Sine(amplitude, o['frequency'], o['start_time'], n)
     s = S.simulate(p, S.OpenLoop(o['speed'], o['start_time'] + n / o['frequency'] + 0.5,
                                  profile))
     t0 = o['start_time'] + o['settle_cycles'] / o['frequency']

@@ -34,10 +34,10 @@ import math
 import numpy as np
 
 from ..constants import G, KMH
+from ..maneuvers import Sine
 from ..params import Params
 from . import kpis, search, validity
 from .catalogue import Series, StandardTest, TestRun
-from .iso7401 import SineInput
 from .simulate import OpenLoop, direction_sign, options, simulate
 from .validity import NoAnswer
 
@@ -89,9 +89,9 @@ def evaluate_weave(series: Series, frequency: float = 0.2, settle_cycles: float 
     return (out, {'measured_mask': sel}) if _extra else out
 
 
-def _profile(o: dict, amplitude: float) -> tuple[SineInput, float]:
+def _profile(o: dict, amplitude: float) -> tuple[Sine, float]:
     n = o['settle_cycles'] + o['cycles']
-    profile = SineInput(amplitude, o['frequency'], o['start_time'], n)
+    profile = Sine(amplitude, o['frequency'], o['start_time'], n)
     return profile, o['start_time'] + n / o['frequency'] + 0.5
 
 

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..constants import KMH
-from ..maneuvers import Pulse, RandomSteer, Sweep
+from ..maneuvers import Pulse, RandomSteer, Sine, Step, Sweep
 from ..params import Params
 from . import kpis
 from .catalogue import Series, StandardTest, TestRun
@@ -56,31 +56,8 @@ COMMON = {'speed': 80.0 * KMH,              # m/s
 # input profiles (vectorised: t array in s -> steering-wheel angle in rad)
 # ----------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class StepInput:
-    """Clause 10: a ramp from 0 to `amplitude` whose 10 % -> 90 % part takes `rise_time`
-    (the whole ramp rise_time / 0.8), starting at `start_time`, then held."""
-    amplitude: float
-    rise_time: float
-    start_time: float
-
-    def __call__(self, t):
-        ramp = self.rise_time / 0.8
-        return self.amplitude * np.clip((np.asarray(t) - self.start_time) / ramp, 0.0, 1.0)
-
-
-@dataclass(frozen=True)
-class SineInput:
-    """Clauses 11 and 14: amplitude sin(2 pi f (t - start)) for `cycles` whole periods."""
-    amplitude: float
-    frequency: float
-    start_time: float
-    cycles: float
-
-    def __call__(self, t):
-        tau = np.asarray(t) - self.start_time
-        on = (tau >= 0.0) & (tau < self.cycles / self.frequency)
-        return np.where(on, self.amplitude * np.sin(2.0 * math.pi * self.frequency * tau), 0.0)
+# clause 10 step, clause 11 one-period sine: vehicle_sim.maneuvers.Step and Sine (the sines of
+# clause 14 run one after the other: SteppedSineInput below)
 
 
 @dataclass(frozen=True)
@@ -116,33 +93,9 @@ class SteppedSineInput:
         return out
 
 
-# clause 12 random input and clause 13 pulse input: vehicle_sim.maneuvers.RandomSteer and Pulse,
-# which `vehicle_sim_maneuver random_steer / pulse_steer` also sends live
-
-
-@dataclass(frozen=True)
-class SweptSineInput:
-    """Swept sine: linear chirp from f0 to f1 over sweep_time from start_time, ending at its
-    first zero crossing after sweep_time (vehicle_sim.maneuvers.Sweep, vectorised)."""
-    amplitude: float
-    start_frequency: float
-    end_frequency: float
-    sweep_time: float
-    start_time: float
-
-    def _cycles(self, tau):
-        return (self.start_frequency * tau + (self.end_frequency - self.start_frequency)
-                * tau * tau / (2.0 * self.sweep_time))
-
-    @property
-    def length(self) -> float:
-        return Sweep(self.amplitude, self.start_frequency, self.end_frequency, self.sweep_time,
-                     0.0).constant_after
-
-    def __call__(self, t):
-        tau = np.asarray(t) - self.start_time
-        on = (tau >= 0.0) & (tau < self.length)
-        return np.where(on, self.amplitude * np.sin(2.0 * math.pi * self._cycles(tau)), 0.0)
+# clause 12 random input, clause 13 pulse input and the swept sine: vehicle_sim.maneuvers
+# RandomSteer, Pulse and Sweep, which `vehicle_sim_maneuver random_steer / pulse_steer /
+# sweep_steer` also send live
 
 
 # ----------------------------------------------------------------------------------------------
@@ -229,7 +182,7 @@ def evaluate_step(series: Series, steady_window: float = 1.0, _extra: bool = Fal
 def simulate_step(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso7401-step', STEP_DEFAULTS, overrides)
     a = direction_sign(direction) * _amplitude(params, o)
-    profile = StepInput(a, o['rise_time'], o['start_time'])
+    profile = Step(a, o['rise_time'], o['start_time'])
     return _run('iso7401-step', params, direction, o, profile, o['duration'], evaluate_step,
                 {'amplitude': abs(a), 'rise_time': o['rise_time']})
 
@@ -262,7 +215,7 @@ def evaluate_sine(series: Series, _extra: bool = False):
 def simulate_sine(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso7401-sine', SINE_DEFAULTS, overrides)
     a = direction_sign(direction) * _amplitude(params, o)
-    profile = SineInput(a, o['frequency'], o['start_time'], 1.0)
+    profile = Sine(a, o['frequency'], o['start_time'], 1.0)
     return _run('iso7401-sine', params, direction, o, profile, o['duration'], evaluate_sine,
                 {'amplitude': abs(a), 'frequency': o['frequency']})
 
@@ -380,8 +333,8 @@ SWEPT_DEFAULTS = {**COMMON, 'start_frequency': 0.1, 'end_frequency': 3.0, 'sweep
 def simulate_swept_sine(params: Params, direction: str, **overrides) -> list[TestRun]:
     o = options('iso7401-swept-sine', SWEPT_DEFAULTS, overrides)
     a = direction_sign(direction) * _amplitude(params, o)
-    profile = SweptSineInput(a, o['start_frequency'], o['end_frequency'], o['sweep_time'],
-                             o['start_time'])
+    profile = Sweep(a, o['start_frequency'], o['end_frequency'], o['sweep_time'],
+                    o['start_time'])
     return _run('iso7401-swept-sine', params, direction, o, profile,
                 o['start_time'] + profile.length + o['tail'], evaluate_pulse,
                 {'amplitude': abs(a), 'start_frequency': o['start_frequency'],
