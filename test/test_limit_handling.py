@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vehicle_sim import analysis as A
+from vehicle_sim import axle_characteristics as AX
 from vehicle_sim import model as M
 from vehicle_sim import params
 
@@ -34,37 +35,37 @@ def tyres_md_car(**changes):
 def test_axle_closed_forms_against_tyres_md_example():
     # TYRES.md 3.3 table (its own evaluation; peaks to the printed 1 N / 0.1 deg)
     p = tyres_md_car()
-    lim = A.handling_limits(p, n=25001)
+    lim = AX.handling_limits(p, n=25001)
     # front: TYRES.md prints the peak as 8589 N at 11.4 deg, and 8590 N at 12 deg in its Sect. 4
     # table: the curve is flat there (8588.3 N at 11.4 deg, peak 8590.1 N at 11.9 deg here)
     assert lim['front']['force'] == pytest.approx(8589.5, abs=1.0)
     assert math.degrees(lim['front']['slip']) == pytest.approx(11.7, abs=0.3)
     assert lim['rear']['force'] == pytest.approx(6338.0, abs=1.0)
     assert math.degrees(lim['rear']['slip']) == pytest.approx(10.7, abs=0.05)
-    front = A.axle_tyres(p, 'front')
+    front = AX.axle_tyres(p, 'front')
     assert front.load / 2 == pytest.approx(4360.0, abs=0.5)
-    assert A.axle_small_slip_stiffness(front) == pytest.approx(158.9e3, abs=60.0)  # 158.95
+    assert AX.axle_small_slip_stiffness(front) == pytest.approx(158.9e3, abs=60.0)  # 158.95
     # without load transfer (h = 0): 9305 N at 10.5 deg, 6701 N at 10.0 deg
-    lim0 = A.handling_limits(tyres_md_car(**{'vehicle.cg_height': 0.0}), n=25001)
+    lim0 = AX.handling_limits(tyres_md_car(**{'vehicle.cg_height': 0.0}), n=25001)
     assert lim0['front']['force'] == pytest.approx(9305.0, abs=1.0)
     assert lim0['rear']['force'] == pytest.approx(6701.0, abs=1.0)
     # single-tyre closed forms against the tyre itself (Table 2.2: 10.7 deg peak, 10.2 deg t = 0
     # at 4850 N)
-    assert math.degrees(A.tyre_slip_at_peak(front, 4850.0)) == pytest.approx(10.7, abs=0.05)
-    assert math.degrees(A.tyre_trail_zero_slip(front, 4850.0)) == pytest.approx(10.2, abs=0.05)
-    assert A.tyre_peak_force(front, 4850.0) == pytest.approx(1.0489 * 4850.0, rel=1e-12)
+    assert math.degrees(AX.tyre_slip_at_peak(front, 4850.0)) == pytest.approx(10.7, abs=0.05)
+    assert math.degrees(AX.tyre_trail_zero_slip(front, 4850.0)) == pytest.approx(10.2, abs=0.05)
+    assert AX.tyre_peak_force(front, 4850.0) == pytest.approx(1.0489 * 4850.0, rel=1e-12)
 
 
 def test_kingpin_torque_table_of_tyres_md():
     # TYRES.md Sect. 4, steering-axis torque example (front axle with LLT, caster 20 mm):
     # FY_f, MZ_f and M_kp at 1, 4, 8 deg; M_kp with mu = 0.5
     p = tyres_md_car(**{'steering.caster_trail': 0.02})
-    FY, MT = A.axle_characteristic(A.axle_tyres(p, 'front'), np.radians([1.0, 4.0, 8.0]))
+    FY, MT = AX.axle_characteristic(AX.axle_tyres(p, 'front'), np.radians([1.0, 4.0, 8.0]))
     np.testing.assert_allclose(FY, [2644, 7026, 8415], atol=1.0)
     np.testing.assert_allclose(MT, [77, 162, 67], atol=0.6)
     np.testing.assert_allclose(0.02 * FY + MT, [130, 303, 235], atol=0.6)
     p5 = tyres_md_car(**{'steering.caster_trail': 0.02, 'road.friction': 0.5})
-    FY, MT = A.axle_characteristic(A.axle_tyres(p5, 'front'), np.radians([1.0, 2.0, 4.0, 8.0]))
+    FY, MT = AX.axle_characteristic(AX.axle_tyres(p5, 'front'), np.radians([1.0, 2.0, 4.0, 8.0]))
     np.testing.assert_allclose(0.02 * FY + MT, [114, 146, 110, 70], atol=0.6)
 
 
@@ -132,7 +133,7 @@ def limit_run(request):
 
 def test_circle_to_the_limit_reaches_the_closed_form(limit_run):
     p, Y = limit_run
-    lim = A.handling_limits(p, n=5001)
+    lim = AX.handling_limits(p, n=5001)
     # the understeering car is limited by its front axle; its lateral acceleration saturates at
     # the closed form within 2 % (steer angle cos d ~ 0.99 and a little longitudinal transfer
     # from the speed controller's cornering drag are outside the closed form)
@@ -154,7 +155,7 @@ def test_steering_torque_peaks_before_lateral_acceleration(limit_run):
     # 0.07 % (mu 0.5) below it, the simple level (no friction) alike; at half the ramp rate
     # 0.5 % and 0.2 %. The torque is flat at its peak, so a small difference in it (the ramp's
     # lag, friction) moves the peak's place much more than its value: 1 % asserted
-    cf = A.steering_torque_over_lateral_acceleration(p)
+    cf = AX.steering_torque_over_lateral_acceleration(p)
     ay_peak = cf['lateral_acceleration'][np.argmax(cf['aligning_torque'])]
     assert ay[i_mh] == pytest.approx(ay_peak, rel=0.01)
 

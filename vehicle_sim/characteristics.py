@@ -201,7 +201,7 @@ def limit_plot(files: list[str], path: str, frictions: list[float] | None = None
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from . import analysis
+    from . import axle_characteristics as axles
 
     loaded = [(f, params_mod.load(f)) for f in files]
     skipped = [f for f, p in loaded if p.tyres.model != 'magic_formula']
@@ -213,13 +213,13 @@ def limit_plot(files: list[str], path: str, frictions: list[float] | None = None
         if p.tyres.model != 'magic_formula':
             continue
         m, l = p.vehicle.mass, p.wheelbase
-        lim = analysis.handling_limits(p)
+        lim = axles.handling_limits(p)
         for axle, lever, style in (('front', p.vehicle.cg_to_rear_axle, '-'),
                                    ('rear', p.vehicle.cg_to_front_axle, '--')):
-            FY, _ = analysis.axle_characteristic(analysis.axle_tyres(p, axle), alpha)
+            FY, _ = axles.axle_characteristic(axles.axle_tyres(p, axle), alpha)
             ax1.plot(alpha / DEG, FY * l / (m * lever), style,
                      label=f'{f}: {axle} (mu {p.road.friction:g})')
-        cf = analysis.steering_torque_over_lateral_acceleration(p)
+        cf = axles.steering_torque_over_lateral_acceleration(p)
         line, = ax2.plot(cf['lateral_acceleration'], cf['steering_wheel_torque'],
                          label=f'{f} (mu {p.road.friction:g}): steering-wheel torque MH')
         ax2.plot(cf['lateral_acceleration'], cf['aligning_torque'] / 10.0, ':',

@@ -7,21 +7,20 @@ ERROR for an unstable status bit (model.STATUS_UNSTABLE) or a recording that sto
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import Any, Mapping
 
 from . import model
-
-if TYPE_CHECKING:
-    from .session import Session
 
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
 
 
-def summary(s: Session, fresh_rejections: int, fresh_saturations: int,
+def summary(s: Any, fresh_rejections: int, fresh_saturations: int,
             held: Mapping[str, Any], extra: Mapping[str, Any] | None = None,
             warnings: list[str] | tuple = ()) -> tuple[int, str, list[tuple[str, str]]]:
-    """(level, message, [(key, value)]) of session s; fresh_* count the inputs rejected and
-    saturated since the last status, held the curve lists waiting for their partner."""
+    """(level, message, [(key, value)]) of s, a vehicle_sim.session.Session (read only: its
+    counters, status and inputs; not imported: the Session imports this module); fresh_*
+    count the inputs rejected and saturated since the last status, held the curve lists
+    waiting for their partner."""
     level, notes = LEVEL_OK, list(warnings)
     if notes:
         level = LEVEL_WARN
