@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 import yaml
 
 from . import lock
+from .file_writer import McapFileWriter
 from .mcap import LIBRARY, channel_record, schema_record
 from .metadata import INT64_MAX, bag_metadata, mcap_files, to_yaml
 from .reader import BagError
 from .salvage import Chunk, Salvage, chunk_messages, consistency, salvage
-from .file_writer import McapFileWriter
 
 RECOVERED = 'vehicle_sim.recovered'     # metadata record of a rewritten file that lost data
 
