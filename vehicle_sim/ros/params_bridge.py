@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 
 from .. import params as params_mod
 from ..params import SCHEMA, SPECS
-from ..session import STARTUP_ONLY
+from ..session_params import STARTUP_ONLY
 from .host import NodeHost
 
 NODE_NAME = 'vehicle_sim'
