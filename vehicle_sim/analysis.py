@@ -249,7 +249,7 @@ def yaw_rate_frequency_response(p: Params, speed: float, frequency_hz) -> np.nda
     """Complex ψ̇/δH(jω), 1/s per rad, at the given frequencies in Hz (5.45 with 5.38, D, Tψ)."""
     s = 2j * math.pi * np.asarray(frequency_hz, dtype=float)
     wn, D, g = yaw_natural_frequency(p, speed), yaw_damping(p, speed), yaw_gain(p, speed)
-    if wn is None or g is None:
+    if wn is None or D is None or g is None:
         raise ValueError(f'no stable steady state at {speed:g} m/s')
     T = yaw_rate_zero_time_constant(p, speed)
     return g * (1.0 + T * s) / (1.0 + 2.0 * D * s / wn + s * s / wn ** 2)
@@ -294,7 +294,7 @@ def steering_torque_frequency_response(p: Params, speed: float, frequency_hz) ->
     """
     s = 2j * math.pi * np.asarray(frequency_hz, dtype=float)
     wn, D, g = yaw_natural_frequency(p, speed), yaw_damping(p, speed), steering_torque_gain(p, speed)
-    if wn is None or g is None:
+    if wn is None or D is None or g is None:
         raise ValueError(f'no stable steady state at {speed:g} m/s')
     T1, T2 = steering_torque_time_constants(p, speed)
     return g * (1.0 + T1 * s + T2 * s * s) / (1.0 + 2.0 * D * s / wn + s * s / wn ** 2)

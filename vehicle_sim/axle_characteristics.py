@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -128,7 +129,7 @@ def handling_limits(p: Params, n: int = 2001) -> dict:
     speed, no longitudinal transfer; cos of the steer angle taken as 1)."""
     m, l = p.vehicle.mass, p.wheelbase
     alpha = np.linspace(0.0, math.radians(25.0), n)
-    out = {}
+    out: dict[str, Any] = {}
     for axle, lever in (('front', p.vehicle.cg_to_rear_axle), ('rear', p.vehicle.cg_to_front_axle)):
         FY, _ = axle_characteristic(axle_tyres(p, axle), alpha)
         i = int(np.argmax(FY))

@@ -23,7 +23,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional
+from typing import Callable, Mapping, Optional, Protocol
 
 import numpy as np
 
@@ -230,7 +230,13 @@ class RandomSteer:
         return self.start_time + self.length
 
 
-Profile = Callable[[float], float]
+class Profile(Protocol):
+    """What a manoeuvre plays: the command at t (s), and from when it no longer changes."""
+
+    def __call__(self, t: float) -> float: ...
+
+    @property
+    def constant_after(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -322,7 +328,7 @@ class ManeuverType:
         unknown = set(given) - {o.name for o in self.all_options}
         if unknown:
             raise ManeuverError(f"{self.name}: unknown option '{sorted(unknown)[0]}'")
-        mode = given.get('mode') or self.modes[0]
+        mode = str(given.get('mode') or self.modes[0])
         if mode not in self.modes:
             raise ManeuverError(f"{self.name}: option 'mode' = {mode!r} is not one of "
                                 f"{', '.join(self.modes)}")

@@ -150,7 +150,7 @@ class Session:
         self._force_inputs_record = True
         self._last_steer_k: int | None = None
         self._last_angle_k: int | None = None   # boundary of the last angle command
-        self._ramp: tuple | None = None         # (k0, n, start, end) of an angle ramp
+        self._ramp: tuple[int, int, float, float] | None = None   # (k0, n, start, end) of a ramp
         self._max_ramp_steps = round(0.1e9 / self.h_ns)
         self.timed_out = False
         # counters, shown in diagnostics
@@ -350,8 +350,9 @@ class Session:
                 if self._events:
                     at = self._events[0][1]
                     target = min(target, self.k + 1 if at is None else max(at, self.k + 1))
-            if self._timeout_pending():
-                target = min(target, max(self._last_steer_k + self._timeout_steps, self.k + 1))
+            deadline = self._timeout_deadline()
+            if deadline is not None:
+                target = min(target, max(deadline, self.k + 1))
             if self._ramp is not None:
                 target = self.k + 1         # the angle input changes at every step
             n = target - self.k
@@ -364,9 +365,11 @@ class Session:
         """Run n more steps (processing the boundary they end on)."""
         return self.run_to(self.k + n)
 
-    def _timeout_pending(self) -> bool:
-        return (self._timeout_steps > 0 and self._last_steer_k is not None
-                and not self.timed_out)
+    def _timeout_deadline(self) -> int | None:
+        """The step at which the steering commands time out, None while no timeout is pending."""
+        if self._timeout_steps > 0 and self._last_steer_k is not None and not self.timed_out:
+            return self._last_steer_k + self._timeout_steps
+        return None
 
     def _update_timeout(self) -> None:
         t = self.params.node.command_timeout
@@ -383,7 +386,7 @@ class Session:
                 n = len(self._events)
             due, self._events = self._events[:n], self._events[n:]
         if self._ramp is not None and k > self._ramp[0]:
-            self._ramp_input(k)
+            self._ramp_input(k, self._ramp)
         for kind, _, payload in due:
             if kind == 'cmd':
                 self._apply_command(k, t_ns, *payload)
@@ -392,10 +395,12 @@ class Session:
             elif kind == 'path':
                 self.reference_path = payload[0]
                 if payload[1] is not None and self._recording():
-                    self._write('reference_path', self.codec.serialize(payload[1]), t_ns)
+                    self._write('reference_path', self.codec.serialize(payload[1])
+                                if self.codec else payload[1], t_ns)
             else:
                 self._apply_reset(k)
-        if self._timeout_pending() and k - self._last_steer_k >= self._timeout_steps:
+        deadline = self._timeout_deadline()
+        if deadline is not None and k >= deadline:
             self.timed_out = True
             self.timeouts += 1
             if self.params.node.timeout_action == 'release':
@@ -419,9 +424,10 @@ class Session:
         self.publishes += 1
         if self.on_frame is not None:
             self.on_frame(k, t_ns, self._y, u)
+        errors = None
         if self.reference_path is not None:
             x = self.sim.x
-            self.path_errors = self.reference_path.errors(
+            self.path_errors = errors = self.reference_path.errors(
                 x[model.X_POS_X], x[model.X_POS_Y], x[model.X_YAW],
                 self.params.reference_path.preview_distance)
         if self.codec is not None and (self.publish is not None or self._recording()):
@@ -431,8 +437,8 @@ class Session:
                 self.publish('clock', self.codec.clock(t_ns))
             for name, msg in self.codec.outputs(t_ns, self._y, u, self.params):
                 self._emit(name, msg, t_ns)
-            if self.reference_path is not None:
-                for name, value in zip(path_mod.OUTPUTS, self.path_errors.values()):
+            if errors is not None:
+                for name, value in zip(path_mod.OUTPUTS, errors.values()):
                     self._emit(name, self.codec.scalar(value), t_ns)
         return 1
 
@@ -454,13 +460,13 @@ class Session:
                 model.MODE_ANGLE or not 1 < n <= self._max_ramp_steps:
             self._ramp = None
             return False
-        self._ramp = (k, n, float(u[model.U_SW_ANGLE]), value)
-        self._ramp_input(k)
+        self._ramp = ramp = (k, n, float(u[model.U_SW_ANGLE]), value)
+        self._ramp_input(k, ramp)
         return True
 
-    def _ramp_input(self, k: int) -> None:
+    def _ramp_input(self, k: int, ramp: tuple[int, int, float, float]) -> None:
         """The angle input for the step that starts at boundary k of the current ramp."""
-        k0, n, start, end = self._ramp
+        k0, n, start, end = ramp
         i = k - k0 + 1
         self.sim.u[model.U_SW_ANGLE] = end if i >= n else start + (end - start) * (i / n)
         if i >= n:
@@ -547,13 +553,15 @@ class Session:
             self.on_recorder_error(self.recorder_error)
 
     def _write(self, name: str, cdr: bytes, t_ns: int) -> None:
+        if self.recorder is None:       # (every caller checked _recording() first)
+            return
         try:
             self.recorder.write(self.topic_names[name], TOPICS[name][1], cdr, t_ns)
         except Exception as exc:  # noqa: BLE001 - a recorder failure must not stop the car
             self._recorder_failed(exc)
 
     def _record_metadata(self, name: str, data: dict[str, str]) -> None:
-        if self._recording():
+        if self._recording() and self.recorder is not None:
             try:
                 self.recorder.write_metadata(name, data)
             except Exception as exc:  # noqa: BLE001
@@ -561,7 +569,7 @@ class Session:
 
     def _emit(self, name: str, msg: Any, t_ns: int) -> None:
         if self._recording():
-            cdr = self.codec.serialize(msg)
+            cdr = self.codec.serialize(msg) if self.codec else msg
             self._write(name, cdr, t_ns)
             if self.publish is not None:
                 self.publish(name, cdr)

@@ -33,7 +33,7 @@ def _progress(total: int, label: str, mode: str | None = 'auto') -> Progress:
                                                        total >= PROGRESS_MIN_BYTES))
 
 
-def _fmt_size(n: int) -> str:
+def _fmt_size(n: float) -> str:
     for unit in ('B', 'KiB', 'MiB', 'GiB'):
         if n < 1024 or unit == 'GiB':
             return f'{n:.0f} {unit}' if unit == 'B' else f'{n:.1f} {unit}'

@@ -56,6 +56,11 @@ class ChunkCosts:
 QUEUE_DEPTH = 4     # closed chunks waiting for the writer thread; then the caller blocks
 
 
+def _uncompressed(data: bytes | bytearray | memoryview) -> bytes:
+    """A chunk stored as it is (compression '')."""
+    return bytes(data)
+
+
 class McapFileWriter:
     """One MCAP file: chunking, indexes, statistics, summary. Raises OSError on I/O failure.
 
@@ -91,7 +96,7 @@ class McapFileWriter:
             import lz4.frame
             self._compress = lz4.frame.compress
         elif compression == '':
-            self._compress = bytes
+            self._compress = _uncompressed
         else:
             raise ValueError(f'unknown chunk compression {compression!r}')
         self._fh = (opener or open_new)(path)

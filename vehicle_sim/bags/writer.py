@@ -201,7 +201,7 @@ class Recorder:
                     self._file_start = log_time_ns
                 elif log_time_ns - self._file_start > self.split_duration_ns:
                     self._split()
-                    w = self._writer
+                    w = self._open_writer()
                     self._file_start = log_time_ns
             # McapFileWriter.add_message, inlined: this is the hot path
             buf = w.buf
@@ -288,8 +288,13 @@ class Recorder:
                             custom_data=self.custom_data)
 
     # -- internals
+    def _open_writer(self) -> McapFileWriter:
+        """The open file's writer: the internals below run only between open and close."""
+        assert self._writer is not None, 'the bag file is not open'
+        return self._writer
+
     def _flush(self) -> None:
-        w = self._writer
+        w = self._open_writer()
         w.flush_chunk()
         if self.split_size and w.size_bound >= self.split_size:
             w.drain()       # the split needs the compressed size: wait only near the limit
@@ -313,7 +318,7 @@ class Recorder:
             self._writer.add_channel(t.id, t.record)
 
     def _close_file(self) -> None:
-        w = self._writer
+        w = self._open_writer()
         w.flush_chunk()
         info = self._files[-1]
         info['message_count'] = w.message_count

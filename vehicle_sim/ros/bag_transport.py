@@ -146,6 +146,7 @@ def _play(rclpy, bag, topics, classes, remap, args, stop) -> int:
         last_clock = -math.inf
 
         def publish_clock(bag_t_ns: int) -> None:
+            assert clock_pub is not None      # called only where --clock made it
             clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(int(bag_t_ns), 1_000_000_000)
             clock_pub.publish(clock_msg)
 

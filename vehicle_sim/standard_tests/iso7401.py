@@ -127,7 +127,7 @@ def _evaluation_options(name: str, o: dict) -> dict:
 
 def _sign(series: Series) -> float:
     """+1 if the steering input starts to the left, -1 to the right."""
-    d = series.steering_wheel_angle
+    d = series.signal('steering_wheel_angle')
     big = np.nonzero(np.abs(d) > 0.05 * np.max(np.abs(d)))[0]
     if len(big) == 0:
         raise kpis.KpiError('the steering-wheel angle never moves')
@@ -136,7 +136,7 @@ def _sign(series: Series) -> float:
 
 def _start(series: Series) -> float:
     """Instant the steering input begins (first sample above 0.1 % of its largest value)."""
-    d = np.abs(series.steering_wheel_angle)
+    d = np.abs(series.signal('steering_wheel_angle'))
     return float(series.t[np.nonzero(d > 1e-3 * d.max())[0][0]])
 
 
@@ -160,7 +160,7 @@ STEP_DEFAULTS = {**COMMON, 'rise_time': 0.1, 'duration': 8.0, 'steady_window': 1
 
 def evaluate_step(series: Series, steady_window: float = 1.0, _extra: bool = False):
     """Step KPIs; the record must end in steady state (its last `steady_window` s)."""
-    t, d = series.t, series.steering_wheel_angle
+    t, d = series.t, series.signal('steering_wheel_angle')
     out: dict[str, Any] = {}
     final = kpis.steady_value(t, d, steady_window)
     t10 = kpis.crossing_time(t, d, 0.1 * final)
@@ -196,7 +196,7 @@ SINE_DEFAULTS = {**COMMON, 'frequency': 0.5, 'duration': 8.0}
 
 def evaluate_sine(series: Series, _extra: bool = False):
     """One-period sine KPIs: time lags and peak gains of the two half waves."""
-    t, d = series.t, series.steering_wheel_angle
+    t, d = series.t, series.signal('steering_wheel_angle')
     s = _sign(series)
     t1, d1 = kpis.peak(t, d, sign=s)
     t2, d2 = kpis.peak(t, d, after=t1, sign=-s)
@@ -244,8 +244,9 @@ def evaluate_continuous_sine(series: Series, frequencies=CONTINUOUS_DEFAULTS['fr
         if sel.sum() < 8:
             raise kpis.KpiError(f'the record has no measured periods at {fi:g} Hz')
         for name in RESPONSES:
-            responses[name][i] = kpis.sine_response(t[sel], series.steering_wheel_angle[sel],
-                                                    getattr(series, name)[sel], fi)
+            responses[name][i] = kpis.sine_response(t[sel],
+                                                    series.signal('steering_wheel_angle')[sel],
+                                                    series.signal(name)[sel], fi)
     out = _frequency_kpis(f, responses, (f[0], f[-1]))
     return (out, {'bode': {'f': f, **responses}}) if _extra else out
 
@@ -348,9 +349,11 @@ EVALUATION_OPTIONS = {'iso7401-step': ('steady_window',), 'iso7401-sine': (),
 
 
 def _evaluator(name: str, function):
-    defaults = {'iso7401-step': STEP_DEFAULTS, 'iso7401-sine': SINE_DEFAULTS,
-                'iso7401-continuous-sine': CONTINUOUS_DEFAULTS, 'iso7401-random': RANDOM_DEFAULTS,
-                'iso7401-pulse': PULSE_DEFAULTS, 'iso7401-swept-sine': SWEPT_DEFAULTS}[name]
+    table: dict[str, dict[str, Any]] = {
+        'iso7401-step': STEP_DEFAULTS, 'iso7401-sine': SINE_DEFAULTS,
+        'iso7401-continuous-sine': CONTINUOUS_DEFAULTS, 'iso7401-random': RANDOM_DEFAULTS,
+        'iso7401-pulse': PULSE_DEFAULTS, 'iso7401-swept-sine': SWEPT_DEFAULTS}
+    defaults = table[name]
 
     def evaluate(series: Series, _extra: bool = False, **overrides):
         o = options(name, defaults, overrides)
