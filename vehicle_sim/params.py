@@ -602,8 +602,10 @@ def _check_integrator_stability(flat: Mapping[str, Any], source: str,
     lF, lR = flat['vehicle.cg_to_front_axle'], flat['vehicle.cg_to_rear_axle']
     CF, CR = flat['tyres.cornering_stiffness_front'], flat['tyres.cornering_stiffness_rear']
     v = 0.5 * flat['vehicle.kinematic_speed']
-    modes = [('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v),
-              ('vehicle.', 'tyres.cornering_stiffness'))]
+    # (the parameter a message names, the mode's rate in 1/s, the prefixes of those entering it)
+    modes: list[tuple[str, float, tuple[str, ...]]] = [
+        ('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v),
+         ('vehicle.', 'tyres.cornering_stiffness'))]
     if flat['steering.model'] != 'analytic':
         iS, AS = flat['steering.ratio'], flat['steering.assist_ratio']
         boost_t, boost_a = flat['steering.boost_torque'], flat['steering.boost_assist']

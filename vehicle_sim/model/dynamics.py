@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from .. import tyres
+from ..lane_math import LANE_JIT, JitOptions
 from ..lane_math import atan as _atan
 from ..lane_math import cos_sin as _cos_sin
 from ..params import MAX_CURVE_POINTS
@@ -48,8 +49,8 @@ from .layout import *  # noqa: F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, l
 # 'numpy': x/0 is inf, caught as divergence), LLVM compiles them to SIMD instructions across
 # vehicles. IEEE arithmetic is the same in both (no fast-math, no FMA contraction), so a batch
 # equals its single runs bit for bit.
-_LANE = dict(forceinline=True, error_model='numpy')      # code for one lane: inlined by LLVM
-_LOOP = dict(inline='always', error_model='numpy')      # loops over lanes: inlined by numba
+_LANE = LANE_JIT                                         # code for one lane: inlined by LLVM
+_LOOP = JitOptions(inline='always', error_model='numpy')  # loops over lanes: inlined by numba
 
 
 @numba.njit(**_LANE)

@@ -24,7 +24,7 @@ from numba.core import types as _nbtypes
 from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import populate_array as _populate_array
 
-from ..lane_math import cos_sin as _cos_sin
+from ..lane_math import JitOptions, cos_sin as _cos_sin
 from ..params import Params
 from ..steering import eps as _eps
 from .dynamics import (_LANE, _LOOP, _derivatives_at_rest, _evaluate, _forces,
@@ -52,7 +52,7 @@ def _unowned(typingctx, arr):
 
 
 BLOCK = 64                        # vehicles per block in run_batch (its rows stay in L1/L2)
-_NJIT = dict(cache=True, error_model='numpy')          # entry points: compiled once, cached
+_NJIT = JitOptions(cache=True, error_model='numpy')    # entry points: compiled once, cached
 
 
 @numba.njit(**_LANE)
