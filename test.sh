@@ -7,4 +7,5 @@ set -euo pipefail
 cd "$(dirname "$0")"
 bash tools/bootstrap.sh
 .venv/bin/ruff check --quiet vehicle_sim
+.venv/bin/mypy --no-error-summary vehicle_sim
 exec .venv/bin/python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile test "$@"
