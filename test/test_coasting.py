@@ -18,9 +18,10 @@ from vehicle_sim.bags import check as bag_check
 from vehicle_sim import params as vparams
 from vehicle_sim.bags.reader import BagReader
 from vehicle_sim.ros.messages import Codec
+from vehicle_sim.ros.offline import record_inputs
 from vehicle_sim.bags.writer import Recorder
 from vehicle_sim.session import Session
-from vehicle_sim.standard_tests import TESTS, drivers, fmvss126, iso3888, simulate
+from vehicle_sim.standard_tests import TESTS, drivers, fmvss126, iso3888
 
 G = model.GRAVITY
 DEFAULT = vparams.load(str(CONFIG / 'default.yaml'))
@@ -251,7 +252,7 @@ def test_a_kept_sine_with_dwell_bag_replays_its_coast_bit_for_bit(tmp_path):
     run = fmvss126.sine_with_dwell_run(LIMIT, 'left', 270.0 * fmvss126.DEG, o)
     e = run.recording()
     bag = str(tmp_path / 'swd')
-    simulate.record_inputs(e['params'], e['input_table'], bag, e['initial_state'])
+    record_inputs(e['params'], e['input_table'], bag, e['initial_state'])
     with BagReader(bag) as b:
         coast = b.tables(['/coast_cmd'])['/coast_cmd']
         assert list(coast.columns['data']) == [1.0]

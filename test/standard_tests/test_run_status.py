@@ -6,10 +6,18 @@ import pytest
 from conftest import critical_speed
 from vehicle_sim.params import load
 from vehicle_sim.standard_tests import TESTS, validity
-from vehicle_sim.standard_tests.simulate import OpenLoop, write_bag
+from vehicle_sim.ros.offline import record_inputs
+from vehicle_sim.standard_tests.simulate import OpenLoop, applied_inputs, run_params
 from vehicle_sim.testing.helpers import run_status
 
 DEFAULT = 'config/default.yaml'
+
+
+def write_bag(params, run, bag):
+    """The open-loop run's inputs recorded through a Session into `bag` (as vehicle_sim_test run
+    keeps it)."""
+    p = run_params(params, run)
+    record_inputs(p, applied_inputs(p, run), bag)
 
 
 @pytest.fixture(scope='module')

@@ -18,7 +18,8 @@ from vehicle_sim import model
 from vehicle_sim.bags import check as bag_check, cli as bag_cli
 from vehicle_sim import params as vparams
 from vehicle_sim.bags.reader import BagReader
-from vehicle_sim.standard_tests import cli, drivers, simulate
+from vehicle_sim.ros.offline import record_inputs
+from vehicle_sim.standard_tests import cli, drivers
 
 DEFAULT = str(CONFIG / 'default.yaml')
 CLOSED_LOOP = ('iso4138-constant-speed', 'iso17288-release', 'iso17288-pulse',
@@ -90,7 +91,7 @@ def test_a_bag_whose_initial_state_is_not_the_runs_fails_the_check(tmp_path, mon
     (r,) = iso3888.TESTS[1].simulate(p, 'left', search_speeds=(60 / 3.6, 60 / 3.6))
     e = r.extra
     good, bad = str(tmp_path / 'good'), str(tmp_path / 'bad')
-    simulate.record_inputs(e['params'], e['input_table'], good, e['initial_state'])
+    record_inputs(e['params'], e['input_table'], good, e['initial_state'])
     original = session_mod.Session._record_metadata
 
     def lie(self, name, data):
@@ -100,7 +101,7 @@ def test_a_bag_whose_initial_state_is_not_the_runs_fails_the_check(tmp_path, mon
                     model.X_SPEED])])}
         original(self, name, data)
     monkeypatch.setattr(session_mod.Session, '_record_metadata', lie)
-    simulate.record_inputs(e['params'], e['input_table'], bad, e['initial_state'])
+    record_inputs(e['params'], e['input_table'], bad, e['initial_state'])
     assert bag_cli.main(['check', good]) == 0
     assert bag_cli.main(['check', bad]) != 0
     with BagReader(bad) as b:

@@ -1,7 +1,9 @@
 """A Session run offline into a vehicle_sim bag: the same bag the node records live.
 
 `vehicle_sim_maneuver --offline` and the standard tests' kept runs (`vehicle_sim_test run`) both
-drive a Session step by step with commands and record it; this is their one loop.
+drive a Session step by step with commands and record it; `run_into_bag` is their one loop, and
+`record_inputs` drives it with a table of model inputs (a standard test's open-loop profile,
+`standard_tests.simulate.applied_inputs`, or a closed-loop driver's applied inputs).
 """
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from typing import Callable, Iterator, Optional, Sequence
 
 import numpy as np
 
+from .. import model
 from ..bags.writer import Recorder, recorder_options
 from ..errors import InvalidInput, NoResult
 from ..params import Params
@@ -65,3 +68,43 @@ def run_into_bag(params: Params, bag: str, drive: Callable[[Session], Iterator[t
     if session.recorder_error or recorder.error:
         raise NoResult(f'recording to {bag} failed: {session.recorder_error or recorder.error}')
     return session
+
+
+def record_inputs(params: Params, U: np.ndarray, bag: str,
+                  initial_state: np.ndarray | None = None) -> None:
+    """Replay an input table U (one row of model inputs per physics step, as model.run takes
+    it; angle or torque mode, speed and coasting are recorded as commands) through a Session
+    started from
+    `initial_state` (default: straight running at params' simulation.initial_speed) into the
+    bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
+    Closed-loop tests keep their applied inputs as TestRun.extra['input_table'] (with
+    extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
+    bags the same way. The Session applies every command as given (no command timeout, no
+    angle-command interpolation: the table already holds every step's input)."""
+    p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
+    names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
+             model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
+             model.U_COAST: 'coast_cmd'}
+
+    def drive(session):
+        prev = None
+        coasting = 0.0                   # the Session's U_COAST (a speed_cmd resets it to 0)
+        for k in range(len(U)):
+            u = U[k]
+            changed = []
+            if prev is None or u[model.U_SPEED] != prev[model.U_SPEED]:
+                changed.append(model.U_SPEED)
+                coasting = 0.0
+            if u[model.U_COAST] != coasting:
+                changed.append(model.U_COAST)      # after speed_cmd: the later command wins
+                coasting = u[model.U_COAST]
+            steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
+            if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
+                changed.append(steer)
+            # a step without a change runs only where the Session publishes (every decimation-th)
+            if changed or k % session.decimation == 0:
+                yield k, [(names[i], float(u[i])) for i in changed]
+            prev = u
+        return len(U)
+
+    run_into_bag(p, bag, drive, initial_state)

@@ -42,10 +42,11 @@ import yaml
 from ..cli import ArgumentParser, run
 from ..errors import UsageError
 from ..params import ParameterError, load
+from ..ros.offline import record_inputs
 from . import TESTS, report, validity
 from .catalogue import TestRun
 from .evaluate import linear_tyres, parse_map, read
-from .simulate import DIRECTIONS, TestOptionError, record_inputs, write_bag
+from .simulate import DIRECTIONS, TestOptionError, applied_inputs, run_params
 
 PROG = 'vehicle_sim_test'
 DEFAULT_DIR = 'standard_tests'
@@ -248,7 +249,8 @@ def _do_job(i: int):
             if os.path.exists(bag):
                 shutil.rmtree(bag)
             if 'open_loop' in r.extra:
-                write_bag(params, r.extra['open_loop'], bag)
+                p = run_params(params, r.extra['open_loop'])
+                record_inputs(p, applied_inputs(p, r.extra['open_loop']), bag)
             else:
                 car = r.extra.get('params')
                 record_inputs(params if car is None else car, r.extra['input_table'], bag,

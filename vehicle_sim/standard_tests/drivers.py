@@ -79,7 +79,7 @@ class Run:
 
     def recording(self) -> dict:
         """The TestRun.extra entries that keep the run as a bag (vehicle_sim_test run records
-        them through Session: simulate.record_inputs): 'input_table', 'initial_state',
+        them through Session: vehicle_sim.ros.offline.record_inputs): 'input_table', 'initial_state',
         'params' (the car, simulation.initial_speed the run's start speed, so a node started
         from the bag's parameters to replay its commands starts at that speed)."""
         speed = float(self.initial_state[model.X_SPEED])

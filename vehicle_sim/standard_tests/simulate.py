@@ -7,11 +7,11 @@ over the step exactly as the node holds a command: docs/design.md) and integrate
 in one call of the model's kernel `model.run`, keeping the outputs of every step. Left and right
 runs are the same profile mirrored (`direction_sign`).
 
-`write_bag` (and `record_inputs`, for any input table) replays the same input stream through
-`vehicle_sim.session.Session` into a
-vehicle_sim bag (one command per change, at the step that applies it), so the bag re-simulates
-bit-identically with `vehicle_sim_bag check` and its outputs equal `simulate`'s at the publish
-boundaries. It imports the ROS message layer lazily; the rest of this module does not need it.
+`vehicle_sim.ros.offline.record_inputs` replays the same input stream (`applied_inputs`) through
+`vehicle_sim.session.Session` into a vehicle_sim bag (one command per change, at the step that
+applies it), so the bag re-simulates bit-identically with `vehicle_sim_bag check` and its outputs
+equal `simulate`'s at the publish boundaries; recording needs the ROS message layer, this module
+does not.
 
 Why not `model.run_batch`: it returns no outputs and holds the inputs constant over a call, so
 time-varying profiles would need one batch call per step; the single-lane kernel runs a whole
@@ -262,52 +262,3 @@ def _amplitude(params: Params, speed: float, target: float, settle: float) -> fl
     return search.converge(measure, target, target / gain, params.steering.max_wheel_angle,
                            'the steady lateral acceleration', f'at {speed * 3.6:.4g} km/h',
                            where)
-
-
-def write_bag(params: Params, run: OpenLoop, bag: str) -> None:
-    """Replay the run's input stream through a Session into the vehicle_sim bag `bag` (a new
-    directory), the same bag the node and `vehicle_sim_maneuver --offline` write."""
-    p = run_params(params, run)
-    record_inputs(p, applied_inputs(p, run), bag)
-
-
-def record_inputs(params: Params, U: np.ndarray, bag: str,
-                  initial_state: np.ndarray | None = None) -> None:
-    """Replay an input table U (one row of model inputs per physics step, as model.run takes
-    it; angle or torque mode, speed and coasting are recorded as commands) through a Session
-    started from
-    `initial_state` (default: straight running at params' simulation.initial_speed) into the
-    bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
-    Closed-loop tests keep their applied inputs as TestRun.extra['input_table'] (with
-    extra['params'], the car, and extra['initial_state']: drivers.Run.recording) to be kept as
-    bags the same way. The Session applies every command as given (no command timeout, no
-    angle-command interpolation: the table already holds every step's input)."""
-    from ..ros.offline import run_into_bag
-
-    p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
-    names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
-             model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
-             model.U_COAST: 'coast_cmd'}
-
-    def drive(session):
-        prev = None
-        coasting = 0.0                   # the Session's U_COAST (a speed_cmd resets it to 0)
-        for k in range(len(U)):
-            u = U[k]
-            changed = []
-            if prev is None or u[model.U_SPEED] != prev[model.U_SPEED]:
-                changed.append(model.U_SPEED)
-                coasting = 0.0
-            if u[model.U_COAST] != coasting:
-                changed.append(model.U_COAST)      # after speed_cmd: the later command wins
-                coasting = u[model.U_COAST]
-            steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
-            if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
-                changed.append(steer)
-            # a step without a change runs only where the Session publishes (every decimation-th)
-            if changed or k % session.decimation == 0:
-                yield k, [(names[i], float(u[i])) for i in changed]
-            prev = u
-        return len(U)
-
-    run_into_bag(p, bag, drive, initial_state)
