@@ -44,6 +44,8 @@ ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
+# the node's ROS interface (docs/autoware.md): its own topics only, or Autoware's beside them
+INTERFACE_PROFILES = ('native', 'autoware')
 INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
@@ -382,6 +384,13 @@ SCHEMA: tuple[Spec, ...] = (
     _f('bag_chunk_size', 1048576.0, 'B', '', 'recorder',
        'uncompressed bytes after which a chunk is written even before bag_chunk_duration',
        1024.0, 1073741824.0),
+    # --- the node's ROS interface (ROS adapter only, not physics; docs/autoware.md) ---
+    Spec('interface.profile', str, 'native', '-', '', 'node',
+         "native: the node's own topics; autoware: also simple_planning_simulator's interface "
+         '(Control in, steering/velocity/gear/control-mode reports, /localization/kinematic_state '
+         'and acceleration out), the tyre angle reaching the road wheels through the steering '
+         'actuator of steering.system (docs/autoware.md); set at startup only',
+         choices=INTERFACE_PROFILES),
     # --- live view and real-time scheduling (ROS adapter only, not physics) ---
     _f('foxglove.port', 0.0, '-', '', 'live view',
        'Foxglove WebSocket server port (a whole number); 0 = no server', 0.0, 65535.0),
@@ -395,7 +404,7 @@ SCHEMA: tuple[Spec, ...] = (
 
 SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
 MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation', 'road')
-GROUPS = MODEL_GROUPS + ('reference_path', 'foxglove')
+GROUPS = MODEL_GROUPS + ('reference_path', 'foxglove', 'interface')
 
 
 def _attr(name: str) -> str:
@@ -417,6 +426,7 @@ SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its d
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
 RoadParams = _group_class('road', 'Road surface (friction).')
 FoxgloveParams = _group_class('foxglove', 'Foxglove live view (vehicle_sim.ros.live).')
+InterfaceParams = _group_class('interface', "The node's ROS interface profile (docs/autoware.md).")
 ReferencePathParams = _group_class('reference_path', 'Reference path for lateral errors.')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',
@@ -435,6 +445,7 @@ class Params:
     node: Any = dataclasses.field(default_factory=NodeParams)
     foxglove: Any = dataclasses.field(default_factory=FoxgloveParams)
     reference_path: Any = dataclasses.field(default_factory=ReferencePathParams)
+    interface: Any = dataclasses.field(default_factory=InterfaceParams)
 
     @property
     def wheelbase(self) -> float:
@@ -688,7 +699,8 @@ def from_checked(values: Mapping[str, Any], source: str = 'parameters',
                   simulation=SimulationParams(**groups['simulation']),
                   road=RoadParams(**groups['road']), node=NodeParams(**node),
                   foxglove=FoxgloveParams(**groups['foxglove']),
-                  reference_path=ReferencePathParams(**groups['reference_path']))
+                  reference_path=ReferencePathParams(**groups['reference_path']),
+                  interface=InterfaceParams(**groups['interface']))
 
 
 # every parameter's default (lists as tuples) and where from_checked puts it: (name, group or

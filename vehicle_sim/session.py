@@ -143,7 +143,7 @@ STARTUP_ONLY = ('simulation.physics_rate_hz', 'record', 'record_dir', 'bag_name'
                 'record_failure_action', 'bag_split_size', 'bag_split_duration',
                 'bag_chunk_duration', 'bag_compression', 'bag_compression_level',
                 'bag_chunk_size', 'foxglove.port', 'foxglove.host',
-                'simulation.realtime_priority')
+                'simulation.realtime_priority', 'interface.profile')
 
 # Lists that form one table (x points, values): set together, validated as a pair.
 CURVE_PAIRS = (('steering.boost_torque', 'steering.boost_assist'),
