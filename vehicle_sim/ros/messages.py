@@ -91,11 +91,16 @@ def odometry(t_ns: int, y, frame_id: str = 'odom', child_frame_id: str = 'base_l
     pos = msg.pose.pose.position
     pos.x, pos.y = float(y[model.Y_POS_X]), float(y[model.Y_POS_Y])
     _yaw_quaternion(msg.pose.pose.orientation, float(y[model.Y_YAW]))
-    v, beta = float(y[model.Y_SPEED]), float(y[model.Y_SIDESLIP])
     lin = msg.twist.twist.linear
-    lin.x, lin.y = v * math.cos(beta), v * math.sin(beta)
+    lin.x, lin.y = body_velocity(y)
     msg.twist.twist.angular.z = float(y[model.Y_YAW_RATE])
     return msg
+
+
+def body_velocity(y) -> tuple[float, float]:
+    """The CG's velocity in the vehicle frame (x forward, y left), m/s: v (cos beta, sin beta)."""
+    v, beta = float(y[model.Y_SPEED]), float(y[model.Y_SIDESLIP])
+    return v * math.cos(beta), v * math.sin(beta)
 
 
 def imu(t_ns: int, y, frame_id: str = 'base_link', msg: Imu | None = None) -> Imu:
@@ -104,12 +109,19 @@ def imu(t_ns: int, y, frame_id: str = 'base_link', msg: Imu | None = None) -> Im
     msg.header.frame_id = frame_id
     _yaw_quaternion(msg.orientation, float(y[model.Y_YAW]))
     msg.angular_velocity.z = float(y[model.Y_YAW_RATE])
+    acc = msg.linear_acceleration
+    (acc.x, acc.y), acc.z = body_acceleration(y), GRAVITY
+    return msg
+
+
+def body_acceleration(y) -> tuple[float, float]:
+    """The CG's acceleration in the vehicle frame (x forward, y left), m/s^2, from the path
+    tangential a_t and the lateral output a_y (along the body y axis), to first order in the
+    sideslip beta as the model's lateral acceleration is."""
     a_t, a_y, beta = float(y[model.Y_LON_ACC]), float(y[model.Y_LAT_ACC]), \
         float(y[model.Y_SIDESLIP])
     a_r = a_y - a_t * beta
-    acc = msg.linear_acceleration
-    acc.x, acc.y, acc.z = a_t - a_r * beta, a_y, GRAVITY
-    return msg
+    return a_t - a_r * beta, a_y
 
 
 def joint_states(t_ns: int, y, msg: JointState | None = None) -> JointState:

@@ -49,11 +49,15 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from . import ackermann  # noqa: E402
+from .autoware import AutowareInterface  # noqa: E402
 from .live.view import LiveView  # noqa: E402
+from .optional_msgs import MissingMessages  # noqa: E402
 from .lockstep import Lockstep, LockstepPeriods  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .. import cli  # noqa: E402
 from ..errors import VehicleSimError  # noqa: E402
+from ..interfaces import steering_actuator  # noqa: E402
 from ..params import ParameterError  # noqa: E402
 from .pacing import PacingLoop  # noqa: E402
 from .params_bridge import NODE_NAME, ParamsBridge, precheck  # noqa: E402
@@ -151,6 +155,12 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                                        QoSProfile(depth=10))
         topic_names['reference_path'] = sub.topic_name
         self._subs.append(sub)
+        # drive commands of other stacks (docs/autoware.md): ackermann_cmd in every profile,
+        # Autoware's interface in the autoware profile (refused without its message packages)
+        self.autoware = None
+        if self.params.interface.profile == 'autoware':
+            self.autoware = AutowareInterface(self, COMMAND_QOS)
+        self.ackermann = ackermann.subscribe(self, COMMAND_QOS)
         self.session.topic_names.update(topic_names)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.add_pre_set_parameters_callback(self._pre_set)
@@ -211,6 +221,27 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                 elif session.saturated[name] != saturated:
                     self._warn((name, 'saturated'), f'input {session.last_saturation}')
         return callback
+
+    def submit_drive(self, topic: str, tyre_angle, speed, *, angle_field: str,
+                     speed_field: str) -> None:
+        """A drive message of another stack (Autoware's Control, ackermann_cmd): its tyre angle
+        through the steering actuator and its speed, as the model's commands
+        (interfaces.steering_actuator), both accepted or both rejected (a warning at most
+        once a second per topic, counted on /diagnostics)."""
+        commands = steering_actuator.drive_commands(self._latest, tyre_angle, speed)
+        reason = None
+        for (name, value), field in zip(commands, (angle_field, speed_field)):
+            refused = self.session.check_command(name, value)
+            if reason is None and refused is not None:
+                reason = f'{field} -> {refused}'
+        if reason is not None:
+            reason = f'{topic}: {reason}'
+            self.session.reject(topic, reason)
+            self._warn((topic, 'rejected'), f'input rejected: {reason}')
+            return
+        at_step = self._step_now()
+        for name, value in commands:
+            self.session.submit(name, value, None, at_step)
 
     def _on_reference_path(self, msg: Path) -> None:
         """A new reference path (poses' x, y in the odom frame); empty = none. Applied at the
@@ -328,7 +359,7 @@ def run(argv: list[str]) -> int:
     try:
         try:
             node = VehicleSimNode(params_source=source, file_values=file_values)
-        except (ParameterError, RecordingError) as exc:
+        except (ParameterError, RecordingError, MissingMessages) as exc:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))

@@ -47,8 +47,9 @@ class OutputPublishers:
         self._handles: list[tuple[str, Any]] = []
         self._refreshed = -math.inf
 
-    def add(self, name: str, msg_class, topic: str):
-        pub = quiet_publisher(self.node, msg_class, topic, self.qos)
+    def add(self, name: str, msg_class, topic: str, qos=None):
+        """A publisher of `name` on `topic` (qos: the outputs' QoS unless given)."""
+        pub = quiet_publisher(self.node, msg_class, topic, self.qos if qos is None else qos)
         self.pubs[name] = pub
         self._handles.append((name, pub.handle))
         self.subscribed[name] = pub.get_subscription_count() > 0
