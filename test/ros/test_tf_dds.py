@@ -16,12 +16,12 @@ other output, checked elsewhere against the closed forms).
 from __future__ import annotations
 
 import math
-import os
 import threading
 import time
 
 import pytest
 
+import helpers_msg_packages
 import helpers_tf2_msgs
 from conftest import wait_for
 from vehicle_sim import msg_definitions
@@ -40,21 +40,14 @@ pytestmark = pytest.mark.slow          # builds a tf2_msgs with cmake first
 
 @pytest.fixture(scope='module')
 def tf2_msgs_prefix():
-    reason = helpers_tf2_msgs.unavailable()
-    if reason is not None:
-        if os.environ.get('CI') == 'true':
-            pytest.fail(f'{reason} (in CI: .ci/run must install it)')
-        pytest.skip(reason)
+    helpers_msg_packages.built_or_skip(helpers_tf2_msgs.NAME)    # (skips where it cannot)
     return helpers_tf2_msgs.build()
 
 
 @pytest.fixture
 def tf2_msgs(tf2_msgs_prefix, monkeypatch):
     """tf2_msgs.msg in this process, and in the environment of processes started meanwhile."""
-    for name, value in tf2_msgs_prefix.env().items():
-        if os.environ.get(name) != value:
-            monkeypatch.setenv(name, value)
-    with tf2_msgs_prefix.imported() as module:
+    with helpers_msg_packages.activated(tf2_msgs_prefix, monkeypatch) as module:
         yield module
 
 
