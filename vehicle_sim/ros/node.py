@@ -19,6 +19,10 @@
   simulation.lockstep_topics topic, or simulation.lockstep_timeout (logged, on /diagnostics).
 * Parameters and params files: vehicle_sim.ros.params_bridge. ROS start-up and shutdown:
   vehicle_sim.ros.runtime.
+* ackermann_cmd (ackermann_msgs/AckermannDriveStamped) in every profile, and with
+  interface.profile autoware simple_planning_simulator's topics (vehicle_sim.ros.ackermann,
+  vehicle_sim.ros.autoware, docs/autoware.md): their tyre angle and speed become the model's own
+  commands through the steering actuator of steering.system (vehicle_sim.interfaces).
 * reference_path (nav_msgs/Path) or reference_path.* parameters: outputs lateral_offset,
   heading_error, path_curvature(_preview) (vehicle_sim.reference_path).
 * SIGINT and SIGTERM stop the loop, close the recorder and exit with code 0.
@@ -307,9 +311,10 @@ Simulate a car's lateral dynamics and steering system in real time (ROS 2 node `
 Commands in (std_msgs/Float64, SI units, ISO 8855): steering_wheel_angle_cmd [rad],
 steering_wheel_torque_cmd [N m], speed_cmd [m/s], coast_cmd [1 = throttle released, 0 = speed
 law], rear_steer_angle_cmd [rad]; disturbance
-(geometry_msgs/Wrench). Outputs: yaw_rate, sideslip_angle, steering_wheel_torque,
-steering_wheel_angle, lateral_acceleration, odom, imu, steering/joint_states, applied_inputs,
-/diagnostics, /clock. Service: reset (std_srvs/Trigger). Every parameter, topic and unit:
+(geometry_msgs/Wrench); ackermann_cmd (ackermann_msgs/AckermannDriveStamped, where installed).
+Outputs: yaw_rate, sideslip_angle, steering_wheel_torque, steering_wheel_angle,
+lateral_acceleration, odom, imu, steering/joint_states, applied_inputs, /diagnostics, /clock;
+-p interface.profile:=autoware adds simple_planning_simulator's topics (docs/autoware.md). Service: reset (std_srvs/Trigger). Every parameter, topic and unit:
 docs/node.md and the README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM,
 1 simulation failure, 2 invalid parameters or unusable recording target."""
 
