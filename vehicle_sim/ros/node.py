@@ -314,9 +314,10 @@ law], rear_steer_angle_cmd [rad]; disturbance
 (geometry_msgs/Wrench); ackermann_cmd (ackermann_msgs/AckermannDriveStamped, where installed).
 Outputs: yaw_rate, sideslip_angle, steering_wheel_torque, steering_wheel_angle,
 lateral_acceleration, odom, imu, steering/joint_states, applied_inputs, /diagnostics, /clock;
--p interface.profile:=autoware adds simple_planning_simulator's topics (docs/autoware.md). Service: reset (std_srvs/Trigger). Every parameter, topic and unit:
-docs/node.md and the README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM,
-1 simulation failure, 2 invalid parameters or unusable recording target."""
+-p interface.profile:=autoware adds simple_planning_simulator's topics (docs/autoware.md).
+Service: reset (std_srvs/Trigger). Every parameter, topic and unit: docs/node.md and the
+README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM, 1 simulation failure,
+2 invalid parameters, unusable recording target or missing message packages."""
 
 
 def _wants_help(argv: list[str]) -> bool:
