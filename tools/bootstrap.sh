@@ -4,7 +4,8 @@
 # requirements.txt), install the package in editable mode so its executables are on .venv/bin,
 # and fill numba's cache for every kernel variant the node, the CLIs and the tests run (so the
 # node's first start does not compile, and the test workers load the batch kernels instead of
-# each compiling them: tools/warm_numba_cache.py).
+# each compiling them: tools/warm_numba_cache.py), taking what this machine compiled before for
+# the same kernel sources from its kernel store (tools/numba_kernel_store.py).
 # Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,11 +22,17 @@ if [ ! -e "$stamp" ]; then
   rm -f .venv/.installed-* .venv/.numba-*
   touch "$stamp"
 fi
-# numba's cache is keyed to each source file's path, size and mtime: fill it again whenever a
-# source changed (or after a fresh clone, whose files all have new mtimes).
+# numba stamps its cache with the kernel sources' sha256; this stamp (paths, sizes, mtimes) is
+# only a cheap "something may have changed": check the cache again whenever a source was touched
+# (or after a fresh clone, whose files all have new mtimes). A checkout of kernel sources this
+# machine compiled before (another clone or worktree) first takes that compilation from the
+# machine-wide store (tools/numba_kernel_store.py; VEHICLE_SIM_NUMBA_STORE=off for a cold build),
+# so the warm-up only loads and checks.
 numba_stamp=.venv/.numba-$(find vehicle_sim -name '*.py' -printf '%p %s %T@\n' | sort | sha256sum | cut -c1-16)
 if [ ! -e "$numba_stamp" ]; then
+  .venv/bin/python tools/numba_kernel_store.py restore
   .venv/bin/python tools/warm_numba_cache.py || { echo "bootstrap: numba cache warm-up failed" >&2; exit 1; }
+  .venv/bin/python tools/numba_kernel_store.py save
   rm -f .venv/.numba-*
   touch "$numba_stamp"
 fi
