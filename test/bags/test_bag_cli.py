@@ -8,7 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
+import threading
 
 import pytest
 
@@ -87,6 +87,7 @@ def _one_line_error(r):
     return lines[0]
 
 
+@pytest.mark.slow
 def test_clean_errors_for_missing_corrupt_truncated_and_foreign_files(bag, tmp_path, capsys):
     path, _ = bag
     mcap = path / 'run_0.mcap'
@@ -138,6 +139,7 @@ def test_clean_errors_for_missing_corrupt_truncated_and_foreign_files(bag, tmp_p
 
 # ----------------------------------------------------------------- recover
 
+@pytest.mark.slow
 def test_recover_command_on_an_unfinished_bag(tmp_path):
     """A writer that never closed: complete chunks come back, metadata.yaml is written."""
     bag = tmp_path / 'unfinished'
@@ -203,27 +205,41 @@ def test_record_subscribes_raw_and_writes_the_same_format(tmp_path, ros):
     _need_ros()
     from std_msgs.msg import Float64
     from vehicle_sim import msg_definitions
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile
     out = tmp_path / 'rec'
     proc = subprocess.Popen([sys.executable, '-m', 'vehicle_sim.bags.cli', 'record', '-o',
                              str(out), '/rec_test', 'rec_other'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    lines = []
+    subscribed = threading.Event()
+
+    def read_stderr():
+        for line in proc.stderr:
+            lines.append(line)
+            if line.startswith('record: subscribed to /rec_test'):
+                subscribed.set()
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
     node = rclpy.create_node('rec_pub', context=ros.context)
     ros.add(node)
-    pub = node.create_publisher(Float64, '/rec_test', 10)
+    # reliable (the default) with room for all 100 messages: none leaves the history unacknowledged
+    pub = node.create_publisher(Float64, '/rec_test', QoSProfile(depth=100))
     try:
-        end = time.monotonic() + 20
-        while pub.get_subscription_count() == 0 and time.monotonic() < end:
-            time.sleep(0.05)
-        assert pub.get_subscription_count() > 0, 'recorder never subscribed'
-        time.sleep(0.3)
+        # the recorder subscribes once it saw this publisher, so its reader is matched to it from
+        # the start; publish once this writer is matched to that reader too (not a graph count)
+        assert subscribed.wait(20), 'recorder never subscribed'
+        wait_for(lambda: pub.get_subscription_count() > 0, 20, 'the recorder matched')
         for i in range(100):
             pub.publish(Float64(data=i * 0.5))
-            time.sleep(0.005)
-        time.sleep(0.5)
+        # every message reached the recorder before it is stopped (it writes what it received)
+        assert pub.wait_for_all_acked(Duration(seconds=20)), 'recorder did not acknowledge'
     finally:
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
+        proc.wait(timeout=20)
+        reader.join(timeout=20)
         ros.remove(node)
+    err = ''.join(lines)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
     with BagReader(str(out)) as b:
@@ -317,6 +333,7 @@ def test_export_of_messages_whose_layout_varies(tmp_path):
         assert len(rows) == b.topics['/diagnostics'].count
 
 
+@pytest.mark.slow
 def test_randomly_damaged_files_give_a_result_or_a_one_line_error(bag, tmp_path, capsys):
     import random
     path, _ = bag

@@ -512,6 +512,15 @@ def cmd_record(args) -> int:
             if rec.error:
                 print(f'record: {rec.error}', file=sys.stderr)
                 break
+        # what DDS delivered before the stop is written too (a publisher that saw its messages
+        # acknowledged before it stopped the recorder finds every one of them in the bag): take
+        # messages until none came for 0.1 s (one spin may also run a non-message callback)
+        idle_until = time.monotonic() + 0.1
+        while not rec.error and rclpy.ok() and time.monotonic() < idle_until:
+            before = rec.messages_written
+            rclpy.spin_once(node, timeout_sec=0.02)
+            if rec.messages_written != before:
+                idle_until = time.monotonic() + 0.1
         rec.close()
         node.destroy_node()
         print(f'record: {rec.messages_written} messages written to {args.output}',
