@@ -32,6 +32,7 @@ def sweep():
     return json.loads(r.stdout)
 
 
+@pytest.mark.slow
 def test_json_keys_and_layout(sweep):
     assert isinstance(sweep, list) and len(sweep) == 2 * 19
     for row in sweep:
@@ -44,6 +45,7 @@ def test_json_keys_and_layout(sweep):
     assert all(b > a for a, b in zip(speeds, speeds[1:]))
 
 
+@pytest.mark.slow
 def test_json_values_table_5_2(sweep):
     at80 = [r for r in sweep if r['params_file'] == DEFAULT
             and r['speed'] == pytest.approx(80 / 3.6)][0]
@@ -72,12 +74,14 @@ def test_json_values_table_5_2(sweep):
     assert pa80['steering_torque_gradient'] == pytest.approx(at80['steering_torque_gradient'] / 2)
 
 
+@pytest.mark.slow
 def test_yaw_gain_peaks_near_characteristic_speed(sweep):
     rows = [r for r in sweep if r['params_file'] == DEFAULT]
     best = max(rows, key=lambda r: r['yaw_gain'])
     assert abs(best['speed'] - rows[0]['characteristic_speed']) < 10 / 3.6
 
 
+@pytest.mark.slow
 def test_single_speed_and_oversteer_nulls(tmp_path):
     over = tmp_path / 'over.yaml'
     text = open(DEFAULT).read().replace('cornering_stiffness_rear: 220000.0',
@@ -95,6 +99,7 @@ def test_single_speed_and_oversteer_nulls(tmp_path):
         assert row[key] is None, key
 
 
+@pytest.mark.slow
 def test_table_output():
     r = cli('--params', DEFAULT, POWER_ASSIST, '--speeds-kmh', '60:100:20')
     assert r.returncode == 0, r.stderr
@@ -109,6 +114,7 @@ def test_table_output():
     assert float(row80[1]) == pytest.approx(0.3152, abs=1e-4)     # yaw gain 1/s
 
 
+@pytest.mark.slow
 def test_plot_makes_a_png(tmp_path):
     png = tmp_path / 'char.png'
     r = cli('--params', DEFAULT, POWER_ASSIST, '--speeds-kmh', '20:200:20', '--plot', str(png))

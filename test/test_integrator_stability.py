@@ -55,6 +55,7 @@ def test_a_faster_physics_rate_admits_the_same_parameters():
     assert sim.output('yaw_rate') == pytest.approx(exact, rel=RK4_TRANSIENT)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('key, value', [('steering.rack_inertia', 1.0),
                                         ('steering.wheel_inertia', 0.001)])
 def test_accepted_light_steering_runs_without_diverging(key, value):

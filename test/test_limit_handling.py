@@ -55,6 +55,7 @@ def test_axle_closed_forms_against_tyres_md_example():
     assert A.tyre_peak_force(front, 4850.0) == pytest.approx(1.0489 * 4850.0, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_kingpin_torque_table_of_tyres_md():
     # TYRES.md Sect. 4, steering-axis torque example (front axle with LLT, caster 20 mm):
     # FY_f, MZ_f and M_kp at 1, 4, 8 deg; M_kp with mu = 0.5
@@ -277,6 +278,7 @@ def test_road_friction_topic_changes_mu_and_the_bag_rechecks(tmp_path):
     assert result.ok and all(x.max_error == 0.0 for x in result.signals)
 
 
+@pytest.mark.slow
 def test_characteristics_limit_plot(tmp_path, capsys):
     from vehicle_sim.characteristics import main
     out = tmp_path / 'limit.png'

@@ -99,6 +99,7 @@ def wheel(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_plain_wheel_is_unpinned(wheel):
     with zipfile.ZipFile(wheel) as z:
         meta_name = next(n for n in z.namelist() if n.endswith('.dist-info/METADATA'))

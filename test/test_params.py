@@ -289,6 +289,7 @@ _yaml_values = st.recursive(
     max_leaves=6)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(key=st.sampled_from([s.name for s in params.SCHEMA] + ['vehicle', 'x.y', 'steering.z']),

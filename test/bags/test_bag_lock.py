@@ -26,6 +26,7 @@ def _files(bag):
             if p.suffix == '.mcap' or p.name.endswith('.tmp')}
 
 
+@pytest.mark.slow
 def test_live_writer_process_refused_then_recovered_after_sigkill(tmp_path):
     script = tmp_path / 'writer.py'
     script.write_text(WRITER.format(test_dir=str(ROOT / 'test' / 'bags')))

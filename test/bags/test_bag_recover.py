@@ -168,6 +168,7 @@ def test_recover_api_counts_kept_and_lost_per_topic(tmp_path):
     assert _mcap_messages(f) == sorted(kept)
 
 
+@pytest.mark.slow
 def test_check_of_a_bag_that_lost_a_middle_chunk_is_incomplete_not_a_pass(tmp_path, capsys):
     bag = _bag(tmp_path, 'mid', FOUR_CHUNKS)
     f = bag / 'mid_0.mcap'

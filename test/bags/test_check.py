@@ -256,6 +256,7 @@ def test_check_of_an_offline_manoeuvre_run(tmp_path):
     assert 'identical' in c.stdout
 
 
+@pytest.mark.slow
 def test_check_plot(tmp_path):
     pytest.importorskip('matplotlib')
     simulated_bag(str(tmp_path / 'pl'), seconds=1.0)
@@ -263,6 +264,7 @@ def test_check_plot(tmp_path):
     assert (tmp_path / 'o.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+@pytest.mark.slow
 def test_check_refuses_bags_it_cannot_resimulate(tmp_path):
     # not a vehicle_sim bag
     rec = Recorder(str(tmp_path / 'plain'))

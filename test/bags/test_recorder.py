@@ -598,6 +598,7 @@ while True:
 '''
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_then_recover_loses_at_most_the_last_chunk(tmp_path):
     script = tmp_path / 'writer.py'
     script.write_text(WRITER.format(test_dir=str(ROOT / 'test' / 'bags')))

@@ -15,6 +15,7 @@ BAGS = ('ref_step_steer_80kmh', 'ref_steady_state_circle', 'ref_free_control_rel
 EXE = pathlib.Path(sys.executable).parent / 'vehicle_sim_bag'
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', BAGS)
 def test_reference_bag_checks(name):
     bag = ROOT / 'bags' / name
@@ -26,6 +27,7 @@ def test_reference_bag_checks(name):
     assert 'identical: 34/34 signals' in r.stdout and '(bit for bit)' in r.stdout, r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', BAGS)
 def test_reference_bag_reads_with_rosbags_and_mcap_ros2(name):
     """Real offline runs (the manoeuvre runner's Recorder use) decode with both ecosystems."""

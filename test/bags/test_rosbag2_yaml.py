@@ -6,6 +6,7 @@ metadata holds parses back to itself (PyYAML's own loader, and rosbags' reader i
 """
 import pathlib
 
+import pytest
 import yaml
 from hypothesis import given, settings, strategies as st
 
@@ -33,6 +34,7 @@ documents = st.recursive(scalars, lambda inner: st.one_of(
     max_leaves=20)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.dictionaries(keys, documents, min_size=1, max_size=5))
 def test_any_metadata_document_parses_back_to_itself(doc):

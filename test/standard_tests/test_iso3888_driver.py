@@ -138,6 +138,7 @@ def test_max_entry_speed_says_when_there_is_no_edge(monkeypatch):
     assert vmax is None and 'not monotone' in note and '60.0 km/h' in note
 
 
+@pytest.mark.slow
 def test_kept_bag_peak_steering_wheel_angle_is_the_kpi(tmp_path):
     """The limit car's ISO 3888-2 at 50 km/h kept as a bag: its /steering_wheel_angle topic,
     read with the mcap library, peaks (while the car is on the track: x from -front to the last

@@ -242,6 +242,7 @@ def test_set_overrides_an_option(tmp_path, capsys):
     assert np.isclose(r['kpis']['lateral_acceleration_steady'], -2.0, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_run_with_an_input_table_is_kept_as_a_bag(tmp_path, capsys, monkeypatch):
     """A closed-loop test keeps its applied inputs as extra['input_table']; the CLI records them
     through Session into a bag that re-simulates bit for bit and evaluates to the run's KPIs."""

@@ -47,6 +47,7 @@ def _runs(out):
     return runs
 
 
+@pytest.mark.slow
 def test_every_closed_loop_run_keeps_a_bag_that_checks_bit_for_bit(kept, capsys):
     runs = _runs(kept)
     assert sorted({s['test'] for s, _ in runs}) == sorted(CLOSED_LOOP)
@@ -62,6 +63,7 @@ def test_every_closed_loop_run_keeps_a_bag_that_checks_bit_for_bit(kept, capsys)
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_a_lane_change_bag_starts_where_the_run_started(kept):
     """ISO 3888 runs start on the approach, 30 m before the entry gate (iso3888 option
     approach): the bag's metadata holds that initial state and its first odom position is
@@ -79,6 +81,7 @@ def test_a_lane_change_bag_starts_where_the_run_started(kept):
     assert odom.columns['pose.pose.position.x'][0] == -30.0
 
 
+@pytest.mark.slow
 def test_a_bag_whose_initial_state_is_not_the_runs_fails_the_check(tmp_path, monkeypatch,
                                                                       capsys):
     """The lane-change run recorded from its true start, but with metadata claiming the default
@@ -149,6 +152,7 @@ REL = {'iso4138-constant-speed': 1e-9, 'steering_wheel_rate_peak': 3e-2,
 NOT_IN_A_BAG = ('max_entry_speed', 'lateral_acceleration_at_release')
 
 
+@pytest.mark.slow
 def test_evaluating_a_kept_bag_gives_the_run_kpis(kept, capsys):
     for saved, bag in _runs(kept):
         sets = []
@@ -179,6 +183,7 @@ def _images(out) -> int:
     return (out / 'report.html').read_text().count('<img')
 
 
+@pytest.mark.slow
 def test_report_redraws_closed_loop_plots_from_the_bags(kept, tmp_path, capsys):
     """`report DIR` on the kept runs draws what `run` drew (time histories, the ISO 4138 cross
     plots, the lane-change path with its cones), from the bags: without them only the KPI

@@ -147,6 +147,7 @@ def test_evaluate_gives_the_closed_forms_of_a_synthetic_elliptic_weave():
         assert got[key] == pytest.approx(value, rel=1e-12), key
 
 
+@pytest.mark.slow
 def test_the_kept_bag_evaluates_to_the_run_kpis(tmp_path, capsys):
     """The weave through vehicle_sim_test run (kept bag, 100 Hz outputs) and evaluate: the
     loops are sampled 10x more coarsely than in the run, the KPIs agree to 0.1 %."""

@@ -137,6 +137,7 @@ def test_friction_limit_is_near_mu_g():
     assert 1.0 < friction_limit(LOW) / (0.3 * G) < 1.1
 
 
+@pytest.mark.slow
 def test_iso7401_unreachable_target_names_the_best_the_car_reaches():
     (run,) = TESTS['iso7401-step'].simulate(LOW, 'left')
     assert run.status == 'target_not_reached'
@@ -146,6 +147,7 @@ def test_iso7401_unreachable_target_names_the_best_the_car_reaches():
     assert 0.95 * friction_limit(LOW) <= best <= friction_limit(LOW) * 1.002, run.message
 
 
+@pytest.mark.slow
 def test_weave_unreachable_target_names_the_best_the_car_reaches():
     (run,) = TESTS['iso13674-weave'].simulate(LOW, 'right', lateral_acceleration=4.0)
     assert run.status == 'target_not_reached'
@@ -275,6 +277,7 @@ def test_weave_above_the_critical_speed_is_unstable(amplitude):
     assert 'critical speed' in run.message
 
 
+@pytest.mark.slow
 def test_every_test_on_a_diverging_car_has_no_answer():
     """`vehicle_sim_test run all` over the car at 100 km/h: every run diverged or unstable,
     without a KPI. The ISO 4138 speed ramps (no `speed` option) start slow: such a run may

@@ -305,6 +305,7 @@ def test_a_procedure_error_is_a_failed_run_not_a_bad_input(monkeypatch, tmp_path
     assert [(r['kpi'], r['status']) for r in rows] == [('', 'failed')]
 
 
+@pytest.mark.slow
 def test_fmvss126_on_snow_says_its_sis_cannot_reach_the_window():
     """On a 0.3 road the slowly increasing steer saturates near mu g, below the 0.375 g top of
     its regression window: target_not_reached with that peak, not a sine-with-dwell error."""

@@ -32,6 +32,7 @@ KEYS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(KEYS))
 def test_runs_are_json_ready_with_the_issue_keys(name):
     test = TESTS[name]
@@ -52,6 +53,7 @@ def test_runs_are_json_ready_with_the_issue_keys(name):
             assert run.extra['status'] & 2 == 0        # never diverged
 
 
+@pytest.mark.slow
 def test_deterministic():
     for name in ('iso3888-2', 'iso17288-release', 'iso4138-constant-radius'):
         a = TESTS[name].simulate(DEFAULT, 'left')[0]

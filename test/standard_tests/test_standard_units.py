@@ -47,6 +47,7 @@ def produced():
     return kpis, values
 
 
+@pytest.mark.slow
 def test_kpi_names_table_lists_what_every_test_produces():
     """kpi_names.KPI_NAMES (the keys a run without an answer carries, all null) is what each
     test's answered runs give, name for name and in order."""
@@ -76,6 +77,7 @@ def test_a_run_without_an_answer_lists_every_kpi_as_null():
         assert run.kpis == dict.fromkeys(KPI_NAMES[name]), name
 
 
+@pytest.mark.slow
 def test_every_kpi_of_every_test_has_a_unit(produced):
     kpis, values = produced
     missing = sorted(f'{test}: {k}' for k, test in kpis.items() if not report.units(k)[0])

@@ -415,6 +415,7 @@ batch_size: 1
 # standard tests through the catalogue's contract
 # ----------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_standard_test_rows_equal_direct_simulate(tmp_path):
     from vehicle_sim.standard_tests import TESTS
     if not TESTS:

@@ -39,6 +39,7 @@ tests: [characteristics]
     return str(path)
 
 
+@pytest.mark.slow
 def test_units_in_the_schema_and_messages_for_unstable_rows(tmp_path):
     study = load_study(_oversteer_study(tmp_path))
     out = tmp_path / 'out'
