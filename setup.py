@@ -31,6 +31,7 @@ setup(
             'vehicle_sim_bag = vehicle_sim.bags.cli:main',
             'vehicle_sim_test = vehicle_sim.standard_tests.cli:main',
             'vehicle_sim_sweep = vehicle_sim.sweep.cli:main',
+            'vehicle_sim_identify = vehicle_sim.identify.cli:main',
         ],
         # the closed-loop testing kit (docs/testing.md): fixtures vehicle_sim_node, ...
         'pytest11': ['vehicle_sim = vehicle_sim.testing.plugin'],

@@ -1,0 +1,234 @@
+"""Identification from records the project makes: truth recovery, noise and intervals,
+identifiability warnings, the files and the errors of vehicle_sim_identify.
+
+The truth is the car of config/default.yaml; the records are its open-loop runs (step, random
+and swept-sine steer at 60-120 km/h) written by vehicle_sim's own Session into bags
+(helpers_identify). The fit starts from a base car 10-20 % off. What a test expects is the
+truth it made the record with, never a number of the fit.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from helpers_identify import KMH, noisy_csv, random_steer, step, sweep, write_bag
+from vehicle_sim import params
+from vehicle_sim.identify import identify
+from vehicle_sim.identify.cli import main
+
+CONFIG = 'config/default.yaml'
+STIFFNESSES = ('tyres.cornering_stiffness_front', 'tyres.cornering_stiffness_rear')
+DYNAMIC = STIFFNESSES + ('vehicle.yaw_inertia',)
+OFF = {'tyres.cornering_stiffness_front': 1.15, 'tyres.cornering_stiffness_rear': 0.9,
+       'vehicle.yaw_inertia': 1.2, 'vehicle.mass': 1.1}
+
+
+def truth():
+    return params.load(CONFIG)
+
+
+def base_car(names):
+    """The truth with the fitted parameters off by OFF."""
+    t = truth()
+    flat = t.to_flat()
+    return t.replace(**{n: flat[n] * OFF[n] for n in names})
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    """Three 10 s records, up to about 2.6 m/s^2 (the linear range): a step steer at 60 km/h,
+    random steer at 90, a sweep at 120."""
+    d = tmp_path_factory.mktemp('records')
+    p = truth()
+    out = {}
+    for name, speed, profile in (('step60', 60.0, step(10.0, 0.5)),
+                                 ('random90', 90.0, random_steer(10.0, 0.2, seed=3)),
+                                 ('sweep120', 120.0, sweep(10.0, 0.15))):
+        write_bag(p, speed * KMH, profile, d / name)
+        out[name] = str(d / name)
+    return out
+
+
+def test_noise_free_records_give_the_truth(bags):
+    """Noise-free, the same simulation as the data: CaF, CaR and Iz to 1e-6 relative."""
+    result = identify(list(bags.values()), base_car(DYNAMIC), list(DYNAMIC))
+    flat = truth().to_flat()
+    assert result.converged
+    for n, v in zip(result.names, result.values):
+        assert v == pytest.approx(flat[n], rel=1e-6), n
+    assert all(result.identified)
+    assert result.signals['yaw_rate']['rms'] < 1e-9
+
+
+def test_noise_and_offset_within_one_percent(bags, tmp_path):
+    """White noise (yaw rate 0.005 rad/s, ay 0.05 m/s^2) and a yaw-rate offset of 0.01 rad/s:
+    every value within 1 %, the offset within 5 std, each 95 % interval around the truth."""
+    records = []
+    for k, bag in enumerate(bags.values()):
+        path = tmp_path / f'r{k}.csv'
+        noisy_csv(bag, str(path), seed=10 + k,
+                  noise={'yaw_rate': 0.005, 'lateral_acceleration': 0.05},
+                  offsets={'yaw_rate': 0.01})
+        records.append(str(path))
+    result = identify(records, base_car(DYNAMIC), list(DYNAMIC) + ['offset.yaw_rate'],
+                      outputs=['yaw_rate', 'lateral_acceleration'])
+    flat = truth().to_flat()
+    got = dict(zip(result.names, zip(result.values, result.std, result.ci95)))
+    for n in DYNAMIC:
+        v, s, (lo, hi) = got[n]
+        assert v == pytest.approx(flat[n], rel=0.01), n
+        assert s > 0.0
+    v, s, _ = got['offset.yaw_rate']
+    assert abs(v - 0.01) < 5 * s
+    # the noise estimated from the residuals is the noise put in (to 10 %: 1000 x 3 samples)
+    assert result.sigma['yaw_rate'] == pytest.approx(0.005, rel=0.1)
+    assert result.sigma['lateral_acceleration'] == pytest.approx(0.05, rel=0.1)
+
+
+def base_file(tmp_path, names) -> str:
+    """config/default.yaml with the fitted parameters off by OFF, as a params file."""
+    import yaml
+    from vehicle_sim.identify.output import _set
+    doc = yaml.safe_load(open(CONFIG))
+    flat = truth().to_flat()
+    for n in names:
+        _set(doc['/**']['ros__parameters'], n, flat[n] * OFF[n])
+    path = tmp_path / 'base.yaml'
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return str(path)
+
+
+def test_cli_writes_a_loadable_car_fit_json_and_report(bags, tmp_path, capsys):
+    """identified.yaml loads as a params file and holds the fitted values; fit.json has the
+    interface's keys; the held-out record is validated, not fitted."""
+    out = tmp_path / 'ident'
+    code = main([bags['step60'], bags['sweep120'], '--params', base_file(tmp_path, DYNAMIC),
+                 '--fit', *DYNAMIC, '--validate', bags['random90'], '-o', str(out), '--json',
+                 '--no-progress'])
+    assert code == 0
+    fit = json.loads(capsys.readouterr().out)
+    assert fit == json.loads((out / 'fit.json').read_text())
+    assert set(fit) >= {'parameters', 'names', 'correlation', 'signals', 'validation',
+                        'warnings', 'converged'}
+    assert fit['names'] == list(DYNAMIC) and fit['converged'] is True
+    flat = truth().to_flat()
+    car = params.load(str(out / 'identified.yaml'))
+    for n in DYNAMIC:
+        entry = fit['parameters'][n]
+        assert set(entry) >= {'value', 'initial', 'std', 'ci95'}
+        assert entry['initial'] == pytest.approx(flat[n] * OFF[n], rel=1e-12)
+        assert car.to_flat()[n] == entry['value']
+        assert entry['value'] == pytest.approx(flat[n], rel=1e-6)
+    assert len(fit['correlation']) == 3 and all(len(r) == 3 for r in fit['correlation'])
+    assert fit['correlation'][0][0] == 1.0
+    assert set(fit['signals']) == {'yaw_rate', 'lateral_acceleration', 'sideslip_angle',
+                                   'steering_wheel_torque'}
+    assert list(fit['validation']) == [bags['random90']]
+    # the fitted car predicts the held-out record (noise-free: to rounding)
+    assert fit['validation'][bags['random90']]['yaw_rate']['nrmse'] < 1e-6
+    report = (out / 'report.html').read_text()
+    assert 'validation record' in report and 'data:image/png;base64' in report
+
+
+@pytest.mark.parametrize('change, words', [
+    (['--fit', 'vehicle.no_such_thing'], "unknown parameter 'vehicle.no_such_thing'"),
+    (['--fit', 'steering.model'], "'steering.model' is not a number"),
+    (['--fit', 'simulation.physics_rate_hz'], 'not a property of the car'),
+    (['--fit', 'offset.x'], 'offset.x'),
+    (['--map', 'yaw_rate=/no_such_topic'], 'missing signals: yaw_rate (/no_such_topic:data)'),
+    (['--outputs', 'speed'], "'speed' is an input"),
+    (['--noise', 'yaw_rate=-1'], '--noise'),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(bags, tmp_path, capsys, change, words):
+    out = tmp_path / 'ident'
+    args = [bags['step60'], '--params', CONFIG, '--fit', 'vehicle.yaw_inertia', '-o', str(out),
+            '--no-progress']
+    if change[0] == '--fit':
+        args[args.index('--fit') + 1] = change[1]
+    else:
+        args += change
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('vehicle_sim_identify: error: ')
+    assert words in err
+    assert not out.exists()
+
+
+def test_no_convergence_is_exit_2_nothing_written(bags, tmp_path, capsys, monkeypatch):
+    """A fit stopped by its evaluation budget before its tolerances: one line, exit 2."""
+    from vehicle_sim.identify import fit
+    monkeypatch.setattr(fit, 'MAX_NFEV', 1)
+    out = tmp_path / 'ident'
+    assert main([bags['step60'], '--params', base_file(tmp_path, DYNAMIC), '--fit', *DYNAMIC,
+                 '-o', str(out), '--no-progress']) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'did not converge' in err
+    assert not out.exists()
+
+
+def test_a_diverging_candidate_is_rejected_not_computed_with(bags):
+    """In one batch call, a car above its critical speed (oversteer: 5.42) is rejected and the
+    car beside it gets exactly the outputs it gets alone."""
+    from vehicle_sim import model
+    from vehicle_sim.identify.experiment import Experiment, InputShift
+    from vehicle_sim.standard_tests.evaluate import read
+    good = truth()
+    bad = good.replace(**{'tyres.cornering_stiffness_rear': 60000.0})
+    # derived here, not by the model: K = m (CR lR - CF,eff lF) / (CF,eff CR l^2) < 0 and the
+    # record's 120 km/h above sqrt(-1/K)
+    from conftest import critical_speed
+    assert critical_speed(bad) < 120.0 * KMH < critical_speed(good)
+    series = read(bags['sweep120'], ['steering_wheel_angle', 'speed', 'yaw_rate'])
+    e = Experiment('sweep120', series, good, 'steering_wheel_angle', ('yaw_rate',))
+    both = e.simulate([model.pack(good), model.pack(bad)], InputShift())
+    alone = e.simulate([model.pack(good)], InputShift())
+    assert both[1].outputs is None and both[1].rejected in ('unstable', 'diverged')
+    assert np.array_equal(both[0].outputs, alone[0].outputs)
+
+
+def test_a_rejected_start_does_not_break_the_fit(bags):
+    """From a base car with CaR = 100000 N/rad, the restart at 0.7 x (70000) runs above its
+    critical speed on the 90 and 120 km/h records: it is dropped, the fit still finds the truth."""
+    from conftest import critical_speed
+    start = truth().replace(**{'tyres.cornering_stiffness_rear': 70000.0})
+    assert critical_speed(start) < 90.0 * KMH
+    base = truth().replace(**{'tyres.cornering_stiffness_rear': 100000.0})
+    result = identify([bags['random90'], bags['sweep120']], base, list(STIFFNESSES))
+    flat = truth().to_flat()
+    assert result.converged
+    for n, v in zip(result.names, result.values):
+        assert v == pytest.approx(flat[n], rel=1e-6), n
+
+
+def steady_circle_csv(tmp_path, seed: int = 5) -> str:
+    """10 s on a steady circle at 80 km/h (2.4 deg road-wheel angle from the wheel, about
+    3 m/s^2), from its first sample on, with noise on yaw rate, ay and sideslip."""
+    from vehicle_sim import model
+    from vehicle_sim.standard_tests.simulate import record_inputs
+    p = truth()
+    v, angle = 80.0 * KMH, 0.04 * p.steering.ratio
+    x = model.initial_state(p, v)
+    u = model.inputs(steering_wheel_angle=angle, speed=v)
+    model.run(x, u.reshape(1, -1), model.pack(p), 1e-3, 30000, np.empty((0, model.NY)), 1)
+    U = np.tile(u, (10000, 1))
+    bag = tmp_path / 'circle'
+    record_inputs(p.replace(**{'simulation.initial_speed': v}), U, str(bag), initial_state=x)
+    path = tmp_path / 'circle.csv'
+    noisy_csv(str(bag), str(path), seed, {'yaw_rate': 0.005, 'lateral_acceleration': 0.05,
+                                          'sideslip_angle': 0.001})
+    return str(path)
+
+
+def test_steady_circle_cannot_separate_mass_and_stiffnesses(tmp_path):
+    """A steady state depends on m / CaF,eff and m / CaR only (5.42, 5.46): with mass and both
+    stiffnesses free a warning names the three, and none is reported as identified."""
+    names = ['vehicle.mass', *STIFFNESSES]
+    result = identify([steady_circle_csv(tmp_path)], base_car(names), names,
+                      outputs=['yaw_rate', 'lateral_acceleration', 'sideslip_angle'], settle=15.0)
+    assert not any(result.identified)
+    assert all(s is None and c is None for s, c in zip(result.std, result.ci95))
+    assert any(all(n in w for n in names) for w in result.warnings), result.warnings
+    fit = result.as_json()
+    assert all(fit['parameters'][n]['identified'] is False for n in names)

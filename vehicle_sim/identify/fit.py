@@ -1,0 +1,330 @@
+"""Weighted nonlinear least squares over measured records (no ROS).
+
+Residuals: for every record, fitted signal s and sample i, r = (y_sim,i + offset_s - y_meas,i) /
+sigma_s, y_sim taken `delay_s` earlier (names.py). Minimised by scipy.optimize.least_squares
+('trf', bounds of names.resolve) in theta = value / scale. The Jacobian comes with each residual:
+the trial car and, for every unknown that needs a new simulation (names.Unknown.on_inputs), the
+car perturbed by +-STEP in theta, all simulated in one batch call per record and input table
+(central differences; one-sided beside a bound or a rejected car). An output's offset or delay
+needs no simulation: its columns are differences of the interpolated prediction.
+
+A candidate the model rejects (a parameter set params refuses, or a run the model flags as
+diverged or above its critical speed: validity.model_verdict) gets the residual of a car that
+predicts nothing, times PENALTY: large and finite, so the trust region steps back, never stops.
+
+Weights: sigma_s as given, else from the residuals: a first pass weights each signal by its
+measured RMS, then sigma_s is the RMS of its residuals (at least NOISE_FLOOR of the signal's
+RMS) and the fit is repeated from the last solution, until the sigmas settle (PASSES at most).
+Restarts: the first pass starts from the base values and from every car parameter times each
+of START_FACTORS (nuisances at 0), side by side in the same batch calls (gather.py); the lowest
+cost wins.
+
+Uncertainty (uncertainty.py): covariance s^2 (J^T J)^-1 at the solution, s^2 the residual
+variance per degree of freedom.
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import InvalidInput
+from ..params import ParameterError, Params
+from .. import model
+from .experiment import Experiment, InputShift
+from .gather import Gatherer
+from .names import DELAY, OFFSET, PARAMETER, Unknown
+
+
+class NotConverged(InvalidInput):
+    """The fit ended without an answer (no start runs, or least_squares did not meet its
+    tolerances): one line, exit 2."""
+
+STEP = 1e-4                  # theta step of the finite differences (relative to the base value)
+PENALTY = 1e3                # a rejected car's residual: this times that of predicting zero
+NOISE_FLOOR = 1e-12          # the least sigma_s, relative to the signal's RMS (noise-free data)
+PASSES = 4                   # fits at most (the first with restarts)
+SIGMA_SETTLED = 0.05         # relative change of every sigma_s that ends the passes
+START_FACTORS = (0.7, 1.4)   # the restarts: each car parameter times these (clipped to bounds)
+MAX_NFEV = 60                # residual evaluations per fit
+TOLERANCE = 1e-10            # ftol, xtol and gtol of least_squares
+
+
+class Fit:
+    """The least-squares problem of `unknowns` over `experiments` on the base car `base`."""
+
+    def __init__(self, experiments: Sequence[Experiment], unknowns: Sequence[Unknown],
+                 base: Params, sigma: dict[str, float]):
+        self.experiments = list(experiments)
+        self.unknowns = list(unknowns)
+        self.base = base
+        self.sigma = dict(sigma)
+        self.scale = np.array([u.scale for u in self.unknowns])
+        self.lower = np.array([u.low for u in self.unknowns]) / self.scale
+        self.upper = np.array([u.high for u in self.unknowns]) / self.scale
+        self.theta0 = np.array([u.initial for u in self.unknowns]) / self.scale
+        self.simulated = [i for i, u in enumerate(self.unknowns) if u.on_inputs]
+        self.shifted = [i for i, u in enumerate(self.unknowns) if not u.on_inputs]
+        self._packs: dict[bytes, Optional[np.ndarray]] = {}
+        self._lock = threading.Lock()
+
+    # --- the values of a point ---
+    def values(self, theta: np.ndarray) -> np.ndarray:
+        return np.asarray(theta, float) * self.scale
+
+    def car(self, theta: np.ndarray) -> Optional[Params]:
+        """The car of theta (the base with the fitted parameters), None if params refuses it."""
+        changes = {u.name: float(v) for u, v in zip(self.unknowns, self.values(theta))
+                   if u.kind == PARAMETER}
+        try:
+            return self.base.replace(**changes) if changes else self.base
+        except ParameterError:
+            return None
+
+    def pack(self, theta: np.ndarray) -> Optional[np.ndarray]:
+        key = np.asarray(theta, float)[[i for i, u in enumerate(self.unknowns)
+                                        if u.kind == PARAMETER]].tobytes()
+        with self._lock:
+            if key not in self._packs:
+                if len(self._packs) > 4096:
+                    self._packs.clear()
+                car = self.car(theta)
+                self._packs[key] = None if car is None else model.pack(car)
+            return self._packs[key]
+
+    def nuisance(self, theta: np.ndarray, kind: str, signal: str) -> float:
+        for u, v in zip(self.unknowns, self.values(theta)):
+            if u.kind == kind and u.signal == signal:
+                return float(v)
+        return 0.0
+
+    def shift(self, theta: np.ndarray, e: Experiment) -> InputShift:
+        return InputShift(self.nuisance(theta, OFFSET, e.input_signal),
+                          self.nuisance(theta, DELAY, e.input_signal),
+                          self.nuisance(theta, OFFSET, 'speed'),
+                          self.nuisance(theta, DELAY, 'speed'))
+
+    # --- residuals ---
+    def residual(self, theta: np.ndarray, sims: list) -> Optional[np.ndarray]:
+        """The weighted residual of theta from its simulations (one per record), None if one
+        of them was rejected."""
+        parts = []
+        for e, sim in zip(self.experiments, sims):
+            if sim.outputs is None:
+                return None
+            for s in e.outputs:
+                y = e.predict(sim.outputs, s, self.nuisance(theta, OFFSET, s),
+                              self.nuisance(theta, DELAY, s))
+                parts.append((y - e.measured[s]) / self.sigma[s])
+        return np.concatenate(parts)
+
+    def penalty(self) -> np.ndarray:
+        """The residual of a rejected car: PENALTY times that of predicting zero, plus PENALTY
+        per sample (large and finite whatever the data)."""
+        return np.concatenate([PENALTY * (np.abs(e.measured[s]) / self.sigma[s] + 1.0)
+                               for e in self.experiments for s in e.outputs])
+
+    def points(self, theta: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
+        """The points a residual with its Jacobian needs: (unknown or -1, side, theta)."""
+        out = [(-1, 0, np.array(theta, float))]
+        for i in self.simulated:
+            for side in (1, -1):
+                p = np.array(theta, float)
+                p[i] += side * STEP
+                if self.lower[i] <= p[i] <= self.upper[i]:
+                    out.append((i, side, p))
+        return out
+
+    def jobs(self, points) -> tuple[list, list]:
+        """The batch jobs of the points: per record and input table one job, and where each
+        point's cars went ((job, car) per record)."""
+        jobs, where, index = [], [], {}
+        for _, _, p in points:
+            P = self.pack(p)
+            at = []
+            for e_i, e in enumerate(self.experiments):
+                key = (e_i, self.shift(p, e))
+                if key not in index:
+                    index[key] = len(jobs)
+                    jobs.append((e_i, key[1], []))
+                job = jobs[index[key]]
+                job[2].append(P)
+                at.append((index[key], len(job[2]) - 1))
+            where.append(at)
+        return jobs, where
+
+    def evaluate(self, theta: np.ndarray, run: Callable) -> tuple:
+        """(residual, Jacobian, simulations of theta per record, why rejected or '') at
+        theta; `run(jobs)` simulates. A rejected theta gives the penalty, a zero Jacobian."""
+        points = self.points(theta)
+        jobs, where = self.jobs(points)
+        results = run(jobs)
+        sims = [[results[j][c] for j, c in at] for at in where]
+        r0 = self.residual(theta, sims[0])
+        if r0 is None:
+            why = next(f'{e.source}: {s.rejected}' for e, s in zip(self.experiments, sims[0])
+                       if s.outputs is None)
+            pen = self.penalty()
+            return pen, np.zeros((len(pen), len(theta))), sims[0], why
+        J = np.zeros((len(r0), len(theta)))
+        sides: dict[int, dict[int, np.ndarray]] = {}
+        for (i, side, p), sim in zip(points[1:], sims[1:]):
+            r = self.residual(p, sim)
+            if r is not None:
+                sides.setdefault(i, {})[side] = r
+        for i in self.simulated:
+            J[:, i] = _difference(r0, sides.get(i, {}))
+        for i in self.shifted:
+            got = {}
+            for side in (1, -1):
+                p = np.array(theta, float)
+                p[i] += side * STEP
+                if self.lower[i] <= p[i] <= self.upper[i]:
+                    got[side] = self.residual(p, sims[0])
+            J[:, i] = _difference(r0, got)
+        return r0, J, sims[0], ''
+
+
+def _difference(r0: np.ndarray, sides: dict) -> np.ndarray:
+    """A Jacobian column from the residuals at +-STEP (central, else one-sided, else 0)."""
+    if 1 in sides and -1 in sides:
+        return (sides[1] - sides[-1]) / (2.0 * STEP)
+    if 1 in sides:
+        return (sides[1] - r0) / STEP
+    if -1 in sides:
+        return (r0 - sides[-1]) / STEP
+    return np.zeros_like(r0)
+
+
+@dataclass
+class Solution:
+    theta: np.ndarray
+    cost: float
+    residual: np.ndarray
+    jacobian: np.ndarray
+    sims: list
+    status: int
+    message: str
+    nfev: int
+    start: int
+    active: np.ndarray
+    starts: list = field(default_factory=list)     # (start theta, end theta, cost) per start
+
+
+def solve(fit: Fit, starts: Sequence[np.ndarray], progress=None) -> Solution:
+    """least_squares from every start, side by side (one thread each, their simulations
+    gathered); the solution of lowest cost."""
+    gatherer = Gatherer(fit.experiments, len(starts), progress)
+    solutions: list = [None] * len(starts)
+
+    def one(k: int, theta0: np.ndarray) -> None:
+        cache: dict[bytes, tuple] = {}
+
+        def fun(theta):
+            key = np.asarray(theta, float).tobytes()
+            if key not in cache:
+                if len(cache) > 4:
+                    cache.clear()
+                cache[key] = fit.evaluate(theta, gatherer.run)
+            return cache[key][0]
+
+        def jac(theta):
+            fun(theta)
+            return cache[np.asarray(theta, float).tobytes()][1]
+
+        try:
+            fun(theta0)
+            why = cache[np.asarray(theta0, float).tobytes()][3]
+            if why:
+                solutions[k] = Solution(theta0, np.inf, None, None, None, -1,
+                                        f'the start car is rejected ({why})', 0, k,
+                                        np.zeros(len(theta0)))
+                return
+            res = least_squares(fun, theta0, jac=jac, bounds=(fit.lower, fit.upper),
+                                method='trf', x_scale=1.0, ftol=TOLERANCE, xtol=TOLERANCE,
+                                gtol=TOLERANCE, max_nfev=MAX_NFEV)
+            fun(res.x)
+            r, J, sims, _ = cache[np.asarray(res.x, float).tobytes()]
+            solutions[k] = Solution(res.x, float(0.5 * r @ r), r, J, sims, int(res.status),
+                                    str(res.message), int(res.nfev), k, res.active_mask)
+        except BaseException as exc:     # re-raised below, in the caller's thread
+            solutions[k] = exc
+        finally:
+            gatherer.leave()
+
+    threads = [threading.Thread(target=one, args=(k, s), daemon=True)
+               for k, s in enumerate(starts)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for s in solutions:
+        if isinstance(s, BaseException):
+            raise s
+    best = min(solutions, key=lambda s: s.cost)
+    if not np.isfinite(best.cost):
+        raise NotConverged('no start gives a car that runs the records: ' + best.message)
+    best.starts = [(np.array(s0), s.theta, s.cost) for s0, s in zip(starts, solutions)]
+    return best
+
+
+def start_points(fit: Fit) -> list[np.ndarray]:
+    """The base values, then every car parameter times each START_FACTORS (inside bounds)."""
+    out = [fit.theta0.copy()]
+    cars = [i for i, u in enumerate(fit.unknowns) if u.kind == PARAMETER]
+    if not cars:
+        return out
+    for f in START_FACTORS:
+        p = fit.theta0.copy()
+        p[cars] = p[cars] * f
+        span = fit.upper - fit.lower
+        margin = np.where(np.isfinite(span), 1e-6 * span, 0.0)
+        p = np.clip(p, fit.lower + margin, fit.upper - margin)
+        out.append(p)
+    return out
+
+
+def signal_rms(experiments: Sequence[Experiment], signal: str) -> float:
+    values = np.concatenate([e.measured[signal] for e in experiments if signal in e.measured])
+    return float(np.sqrt(np.mean(values ** 2)))
+
+
+def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
+    """The RMS of each signal's residual (SI units) over every record at the solution."""
+    sums: dict[str, list] = {}
+    i = 0
+    for e in fit.experiments:
+        for s in e.outputs:
+            n = len(e.t)
+            part = solution.residual[i:i + n] * fit.sigma[s]
+            sums.setdefault(s, []).append(part)
+            i += n
+    return {s: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for s, v in sums.items()}
+
+
+def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base: Params,
+            noise: dict[str, float], progress=None) -> tuple[Fit, Solution, list[str]]:
+    """The passes (module docstring): returns the final problem, its solution and notes."""
+    signals = sorted({s for e in experiments for s in e.outputs})
+    scales = {s: signal_rms(experiments, s) or 1.0 for s in signals}
+    sigma = {s: noise.get(s, scales[s]) for s in signals}
+    fit = Fit(experiments, unknowns, base, sigma)
+    solution = solve(fit, start_points(fit), progress)
+    notes = []
+    for _ in range(PASSES - 1):
+        if all(s in noise for s in signals):
+            break
+        rms = residual_rms(fit, solution)
+        new = {s: noise.get(s, max(rms[s], NOISE_FLOOR * scales[s])) for s in signals}
+        if all(abs(new[s] - fit.sigma[s]) <= SIGMA_SETTLED * fit.sigma[s] for s in signals):
+            break
+        starts = solution.starts
+        fit = Fit(experiments, unknowns, base, new)
+        solution = solve(fit, [solution.theta], progress)
+        solution.starts = starts
+    if solution.status <= 0:
+        notes.append(f'least_squares: {solution.message}')
+    return fit, solution, notes
