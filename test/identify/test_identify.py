@@ -38,14 +38,14 @@ def base_car(names):
 
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory):
-    """Three 10 s records, up to about 2.6 m/s^2 (the linear range): a step steer at 60 km/h,
-    random steer at 90, a sweep at 120."""
+    """Three 12 s records, up to about 3.5 m/s^2 (inside the linear range): a step steer at
+    60 km/h, random steer at 90, a sweep at 120."""
     d = tmp_path_factory.mktemp('records')
     p = truth()
     out = {}
-    for name, speed, profile in (('step60', 60.0, step(10.0, 0.5)),
-                                 ('random90', 90.0, random_steer(10.0, 0.2, seed=3)),
-                                 ('sweep120', 120.0, sweep(10.0, 0.15))):
+    for name, speed, profile in (('step60', 60.0, step(12.0, 0.6)),
+                                 ('random90', 90.0, random_steer(12.0, 0.25, seed=3)),
+                                 ('sweep120', 120.0, sweep(12.0, 0.3))):
         write_bag(p, speed * KMH, profile, d / name)
         out[name] = str(d / name)
     return out
@@ -82,7 +82,7 @@ def test_noise_and_offset_within_one_percent(bags, tmp_path):
         assert s > 0.0
     v, s, _ = got['offset.yaw_rate']
     assert abs(v - 0.01) < 5 * s
-    # the noise estimated from the residuals is the noise put in (to 10 %: 1000 x 3 samples)
+    # the noise estimated from the residuals is the noise put in (to 10 %: 1200 x 3 samples)
     assert result.sigma['yaw_rate'] == pytest.approx(0.005, rel=0.1)
     assert result.sigma['lateral_acceleration'] == pytest.approx(0.05, rel=0.1)
 
@@ -232,3 +232,78 @@ def test_steady_circle_cannot_separate_mass_and_stiffnesses(tmp_path):
     assert any(all(n in w for n in names) for w in result.warnings), result.warnings
     fit = result.as_json()
     assert all(fit['parameters'][n]['identified'] is False for n in names)
+
+
+def test_torque_input_drives_the_steering_system(tmp_path):
+    """A record driven by the steering-wheel torque (free steering system): replayed in torque
+    mode, the steering-wheel angle is an output, and the fit returns the truth (noise-free)."""
+    from vehicle_sim.standard_tests import simulate
+    from helpers_identify import knots
+    p = truth()
+    torque = random_steer(8.0, 1.5, seed=7)            # N m at 100 Hz
+    t = knots(8.0)
+    # a torque applies from its sample on (the step that starts there)
+    run = simulate.OpenLoop(80.0 * KMH, 8.0, lambda s: np.interp(s, t, torque),
+                            mode=simulate.TORQUE)
+    bag = tmp_path / 'torque'
+    simulate.write_bag(p, run, str(bag))
+    result = identify([str(bag)], base_car(STIFFNESSES), list(STIFFNESSES), input='torque')
+    assert result.input_signal == 'steering_wheel_torque'
+    assert 'steering_wheel_angle' in result.signals
+    flat = truth().to_flat()
+    for n, v in zip(result.names, result.values):
+        assert v == pytest.approx(flat[n], rel=1e-6), n
+
+
+def test_sensor_delay_and_input_offset_are_recovered(bags, tmp_path):
+    """A yaw-rate sensor 30 ms late and a steering-wheel angle sensor reading 0.01 rad high
+    (the car drives the true angle): both found, with the stiffnesses (noise-free)."""
+    from vehicle_sim.standard_tests.evaluate import read
+    import csv
+    s = read(bags['random90'], ['steering_wheel_angle', 'speed', 'yaw_rate',
+                                'lateral_acceleration'])
+    path = tmp_path / 'late.csv'
+    late = np.interp(s.t - 0.03, s.t, s.yaw_rate)
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['t', 'steering_wheel_angle', 'speed', 'yaw_rate', 'lateral_acceleration'])
+        for i in range(len(s.t)):
+            w.writerow([repr(float(v)) for v in (s.t[i], s.steering_wheel_angle[i] + 0.01,
+                                                 s.speed[i], late[i],
+                                                 s.lateral_acceleration[i])])
+    names = list(STIFFNESSES) + ['delay.yaw_rate', 'offset.steering_wheel_angle']
+    result = identify([str(path)], base_car(STIFFNESSES), names,
+                      outputs=['yaw_rate', 'lateral_acceleration'])
+    got = dict(zip(result.names, result.values))
+    assert got['delay.yaw_rate'] == pytest.approx(0.03, abs=1e-3)
+    assert got['offset.steering_wheel_angle'] == pytest.approx(0.01, rel=1e-3)
+    flat = truth().to_flat()
+    for n in STIFFNESSES:
+        assert got[n] == pytest.approx(flat[n], rel=1e-3), n
+
+
+@pytest.mark.slow
+def test_intervals_cover_the_truth_in_17_of_20_trials(bags, tmp_path):
+    """20 seeded noise draws (yaw rate 0.005 rad/s, ay 0.05 m/s^2, yaw-rate offset 0.01 rad/s):
+    each 95 % interval holds the truth in at least 17 of them (a correct 95 % interval fails
+    that with probability 1.6 %, binomial), every value within 1 %."""
+    truths = {**truth().to_flat(), 'offset.yaw_rate': 0.01}
+    names = list(DYNAMIC) + ['offset.yaw_rate']
+    covered = dict.fromkeys(names, 0)
+    worst = 0.0
+    for trial in range(20):
+        records = []
+        for k, bag in enumerate(bags.values()):
+            path = tmp_path / f't{trial}_{k}.csv'
+            noisy_csv(bag, str(path), seed=1000 + 10 * trial + k,
+                      noise={'yaw_rate': 0.005, 'lateral_acceleration': 0.05},
+                      offsets={'yaw_rate': 0.01})
+            records.append(str(path))
+        result = identify(records, base_car(DYNAMIC), names,
+                          outputs=['yaw_rate', 'lateral_acceleration'])
+        for n, v, ci in zip(result.names, result.values, result.ci95):
+            covered[n] += ci[0] <= truths[n] <= ci[1]
+            if n in DYNAMIC:
+                worst = max(worst, abs(v / truths[n] - 1.0))
+    assert all(c >= 17 for c in covered.values()), covered
+    assert worst < 0.01

@@ -5,7 +5,9 @@ Inputs, replayed as recorded: the steering-wheel angle (angle mode) or torque (t
 the speed. In angle mode the model's wheel reaches the commanded angle at the end of each
 physics step (integrate.py), so the command of step k, [k h, (k+1) h], is the measured angle
 at (k+1) h, linearly interpolated between samples: the simulated angle is then the measured one
-at every sample. A torque command is taken the same way. The speed follows its command by the
+at every sample. A torque is the command of the step that starts at its sample (the torque a
+vehicle_sim bag records at a step boundary is the one the next step applies), so step k takes
+the measured torque at k h. The speed follows its command by the
 first-order law of 5.11, dv/dt = (v_cmd - v)/tau_v, so the command is v + tau_v dv/dt of the
 measured speed (the car's speed then follows the record; tau_v the base car's).
 
@@ -112,7 +114,10 @@ class Experiment:
                 self._tables.clear()
             k = np.arange(self.n)
             ends = (k + 1) * self.h
-            steer = self._shifted(self.steer, ends, shift.steer_offset, shift.steer_delay)
+            # an angle is the state the step ends in; a torque sample is the command the
+            # recorder saw at the step's start (the one the step then applies)
+            at = ends if self.mode == model.MODE_ANGLE else k * self.h
+            steer = self._shifted(self.steer, at, shift.steer_offset, shift.steer_delay)
             v = self._shifted(self.speed, ends, shift.speed_offset, shift.speed_delay)
             dv = np.interp(ends + shift.speed_delay, self.t, np.gradient(self.speed, self.t))
             speed_cmd = v + self.tau_v * dv
