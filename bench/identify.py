@@ -4,14 +4,16 @@
     .venv/bin/python bench/identify.py [--config config/default.yaml] [--seconds 60]
                                        [--repeats 1]
 
-The record: --seconds of 100 Hz data (yaw rate, lateral acceleration, sideslip angle) of the
-config's car at 80 km/h under a random then a swept-sine steer, simulated at 1 kHz by
+The record: --seconds of 100 Hz data (yaw rate, lateral acceleration, sideslip angle,
+steering-wheel torque: with it the mass is told from the stiffnesses) of the config's car at
+80 km/h under a random then a swept-sine steer (about 3 m/s^2 at most), simulated at 1 kHz by
 model.run and written as a CSV with white noise (yaw rate 0.005 rad/s, lateral acceleration
-0.05 m/s^2, sideslip 0.002 rad). Four parameters start 20 % off the truth: both cornering
-stiffnesses, the yaw inertia and the mass.
+0.05 m/s^2, sideslip 0.002 rad, torque 0.05 N m). Four parameters start 20 % off the truth:
+both cornering stiffnesses, the yaw inertia and the mass.
 
 1. vehicle_sim.identify.identify on the CSV (noise given, so one pass: the restarts side by
-   side, the Jacobian from one batch simulation of the perturbed cars per iteration).
+   side, the Jacobian from one batch simulation of the perturbed cars per iteration); then
+   once more with the noise estimated from the residuals (the default: more passes).
 2. A plain fit: scipy.optimize.least_squares ('trf', the same bounds, weights and the same three
    starts one after another) whose residual function calls model.run once per evaluation and
    whose Jacobian is scipy's own 2-point differences (one model.run per unknown).
@@ -40,9 +42,10 @@ from vehicle_sim.identify.fit import START_FACTORS  # noqa: E402
 
 NAMES = ('tyres.cornering_stiffness_front', 'tyres.cornering_stiffness_rear',
          'vehicle.yaw_inertia', 'vehicle.mass')
-NOISE = {'yaw_rate': 0.005, 'lateral_acceleration': 0.05, 'sideslip_angle': 0.002}
+NOISE = {'yaw_rate': 0.005, 'lateral_acceleration': 0.05, 'sideslip_angle': 0.002,
+         'steering_wheel_torque': 0.05}
 OUTS = {'yaw_rate': model.Y_YAW_RATE, 'lateral_acceleration': model.Y_LAT_ACC,
-        'sideslip_angle': model.Y_SIDESLIP}
+        'sideslip_angle': model.Y_SIDESLIP, 'steering_wheel_torque': model.Y_SW_TORQUE}
 SPEED = 80.0 / 3.6
 
 
@@ -52,10 +55,10 @@ def profile(seconds: float, seed: int = 1) -> np.ndarray:
     rng = np.random.default_rng(seed)
     w = np.convolve(rng.standard_normal(len(t)), np.hanning(31) / np.hanning(31).sum(), 'same')
     half = t < seconds / 2
-    a = np.where(half, 0.03 * w / np.sqrt(np.mean(w ** 2)), 0.0)
+    a = np.where(half, 0.2 * w / np.sqrt(np.mean(w ** 2)), 0.0)
     tau = np.clip(t - seconds / 2, 0.0, None)
     f0, f1 = 0.2, 2.0
-    a += np.where(half, 0.0, 0.04 * np.sin(2 * math.pi * (f0 * tau + 0.5 * (f1 - f0)
+    a += np.where(half, 0.0, 0.25 * np.sin(2 * math.pi * (f0 * tau + 0.5 * (f1 - f0)
                                                            / (seconds / 2) * tau ** 2)))
     return a * np.clip(t - 1.0, 0.0, 1.0)
 
@@ -89,7 +92,7 @@ def write_csv(path: str, p, knots: np.ndarray, seed: int = 2) -> dict:
         w = csv.writer(f)
         w.writerow(['t', 'steering_wheel_angle', 'speed', *cols])
         for i in range(len(t)):
-            w.writerow([repr(t[i]), repr(knots[i]), repr(SPEED)]
+            w.writerow([repr(float(t[i])), repr(float(knots[i])), repr(SPEED)]
                        + [repr(float(cols[s][i])) for s in cols])
     return cols
 
@@ -147,8 +150,12 @@ def main() -> None:
             for n, v, s in zip(res.names, res.values, res.std):
                 print(f'    {n:34s} {v:12.6g}  truth {flat[n]:12.6g}  '
                       f'({(v / flat[n] - 1) * 100:+.3f} %, std {s if s is None else f"{s:.3g}"})')
-        flat_b = base.to_flat()
-        x0 = np.array([flat_b[n] for n in NAMES])
+        t0 = time.perf_counter()
+        res = identify([csv_path], base, list(NAMES))
+        t1 = time.perf_counter()
+        print(f'vehicle_sim.identify, noise estimated from the residuals (the default: passes '
+              f'until the weights settle): {t1 - t0:.2f} s wall; sigma '
+              + ', '.join(f'{s} {v:.4g}' for s, v in res.sigma.items()))
         starts = [np.ones(len(NAMES))] + [np.full(len(NAMES), f) for f in START_FACTORS]
         t0 = time.perf_counter()
         cost, nfev, values = plain_fit(base, knots, measured, starts)
@@ -158,7 +165,6 @@ def main() -> None:
         for n, v in zip(NAMES, values):
             print(f'    {n:34s} {v:12.6g}  truth {flat[n]:12.6g}  '
                   f'({(v / flat[n] - 1) * 100:+.3f} %)')
-        del x0
 
 
 if __name__ == '__main__':

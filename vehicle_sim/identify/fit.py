@@ -17,7 +17,8 @@ measured RMS, then sigma_s is the RMS of its residuals (at least NOISE_FLOOR of 
 RMS) and the fit is repeated from the last solution, until the sigmas settle (PASSES at most).
 Restarts: the first pass starts from the base values and from every car parameter times each
 of START_FACTORS (nuisances at 0), side by side in the same batch calls (gather.py); the lowest
-cost wins.
+cost wins. A restart that comes within SAME_BASIN of a start that has converged stops there: it
+is heading for the same minimum, and following it to the end would cost rounds of the batch.
 
 Uncertainty (uncertainty.py): covariance s^2 (J^T J)^-1 at the solution, s^2 the residual
 variance per degree of freedom.
@@ -50,6 +51,7 @@ PASSES = 4                   # fits at most (the first with restarts)
 SIGMA_SETTLED = 0.05         # relative change of every sigma_s that ends the passes
 START_FACTORS = (0.7, 1.4)   # the restarts: each car parameter times these (clipped to bounds)
 MAX_NFEV = 60                # residual evaluations per fit
+SAME_BASIN = 1e-3            # theta distance at which a restart joins a converged start
 TOLERANCE = 1e-10            # ftol, xtol and gtol of least_squares
 
 
@@ -69,6 +71,7 @@ class Fit:
         self.simulated = [i for i, u in enumerate(self.unknowns) if u.on_inputs]
         self.shifted = [i for i, u in enumerate(self.unknowns) if not u.on_inputs]
         self._packs: dict[bytes, Optional[np.ndarray]] = {}
+        self.sims0: Optional[list] = None
         self._lock = threading.Lock()
 
     # --- the values of a point ---
@@ -163,6 +166,8 @@ class Fit:
         jobs, where = self.jobs(points)
         results = run(jobs)
         sims = [[results[j][c] for j, c in at] for at in where]
+        if np.array_equal(theta, self.theta0):
+            self.sims0 = sims[0]            # the base car's runs, for the report
         r0 = self.residual(theta, sims[0])
         if r0 is None:
             why = next(f'{e.source}: {s.rejected}' for e, s in zip(self.experiments, sims[0])
@@ -214,11 +219,17 @@ class Solution:
     starts: list = field(default_factory=list)     # (start theta, end theta, cost) per start
 
 
+class _SameMinimum(Exception):
+    """A restart reached the neighbourhood of a minimum another start has converged to."""
+
+
 def solve(fit: Fit, starts: Sequence[np.ndarray], progress=None) -> Solution:
     """least_squares from every start, side by side (one thread each, their simulations
-    gathered); the solution of lowest cost."""
+    gathered); the solution of lowest cost. A restart that comes within SAME_BASIN (in theta)
+    of a start that has converged is stopped there: it is heading for the same minimum."""
     gatherer = Gatherer(fit.experiments, len(starts), progress)
     solutions: list = [None] * len(starts)
+    converged: list[np.ndarray] = []
 
     def one(k: int, theta0: np.ndarray) -> None:
         cache: dict[bytes, tuple] = {}
@@ -229,7 +240,11 @@ def solve(fit: Fit, starts: Sequence[np.ndarray], progress=None) -> Solution:
                 if len(cache) > 4:
                     cache.clear()
                 cache[key] = fit.evaluate(theta, gatherer.run)
-            return cache[key][0]
+            r = cache[key][0]
+            for c in list(converged):
+                if np.max(np.abs(np.asarray(theta) - c)) < SAME_BASIN and not cache[key][3]:
+                    raise _SameMinimum(theta, key)
+            return r
 
         def jac(theta):
             fun(theta)
@@ -246,10 +261,20 @@ def solve(fit: Fit, starts: Sequence[np.ndarray], progress=None) -> Solution:
             res = least_squares(fun, theta0, jac=jac, bounds=(fit.lower, fit.upper),
                                 method='trf', x_scale=1.0, ftol=TOLERANCE, xtol=TOLERANCE,
                                 gtol=TOLERANCE, max_nfev=MAX_NFEV)
-            fun(res.x)
-            r, J, sims, _ = cache[np.asarray(res.x, float).tobytes()]
+            if res.status > 0:
+                converged.append(np.array(res.x))
+            key = np.asarray(res.x, float).tobytes()
+            if key not in cache:
+                cache[key] = fit.evaluate(res.x, gatherer.run)
+            r, J, sims, _ = cache[key]
             solutions[k] = Solution(res.x, float(0.5 * r @ r), r, J, sims, int(res.status),
                                     str(res.message), int(res.nfev), k, res.active_mask)
+        except _SameMinimum as stop:
+            theta, key = stop.args
+            r, J, sims, _ = cache[key]
+            solutions[k] = Solution(np.array(theta), float(0.5 * r @ r), r, J, sims, 1,
+                                    'reached the minimum of another start', 0, k,
+                                    np.zeros(len(theta)))
         except BaseException as exc:     # re-raised below, in the caller's thread
             solutions[k] = exc
         finally:
@@ -321,8 +346,9 @@ def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base
         new = {s: noise.get(s, max(rms[s], NOISE_FLOOR * scales[s])) for s in signals}
         if all(abs(new[s] - fit.sigma[s]) <= SIGMA_SETTLED * fit.sigma[s] for s in signals):
             break
-        starts = solution.starts
+        starts, sims0 = solution.starts, fit.sims0
         fit = Fit(experiments, unknowns, base, new)
+        fit.sims0 = sims0
         solution = solve(fit, [solution.theta], progress)
         solution.starts = starts
     if solution.status <= 0:

@@ -199,9 +199,10 @@ def _traces(fit_, experiments, theta, sims) -> tuple[list, dict]:
     nrmse over all of them."""
     before_theta = fit_.theta0
     traces, pooled = [], {}
-    for e, sim in zip(experiments, sims):
+    for k, (e, sim) in enumerate(zip(experiments, sims)):
         _, trace = _compare(fit_, e, theta, sim)
-        start = e.simulate([fit_.pack(before_theta)], fit_.shift(before_theta, e))[0]
+        start = fit_.sims0[k] if fit_.sims0 is not None else \
+            e.simulate([fit_.pack(before_theta)], fit_.shift(before_theta, e))[0]
         if start.outputs is not None:
             trace.before = {s: e.predict(start.outputs, s) for s in e.outputs}
         traces.append(trace)
