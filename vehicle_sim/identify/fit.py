@@ -337,7 +337,14 @@ def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base
     scales = {s: signal_rms(experiments, s) or 1.0 for s in signals}
     sigma = {s: noise.get(s, scales[s]) for s in signals}
     fit = Fit(experiments, unknowns, base, sigma)
-    solution = solve(fit, start_points(fit), progress)
+    rounds = [0]                     # batch rounds over all passes, for the progress bar
+
+    def counted(k: int) -> None:
+        rounds[0] += 1
+        if progress is not None:
+            progress(rounds[0])
+
+    solution = solve(fit, start_points(fit), counted)
     notes = []
     for _ in range(PASSES - 1):
         if all(s in noise for s in signals):
@@ -349,7 +356,7 @@ def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base
         starts, sims0 = solution.starts, fit.sims0
         fit = Fit(experiments, unknowns, base, new)
         fit.sims0 = sims0
-        solution = solve(fit, [solution.theta], progress)
+        solution = solve(fit, [solution.theta], counted)
         solution.starts = starts
     if solution.status <= 0:
         notes.append(f'least_squares: {solution.message}')

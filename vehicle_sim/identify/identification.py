@@ -143,7 +143,7 @@ def identify(records: Sequence[str], params: 'str | Params', fit: Sequence[str],
     bar = Progress(_fit.MAX_NFEV, 'identify', enabled=progress)
     fit_, solution, notes = _fit.run_fit(experiments, unknowns, base, noise,
                                          lambda k: bar(min(k, bar.total - 1), f'{k} batch runs'))
-    bar(bar.total, f'{solution.nfev} residual evaluations')
+    bar(bar.total, 'done')
     bar.finish()
     values = fit_.values(solution.theta)
     judged = analyse(unknowns, values, solution.residual, solution.jacobian, solution.active)
