@@ -1,5 +1,6 @@
 """Records made by the project for the identification tests: open-loop runs of a known car
-through vehicle_sim's own Session into bags (simulate.write_bag), and noisy CSV copies.
+through vehicle_sim's own Session into bags (simulate.OpenLoop through
+ros.offline.record_inputs, as vehicle_sim_test run keeps its runs), and noisy CSV copies.
 
 The steering profiles are given at 100 Hz, the rate a steering robot or a logger has, and
 interpolated linearly in between: the wheel reaches each profile value at the end of its
@@ -13,6 +14,7 @@ import math
 
 import numpy as np
 
+from vehicle_sim.ros.offline import record_inputs
 from vehicle_sim.standard_tests import simulate
 from vehicle_sim.standard_tests.evaluate import read
 
@@ -52,13 +54,19 @@ def sweep(duration: float, amplitude: float, f0: float = 0.2, f1: float = 2.5,
     return amplitude * np.sin(phase) * (t >= at)
 
 
+def record(params, run: simulate.OpenLoop, bag: str) -> None:
+    """The open-loop run through vehicle_sim's Session into the new bag `bag` (as
+    vehicle_sim_test run keeps its runs)."""
+    p = simulate.run_params(params, run)
+    record_inputs(p, simulate.applied_inputs(p, run), str(bag))
+
+
 def write_bag(params, speed: float, profile: np.ndarray, bag: str) -> None:
     """The run of `profile` (rad at 100 Hz) at constant `speed` (m/s) into the bag `bag`."""
     t = knots((len(profile) - 1) / RATE)
     h = 1.0 / params.simulation.physics_rate_hz
-    run = simulate.OpenLoop(speed, float(t[-1]),
-                            lambda s: np.interp(s + h, t, profile))
-    simulate.write_bag(params, run, str(bag))
+    record(params, simulate.OpenLoop(speed, float(t[-1]),
+                                     lambda s: np.interp(s + h, t, profile)), bag)
 
 
 def noisy_csv(bag: str, path: str, seed: int, noise: dict, offsets: dict | None = None) -> None:

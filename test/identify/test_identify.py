@@ -206,7 +206,7 @@ def steady_circle_csv(tmp_path, seed: int = 5) -> str:
     """10 s on a steady circle at 80 km/h (2.4 deg road-wheel angle from the wheel, about
     3 m/s^2), from its first sample on, with noise on yaw rate, ay and sideslip."""
     from vehicle_sim import model
-    from vehicle_sim.standard_tests.simulate import record_inputs
+    from vehicle_sim.ros.offline import record_inputs
     p = truth()
     v, angle = 80.0 * KMH, 0.04 * p.steering.ratio
     x = model.initial_state(p, v)
@@ -238,7 +238,7 @@ def test_torque_input_drives_the_steering_system(tmp_path):
     """A record driven by the steering-wheel torque (free steering system): replayed in torque
     mode, the steering-wheel angle is an output, and the fit returns the truth (noise-free)."""
     from vehicle_sim.standard_tests import simulate
-    from helpers_identify import knots
+    from helpers_identify import knots, record
     p = truth()
     torque = random_steer(8.0, 1.5, seed=7)            # N m at 100 Hz
     t = knots(8.0)
@@ -246,7 +246,7 @@ def test_torque_input_drives_the_steering_system(tmp_path):
     run = simulate.OpenLoop(80.0 * KMH, 8.0, lambda s: np.interp(s, t, torque),
                             mode=simulate.TORQUE)
     bag = tmp_path / 'torque'
-    simulate.write_bag(p, run, str(bag))
+    record(p, run, str(bag))
     result = identify([str(bag)], base_car(STIFFNESSES), list(STIFFNESSES), input='torque')
     assert result.input_signal == 'steering_wheel_torque'
     assert 'steering_wheel_angle' in result.signals
