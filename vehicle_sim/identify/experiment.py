@@ -89,6 +89,7 @@ class Experiment:
                              *self.measured.items()]:
             if not np.all(np.isfinite(values)):
                 raise RecordError(f'{source}: signal {name} holds values that are not finite')
+        self.params = params          # the base car: its straight running starts every run
         self.h = 1.0 / params.simulation.physics_rate_hz
         self.tau_v = params.vehicle.speed_time_constant
         self.d = max(1, int(round(float(np.median(np.diff(self.t))) / self.h)))
@@ -127,10 +128,7 @@ class Experiment:
             commands[pre:, 0], commands[pre:, 1] = steer, speed_cmd
             v0 = float(self._shifted(self.speed, np.zeros(1), shift.speed_offset,
                                      shift.speed_delay)[0])
-            x0 = np.zeros(model.NX)
-            x0[model.X_SPEED] = v0
-            x0[model.X_MOTOR_SETTLED] = x0[model.X_RACK_REF_SETTLED] = \
-                x0[model.X_FEEDBACK_SETTLED] = 1.0
+            x0 = model.initial_state(self.params, v0)
             steer_index = model.U_SW_ANGLE if self.mode == model.MODE_ANGLE \
                 else model.U_SW_TORQUE
             u0 = model.inputs(mode=self.mode, speed=float(speed_cmd[0]))
