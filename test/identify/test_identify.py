@@ -170,7 +170,7 @@ def test_no_convergence_is_exit_2_nothing_written(bags, tmp_path, capsys, monkey
 
 def test_a_diverging_candidate_is_rejected_not_computed_with(bags):
     """In one batch call, a car above its critical speed (oversteer: 5.42) is rejected and the
-    car beside it gets exactly the outputs it gets alone."""
+    car beside it gets exactly the outputs it gets alone, in a model.run of its own."""
     from vehicle_sim import model
     from vehicle_sim.identify.experiment import Experiment, InputShift
     from vehicle_sim.standard_tests.evaluate import read
@@ -182,10 +182,13 @@ def test_a_diverging_candidate_is_rejected_not_computed_with(bags):
     assert critical_speed(bad) < 120.0 * KMH < critical_speed(good)
     series = read(bags['sweep120'], ['steering_wheel_angle', 'speed', 'yaw_rate'])
     e = Experiment('sweep120', series, good, 'steering_wheel_angle', ('yaw_rate',))
-    both = e.simulate([model.pack(good), model.pack(bad)], InputShift())
-    alone = e.simulate([model.pack(good)], InputShift())
+    both = e.simulate([model.pack(good), model.pack(bad)], InputShift(), batch=True)
+    alone = e.simulate([model.pack(good)], InputShift(), batch=False)
     assert both[1].outputs is None and both[1].rejected in ('unstable', 'diverged')
     assert np.array_equal(both[0].outputs, alone[0].outputs)
+    # one model.run per car (the path for a few cars) rejects the same car
+    singles = e.simulate([model.pack(good), model.pack(bad)], InputShift(), batch=False)
+    assert singles[1].outputs is None and np.array_equal(singles[0].outputs, alone[0].outputs)
 
 
 def test_a_rejected_start_does_not_break_the_fit(bags):

@@ -17,9 +17,10 @@ recording grid for a vehicle_sim bag: the interpolation then returns the recorde
 
 The run starts from straight running at the first measured speed, or, with `settle` > 0 s,
 from the state the car reaches under the first sample's inputs held for that long (a record
-that starts on a steady circle). Every candidate runs in one call of
-model.run_batch_outputs (a batch equals its single runs bit for bit, so grouping never changes
-a result); a candidate the model flags (validity.model_verdict: diverged, above its critical
+that starts on a steady circle). The candidates of a call run in one call of
+model.run_batch_outputs, or, fewer than BATCH_FROM of them, in one model.run each (a batch
+equals its single runs bit for bit, so neither the grouping nor the choice changes a result:
+tested); a candidate the model flags (validity.model_verdict: diverged, above its critical
 speed) is returned as rejected, never as numbers.
 """
 from __future__ import annotations
@@ -42,6 +43,10 @@ OUTPUT_INDEX = {'yaw_rate': model.Y_YAW_RATE, 'lateral_acceleration': model.Y_LA
                 'steering_wheel_angle': model.Y_SW_ANGLE, 'speed': model.Y_SPEED}
 ANGLE_INPUT, TORQUE_INPUT = 'steering_wheel_angle', 'steering_wheel_torque'
 MIN_SAMPLES = 10
+# from this many cars one batch call costs less than a model.run per car: a block computes its
+# 64 lanes whatever number is used, and costs about as much as 11-17 single runs
+# (BENCHMARKS.md, Identification)
+BATCH_FROM = 16
 
 
 class RecordError(InvalidInput):
@@ -138,10 +143,12 @@ class Experiment:
         return self._tables[shift]
 
     # --- simulation ---
-    def simulate(self, cars: Sequence[Optional[np.ndarray]], shift: InputShift
-                 ) -> list[Simulated]:
+    def simulate(self, cars: Sequence[Optional[np.ndarray]], shift: InputShift,
+                 batch: Optional[bool] = None) -> list[Simulated]:
         """The outputs of every car (a packed parameter vector, or None: a rejected car) on
-        the recording grid, in one batch call."""
+        the recording grid: in one batch call (`batch` True, or None and at least BATCH_FROM
+        cars), else one model.run per car (False, or fewer cars: a batch block computes its
+        64 lanes however few are used). Both give the same numbers bit for bit."""
         out: list[Simulated] = [Simulated(None, 'the parameters are not a valid car')
                                 if P is None else Simulated(None) for P in cars]
         live = [j for j, P in enumerate(cars) if P is not None]
@@ -150,12 +157,19 @@ class Experiment:
         x0, u0, commands, commanded = self.table(shift)
         n = len(live)
         X = np.tile(x0, (n, 1))
-        U = np.tile(u0, (n, 1))
         P = np.stack([cars[j] for j in live])
         total = self.pre_rows + self.rows
         Y = np.empty((n, total, len(self._index)))
-        model.run_batch_outputs(X, U, P, self.h, total * self.d, Y, self.d, self._index,
-                                commands, commanded)
+        if batch or (batch is None and n >= BATCH_FROM):
+            model.run_batch_outputs(X, np.tile(u0, (n, 1)), P, self.h, total * self.d, Y,
+                                    self.d, self._index, commands, commanded)
+        else:
+            U = np.tile(u0, (total * self.d, 1))
+            U[:, commanded] = commands
+            rows = np.empty((total, model.NY))
+            for i in range(n):
+                model.run(X[i], U, P[i], self.h, total * self.d, rows, self.d)
+                Y[i] = rows[:, self._index]
         y0 = np.empty(model.NY)
         for i, j in enumerate(live):
             if self.pre_rows:

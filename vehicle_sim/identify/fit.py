@@ -12,8 +12,9 @@ A candidate the model rejects (a parameter set params refuses, or a run the mode
 diverged or above its critical speed: validity.model_verdict) gets the residual of a car that
 predicts nothing, times PENALTY: large and finite, so the trust region steps back, never stops.
 
-Weights: sigma_s as given, else from the residuals: a first pass weights each signal by its
-measured RMS, then sigma_s is the RMS of its residuals (at least NOISE_FLOOR of the signal's
+Weights: sigma_s as given, else from the residuals: a first pass weights each signal by the
+noise its second differences show (difference_noise), then sigma_s is the RMS of its
+residuals (at least NOISE_FLOOR of the signal's
 RMS) and the fit is repeated from the last solution, until the sigmas settle (PASSES at most).
 Restarts: the first pass starts from the base values and from every car parameter times each
 of START_FACTORS (nuisances at 0), side by side in the same batch calls (gather.py); the lowest
@@ -317,6 +318,15 @@ def signal_rms(experiments: Sequence[Experiment], signal: str) -> float:
     return float(np.sqrt(np.mean(values ** 2)))
 
 
+def difference_noise(experiments: Sequence[Experiment], signal: str) -> float:
+    """A first estimate of a signal's white noise from its second differences, std(diff2 y) /
+    sqrt(6) (white noise n has var(n[i+1] - 2 n[i] + n[i-1]) = 6 sigma^2): the noise of a
+    smooth signal sampled fast (at 100 Hz a car's response bends little from one sample to the
+    next), an upper bound otherwise."""
+    d = np.concatenate([np.diff(e.measured[signal], 2) for e in experiments])
+    return float(np.std(d) / np.sqrt(6.0)) if len(d) else 0.0
+
+
 def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
     """The RMS of each signal's residual (SI units) over every record at the solution."""
     sums: dict[str, list] = {}
@@ -335,7 +345,8 @@ def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base
     """The passes (module docstring): returns the final problem, its solution and notes."""
     signals = sorted({s for e in experiments for s in e.outputs})
     scales = {s: signal_rms(experiments, s) or 1.0 for s in signals}
-    sigma = {s: noise.get(s, scales[s]) for s in signals}
+    sigma = {s: noise.get(s, max(difference_noise(experiments, s), NOISE_FLOOR * scales[s]))
+             for s in signals}
     fit = Fit(experiments, unknowns, base, sigma)
     rounds = [0]                     # batch rounds over all passes, for the progress bar
 
