@@ -29,7 +29,7 @@ PROG = 'vehicle_sim_identify'
 def _parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog=PROG, description='Identify a car from its measurements: fit '
                        'parameters to recorded bags or CSV files (weighted least squares), '
-                       'with standard errors, 95 %% intervals and identifiability warnings.')
+                       'with standard errors, 95 % intervals and identifiability warnings.')
     p.add_argument('records', nargs='+', metavar='BAG', help='bags or CSV files to fit')
     p.add_argument('--params', required=True, metavar='BASE.yaml',
                    help='the base car (a params file); the fit starts from its values')
