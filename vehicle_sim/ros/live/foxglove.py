@@ -7,11 +7,17 @@ same schemas the bags carry), so a client decodes exactly the bytes DDS carries.
 logged only while a client subscribes to their channel (no cost otherwise), with log time = the
 message's simulation time. The server advertises the `time` capability and broadcasts simulation
 time (so Foxglove's clock follows /clock: real time, free running or lockstep alike).
+
+foxglove-sdk speaks the Foxglove WebSocket protocol v1 under the subprotocol name
+`foxglove.sdk.v1` only; Foxglove's own client library, foxglove_bridge's clients and Lichtblick
+ask for `foxglove.websocket.v1`. So the sdk listens on a private loopback port and a
+SubprotocolFront (subprotocols.py) serves the public one, accepting both names.
 """
 from __future__ import annotations
 
 from ... import msg_definitions
 from ...params import ParameterError
+from .subprotocols import SubprotocolFront
 
 
 class FoxgloveServer:
@@ -25,9 +31,17 @@ class FoxgloveServer:
                                  'is not installed (pip install foxglove-sdk)') from None
         self._fg = foxglove
         self.context = foxglove.Context()
-        self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context,
-                                            capabilities=[foxglove.Capability.Time])
-        self.port = self.server.port
+        # the public port first: one that is taken fails here, before the sdk starts
+        self.front = SubprotocolFront(host, port)
+        try:
+            self.server = foxglove.start_server(name=name, host='127.0.0.1', port=0,
+                                                context=self.context,
+                                                capabilities=[foxglove.Capability.Time])
+        except BaseException:
+            self.front.close()
+            raise
+        self.front.start(('127.0.0.1', self.server.port))
+        self.port = self.front.port
         self._channels: dict[str, object] = {}
 
     def add_channel(self, topic: str, type_name: str) -> None:
@@ -52,4 +66,5 @@ class FoxgloveServer:
     def close(self) -> None:
         for channel in self._channels.values():
             channel.close()
+        self.front.close()
         self.server.stop()
