@@ -1,8 +1,59 @@
+import os
+import subprocess
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop
+from setuptools.command.install import install
 
 package_name = 'vehicle_sim'
+
+# The installed package's first start should load the model's kernels, not compile them (~20-40
+# s of silence): after installing, compile them once into the install's own numba cache
+# (vehicle_sim/installation/kernels.py). colcon builds through these commands (install; develop
+# with --symlink-install); a wheel (pip install .) has no post-install step: there the one-time
+# command is vehicle_sim_compile. A failure here never fails the build (the node then compiles
+# at its first start and says so); VEHICLE_SIM_COMPILE=0 skips it.
+_COMPILE = """import sys
+sys.path.insert(0, sys.argv[1])
+import vehicle_sim
+if not vehicle_sim.__file__.startswith(sys.argv[1]):
+    sys.exit('imported ' + vehicle_sim.__file__ + ', not the installed package')
+from vehicle_sim.installation import kernels
+print('vehicle_sim: node kernels compiled into ' + ', '.join(kernels.cache_dirs()) + ' in %.1f s'
+      % kernels.compile_node_kernels(), flush=True)
+"""
+
+
+def _compile_kernels(lib_dir: str) -> None:
+    if os.environ.get('VEHICLE_SIM_COMPILE', '1') == '0':
+        return
+    print(f'vehicle_sim: compiling the model kernels into {lib_dir} (numba, once per install)',
+          flush=True)
+    try:
+        result = subprocess.run([sys.executable, '-c', _COMPILE, os.path.abspath(lib_dir)],
+                                cwd=os.path.abspath(lib_dir), timeout=900)
+        failed = result.returncode != 0
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        print(f'vehicle_sim: {exc}', flush=True)
+        failed = True
+    if failed:
+        print('vehicle_sim: the kernels were not compiled now; the first start of the node will '
+              'compile them (or run vehicle_sim_compile once)', flush=True)
+
+
+class InstallAndCompile(install):
+    def run(self):
+        super().run()
+        _compile_kernels(self.install_lib)
+
+
+class DevelopAndCompile(develop):
+    def run(self):
+        super().run()
+        if not self.uninstall:
+            _compile_kernels(os.path.dirname(os.path.abspath(__file__)))
 
 setup(
     name=package_name,
@@ -19,6 +70,7 @@ setup(
                       'matplotlib', 'pyarrow', 'dask[distributed]'],
     extras_require={'live': ['foxglove-sdk']},     # the Foxglove server (foxglove.port > 0)
     zip_safe=True,
+    cmdclass={'install': InstallAndCompile, 'develop': DevelopAndCompile},
     maintainer='vehicle_sim developers',
     maintainer_email='vehicle-sim@example.org',
     description='Real-time linear single-track vehicle and steering-system simulator for ROS 2.',
@@ -31,6 +83,7 @@ setup(
             'vehicle_sim_bag = vehicle_sim.bags.cli:main',
             'vehicle_sim_test = vehicle_sim.standard_tests.cli:main',
             'vehicle_sim_sweep = vehicle_sim.sweep.cli:main',
+            'vehicle_sim_compile = vehicle_sim.installation.kernels:main',
         ],
         # the closed-loop testing kit (docs/testing.md): fixtures vehicle_sim_node, ...
         'pytest11': ['vehicle_sim = vehicle_sim.testing.plugin'],

@@ -36,26 +36,16 @@ def console_scripts() -> dict[str, str]:
 
 @pytest.fixture(scope='module')
 def install(tmp_path_factory):
-    """colcon build of a copy of the sources; returns the install base."""
+    """colcon build of a copy of the sources; returns the install base. setup.py's install hook
+    compiles the node's kernels into the install tree (20-40 s here, or minutes under load)."""
     work = tmp_path_factory.mktemp('colcon')
     src = work / 'src' / 'vehicle_sim'
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*NOT_SOURCES))
     result = subprocess.run(
         [str(COLCON), '--log-base', str(work / 'log'), 'build', '--base-paths', str(work / 'src'),
          '--build-base', str(work / 'build'), '--install-base', str(work / 'install')],
-        cwd=work, capture_output=True, text=True, timeout=120)
+        cwd=work, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout + result.stderr
-    # Seed the installed package with the source tree's numba cache (the kernels' is in
-    # vehicle_sim/model/__pycache__). numba keys a cache entry by a hash of the sources
-    # (vehicle_sim/model/kernel_cache.py), which the install copies unchanged, so the node starts
-    # in seconds instead of compiling its kernels (30-40 s on a busy 2-core machine; a user pays
-    # that once, at the first run after installing). Stale entries are simply recompiled.
-    site = work / 'install/vehicle_sim/lib' / f'python{sys.version_info[0]}.' \
-        f'{sys.version_info[1]}' / 'site-packages/vehicle_sim'
-    for cached in (ROOT / 'vehicle_sim').glob('**/__pycache__/*.nb[ci]'):
-        target = site / cached.relative_to(ROOT / 'vehicle_sim')
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(cached, target)
     return work / 'install'
 
 
@@ -96,7 +86,27 @@ def test_sourced_environment_finds_the_installed_package(install):
     assert result.returncode == 0 and '--amplitude-deg' in result.stdout, result.stderr
 
 
+def site_packages(install: pathlib.Path) -> pathlib.Path:
+    return install / 'vehicle_sim/lib' / f'python{sys.version_info[0]}.' \
+        f'{sys.version_info[1]}' / 'site-packages/vehicle_sim'
+
+
+def test_build_compiled_the_kernels_into_the_install_tree(install):
+    """The install's own numba cache: the node's kernels, stamped for the installed sources."""
+    cached = subprocess.run([sys.executable, '-c', 'import sys; sys.path.insert(0, sys.argv[1]); '
+                             'import vehicle_sim; from vehicle_sim.installation import kernels; '
+                             'print(vehicle_sim.__file__, kernels.node_kernels_cached(), '
+                             '*kernels.cache_dirs())', str(site_packages(install).parent)],
+                            capture_output=True, text=True, check=True).stdout.split()
+    assert cached[0].startswith(str(site_packages(install))), cached
+    assert cached[1] == 'True', cached
+    assert all(d.startswith(str(site_packages(install))) for d in cached[2:]), cached
+    assert list((site_packages(install) / 'model/__pycache__').glob('*.nbi'))
+
+
 def test_installed_node_publishes(install):
+    """As `ros2 run vehicle_sim vehicle_sim_node` (no params file): the installed default car,
+    its kernels loaded from the build's cache (no compile said at the start)."""
     from std_msgs.msg import Float64
 
     env = sourced_env(install)
@@ -105,7 +115,7 @@ def test_installed_node_publishes(install):
     share = install / 'vehicle_sim/share/vehicle_sim'
     node = subprocess.Popen(
         [str(install / 'vehicle_sim/lib/vehicle_sim/vehicle_sim_node'), '--ros-args',
-         '--params-file', str(share / 'config/default.yaml'), '-p', 'real_time_factor:=0.0'],
+         '-p', 'real_time_factor:=0.0'],
         env=env, cwd=install, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ros = RosRunner()
     try:
@@ -120,4 +130,7 @@ def test_installed_node_publishes(install):
         except subprocess.TimeoutExpired:
             node.kill()
             raise
-    assert rc == 0, node.stdout.read()
+    log = node.stdout.read()
+    assert rc == 0, log
+    assert f'no --params-file given: the default car, {share / "config/default.yaml"}' in log, log
+    assert 'compiling' not in log, log

@@ -36,12 +36,10 @@ def warm_node() -> None:
     one car at a time, model.run); model.step, which the tests call (and which compiles its own
     run with literal arguments)."""
     from vehicle_sim import model, params
-    from vehicle_sim.session import Session
+    from vehicle_sim.installation import kernels
     from vehicle_sim.sweep import procedures
+    kernels.compile_node_kernels()      # what vehicle_sim_compile and colcon's build hook do
     p = params.load(str(CONFIG))
-    session = Session(p)
-    session.warm_up()
-    session.run_steps(2 * session.decimation)
     model.step(model.initial_state(p, 20.0), model.inputs(model.MODE_ANGLE, speed=20.0),
                model.pack(p), 1.0 / p.simulation.physics_rate_hz)
     procedures.run_rows({'test': 'characteristics', 'options': {}, 'base': _base(),

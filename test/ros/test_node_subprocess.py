@@ -152,3 +152,29 @@ def test_sigterm_while_starting_or_idle_exits_cleanly(delay):
     code, err = stop(proc, signal.SIGTERM)
     assert code == 0 and 'Traceback' not in err, err
 
+
+
+def test_without_params_file_runs_the_installed_default_car(ros, tmp_path):
+    """`vehicle_sim_node` with no --params-file (as `ros2 run vehicle_sim vehicle_sim_node`):
+    the installed config/default.yaml, logged, and the default car's closed-form steady state.
+    Started in an empty folder, so no relative config/ can be what it found."""
+    proc = subprocess.Popen([str(EXE), '--ros-args', *FAST], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        probe = ros.probe('probe_default', {'yaw_rate': Float64, '/clock': Clock,
+                                            'steering_wheel_angle': Float64})
+        dH = math.radians(30)
+        drive(probe, '', dH)
+        t = sim_time(probe)
+        wait_for(lambda: sim_time(probe) > t + 8.0, 30)
+        assert close(probe.last['yaw_rate'].data, steady_state(P, V, sw_angle=dH)[0])
+        ros.remove(probe.node)
+    finally:
+        code, err = stop(proc, signal.SIGINT)
+    assert code == 0, err
+    said = [line for line in err.splitlines() if 'no --params-file given: the default car, '
+            in line]
+    assert len(said) == 1, err
+    used = pathlib.Path(said[0].split('the default car, ', 1)[1].strip())
+    assert used.name == 'default.yaml' and used.is_file()
+    assert used.read_bytes() == (CONFIG / 'default.yaml').read_bytes()

@@ -54,9 +54,11 @@ from .lockstep import Lockstep, LockstepPeriods  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .. import cli  # noqa: E402
 from ..errors import VehicleSimError  # noqa: E402
+from ..installation.kernels import COMPILE_ESTIMATE, cache_dirs, node_kernels_cached  # noqa: E402
 from ..params import ParameterError  # noqa: E402
 from .pacing import PacingLoop  # noqa: E402
-from .params_bridge import NODE_NAME, ParamsBridge, precheck  # noqa: E402
+from .params_bridge import (NODE_NAME, ParamsBridge, precheck,  # noqa: E402
+                            with_default_params_file)
 from .publishers import OutputPublishers  # noqa: E402
 from ..bags.cdr import float64_data  # noqa: E402
 from ..reference_path import PathError, ReferencePath  # noqa: E402
@@ -124,7 +126,7 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                                status_name=f'{self.get_fully_qualified_name()}: simulation',
                                on_recorder_error=self.get_logger().error)
         self.session.recorder_error = recorder_error
-        self.session.warm_up()
+        self._warm_up()
         # live view (vehicle_sim.ros.live): markers, URDF, joint_states, /tf, a Foxglove server
         self.live = LiveView(self, self.session, {pub.topic_name: OUTPUT_TOPICS[name][1]
                                                   for name, pub in self._pubs.items()})
@@ -156,6 +158,20 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self._init_pacing()     # statistics, scheduling, the thread
+
+    def _warm_up(self) -> None:
+        """The kernels loaded (or compiled) before the first period; a compile said at the start,
+        as the node is silent meanwhile (vehicle_sim.installation.kernels)."""
+        cached = node_kernels_cached()
+        if cached is False:
+            self.get_logger().info(
+                "compiling the model's kernels (numba; once per install, "
+                f'{COMPILE_ESTIMATE}; `vehicle_sim_compile` does it ahead of a start)')
+        t0 = time.perf_counter()
+        self.session.warm_up()
+        if cached is False:
+            self.get_logger().info(f'kernels compiled in {time.perf_counter() - t0:.1f} s, '
+                                   'cached in ' + ', '.join(cache_dirs()))
 
     # ----- recorder -----
     def _open_recorder(self):
@@ -263,13 +279,14 @@ def _fail(message: str) -> int:
     return cli.EXIT_USAGE
 
 
-USAGE = """usage: vehicle_sim_node [-h] --ros-args --params-file FILE [-p NAME:=VALUE ...]
+USAGE = """usage: vehicle_sim_node [-h] [--ros-args --params-file FILE] [-p NAME:=VALUE ...]
                         [-r __ns:=/car2] [-r __node:=NAME]
 
 Simulate a car's lateral dynamics and steering system in real time (ROS 2 node `vehicle_sim`).
 
   --params-file FILE   the car (config/default.yaml, complex.yaml, power_assist.yaml, ...);
-                       required parameters: mass, inertia, geometry, stiffnesses, trails
+                       required parameters: mass, inertia, geometry, stiffnesses, trails;
+                       without one, the installed config/default.yaml (logged at start)
   -p NAME:=VALUE       override one parameter, e.g. -p real_time_factor:=0.0 -p record:=true
   -r __ns:=/car2       a second car (it leaves /clock to the first unless -p publish_clock:=true)
 
@@ -312,8 +329,9 @@ def run(argv: list[str]) -> int:
         print(USAGE)
         return 0
     try:
+        argv, default_file = with_default_params_file(list(argv))
         source, file_values = precheck(argv)
-    except ParameterError as exc:
+    except VehicleSimError as exc:
         return _fail(str(exc))
     try:
         runtime.init(argv)
@@ -332,6 +350,8 @@ def run(argv: list[str]) -> int:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))
+        if default_file is not None:
+            node.get_logger().info(f'no --params-file given: the default car, {default_file}')
         executor = _executor_for()
         executor.add_node(node)
         node.start()

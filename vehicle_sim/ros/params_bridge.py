@@ -4,6 +4,7 @@ double arrays), and vehicle_sim's own params-file reading in front of rcl's.
 * `precheck(argv)`: the --params-file files read with vehicle_sim's loader before rclpy starts
   (one-line errors naming the parameter), and the values of the sections rcl would not match
   (a bare `vehicle_sim:` section under a namespace, so one file serves every `-r __ns:=/carN`).
+* `with_default_params_file(argv)`: without a --params-file, the installed config/default.yaml.
 * `ParamsBridge`, a part of VehicleSimNode: declares the parameters with their descriptors
   (what `ros2 param describe` shows: unit, range, choices, read-only for the start-up-only ones),
   coerces ints to doubles for double parameters, refuses read-only changes in vehicle_sim's
@@ -18,6 +19,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.parameter import Parameter
 
 from .. import params as params_mod
+from ..installation.share import default_params_file
 from ..params import SCHEMA, SPECS
 from ..session import STARTUP_ONLY
 
@@ -172,6 +174,20 @@ def _arg_values(argv: list[str], flag: str) -> list[str]:
         elif in_ros and arg == flag and i + 1 < len(argv):
             out.append(argv[i + 1])
     return out
+
+
+def with_default_params_file(argv: list[str]) -> tuple[list[str], str | None]:
+    """argv with the installed default car (config/default.yaml of this install) as the first
+    --params-file when argv names none, as ROS users expect of a node with defaults; the file
+    comes first among the ROS arguments, so every -p given still overrides it. Returns (argv,
+    the file added or None)."""
+    if _arg_values(argv, '--params-file'):
+        return argv, None
+    path = str(default_params_file())
+    if '--ros-args' in argv:
+        i = argv.index('--ros-args') + 1
+        return argv[:i] + ['--params-file', path] + argv[i:], path
+    return argv + ['--ros-args', '--params-file', path], path
 
 
 def precheck(argv: list[str]) -> tuple[str, dict]:
