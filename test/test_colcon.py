@@ -18,8 +18,15 @@ from conftest import RosRunner, wait_for
 pytestmark = pytest.mark.slow          # a colcon build of the package first
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 COLCON = pathlib.Path(sys.executable).parent / 'colcon'
-NOT_SOURCES = ('.git', '.venv', 'build', 'install', 'log', 'bags', '__pycache__', '*.egg-info',
-               '.pytest_cache', '.hypothesis')
+NOT_SOURCES = ('.git', '.venv', 'build', 'install', 'log', 'bags', '.pytest_cache', '.hypothesis')
+# (at the top only: vehicle_sim/bags is source. Left out, the installed node still ran, with the
+# checkout's vehicle_sim.bags, through the editable install's import finder.)
+EVERYWHERE = shutil.ignore_patterns('__pycache__', '*.egg-info')
+
+
+def not_sources(folder: str, names: list[str]) -> set[str]:
+    top = {n for n in names if n in NOT_SOURCES} if pathlib.Path(folder) == ROOT else set()
+    return top | EVERYWHERE(folder, names)
 
 
 def console_scripts() -> dict[str, str]:
@@ -40,7 +47,7 @@ def install(tmp_path_factory):
     compiles the node's kernels into the install tree (20-40 s here, or minutes under load)."""
     work = tmp_path_factory.mktemp('colcon')
     src = work / 'src' / 'vehicle_sim'
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*NOT_SOURCES))
+    shutil.copytree(ROOT, src, ignore=not_sources)
     result = subprocess.run(
         [str(COLCON), '--log-base', str(work / 'log'), 'build', '--base-paths', str(work / 'src'),
          '--build-base', str(work / 'build'), '--install-base', str(work / 'install')],

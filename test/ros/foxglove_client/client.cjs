@@ -78,4 +78,4 @@ function run(ws) {
   });
 }
 
-connect(Date.now() + 60000);
+connect(Date.now() + 120000);   // a node starting on a loaded machine
