@@ -12,8 +12,8 @@ package_name = 'vehicle_sim'
 # The installed package's first start should load the model's kernels, not compile them (~20-40
 # s of silence): after installing, compile them once into the install's own numba cache
 # (vehicle_sim/installation/kernels.py). colcon builds through these commands (install; develop
-# with --symlink-install); a wheel (pip install .) has no post-install step: there the one-time
-# command is vehicle_sim_compile. A failure here never fails the build (the node then compiles
+# with --symlink-install; neither passes --root); a wheel (pip install .) has no post-install
+# step: there the one-time command is vehicle_sim_compile. A failure here never fails the build (the node then compiles
 # at its first start and says so); VEHICLE_SIM_COMPILE=0 skips it.
 _COMPILE = """import sys
 sys.path.insert(0, sys.argv[1])
@@ -46,7 +46,10 @@ def _compile_kernels(lib_dir: str) -> None:
 class InstallAndCompile(install):
     def run(self):
         super().run()
-        _compile_kernels(self.install_lib)
+        # an install into a staging root (bdist_wheel, a Debian package's --root) is not where
+        # the package will run, and a cache made there would be this CPU's in a package for any
+        if self.root is None:
+            _compile_kernels(self.install_lib)
 
 
 class DevelopAndCompile(develop):

@@ -44,7 +44,7 @@ def console_scripts() -> dict[str, str]:
 @pytest.fixture(scope='module')
 def install(tmp_path_factory):
     """colcon build of a copy of the sources; returns the install base. setup.py's install hook
-    compiles the node's kernels into the install tree (20-40 s here, or minutes under load)."""
+    compiles the node's kernels into the install tree (~40 s of CPU; minutes under load)."""
     work = tmp_path_factory.mktemp('colcon')
     src = work / 'src' / 'vehicle_sim'
     shutil.copytree(ROOT, src, ignore=not_sources)

@@ -1,8 +1,7 @@
 """numba's on-disk cache of the kernels the node runs: is it filled, and fill it.
 
-numba compiles vehicle_sim's model kernels (model.run, model.outputs) at their first call, ~20-40 s
-on a two-core machine, and keeps them in `vehicle_sim/model/__pycache__/*.nbi, *.nbc` beside the
-sources (model/kernel_cache.py: stamped by the hashes of every kernel source, and keyed by the
+numba compiles vehicle_sim's model kernels (model.run, model.outputs) at their first call (about
+40 s of CPU), and keeps them in `vehicle_sim/model/__pycache__/*.nbi, *.nbc` beside the sources (model/kernel_cache.py: stamped by the hashes of every kernel source, and keyed by the
 CPU), so a later start loads them in well under a second. The cache belongs to the install: a
 colcon build fills it in the install tree (setup.py's install and develop commands run
 `compile_node_kernels` on the installed package), bootstrap fills the checkout's; a wheel has no
@@ -16,9 +15,9 @@ from __future__ import annotations
 import sys
 import time
 
-# what a first start costs without the cache (the node's log says it; measured by
-# bench/first_start.py: 22.7 s on two shared cores, up to ~40 s under load)
-COMPILE_ESTIMATE = 'about 20-40 s on two cores'
+# what a first start costs without the cache (the node's log says it; bench/first_start.py
+# --pip: 42 s of the node's CPU, 138 s wall at load 13 on two cores; 22.7 s wall measured before)
+COMPILE_ESTIMATE = 'about 20-45 s on an idle core, minutes under load'
 
 
 def _node_kernels():
