@@ -157,7 +157,7 @@ class Experiment:
         x0, u0, commands, commanded = self.table(shift)
         n = len(live)
         X = np.tile(x0, (n, 1))
-        P = np.stack([cars[j] for j in live])
+        P = np.stack([c for c in cars if c is not None])     # the cars of `live`, in order
         total = self.pre_rows + self.rows
         Y = np.empty((n, total, len(self._index)))
         if batch or (batch is None and n >= BATCH_FROM):

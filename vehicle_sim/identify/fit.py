@@ -145,7 +145,9 @@ class Fit:
     def jobs(self, points) -> tuple[list, list]:
         """The batch jobs of the points: per record and input table one job, and where each
         point's cars went ((job, car) per record)."""
-        jobs, where, index = [], [], {}
+        jobs: list[tuple[int, object, list]] = []
+        where: list[list[tuple[int, int]]] = []
+        index: dict[tuple, int] = {}
         for _, _, p in points:
             P = self.pack(p)
             at = []
@@ -209,9 +211,9 @@ def _difference(r0: np.ndarray, sides: dict) -> np.ndarray:
 class Solution:
     theta: np.ndarray
     cost: float
-    residual: np.ndarray
-    jacobian: np.ndarray
-    sims: list
+    residual: Optional[np.ndarray]     # None (and jacobian, sims) where the start car is rejected
+    jacobian: Optional[np.ndarray]
+    sims: Optional[list]
     status: int
     message: str
     nfev: int
@@ -330,11 +332,13 @@ def difference_noise(experiments: Sequence[Experiment], signal: str) -> float:
 def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
     """The RMS of each signal's residual (SI units) over every record at the solution."""
     sums: dict[str, list] = {}
+    residual = solution.residual
+    assert residual is not None, 'run_fit returns a start that ran (a finite cost)'
     i = 0
     for e in fit.experiments:
         for s in e.outputs:
             n = len(e.t)
-            part = solution.residual[i:i + n] * fit.sigma[s]
+            part = residual[i:i + n] * fit.sigma[s]
             sums.setdefault(s, []).append(part)
             i += n
     return {s: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for s, v in sums.items()}

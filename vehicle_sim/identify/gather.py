@@ -27,7 +27,7 @@ class Gatherer:
         self.active = members
         self.cv = threading.Condition()
         self.pending: dict[Hashable, list[Job]] = {}
-        self.results: dict[Hashable, object] = {}
+        self.results: dict[Hashable, list[list[Simulated]] | BaseException] = {}
         self.generation = 0
         self.rounds = 0
         self.progress = progress
@@ -61,7 +61,7 @@ class Gatherer:
             for member, jobs in self.pending.items():
                 for n, (e, shift, cars) in enumerate(jobs):
                     groups.setdefault((e, shift), []).append((member, n, cars))
-            out = {m: [None] * len(jobs) for m, jobs in self.pending.items()}
+            out: dict[Hashable, list] = {m: [None] * len(jobs) for m, jobs in self.pending.items()}
             for (e, shift), parts in groups.items():
                 cars = [P for _, _, c in parts for P in c]
                 sims = self.experiments[e].simulate(cars, shift)

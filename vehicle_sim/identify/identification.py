@@ -146,6 +146,8 @@ def identify(records: Sequence[str], params: 'str | Params', fit: Sequence[str],
     bar(bar.total, 'done')
     bar.finish()
     values = fit_.values(solution.theta)
+    assert solution.residual is not None and solution.jacobian is not None, \
+        'run_fit returns a start that ran (a finite cost)'
     judged = analyse(unknowns, values, solution.residual, solution.jacobian, solution.active)
     converged = solution.status > 0
     car = fit_.car(solution.theta)
@@ -198,7 +200,8 @@ def _traces(fit_, experiments, theta, sims) -> tuple[list, dict]:
     """The fitted records before (base car) and after the fit, and each signal's rms and
     nrmse over all of them."""
     before_theta = fit_.theta0
-    traces, pooled = [], {}
+    traces = []
+    pooled: dict[str, tuple[list, list]] = {}    # signal -> (residuals, measured) per record
     for k, (e, sim) in enumerate(zip(experiments, sims)):
         _, trace = _compare(fit_, e, theta, sim)
         start = fit_.sims0[k] if fit_.sims0 is not None else \
@@ -220,7 +223,7 @@ def _traces(fit_, experiments, theta, sims) -> tuple[list, dict]:
 def _start_notes(fit_, solution) -> list[str]:
     """A warning where two starts ended at different points of nearly the same cost (the data
     then have more than one minimum within the noise)."""
-    out = []
+    out: list[str] = []
     if not solution.starts:
         return out
     win = min(range(len(solution.starts)), key=lambda k: solution.starts[k][2])

@@ -95,7 +95,8 @@ def analyse(unknowns: list[Unknown], values: np.ndarray, residual: np.ndarray,
             warnings.append(f'{u.name} = {values[i]:.6g} sits on its bound {bound:g}: the data '
                             'push it out of its range; not identified')
     t = float(stats.t.ppf(0.975, dof))
-    out_std, out_ci = [], []
+    out_std: list[float | None] = []        # None where the parameter is not determined
+    out_ci: list[list[float] | None] = []
     for i in range(n):
         if identified[i] and math.isfinite(std[i]):
             out_std.append(float(std[i]))

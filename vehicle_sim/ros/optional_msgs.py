@@ -21,7 +21,8 @@ class MissingMessages(VehicleSimError):
 def message_classes(type_names, needed_by: str) -> dict[str, Any]:
     """'pkg/msg/Name' -> class for each type; MissingMessages naming every missing package and
     `needed_by`, what needs them."""
-    classes, missing = {}, {}
+    classes: dict[str, Any] = {}
+    missing: dict[str, str] = {}    # package -> why it is not importable
     for type_name in type_names:
         pkg, _, cls = type_name.split('/')
         try:

@@ -121,11 +121,12 @@ class SubprotocolFront:
             return True
 
     def _relay(self, client: socket.socket) -> None:
-        upstream = None
+        upstream: socket.socket | None = None
         try:
             client.settimeout(_HANDSHAKE_TIMEOUT_S)
             head, rest = _read_head(client)
             request, rename = request_for_sdk(head)
+            assert self._upstream is not None, 'start() gave the upstream before any relay'
             upstream = socket.create_connection(self._upstream, timeout=_HANDSHAKE_TIMEOUT_S)
             if not self._track(client, upstream):
                 return
@@ -143,9 +144,9 @@ class SubprotocolFront:
             with self._lock:
                 self._open.discard(client)
                 self._open.discard(upstream)
-            for s in (client, upstream):
-                if s is not None:
-                    s.close()
+            for end in (client, upstream):
+                if end is not None:
+                    end.close()
 
     @staticmethod
     def _splice(a: socket.socket, b: socket.socket) -> None:
