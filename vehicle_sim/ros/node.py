@@ -57,7 +57,8 @@ from . import ackermann  # noqa: E402
 from .autoware import AutowareInterface  # noqa: E402
 from .live.view import LiveView  # noqa: E402
 from .optional_msgs import MissingMessages  # noqa: E402
-from .lockstep import Lockstep, LockstepPeriods  # noqa: E402
+from .lockstep import Lockstep  # noqa: E402
+from .lockstep_periods import LockstepPeriods  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .. import cli  # noqa: E402
 from ..errors import VehicleSimError  # noqa: E402

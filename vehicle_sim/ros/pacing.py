@@ -8,7 +8,8 @@ that no error accumulates; a boundary processed more than one publish period lat
 overrun and the loop catches up without sleeping; if it falls more than MAX_LAG_S behind, it
 re-anchors and reports the time lost in diagnostics (`wall_time_lost_s`). With r = 0 (or
 simulation.sync free) it runs as fast as possible. In lockstep it hands each control period to
-the node's LockstepPeriods (vehicle_sim.ros.lockstep). /diagnostics goes out once a wall second.
+the node's LockstepPeriods (vehicle_sim.ros.lockstep_periods). /diagnostics goes out once a wall
+second.
 
 `enter(priority)` puts every thread of the node's process under SCHED_FIFO at that priority
 (1-99) and locks the process's memory (mlockall(MCL_CURRENT | MCL_FUTURE)), so that neither other
