@@ -25,8 +25,11 @@ from typing import Any, Mapping
 
 import yaml
 
-from .constants import KMH, MAX_DEAD_TIME_STEPS
-from .errors import InvalidInput
+from ..constants import KMH, MAX_DEAD_TIME_STEPS
+from ..errors import InvalidInput
+from .longitudinal import longitudinal_specs
+from .spec import INF, Spec, _f, _torque_actuator
+from .tyre_specs import magic_formula_specs
 
 STEERING_MODELS = ('analytic', 'simple', 'complex')
 TYRE_MODELS = ('linear', 'magic_formula', 'load_linear')
@@ -39,77 +42,16 @@ SYNC_MODES = ('realtime', 'free', 'lockstep')
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
                    'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
                    'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd',
-                   'coast_cmd')
+                   'coast_cmd', 'drive_torque_cmd', 'brake_torque_cmd', 'acceleration_cmd')
 ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
-INF = math.inf
 MAX_CURVE_POINTS = 8  # boost-curve table size
 
 
 class ParameterError(InvalidInput):
     """A parameter file or value is invalid. The message is one line naming the key."""
-
-
-@dataclass(frozen=True)
-class Spec:
-    name: str
-    kind: type          # float, int, bool, str, list (list of floats) or tuple (of strings)
-    default: Any        # None: required
-    unit: str
-    symbol: str
-    equation: str
-    doc: str
-    low: float = -INF   # inclusive unless low_open
-    high: float = INF
-    low_open: bool = False
-    choices: tuple = ()
-
-
-def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=False):
-    return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
-
-
-def _torque_actuator(prefix: str, what: str, symbol: str, max_torque: float) -> list[Spec]:
-    """The four parameters of a torque actuator (vehicle_sim.steering.eps.actuator_update)."""
-    return [
-        _f(f'{prefix}_max_torque', max_torque, 'N m', f'T_{symbol},max', 'Sect. 5.3',
-           f'{what} torque limit; larger commands saturate at it', 0.0, 1e4, True),
-        _f(f'{prefix}_max_torque_rate', 0.0, 'N m/s', f'dT_{symbol},max', 'Sect. 5.3',
-           f'{what} torque rate limit; 0 = no limit', 0.0, 1e7),
-        _f(f'{prefix}_bandwidth', 0.0, 'Hz', f'f_{symbol}', 'Sect. 5.3',
-           f'{what} current-loop bandwidth as a first-order lag, time constant 1/(2 pi f); '
-           '0 = no lag', 0.0, 1e5),
-        _f(f'{prefix}_dead_time_steps', 0.0, 'steps', f'n_{symbol}', 'Sect. 5.3',
-           f'{what} dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
-    ]
-
-
-# MF 5.2 coefficients (.tir names, lower case): default value (set A), unit, meaning
-_MF_DOCS = (
-    ('fnomin', 4850.0, 'N', 'nominal wheel load Fz0'),
-    ('unloaded_radius', 0.344, 'm', 'unloaded tyre radius R0 (scales the trail)'),
-    ('pcy1', 1.3507, '-', 'shape factor Cy'),
-    ('pdy1', 1.0489, '-', 'lateral friction muy at Fz0'),
-    ('pdy2', -0.18033, '-', 'variation of muy with load dfz'),
-    ('pey1', -0.0074722, '-', 'lateral curvature Ey at Fz0'),
-    ('pey2', -0.0063208, '-', 'variation of Ey with load'),
-    ('pky1', -21.92, '-', 'maximum cornering stiffness Kya / Fz0 (sign ignored)'),
-    ('pky2', 2.0012, '-', 'load at which Kya is maximal, / Fz0'),
-    ('qbz1', 10.904, '-', 'trail slope factor Bt at Fz0'),
-    ('qbz2', -1.8412, '-', 'variation of Bt with load'),
-    ('qbz3', -0.52041, '-', 'variation of Bt with load squared'),
-    ('qcz1', 1.2136, '-', 'trail shape factor Ct'),
-    ('qdz1', 0.093509, '-', 'trail peak Dt / R0 at Fz0 (t0 = Dt at zero slip)'),
-    ('qdz2', -0.0092183, '-', 'variation of Dt with load'),
-    ('qez1', -1.5697, '-', 'trail curvature Et at Fz0'),
-    ('qez2', 0.33394, '-', 'variation of Et with load'),
-    ('qez3', 0.0, '-', 'variation of Et with load squared'),
-    ('qez4', 0.26711, '-', 'variation of Et with slip (atan(Bt Ct alpha))'),
-    ('pty1', 2.1439, '-', 'peak relaxation length / R0 (used if tyres.relaxation_length is 0)'),
-    ('pty2', 1.9829, '-', 'load at the relaxation-length peak, / Fz0'),
-)
 
 
 # Upper bounds are plausibility limits, deliberately wide (a 100 t vehicle, a 20 m wheelbase, ten
@@ -146,6 +88,7 @@ SCHEMA: tuple[Spec, ...] = (
     _f('vehicle.air_density', 1.225, 'kg/m^3', 'rho', '5.11',
        'air density for the drag (ISO 2533 standard atmosphere at sea level, 15 deg C)',
        0.0, 5.0),
+    *longitudinal_specs(),
     # --- vehicle body outline (standard tests: ISO 3888 cone layout and gate checks) ---
     _f('vehicle.width', 1.8, 'm', 'w', 'ISO 3888',
        'overall body width (without mirrors): sets the ISO 3888 lane widths and the body corners '
@@ -172,9 +115,7 @@ SCHEMA: tuple[Spec, ...] = (
     Spec('tyres.magic_formula.match_linear', bool, True, '-', '', 'LKY, LTR',
          'scale the MF cornering stiffness (LKY per axle) and trail (LTR) so that at small slip '
          'the car equals its linear configuration (CaF, CaR, steering.pneumatic_trail)'),
-    *[_f('tyres.magic_formula.' + name, value, unit, name.upper(), 'MF 5.2',
-         doc + ' (default: MSC ADAMS pac2002_235_60R16.tir, TYRES.md set A)')
-      for name, value, unit, doc in _MF_DOCS],
+    *magic_formula_specs(),
     _f('road.friction', 1.0, '-', 'mu', 'LMUY',
        'road friction relative to the tyre data: scales the peak force and divides the trail '
        'slope Bt (magic_formula, load_linear; no effect on linear tyres); settable at run time '
@@ -542,7 +483,12 @@ def _check_relations(flat: Mapping[str, Any], source: str) -> None:
         raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
                              "steering.model simple or complex (the analytic level's closed "
                              'forms are those of the linear tyre)')
-    for name in ('fnomin', 'unloaded_radius', 'pcy1', 'pky2', 'pty1', 'pty2'):
+    if flat['vehicle.longitudinal_model'] == 'force' and flat['tyres.model'] != 'magic_formula':
+        raise ParameterError(f"{source}: parameter 'vehicle.longitudinal_model' = 'force' needs "
+                             "tyres.model magic_formula (the other tyres have no longitudinal "
+                             'force)')
+    for name in ('fnomin', 'unloaded_radius', 'pcy1', 'pky2', 'pty1', 'pty2', 'pcx1', 'pdx1',
+                 'pkx1', 'ptx1'):
         if flat['tyres.magic_formula.' + name] <= 0.0:
             raise ParameterError(f"{source}: parameter 'tyres.magic_formula.{name}' must be > 0")
     if flat['steering.caster_trail'] + flat['steering.pneumatic_trail'] <= 0.0:
