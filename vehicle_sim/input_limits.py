@@ -41,6 +41,10 @@ def saturation_limit(params: Params, name: str) -> Optional[tuple[float, str, st
         return params.steering.max_wheel_torque, 'N m', 'steering.max_wheel_torque'
     if name == 'rear_steer_angle_cmd':
         return MAX_REAR_STEER, 'rad', 'MAX_REAR_STEER'
+    if name == 'drive_torque_cmd':
+        return params.vehicle.max_drive_torque, 'N m', 'vehicle.max_drive_torque'
+    if name == 'brake_torque_cmd':
+        return params.vehicle.max_brake_torque, 'N m', 'vehicle.max_brake_torque'
     return None
 
 

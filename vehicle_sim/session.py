@@ -88,7 +88,17 @@ COMMAND_TOPICS = {
     # 1 = throttle released (no drive force: the car coasts, 5.11), 0 = back to the speed law;
     # any speed_cmd returns to the speed law too
     'coast_cmd': ('coast_cmd', 'std_msgs/msg/Float64'),
+    # vehicle.longitudinal_model force (docs/longitudinal.md): total drive torque at the wheels
+    # (N m), total brake torque (N m, >= 0), longitudinal acceleration (m/s^2); the latest of
+    # these and speed_cmd decides which drives
+    'drive_torque_cmd': ('drive_torque_cmd', 'std_msgs/msg/Float64'),
+    'brake_torque_cmd': ('brake_torque_cmd', 'std_msgs/msg/Float64'),
+    'acceleration_cmd': ('acceleration_cmd', 'std_msgs/msg/Float64'),
 }
+LONGITUDINAL_COMMANDS = {'drive_torque_cmd': (model.U_DRIVE_TORQUE, model.LON_TORQUE),
+                         'brake_torque_cmd': (model.U_BRAKE_TORQUE, model.LON_TORQUE),
+                         'acceleration_cmd': (model.U_ACCELERATION, model.LON_ACCELERATION)}
+MAX_ACCELERATION_CMD = 50.0      # m/s^2, |acceleration_cmd| (five times what a tyre gives)
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
 # More model outputs engineers look at, each a Float64 on its own topic (name = the
@@ -106,6 +116,16 @@ SIGNAL_TOPICS = {
     'rack_actuator_force': 'steering/rack_actuator_force',    # N, at the rack
     'road_wheel_angle_reference': 'steering/road_wheel_angle_reference',  # rad
     'feedback_torque': 'steering/feedback_torque',            # N m, applied at the wheel
+    # force longitudinal model (docs/longitudinal.md; 0 with speed_lag)
+    'longitudinal_acceleration': 'longitudinal/acceleration',  # m/s^2, body x
+    'wheel_speed_front': 'longitudinal/wheel_speed_front',    # rad/s
+    'wheel_speed_rear': 'longitudinal/wheel_speed_rear',      # rad/s
+    'slip_ratio_front': 'longitudinal/slip_ratio_front',      # -, kappa'
+    'slip_ratio_rear': 'longitudinal/slip_ratio_rear',        # -
+    'longitudinal_force_front': 'longitudinal/force_front',   # N, wheel frame
+    'longitudinal_force_rear': 'longitudinal/force_rear',     # N
+    'drive_torque': 'longitudinal/drive_torque',              # N m, applied
+    'brake_torque': 'longitudinal/brake_torque',              # N m, applied
 }
 # The EPS controller's signals (docs/steering_interfaces.md): one sensor_msgs/JointState
 # per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,
@@ -398,6 +418,14 @@ class Session:
             return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
         if name == 'coast_cmd' and value not in (0.0, 1.0):
             return f'coast_cmd: {value:g} is neither 1 (throttle released) nor 0 (speed law)'
+        if name in LONGITUDINAL_COMMANDS and p.vehicle.longitudinal_model != 'force':
+            return f'{name}: needs vehicle.longitudinal_model force (it is ' \
+                   f'{p.vehicle.longitudinal_model})'
+        if name == 'brake_torque_cmd' and value < 0.0:
+            return f'brake_torque_cmd: {value:g} N m is negative (a brake only brakes)'
+        if name == 'acceleration_cmd' and abs(value) > MAX_ACCELERATION_CMD:
+            return f'acceleration_cmd: {value:g} m/s^2 is outside [-{MAX_ACCELERATION_CMD:g}, ' \
+                   f'{MAX_ACCELERATION_CMD:g}] m/s^2'
         if name == 'road_friction_cmd':
             try:
                 check_value('road.friction', value, 'road_friction_cmd')
@@ -655,6 +683,10 @@ class Session:
         elif name == 'speed_cmd':
             u[model.U_SPEED] = value
             u[model.U_COAST] = 0.0                   # a speed command: the speed law again
+            u[model.U_LON_SOURCE] = model.LON_SPEED
+        elif name in LONGITUDINAL_COMMANDS:
+            index, source = LONGITUDINAL_COMMANDS[name]
+            u[index], u[model.U_LON_SOURCE], u[model.U_COAST] = value, source, 0.0
         elif name == 'coast_cmd':
             u[model.U_COAST] = value                 # U_SPEED is kept for a later coast_cmd 0
         elif name == 'rear_steer_angle_cmd':

@@ -147,10 +147,11 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
     last = start
     if inputs is not None and len(inputs.times):
         cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
-        for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST):
+        for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST, model.NU_BEFORE_LON):
             if cols[1 + before] is None and all(c is not None for c in cols[:1 + before]):
                 # a bag from before the EPS motor input (its commands were 0) or
-                # from before coasting (its speed followed speed_cmd: U_COAST 0)
+                # from before coasting (its speed followed speed_cmd: U_COAST 0) or before
+                # the force model (speed_cmd drove: U_LON_SOURCE 0)
                 cols[1 + before:] = [np.zeros(len(inputs.times))] * (model.NU - before)
         if any(c is None for c in cols):
             raise BagError(f'{bag.path}: {APPLIED_INPUTS} messages do not hold [k, u_0 .. '

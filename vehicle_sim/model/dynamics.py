@@ -32,12 +32,14 @@ import math
 import numba
 import numpy as np
 
+from .. import tyre_longitudinal as _tl
 from .. import tyres
-from ..lane_math import atan as _atan
 from ..lane_math import cos_sin as _cos_sin
 from ..params import MAX_CURVE_POINTS
 from ..steering import driver as _driver
 from ..steering import steer_by_wire as _sbw
+from . import longitudinal as _lon
+from .body import _body_nonlinear, _coast_linear, _kinematic_blend
 from .layout import *  # noqa: F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, limits)
 
 
@@ -124,7 +126,7 @@ def _speed_terms(v, P, j):
 
 
 @numba.njit(**_LANE)
-def _forces_nonlinear(x, u, P, j, level, ext):
+def _forces_nonlinear(x, u, P, j, level, ext, lon):
     """_forces() for tyres.model magic_formula and load_linear (simple and complex levels).
 
     The axle forces come from the lagged slip angles (X_SLIP_*_LAG) and the wheel loads: static
@@ -132,22 +134,32 @@ def _forces_nonlinear(x, u, P, j, level, ext):
     accelerations, so there is no algebraic loop) and aerodynamic lift c_z v^2 (tyres.py). The
     aligning torque is MS = FYF r_tau + sum(t Fy) over the front tyres (never divided by FY),
     and the road wheel sits where the axle compliance balances it: CR (d* - d) = MS (5.24).
-    Below vehicle.kinematic_speed the forces blend with the kinematic ones as in _forces()."""
+    Below vehicle.kinematic_speed the forces blend with the kinematic ones as in _forces().
+    Force model (lon, see _forces): MF 5.2 with combined slip at the axles' relaxed slips
+    (tyre_longitudinal.axle_combined); the longitudinal forces are not blended (the wheels'
+    equations hold at any speed)."""
     m = P[P_MASS, j]
     v = x[X_SPEED, j]
     inv_v, w_dyn = _speed_terms(v, P, j)
     turn_force = m * v * x[X_YAW_RATE, j]
     mu = P[P_MU, j]
     alpha_f, alpha_r = x[X_SLIP_FRONT_LAG, j], x[X_SLIP_REAR_LAG, j]
-    if P[P_TYRE_MODEL, j] == tyres.MODEL_LOAD_LINEAR:
+    FXF = 0.0
+    FXR = 0.0
+    if lon != 0.0 and P[P_LON_MODEL, j] != 0.0:
+        FzF, FzR = _lon.axle_loads(x, P, j, v)
+        ay = x[X_LAT_ACC_LAG, j]
+        FXF, FYF_t, MT_f = _tl.axle_combined(alpha_f, x[X_KAPPA_FRONT, j], FzF,
+                                             P[P_LLT_F, j] * ay, mu, P[P_LKY_F, j],
+                                             P[P_LTR, j], P, j, P_MF, P_MFX, True)
+        FXR, FYR_t, _ = _tl.axle_combined(alpha_r, x[X_KAPPA_REAR, j], FzR, P[P_LLT_R, j] * ay,
+                                          mu, P[P_LKY_R, j], 1.0, P, j, P_MF, P_MFX, False)
+    elif P[P_TYRE_MODEL, j] == tyres.MODEL_LOAD_LINEAR:
         FYF_t = tyres.load_linear_axle(alpha_f, P[P_FZ_F, j], mu, P, j, P_MF)
         FYR_t = tyres.load_linear_axle(alpha_r, P[P_FZ_R, j], mu, P, j, P_MF)
         MT_f = 0.0
     else:
-        v2 = v * v
-        dFz_x = P[P_MH_L, j] * x[X_LON_ACC_LAG, j]
-        FzF = P[P_FZ_F, j] - dFz_x - P[P_LIFT_F, j] * v2
-        FzR = P[P_FZ_R, j] + dFz_x - P[P_LIFT_R, j] * v2
+        FzF, FzR = _lon.axle_loads(x, P, j, v)
         ay = x[X_LAT_ACC_LAG, j]
         FYF_t, MT_f = tyres.axle(alpha_f, FzF, P[P_LLT_F, j] * ay, mu, P[P_LKY_F, j],
                                  P[P_LTR, j], P, j, P_MF)
@@ -158,21 +170,23 @@ def _forces_nonlinear(x, u, P, j, level, ext):
     sw, rack = x[X_SW_ANGLE, j], x[X_RACK_ANGLE, j]
     d = rack - MS * P[P_INV_CR_AXLE, j]                  # 5.24
     MT, MA, MH = _steering_torques(x, u, P, j, level, v, sw, rack, ext)
-    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw
+    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, FXF, FXR
 
 
 @numba.njit(**_LANE)
-def _forces(x, u, P, j, level, tyre, ext):
+def _forces(x, u, P, j, level, tyre, ext, lon=-1.0):
     """Algebraic quantities of the current state of lane j, steering level `level` (P_LEVEL).
 
-    Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw):
+    Returns (d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, FXF, FXR):
     road-wheel angle d, axle lateral forces, aligning torque MS, torsion-bar torque MT, assist
     torque MA, driver torque MH, the 1/v of 5.8/5.9 (v held at v_kin/2 or above), the
     dynamic-model weight, and
     the steering-wheel angle (the state's, or at the analytic level in torque mode 5.26's).
 
     tyre: 0.0 if the lane's tyres are linear, 1.0 if they are not (constants: the other code
-    drops out), -1.0 to read it per lane (P_TYRE_MODEL). ext: see _steering_torques.
+    drops out), -1.0 to read it per lane (P_TYRE_MODEL). ext: see _steering_torques. lon: 0.0
+    if no lane has the force model (its code drops out), -1.0 to read it per lane
+    (P_LON_MODEL); FXF, FXR its axle longitudinal forces (wheel frames; 0 with speed_lag).
 
     Low speed: the slip forces of 5.4 are blended with the forces of the kinematic motion, the
     centripetal force m v dpsi/dt split by the yaw-moment balance, with the same weight w_dyn as
@@ -181,7 +195,7 @@ def _forces(x, u, P, j, level, tyre, ext):
     static kingpin torque 5.40 is not modelled), and in torque mode the wheel turns to the lock.
     """
     if tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0):
-        return _forces_nonlinear(x, u, P, j, level, ext)
+        return _forces_nonlinear(x, u, P, j, level, ext, lon)
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
     iS, r = P[P_RATIO, j], P[P_TRAIL, j]
     inv_iS, inv_CS = P[P_INV_RATIO, j], P[P_INV_CS, j]        # 1/iS, 1/CS
@@ -255,7 +269,7 @@ def _forces(x, u, P, j, level, tyre, ext):
     else:
         FYR = w_dyn * CRt * (u[U_REAR_STEER, j] - beta + lR * yaw_rate * inv_v) + \
             (1.0 - w_dyn) * FYR_kin                      # 5.4, 5.9 (blended)
-    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw
+    return d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, 0.0, 0.0
 
 
 @numba.njit(**_LANE)
@@ -296,109 +310,16 @@ def _presliding_update(z, displacement, z_pre, inv_z_pre):
 
 
 @numba.njit(**_LANE)
-def _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc):
-    """(beta_dot, yaw_acc) blended below v_kin with the kinematic single-track model."""
-    if w_dyn < 1.0:
-        # kinematic single-track model for standstill and very low speed
-        lF, lR = P[P_LF, j], P[P_LR, j]
-        beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
-        inv_l = P[P_INV_WHEELBASE, j]
-        beta_kin = (lR * d + lF * u[U_REAR_STEER, j]) * inv_l
-        yaw_rate_kin = v * (d - u[U_REAR_STEER, j]) * inv_l
-        beta_dot = w_dyn * beta_dot + (1.0 - w_dyn) * (beta_kin - beta) * KINEMATIC_RATE
-        yaw_acc = w_dyn * yaw_acc + (1.0 - w_dyn) * (yaw_rate_kin - yaw_rate) * KINEMATIC_RATE
-    return beta_dot, yaw_acc
-
-
-@numba.njit(**_LANE)
-def _coast_linear(u, P, j, d, FYF, FYR, v, beta):
-    """dv/dt with the throttle released, linear model: 5.11 with no drive force, the tyre and
-    aerodynamic forces of 5.1/5.2 projected on the velocity with small angles,
-        m dv/dt = -FYF d - FYR dR + (FYF + FYR + FYa) beta - f_R m g - 1/2 rho c_w A v^2,
-    and no further once the car stands. In steady cornering (yaw moment balanced: FYF lF = FYR lR)
-    the tyre terms are -(FYF alphaF + FYR alphaR) by 5.8/5.9: the cornering resistance, the
-    power the tyres' slip dissipates per speed."""
-    a_t = ((FYF + FYR + u[U_FY_AERO, j]) * beta - FYF * d - FYR * u[U_REAR_STEER, j]) \
-        * P[P_INV_MASS, j] - P[P_ROLL_ACC, j] - P[P_DRAG_PER_V2, j] * v * v
-    if v <= 0.0 and a_t < 0.0:
-        a_t = 0.0
-    return a_t
-
-
-@numba.njit(**_LANE)
-def _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t, coast):
-    """Nonlinear tyres: (dv/dt, dbeta/dt, yaw acceleration) from the planar equations without
-    small angles, and the rates of the lagged slip angles and accelerations.
-
-    The speed command drives along the body x axis (m a_t, a_t of 5.11, within mu g, against
-    the motion when the car slides backwards); the front force acts
-    in the steered wheel's frame. With Fx = m a_t - FYF sin d, Fy = FYF cos d + FYR + FYa:
-        m dv/dt              = Fx cos(beta) + Fy sin(beta)
-        m v (dbeta/dt + r)   = Fy cos(beta) - Fx sin(beta)          (5.12 without small angles)
-        Iz dr/dt             = FYF cos(d) lF - FYR lR + MZa          (5.13 likewise)
-    (CommonRoad's STD model with Fx = 0 at the wheels). Coasting (coast): no drive force, m a_t
-    is replaced by the rolling resistance f_R m g against the rolling wheels, and the drag
-    1/2 rho c_w A v^2 acts against the velocity (Fx and Fy both get its components, so it
-    slows the car and does not turn its velocity). Slip angles: atan of the axle's lateral
-    over its longitudinal velocity, |u| held at v_kin/2 or above, so they stay finite at any
-    sideslip and standstill; relaxation d(alpha')/dt = max(v, v_kin/2)/sigma (alpha - alpha')."""
-    m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
-    inv_m = P[P_INV_MASS, j]
-    v = x[X_SPEED, j]
-    beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
-    cos_d, sin_d = _cos_sin(d)
-    cos_b, sin_b = _cos_sin(beta)
-    # the drive/brake force: no more than the road can carry (mu g; pure slip, no friction
-    # ellipse), along the direction the wheels roll (a car sliding backwards brakes forwards)
-    if coast:
-        a_roll = P[P_ROLL_ACC, j]
-        a_x = a_roll if cos_b < 0.0 else -a_roll
-        a_drag = P[P_DRAG_PER_V2, j] * v * v
-        a_t = -a_roll - a_drag                   # the kinematic model's, below v_kin
-    else:
-        a_road = P[P_MU, j] * GRAVITY
-        a_t = a_road if a_t > a_road else (-a_road if a_t < -a_road else a_t)
-        a_x = -a_t if cos_b < 0.0 else a_t
-    Fx = m * a_x - FYF * sin_d
-    Fy = FYF * cos_d + FYR + u[U_FY_AERO, j]
-    if coast:
-        Fx -= m * a_drag * cos_b
-        Fy -= m * a_drag * sin_b
-    v_dot = (Fx * cos_b + Fy * sin_b) * inv_m
-    beta_dot = 0.0
-    yaw_acc = 0.0
-    if w_dyn > 0.0:
-        beta_dot = (Fy * cos_b - Fx * sin_b) * inv_m * inv_v - yaw_rate
-        yaw_acc = (FYF * cos_d * lF - FYR * lR + u[U_MZ_AERO, j]) * P[P_INV_YAW_INERTIA, j]
-    beta_dot, yaw_acc = _kinematic_blend(x, u, P, j, d, v, w_dyn, beta_dot, yaw_acc)
-    v_dot = w_dyn * v_dot + (1.0 - w_dyn) * a_t
-    if coast and v <= 0.0 and v_dot < 0.0:
-        v_dot = 0.0                              # coasting ends at standstill
-    half = 0.5 * P[P_V_KIN, j]
-    u_x = abs(v * cos_b)
-    inv_u = 1.0 / (u_x if u_x > half else half)
-    v_y = v * sin_b
-    alpha_f = d - _atan((v_y + lF * yaw_rate) * inv_u)
-    alpha_r = u[U_REAR_STEER, j] - _atan((v_y - lR * yaw_rate) * inv_u)
-    k = v if v > half else half
-    dx[X_SLIP_FRONT_LAG, j] = k * P[P_INV_SIGMA_F, j] * (alpha_f - x[X_SLIP_FRONT_LAG, j])
-    dx[X_SLIP_REAR_LAG, j] = k * P[P_INV_SIGMA_R, j] * (alpha_r - x[X_SLIP_REAR_LAG, j])
-    dx[X_LAT_ACC_LAG, j] = (Fy * inv_m - x[X_LAT_ACC_LAG, j]) * P[P_INV_TAU_LT, j]
-    dx[X_LON_ACC_LAG, j] = (Fx * inv_m - x[X_LON_ACC_LAG, j]) * P[P_INV_TAU_LT, j]
-    dx[X_FY_FRONT, j] = 0.0
-    dx[X_FY_REAR, j] = 0.0
-    return v_dot, beta_dot, yaw_acc
-
-
-@numba.njit(**_LANE)
-def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
+def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0, lon=-1.0):
     """dx/dt of lane j at steering level `level` (P_LEVEL), tyres `tyre` (see _forces),
-    extensions `ext` (see _steering_torques); returns the longitudinal acceleration. cos and sin
+    extensions `ext` (see _steering_torques), longitudinal model `lon` (see _forces; the
+    force model's rates go to the stage rows K_LON..); returns the longitudinal acceleration. cos and sin
     of the course angle are known at a nearby course0; the position rates are right for
     |course - course0| < 0.01 rad (one step's change), _course_fixup() corrects the rare lanes
     beyond."""
     m, lF, lR = P[P_MASS, j], P[P_LF, j], P[P_LR, j]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, j, level, tyre, ext)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, FXF, FXR = _forces(x, u, P, j, level, tyre,
+                                                                      ext, lon)
     v = x[X_SPEED, j]
     beta, yaw_rate = x[X_SIDESLIP, j], x[X_YAW_RATE, j]
     # longitudinal (5.11): net force per mass follows the speed command
@@ -411,7 +332,7 @@ def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
     nonlinear = tyre > 0.0 or (tyre < 0.0 and P[P_TYRE_MODEL, j] != 0.0)
     if nonlinear:
         a_t, beta_dot, yaw_acc = _body_nonlinear(x, u, P, dx, j, d, FYF, FYR, inv_v, w_dyn, a_t,
-                                                 coast)
+                                                 coast, FXF, FXR, lon)
     else:
         if coast:
             a_t = _coast_linear(u, P, j, d, FYF, FYR, v, beta)
@@ -426,6 +347,8 @@ def _derivatives(x, u, P, dx, j, level, tyre, ext, course0, cos0, sin0):
         if tyre != 0.0:
             for i in range(NX_LINEAR, NX_RK):
                 dx[i, j] = 0.0
+        if lon != 0.0:
+            _lon.zero_rates(dx, j)
     # course angle psi + beta: cos/sin by angle addition from course0 (series exact to rounding
     # for |delta| < 0.01 rad, i.e. within one RK4 step), so a step needs one cos/sin pair
     delta = x[X_YAW, j] + beta - course0
@@ -526,22 +449,43 @@ def _derivatives_at_rest(x, u, P, dx, j, level):
 
 
 @numba.njit(**_LOOP)
-def _evaluate(x, u, P, dx, aux, lanes, level, tyre, ext):
+def _evaluate(x, u, P, dx, aux, lanes, level, tyre, ext, lon):
     """One RK4 stage: dx = f(x, u) in every lane (aux rows: course0, cos0, sin0)."""
     for j in range(lanes):
         _derivatives(x, u, P, dx, j, P[P_LEVEL, j] if level < 0.0 else level, tyre, ext,
-                     aux[0, j], aux[1, j], aux[2, j])
+                     aux[0, j], aux[1, j], aux[2, j], lon)
     for j in range(lanes):
         _course_fixup(x, dx, j, aux[0, j], aux[1, j], aux[2, j])
+
+
+@numba.njit(**_LANE)
+def _longitudinal_outputs(x, u, P, y, FXF, FXR):
+    """The force model's outputs: wheel speeds, slips, axle forces, applied torques."""
+    y[Y_WHEEL_SPEED_FRONT], y[Y_WHEEL_SPEED_REAR] = x[X_WHEEL_FRONT, 0], x[X_WHEEL_REAR, 0]
+    y[Y_KAPPA_FRONT], y[Y_KAPPA_REAR] = x[X_KAPPA_FRONT, 0], x[X_KAPPA_REAR, 0]
+    y[Y_FX_FRONT], y[Y_FX_REAR] = FXF, FXR
+    T_D, T_B, T_Dc, T_Bc = _lon.applied_torques(x, u, P, 0, x[X_SPEED, 0])
+    y[Y_DRIVE_TORQUE], y[Y_BRAKE_TORQUE] = T_D, T_B
 
 
 @numba.njit(**_LOOP)
 def _outputs(x, u, P, y):
     """outputs() of the one-lane state x (NX, 1) under u (NU, 1), parameters P (NP, 1)."""
     level, tyre = P[P_LEVEL, 0], P[P_TYRE_MODEL, 0]
-    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(x, u, P, 0, level, tyre, -1.0)
+    d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, FXF, FXR = _forces(x, u, P, 0, level, tyre,
+                                                                      -1.0)
     dx = np.zeros((NX, 1))
     a_t = _derivatives_at_rest(x, u, P, dx, 0, level)
+    if P[P_LON_MODEL, 0] != 0.0:
+        # the force model's rates from their stage rows to their states' rows (for the central
+        # differences below; the discrete states there have no rate)
+        for i in range(NX_LON):
+            dx[X_LON + i, 0] = dx[K_LON + i, 0]
+            dx[K_LON + i, 0] = 0.0
+        _longitudinal_outputs(x, u, P, y, FXF, FXR)
+    else:
+        for i in range(Y_WHEEL_SPEED_FRONT, NY):
+            y[i] = 0.0
     v = x[X_SPEED, 0]
     lF, lR = P[P_LF, 0], P[P_LR, 0]
     beta, yaw_rate = x[X_SIDESLIP, 0], x[X_YAW_RATE, 0]

@@ -118,7 +118,7 @@ def _update_actuators(x, u, P, j):
 
 
 @numba.njit(**_LOOP)
-def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
+def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext, lon=0.0):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
 
     level: the steering level of every lane (P_LEVEL), or -1.0 to read it per lane; run_batch
@@ -126,7 +126,10 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
     tyre: 0.0 if every lane's tyres are linear (their code only, on the NX_LINEAR states), 1.0
     if none are, -1.0 to read the tyre model per lane (P_TYRE_MODEL).
     ext: 0.0 if every lane is plain (_plain_lane: no steer-by-wire, no hands-on driver, internal
-    assist, actuators at rest without a command), -1.0 to read all of that per lane."""
+    assist, actuators at rest without a command), -1.0 to read all of that per lane.
+    lon: 0.0 if no lane has the force model (vehicle.longitudinal_model speed_lag everywhere:
+    its states are not touched), -1.0 to read it per lane; RK4 then also integrates the NX_LON
+    states from the stage rows K_LON..."""
     nx = NX_LINEAR if tyre == 0.0 else NX_RK
     # the discrete actuators (EPS motor, steer-by-wire rack reference and feedback
     # torque) in a loop of their own, run only in a step in which one of them is not at rest in
@@ -154,23 +157,47 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
         course = x[X_YAW, j] + x[X_SIDESLIP, j]
         aux[0, j] = course
         aux[1, j], aux[2, j] = _cos_sin(course)
-    _evaluate(x, u, P, k1, aux, lanes, level, tyre, ext)
+    _evaluate(x, u, P, k1, aux, lanes, level, tyre, ext, lon)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k1[i, j]
-    _evaluate(xt, u, P, k2, aux, lanes, level, tyre, ext)
+    if lon != 0.0:
+        for i in range(NX_LON):
+            for j in range(lanes):
+                xt[X_LON + i, j] = x[X_LON + i, j] + 0.5 * h * k1[K_LON + i, j]
+    _evaluate(xt, u, P, k2, aux, lanes, level, tyre, ext, lon)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + 0.5 * h * k2[i, j]
-    _evaluate(xt, u, P, k3, aux, lanes, level, tyre, ext)
+    if lon != 0.0:
+        for i in range(NX_LON):
+            for j in range(lanes):
+                xt[X_LON + i, j] = x[X_LON + i, j] + 0.5 * h * k2[K_LON + i, j]
+    _evaluate(xt, u, P, k3, aux, lanes, level, tyre, ext, lon)
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h * k3[i, j]
-    _evaluate(xt, u, P, k4, aux, lanes, level, tyre, ext)
+    if lon != 0.0:
+        for i in range(NX_LON):
+            for j in range(lanes):
+                xt[X_LON + i, j] = x[X_LON + i, j] + h * k3[K_LON + i, j]
+    _evaluate(xt, u, P, k4, aux, lanes, level, tyre, ext, lon)
     # the new state, in xt until it is committed
     for i in range(nx):
         for j in range(lanes):
             xt[i, j] = x[i, j] + h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+    if lon != 0.0:
+        for i in range(NX_LON):
+            for j in range(lanes):
+                r = K_LON + i
+                xt[X_LON + i, j] = x[X_LON + i, j] + h / 6.0 * (k1[r, j] + 2.0 * k2[r, j]
+                                                               + 2.0 * k3[r, j] + k4[r, j])
+        for j in range(lanes):
+            # a wheel whose speed changed sign within the step has stopped: it is held there
+            # by the brake, or (no brake) starts again from rest (longitudinal.py: stiction)
+            for i in (X_WHEEL_FRONT, X_WHEEL_REAR):
+                if xt[i, j] * x[i, j] < 0.0:
+                    xt[i, j] = 0.0
     for j in range(lanes):
         if u[U_MODE, j] == MODE_ANGLE:
             xt[X_SW_ANGLE, j] = aux[5, j]
@@ -191,8 +218,8 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
             if P[P_LEVEL, j] == 0.0:
                 # quasi-static steering: keep the algebraic angles in the state for outputs and
                 # restarts
-                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw = _forces(xt, u, P, j, 0.0, 0.0,
-                                                                        0.0)
+                d, FYF, FYR, MS, MT, MA, MH, inv_v, w_dyn, sw, FXF, FXR = _forces(
+                    xt, u, P, j, 0.0, 0.0, 0.0, 0.0)
                 xt[X_RACK_ANGLE, j] = d + MS * P[P_INV_CR_AXLE, j]
                 if u[U_MODE, j] != MODE_ANGLE:
                     xt[X_SW_ANGLE, j] = sw                                   # 5.26
@@ -225,6 +252,15 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
                 aux[3, j] = 0.0
             if aux[4, j] == 0.0:
                 x[i, j] = value if finite else 0.0
+    if lon != 0.0:
+        for i in range(X_LON, NX):
+            for j in range(lanes):
+                value = xt[i, j]
+                finite = math.isfinite(value)
+                if not finite:
+                    aux[3, j] = 0.0
+                if aux[4, j] == 0.0:
+                    x[i, j] = value if finite else 0.0
     for j in range(lanes):
         if aux[4, j] == 0.0 and aux[3, j] == 0.0:
             x[X_DIVERGED, j] = 1.0
@@ -237,7 +273,7 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext):
 # of 8 rows after x, every k1[i] store aliased x[i]'s address to the load unit, and the batch ran
 # 2-5 % slower)
 L_K = NX + NU + NP + 1
-L_XT = L_K + 4 * NX_RK
+L_XT = L_K + 4 * NK
 L_ROWS = L_XT + NX + 6
 
 
@@ -245,8 +281,8 @@ L_ROWS = L_XT + NX + 6
 def _lane_views(S):
     """x, u, P, k1, k2, k3, k4, xt, aux: the rows of a lane buffer (see L_ROWS)."""
     return (S[0:NX], S[NX:NX + NU], S[NX + NU:NX + NU + NP],
-            S[L_K:L_K + NX_RK], S[L_K + NX_RK:L_K + 2 * NX_RK],
-            S[L_K + 2 * NX_RK:L_K + 3 * NX_RK], S[L_K + 3 * NX_RK:L_XT], S[L_XT:L_XT + NX],
+            S[L_K:L_K + NK], S[L_K + NK:L_K + 2 * NK],
+            S[L_K + 2 * NK:L_K + 3 * NK], S[L_K + 3 * NK:L_XT], S[L_XT:L_XT + NX],
             S[L_XT + NX:L_ROWS])
 
 
@@ -269,6 +305,10 @@ def derivatives(x, u, P, dx):
     a_t = _derivatives_at_rest(xs, us, Ps, dxs, 0, P[P_LEVEL])      # (discrete states: 0)
     for i in range(NX):
         dx[i] = dxs[i, 0]
+    if P[P_LON_MODEL] != 0.0:
+        for i in range(NX_LON):                  # the force model's rates to their states
+            dx[X_LON + i] = dxs[K_LON + i, 0]
+            dx[K_LON + i] = 0.0
     return a_t
 
 
@@ -304,6 +344,7 @@ def run(x, U, P, h, n_steps, Y, decimation):
     for i in range(NP):
         Ps[i, 0] = P[i]
     linear = P[P_TYRE_MODEL] == 0.0
+    lon = -1.0 if P[P_LON_MODEL] != 0.0 else 0.0
     plain = False
     for k in range(n_steps):
         if k == 0 or U.shape[0] > 1:
@@ -319,7 +360,8 @@ def run(x, U, P, h, n_steps, Y, decimation):
         elif linear:
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 0.0, -1.0)
         else:
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0, -1.0)
+            # (the force model's code behind a run-time flag: one variant fewer to compile)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, 1, -1.0, 1.0, -1.0, lon)
         if Y.shape[0] > 0 and (k + 1) % decimation == 0 and rows < Y.shape[0]:
             _outputs(xs, us, Ps, y)
             Y[rows, :] = y
@@ -343,17 +385,21 @@ def _advance_block(S, h, n_steps):
     level = Ps[P_LEVEL, 0]
     n_linear = 0
     n_ext = 0
+    n_force = 0
     for j in range(BLOCK):
+        if Ps[P_LON_MODEL, j] != 0.0:
+            n_force += 1
         if Ps[P_LEVEL, j] != level:
             level = -1.0
         if Ps[P_TYRE_MODEL, j] == 0.0:
             n_linear += 1
         if not _plain_lane(xs, us, Ps, j):
             n_ext += 1
-    if n_ext > 0:
-        # the steering interfaces in use in the block (_plain_lane): everything per lane
+    if n_ext > 0 or n_force > 0:
+        # the steering interfaces (_plain_lane) or the force model in use in the block:
+        # everything per lane
         for _ in range(n_steps):
-            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0)
+            _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, -1.0, -1.0, -1.0, -1.0)
     elif n_linear == 0 and level == 2.0:
         for _ in range(n_steps):
             _step_lanes(xs, us, Ps, k1, k2, k3, k4, xt, aux, h, BLOCK, 2.0, 1.0, 0.0)
@@ -399,6 +445,8 @@ def _load_block(S, X, U, P, j0, lanes):
             xs[i, j] = X[src, i]
         for i in range(X_FEEDBACK_TORQUE, _register_end(X_FEEDBACK_DELAY, P[src, P_FB_DEAD])):
             xs[i, j] = X[src, i]
+        for i in range(X_LON, NX):
+            xs[i, j] = X[src, i]
         for i in range(NU):
             us[i, j] = U[src, i]
         for i in range(NP):
@@ -415,6 +463,8 @@ def _store_block(S, X, j0, lanes):
         for i in range(X_RACK_REF, _register_end(X_RACK_REF_DELAY, Ps[P_RACK_DEAD, j])):
             X[j0 + j, i] = xs[i, j]
         for i in range(X_FEEDBACK_TORQUE, _register_end(X_FEEDBACK_DELAY, Ps[P_FB_DEAD, j])):
+            X[j0 + j, i] = xs[i, j]
+        for i in range(X_LON, NX):
             X[j0 + j, i] = xs[i, j]
 
 
@@ -574,13 +624,16 @@ class Simulator:
     def set_inputs(self, **kw: float) -> None:
         """Change some inputs: mode, steering_wheel_angle, steering_wheel_torque, speed,
         rear_steer_angle, side_force, yaw_moment, eps_motor_torque, road_wheel_angle,
-        feedback_torque, coast (1.0 = throttle released). They hold until changed."""
+        feedback_torque, coast (1.0 = throttle released), drive_torque, brake_torque,
+        acceleration, longitudinal_source (LON_*). They hold until changed."""
         index = {'mode': U_MODE, 'steering_wheel_angle': U_SW_ANGLE,
                  'steering_wheel_torque': U_SW_TORQUE, 'speed': U_SPEED,
                  'rear_steer_angle': U_REAR_STEER, 'side_force': U_FY_AERO,
                  'yaw_moment': U_MZ_AERO, 'eps_motor_torque': U_EPS_MOTOR_TORQUE,
                  'road_wheel_angle': U_RW_ANGLE_CMD, 'feedback_torque': U_FEEDBACK_TORQUE,
-                 'coast': U_COAST}
+                 'coast': U_COAST, 'drive_torque': U_DRIVE_TORQUE,
+                 'brake_torque': U_BRAKE_TORQUE, 'acceleration': U_ACCELERATION,
+                 'longitudinal_source': U_LON_SOURCE}
         for key, value in kw.items():
             self.u[index[key]] = value
 

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from .. import tyre_longitudinal as _tl
 from .. import tyres
 from ..constants import ROAD_GRAVITY
 from ..steering import eps as _eps
@@ -52,8 +53,21 @@ X_RACK_REF_DELAY = X_RACK_REF + 2
 X_FEEDBACK_TORQUE = X_RACK_REF_DELAY + _eps.MAX_DEAD_TIME_STEPS   # N m at the steering wheel
 X_FEEDBACK_SETTLED = X_FEEDBACK_TORQUE + 1
 X_FEEDBACK_DELAY = X_FEEDBACK_TORQUE + 2
-NX = X_FEEDBACK_DELAY + _eps.MAX_DEAD_TIME_STEPS
+# longitudinal force model (vehicle.longitudinal_model force, model/longitudinal.py), appended
+# so that every state before keeps its place (older bags' initial states are padded with zeros:
+# their speed_lag cars never read these). RK4 integrates them too, from the stage rows K_LON..
+X_LON = X_FEEDBACK_DELAY + _eps.MAX_DEAD_TIME_STEPS
+X_WHEEL_FRONT = X_LON      # rad/s, front axle's wheel speed (one spin degree of freedom)
+X_WHEEL_REAR = X_LON + 1   # rad/s
+X_KAPPA_FRONT = X_LON + 2  # -, front axle's longitudinal slip after relaxation (kappa')
+X_KAPPA_REAR = X_LON + 3   # -
+X_DRIVE_TORQUE = X_LON + 4  # N m, total drive torque at the wheels after its lag
+X_BRAKE_TORQUE = X_LON + 5  # N m, total brake torque after its lag
+NX_LON = 6
+NX = X_LON + NX_LON
 NX_LINEAR = 15         # the states the linear tyre uses (the others stay 0)
+K_LON = NX_RK          # the rows of an RK4 stage (k1..k4) that hold the NX_LON rates
+NK = NX_RK + NX_LON    # rows of an RK4 stage
 
 # --- inputs (held over a step) ---
 U_MODE = 0           # MODE_ANGLE or MODE_TORQUE
@@ -69,9 +83,18 @@ U_FEEDBACK_TORQUE = 9    # N m, steer-by-wire feedback torque on the wheel (feed
 # 0: the speed follows U_SPEED (the speed law of 5.11); 1: throttle released (coast_cmd), no drive
 # force: the tyre forces' longitudinal components, rolling resistance and drag slow the car
 U_COAST = 10
-NU = 11
+# force model (docs/longitudinal.md): which command drives (U_LON_SOURCE: LON_SPEED speed_cmd
+# through the speed controller, LON_ACCELERATION acceleration_cmd, LON_TORQUE the two torques;
+# the latest command decides) and the commands
+U_DRIVE_TORQUE = 11      # N m, total drive torque at the wheels (drive_torque_cmd)
+U_BRAKE_TORQUE = 12      # N m, total brake torque, >= 0 (brake_torque_cmd)
+U_ACCELERATION = 13      # m/s^2, longitudinal acceleration command (acceleration_cmd)
+U_LON_SOURCE = 14
+NU = 15
 NU_BEFORE_EPS = 7        # old bags' applied_inputs hold this many (the EPS command is 0)
 NU_BEFORE_COAST = 10     # bags from before coasting hold this many (the speed law: U_COAST 0)
+NU_BEFORE_LON = 11       # bags from before the force model (U_LON_SOURCE 0: the speed command)
+LON_SPEED, LON_ACCELERATION, LON_TORQUE = 0.0, 1.0, 2.0
 MODE_ANGLE = 0.0
 MODE_TORQUE = 1.0
 
@@ -115,7 +138,17 @@ P_MAX_SW_RATE = P_MF + tyres.NPACK  # rad/s, angle-mode rate limit; 0 = off
 # 1/2 rho c_w A / m (1/m: the drag deceleration per speed squared)
 P_ROLL_ACC = P_FB_DEAD + 1
 P_DRAG_PER_V2 = P_FB_DEAD + 2
-NP = P_DRAG_PER_V2 + 1
+# force model (model/longitudinal.py): on (1), effective rolling radius and its reciprocal, 1/J
+# per axle, drive and brake shares of the front axle, torque limits, 1/tau of the torque lags
+# (0: no lag), 1/sigma_kappa per axle, the effective mass m + (JF + JR)/r_e^2 of the
+# acceleration controller, the ideal ABS on (vehicle.abs) and the slip of the braking peak per
+# axle it holds, then the MF
+# longitudinal coefficient block (tyre_longitudinal.COEFFICIENTS)
+(P_LON_MODEL, P_RE, P_INV_RE, P_INV_J_WF, P_INV_J_WR, P_DRIVE_F, P_BRAKE_F, P_MAX_DRIVE,
+ P_MAX_BRAKE, P_INV_TAU_D, P_INV_TAU_B, P_INV_SIGMA_KF, P_INV_SIGMA_KR, P_MASS_EFF, P_ABS,
+ P_KAPPA_PEAK_F, P_KAPPA_PEAK_R) = range(P_DRAG_PER_V2 + 1, P_DRAG_PER_V2 + 18)
+P_MFX = P_KAPPA_PEAK_R + 1
+NP = P_MFX + _tl.NPACK
 GRAVITY = ROAD_GRAVITY      # m/s^2 (constants.ROAD_GRAVITY: why it is not standard gravity)
 LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 
@@ -130,7 +163,11 @@ LEVELS = {'analytic': 0, 'simple': 1, 'complex': 2}
 (Y_MOTOR_TORQUE, Y_MOTOR_ANGLE, Y_MOTOR_RATE, Y_TWIST, Y_TWIST_RATE, Y_RACK_TRAVEL,
  Y_RACK_VELOCITY, Y_RACK_FORCE, Y_RACK_ACTUATOR_FORCE, Y_RW_ANGLE_REF,
  Y_FEEDBACK_TORQUE) = range(22, 33)
-NY = 33
+# force model: wheel speeds (rad/s), longitudinal slips kappa' (-), axle longitudinal forces in
+# the wheel frames (N), applied drive and brake torques (N m); 0 with speed_lag
+(Y_WHEEL_SPEED_FRONT, Y_WHEEL_SPEED_REAR, Y_KAPPA_FRONT, Y_KAPPA_REAR, Y_FX_FRONT, Y_FX_REAR,
+ Y_DRIVE_TORQUE, Y_BRAKE_TORQUE) = range(33, 41)
+NY = 41
 OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_angle',
                 'steering_wheel_rate', 'steering_wheel_torque', 'road_wheel_angle',
                 'road_wheel_rate', 'aligning_torque', 'torsion_bar_torque', 'assist_torque',
@@ -139,10 +176,13 @@ OUTPUT_NAMES = ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_
                 'yaw_acceleration', 'status', 'motor_torque', 'motor_angle', 'motor_rate',
                 'torsion_bar_twist', 'torsion_bar_twist_rate', 'rack_travel', 'rack_velocity',
                 'rack_force', 'rack_actuator_force', 'road_wheel_angle_reference',
-                'feedback_torque')
+                'feedback_torque', 'wheel_speed_front', 'wheel_speed_rear',
+                'slip_ratio_front', 'slip_ratio_rear', 'longitudinal_force_front',
+                'longitudinal_force_rear', 'drive_torque', 'brake_torque')
 OUTPUT_UNITS = ('rad/s', 'rad', 'm/s^2', 'rad', 'rad/s', 'N m', 'rad', 'rad/s', 'N m', 'N m',
                 'N m', 'N', 'N', 'rad', 'rad', 'm/s', 'm/s^2', 'm', 'm', 'rad', 'rad/s^2', '-',
-                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N', 'N', 'rad', 'N m')
+                'N m', 'rad', 'rad/s', 'rad', 'rad/s', 'm', 'm/s', 'N', 'N', 'rad', 'N m',
+                'rad/s', 'rad/s', '-', '-', 'N', 'N', 'N m', 'N m')
 
 # --- status bits (Y_STATUS) ---
 STATUS_ABOVE_CRITICAL_SPEED = 1   # oversteering car above its critical speed (5.42): unstable
@@ -236,7 +276,34 @@ def pack(p: Params) -> np.ndarray:
                 s.boost_speed_factor)
     _pack_tyres(P, p)
     _pack_eps(P, p)
+    _pack_longitudinal(P, p)
     return P
+
+
+def _pack_longitudinal(P, p: Params) -> None:
+    """The force model's part of P (model/longitudinal.py; docs/longitudinal.md)."""
+    v, t = p.vehicle, p.tyres
+    c = _tl.coefficients({n: getattr(t, 'magic_formula_' + n) for n in _tl.COEFFICIENTS})
+    P[P_MFX:P_MFX + _tl.NPACK] = c[:, 0]
+    P[P_LON_MODEL] = 1.0 if v.longitudinal_model == 'force' else 0.0
+    P[P_RE], P[P_INV_RE] = v.wheel_radius, 1.0 / v.wheel_radius
+    P[P_INV_J_WF], P[P_INV_J_WR] = 1.0 / v.wheel_inertia_front, 1.0 / v.wheel_inertia_rear
+    P[P_DRIVE_F] = {'front': 1.0, 'rear': 0.0, 'all': v.drive_share_front}[v.drive_axles]
+    P[P_BRAKE_F] = v.brake_share_front
+    P[P_MAX_DRIVE], P[P_MAX_BRAKE] = v.max_drive_torque, v.max_brake_torque
+    P[P_INV_TAU_D] = 1.0 / v.drive_time_constant if v.drive_time_constant > 0.0 else 0.0
+    P[P_INV_TAU_B] = 1.0 / v.brake_time_constant if v.brake_time_constant > 0.0 else 0.0
+    P[P_MASS_EFF] = v.mass + (v.wheel_inertia_front + v.wheel_inertia_rear) / v.wheel_radius ** 2
+    P[P_ABS] = 1.0 if v.abs else 0.0
+    if v.longitudinal_model != 'force':
+        return                      # (the tyre functions below compile on first use)
+    mu = p.road.friction
+    for i_sigma, i_peak, Fz in ((P_INV_SIGMA_KF, P_KAPPA_PEAK_F, P[P_FZ_F]),
+                                (P_INV_SIGMA_KR, P_KAPPA_PEAK_R, P[P_FZ_R])):
+        # per tyre at the static load (half the axle's)
+        sigma = t.longitudinal_relaxation_length or _tl.relaxation_length(0.5 * Fz, c, 0, 0)
+        P[i_sigma] = 1.0 / sigma
+        P[i_peak] = _tl.peak_slip(0.5 * Fz, mu, c)[0]
 
 
 def _pack_eps(P, p: Params) -> None:
@@ -319,6 +386,8 @@ def initial_state(p: Params, speed: float | None = None) -> np.ndarray:
     x = np.zeros(NX)
     x[X_SPEED] = p.simulation.initial_speed if speed is None else speed
     x[X_MOTOR_SETTLED] = x[X_RACK_REF_SETTLED] = x[X_FEEDBACK_SETTLED] = 1.0
+    if p.vehicle.longitudinal_model == 'force':
+        x[X_WHEEL_FRONT] = x[X_WHEEL_REAR] = x[X_SPEED] / p.vehicle.wheel_radius  # rolling
     return x
 
 
@@ -326,10 +395,16 @@ def inputs(mode: float = MODE_ANGLE, steering_wheel_angle: float = 0.0,
            steering_wheel_torque: float = 0.0, speed: float = 0.0, rear_steer_angle: float = 0.0,
            side_force: float = 0.0, yaw_moment: float = 0.0,
            eps_motor_torque: float = 0.0, road_wheel_angle: float = 0.0,
-           feedback_torque: float = 0.0, coast: bool = False) -> np.ndarray:
+           feedback_torque: float = 0.0, coast: bool = False, drive_torque: float = 0.0,
+           brake_torque: float = 0.0, acceleration: float = 0.0,
+           longitudinal_source: float = LON_SPEED) -> np.ndarray:
     """An input vector; speed is the commanded speed in m/s; coast: throttle released (the
-    speed command is then not used)."""
+    speed command is then not used); the force model's commands (N m, N m, m/s^2) and which of
+    them drives (LON_*)."""
     u = np.zeros(NU)
+    u[U_DRIVE_TORQUE], u[U_BRAKE_TORQUE], u[U_ACCELERATION] = (drive_torque, brake_torque,
+                                                               acceleration)
+    u[U_LON_SOURCE] = longitudinal_source
     u[U_COAST] = 1.0 if coast else 0.0
     u[U_EPS_MOTOR_TORQUE] = eps_motor_torque
     u[U_RW_ANGLE_CMD], u[U_FEEDBACK_TORQUE] = road_wheel_angle, feedback_torque

@@ -37,6 +37,10 @@ def longitudinal_specs() -> list[Spec]:
         _f('vehicle.max_brake_torque', 12000.0, 'N m', 'T_B,max', '5.11',
            'force model: the brake torque saturates at this (total, enough to lock the wheels '
            'on a dry road)', 0.0, 1e6),
+        Spec('vehicle.abs', bool, False, '-', '', '5.11',
+             'force model: an ideal anti-lock brake controller that holds each axle\'s slip at '
+             'the braking force peak of its tyres (never more brake torque than commanded; '
+             'standard test brake-stop, brake: peak); false = the brake torque as commanded'),
         _f('vehicle.drive_time_constant', 0.1, 's', 'tau_D', '5.11',
            'force model: first-order lag of the drive torque behind its command; 0 = none',
            0.0, 10.0),

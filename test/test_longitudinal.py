@@ -1,0 +1,170 @@
+"""The force longitudinal model (vehicle.longitudinal_model force) against closed forms:
+stopping distances with the wheels at the force peak and locked (v^2 / (2 mu g), mu from the MF
+curve evaluated here by hand), the coast-down of rolling resistance and drag (the tan law of
+m_eff dv/dt = -F_R - c v^2), the lateral equations equal to the speed_lag car's when no
+longitudinal force acts, a batch equal to its single runs bit for bit, and the parameter and
+command checks."""
+import math
+
+import numpy as np
+import pytest
+
+from vehicle_sim import model, params
+from vehicle_sim.constants import ROAD_GRAVITY
+from vehicle_sim.params import ParameterError
+
+LIMIT = params.load('config/limit_handling.yaml')
+H = 1e-3
+# the MF curve without the terms that make mu, the peak slip and the zero-slip force depend on
+# the load: then each axle brakes at mu Fz whatever the fore-aft transfer, and the closed form
+# v^2 / (2 mu g) holds for the car
+FLAT_MF = {'tyres.magic_formula.' + n: 0.0 for n in ('pdx2', 'pex2', 'pex3', 'pex4', 'pkx2',
+                                                     'pkx3', 'phx1', 'phx2', 'pvx1', 'pvx2')}
+NO_RESISTANCE = {'vehicle.rolling_resistance': 0.0, 'vehicle.drag_area': 0.0}
+
+
+def force_car(**flat):
+    return LIMIT.replace(**{'vehicle.longitudinal_model': 'force', **flat})
+
+
+def mf_mu(kappa):
+    """|Fx0| / Fz of set A at kappa with FLAT_MF (4.E9-4.E16 at dfz = 0, by hand)."""
+    C, D, E, K = 1.6411, 1.1739, 0.46403, 22.303
+    B = K / (C * D)
+    return abs(D * math.sin(C * math.atan(B * kappa - E * (B * kappa - math.atan(B * kappa)))))
+
+
+def stop(p, v0, u, seconds=8.0):
+    """(stopping distance from the brake onset, final speed) of a straight stop."""
+    x = model.initial_state(p, v0)
+    P = model.pack(p)
+    n = int(seconds / H)
+    model.run(x, u.reshape(1, model.NU), P, H, n, np.empty((0, model.NY)), 1)
+    return x[model.X_POS_X], x[model.X_SPEED]
+
+
+@pytest.mark.parametrize('v0', [20.0, 30.0])
+def test_stopping_distance_at_the_force_peak(v0):
+    p = force_car(**FLAT_MF, **NO_RESISTANCE, **{'vehicle.brake_time_constant': 0.0,
+                                               'tyres.longitudinal_relaxation_length': 0.1,
+                                               'vehicle.abs': True})
+    u = model.inputs(longitudinal_source=model.LON_TORQUE, brake_torque=12000.0)
+    s, v_end = stop(p, v0, u)
+    # the peak of sin(C atan(.)) is 1 where C atan(.) = pi/2: mu_peak = PDX1
+    mu_peak = max(mf_mu(-k / 1000.0) for k in range(1, 1000))
+    assert mu_peak == pytest.approx(1.1739, rel=1e-6)
+    assert v_end == 0.0
+    assert s == pytest.approx(v0 ** 2 / (2.0 * mu_peak * ROAD_GRAVITY), rel=0.01)
+
+
+@pytest.mark.parametrize('v0', [20.0, 30.0])
+def test_stopping_distance_locked(v0):
+    # a brake torque far above what the tyres carry locks the wheels within ~10 ms: the slip
+    # sweeps through the force peak only that long (12 kN m take ~0.1 s and stop 1 % shorter)
+    p = force_car(**FLAT_MF, **NO_RESISTANCE, **{'vehicle.brake_time_constant': 0.0,
+                                               'tyres.longitudinal_relaxation_length': 0.1,
+                                               'vehicle.max_brake_torque': 1e5})
+    u = model.inputs(longitudinal_source=model.LON_TORQUE, brake_torque=1e5)
+    s, v_end = stop(p, v0, u)
+    assert v_end == 0.0
+    assert s == pytest.approx(v0 ** 2 / (2.0 * mf_mu(-1.0) * ROAD_GRAVITY), rel=0.01)
+
+
+def test_coast_down_follows_the_closed_form():
+    # m_eff dv/dt = -F_R - c v^2, F_R = f_R m g (the axle loads add up to m g), c = rho cwA / 2,
+    # m_eff = m + (J_F + J_R) / r_e^2 (the wheels slow with the car):
+    # v(t) = sqrt(F_R/c) tan(atan(v0 sqrt(c/F_R)) - t sqrt(F_R c) / m_eff)
+    p = force_car()
+    v0, seconds = 30.0, 30.0
+    m, vp = p.vehicle.mass, p.vehicle
+    F_R = vp.rolling_resistance * m * ROAD_GRAVITY
+    c = 0.5 * vp.air_density * vp.drag_area
+    m_eff = m + (vp.wheel_inertia_front + vp.wheel_inertia_rear) / vp.wheel_radius ** 2
+    x = model.initial_state(p, v0)
+    P = model.pack(p)
+    u = model.inputs(coast=True).reshape(1, model.NU)
+    Y = np.empty((int(seconds), model.NY))
+    model.run(x, u, P, H, int(seconds / H), Y, 1000)
+    t = np.arange(1, int(seconds) + 1)
+    expected = math.sqrt(F_R / c) * np.tan(math.atan(v0 * math.sqrt(c / F_R))
+                                           - t * math.sqrt(F_R * c) / m_eff)
+    v = Y[:, model.Y_SPEED]
+    # the tyres' slip (a few 1e-4) makes the wheels' speed differ from the car's by that much
+    assert v == pytest.approx(expected, rel=2e-4)
+    assert v[-1] < 0.75 * v0                      # it did slow down
+
+
+def _steady_speed_lag_state():
+    p = LIMIT.replace(**{'vehicle.drag_area': 0.0})
+    sim = model.Simulator(p)
+    sim.set_inputs(steering_wheel_angle=0.6, speed=sim.x[model.X_SPEED])
+    sim.advance(15000)
+    return p, sim.x.copy()
+
+
+def test_lateral_equations_equal_speed_lag_without_longitudinal_force():
+    # at a steady circle of the speed_lag car, its speed command at its speed (no drive
+    # force), the force car with free-rolling wheels at zero slip (no longitudinal force: the
+    # zero-slip shifts PHX/PVX off) has the same lateral and yaw rates
+    p, x = _steady_speed_lag_state()
+    pf = p.replace(**{'vehicle.longitudinal_model': 'force',
+                      **{'tyres.magic_formula.' + n: 0.0 for n in ('phx1', 'phx2', 'pvx1',
+                                                                   'pvx2')}})
+    u = model.inputs(steering_wheel_angle=0.6, speed=x[model.X_SPEED])
+    dx_lag, dx_force = np.zeros(model.NX), np.zeros(model.NX)
+    model.derivatives(x, u, model.pack(p), dx_lag)
+    xf = x.copy()
+    xf[model.X_WHEEL_FRONT] = xf[model.X_WHEEL_REAR] = 0.0   # kappa' = 0 whatever the wheels do
+    model.derivatives(xf, u, model.pack(pf), dx_force)
+    assert abs(dx_lag[model.X_SIDESLIP]) < 1e-4 and abs(dx_lag[model.X_YAW_RATE]) < 1e-4
+    for i in (model.X_SIDESLIP, model.X_YAW_RATE, model.X_SLIP_FRONT_LAG, model.X_SLIP_REAR_LAG,
+              model.X_LAT_ACC_LAG, model.X_LON_ACC_LAG, model.X_RACK_RATE, model.X_SPEED):
+        assert dx_force[i] == pytest.approx(dx_lag[i], rel=1e-9, abs=1e-12), i
+    y_lag, y_force = np.empty(model.NY), np.empty(model.NY)
+    model.outputs(x, u, model.pack(p), y_lag)
+    model.outputs(xf, u, model.pack(pf), y_force)
+    for name in ('yaw_rate', 'sideslip_angle', 'lateral_acceleration', 'steering_wheel_torque',
+                 'lateral_force_front', 'lateral_force_rear'):
+        i = model.OUTPUT_NAMES.index(name)
+        assert y_force[i] == pytest.approx(y_lag[i], rel=1e-9, abs=1e-12), name
+    assert y_force[model.Y_FX_FRONT] == 0.0 and y_force[model.Y_FX_REAR] == 0.0
+
+
+def test_a_batch_of_both_models_equals_its_single_runs():
+    cars = [LIMIT, force_car(), force_car(**{'vehicle.drive_axles': 'rear'}), LIMIT]
+    U = np.array([model.inputs(steering_wheel_angle=0.4, speed=25.0),
+                  model.inputs(steering_wheel_angle=0.4, longitudinal_source=model.LON_TORQUE,
+                               brake_torque=3000.0),
+                  model.inputs(steering_wheel_angle=-0.3, longitudinal_source=model.LON_SPEED,
+                               speed=26.0),
+                  model.inputs(steering_wheel_angle=0.2, coast=True)])
+    X = np.array([model.initial_state(c, 22.0) for c in cars])
+    P = np.array([model.pack(c) for c in cars])
+    X_batch = X.copy()
+    model.run_batch(X_batch, U, P, H, 1500)
+    for i in range(len(cars)):
+        x = X[i].copy()
+        model.run(x, U[i].reshape(1, model.NU), P[i], H, 1500, np.empty((0, model.NY)), 1)
+        assert np.array_equal(x, X_batch[i]), i
+    # the speed_lag lanes left the force model's states alone
+    assert not X_batch[0, model.X_LON:].any() and not X_batch[3, model.X_LON:].any()
+
+
+def test_acceleration_command_is_followed_on_a_straight():
+    # the controller inverts 5.11 with the car's own resistances: the acceleration settles on
+    # the command (the tyre slip and the torque lag only delay it)
+    p = force_car()
+    for a in (1.5, -3.0):
+        x = model.initial_state(p, 20.0)
+        u = model.inputs(longitudinal_source=model.LON_ACCELERATION, acceleration=a)
+        model.run(x, u.reshape(1, model.NU), model.pack(p), H, 2000, np.empty((0, model.NY)), 1)
+        y = np.empty(model.NY)
+        model.outputs(x, u, model.pack(p), y)
+        assert y[model.Y_LON_ACC] == pytest.approx(a, rel=0.01)
+        assert (y[model.Y_DRIVE_TORQUE] > 0.0) == (a > 0.0)
+        assert (y[model.Y_BRAKE_TORQUE] > 0.0) == (a < 0.0)
+
+
+def test_force_needs_the_magic_formula_tyre():
+    with pytest.raises(ParameterError, match="'vehicle.longitudinal_model' = 'force' needs"):
+        params.load('config/default.yaml').replace(**{'vehicle.longitudinal_model': 'force'})
