@@ -284,6 +284,11 @@ def test_every_test_on_a_diverging_car_has_no_answer():
         at_speed = 'speed' in test.defaults
         speed = {'speed': 100.0 / 3.6} if at_speed else {}
         for run in test.simulate(DIVERGING, 'left', **speed):
+            if name == 'brake-stop':
+                # a speed_lag car has no brakes to test: no answer either, and it says why
+                assert run.status == 'invalid' and 'longitudinal_model force' in run.message
+                assert all(v is None for v in run.kpis.values())
+                continue
             if not at_speed and run.status not in ('diverged', 'unstable'):
                 assert run.status in ('ok', 'target_not_reached'), (name, run.status)
                 assert np.max(run.series.speed) < v_crit, (name, run.message)

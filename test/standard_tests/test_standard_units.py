@@ -28,15 +28,22 @@ CHEAP = {
     'iso7401-continuous-sine': {'frequencies': (0.2, 0.3, 0.4, 1.0)},
 }
 
+# the car a test needs where the default car cannot run it (brake-stop: the force model)
+CARS = {'brake-stop': ('limit_handling.yaml', {'vehicle.longitudinal_model': 'force'})}
+
+
+def _car(name: str):
+    path, flat = CARS.get(name, ('default.yaml', {}))
+    return params.load(str(CONFIG / path)).replace(**flat)
+
 
 @pytest.fixture(scope='module')
 def produced():
     """{name: test} of every KPI and numeric run value the catalogue's tests produce."""
-    car = params.load(str(CONFIG / 'default.yaml'))
     kpis, values = {}, {}
     for name, test in TESTS.items():
         opts = {k: v for k, v in CHEAP.get(name, {}).items() if k in test.defaults}
-        runs = test.simulate(car, 'left', **opts)
+        runs = test.simulate(_car(name), 'left', **opts)
         assert runs, name
         for r in runs:
             # a run without any KPI name would hide its names from this check
@@ -51,11 +58,10 @@ def test_kpi_names_table_lists_what_every_test_produces():
     """kpi_names.KPI_NAMES (the keys a run without an answer carries, all null) is what each
     test's answered runs give, name for name and in order."""
     from vehicle_sim.standard_tests.kpi_names import KPI_NAMES
-    car = params.load(str(CONFIG / 'default.yaml'))
     assert set(KPI_NAMES) == set(TESTS)
     for name, test in TESTS.items():
         opts = {k: v for k, v in CHEAP.get(name, {}).items() if k in test.defaults}
-        for r in test.simulate(car, 'right', **opts):
+        for r in test.simulate(_car(name), 'right', **opts):
             assert r.status in ('ok', 'failed gate'), (name, r.status, r.message)
             assert tuple(r.kpis) == KPI_NAMES[name], name
 

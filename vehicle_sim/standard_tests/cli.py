@@ -248,7 +248,8 @@ def _do_job(i: int):
             if os.path.exists(bag):
                 shutil.rmtree(bag)
             if 'open_loop' in r.extra:
-                write_bag(params, r.extra['open_loop'], bag)
+                # (a test that changes the car, brake-stop's ABS, keeps it in extra['params'])
+                write_bag(r.extra.get('params', params), r.extra['open_loop'], bag)
             else:
                 car = r.extra.get('params')
                 record_inputs(params if car is None else car, r.extra['input_table'], bag,

@@ -52,6 +52,8 @@ LANE_CHANGE = (
     'lateral_acceleration_peak', 'yaw_rate_peak', 'sideslip_angle_peak', 'entry_speed',
     'exit_speed', 'max_entry_speed')
 
+BRAKE_STOP = ('stopping_distance', 'mean_fully_developed_deceleration', 'brake_speed')
+
 KPI_NAMES: dict[str, tuple[str, ...]] = {
     'iso4138-constant-radius': STEADY_STATE,
     'iso4138-constant-steer': STEADY_STATE,
@@ -68,4 +70,5 @@ KPI_NAMES: dict[str, tuple[str, ...]] = {
     'fmvss126-sine-with-dwell': SINE_WITH_DWELL,
     'iso3888-1': LANE_CHANGE,
     'iso3888-2': LANE_CHANGE,
+    'brake-stop': BRAKE_STOP,
 }

@@ -71,6 +71,7 @@ EXPLICIT = {
     'sis_amplitude': RAD, 'amplitude_factor': RATIO, 'damping_ratio': RATIO,
     'steering_ratio': RATIO, 'wheelbase': METRES, 'spun': FLAG, 'time_to_centre': SECONDS,
     'lateral_acceleration_step': ACC, 'lateral_acceleration_end': ACC,
+    'stopping_distance': METRES, 'mean_fully_developed_deceleration': ('m/s^2', 1.0, 'm/s^2'),
     # run values (TestRun.run) of the open-loop tests: input sizes and rates
     'width': SECONDS, 'pulse_width': SECONDS, 'cutoff': HERTZ, 'frequency': HERTZ,
     'rms': RAD, 'steer_rate': RAD_S, 'seed': ('', 1.0, ''),

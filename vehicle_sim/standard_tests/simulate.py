@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
@@ -60,7 +60,7 @@ NON_NEGATIVE_OPTIONS = ('start_time', 'seed', 'tail', 'settle_time', 'settle_cyc
                         'lead_time', 'release_time_instant', 'end_angle', 'residual_time',
                         'side_lane_offset')
 # Options whose value is a word: name -> the words allowed (their default is None: inferred)
-WORD_OPTIONS = {'direction': DIRECTIONS}
+WORD_OPTIONS = {'direction': DIRECTIONS, 'brake': ('peak', 'locked')}
 
 
 def options(test: str, defaults: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
@@ -115,13 +115,17 @@ def _option(test: str, name: str, default: Any, value: Any) -> Any:
 class OpenLoop:
     """One open-loop run: constant `speed` (m/s) for `duration` s; `steering(t)` (vectorised,
     t in s from the run start) in `mode` ('angle': rad, 'torque': N m); from `release_time` on
-    free control (torque mode, 0 N m)."""
+    free control (torque mode, 0 N m). `longitudinal(t, U)`, if given, fills the force model's
+    command columns of the input table (U_LON_SOURCE, U_DRIVE_TORQUE, U_BRAKE_TORQUE,
+    U_ACCELERATION) as the Session applies those commands; before it acts, speed_cmd holds the
+    speed."""
     speed: float
     duration: float
     steering: Callable[[np.ndarray], np.ndarray]
     mode: str = ANGLE
     release_time: float = math.inf
     decimation: int = 1        # outputs at every decimation-th step boundary (the state at all)
+    longitudinal: Optional[Callable[[np.ndarray, np.ndarray], None]] = None
 
 
 def run_params(params: Params, run: OpenLoop) -> Params:
@@ -153,6 +157,8 @@ def input_table(params: Params, run: OpenLoop) -> np.ndarray:
         last = np.nonzero(~free)[0]
         if len(last):
             U[free, model.U_SW_ANGLE] = U[last[-1], model.U_SW_ANGLE]
+    if run.longitudinal is not None:
+        run.longitudinal(t, U)
     return U
 
 
@@ -287,7 +293,9 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
              model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
-             model.U_COAST: 'coast_cmd'}
+             model.U_COAST: 'coast_cmd', model.U_DRIVE_TORQUE: 'drive_torque_cmd',
+             model.U_BRAKE_TORQUE: 'brake_torque_cmd', model.U_ACCELERATION: 'acceleration_cmd'}
+    torques = (model.U_DRIVE_TORQUE, model.U_BRAKE_TORQUE, model.U_ACCELERATION)
 
     def drive(session):
         prev = None
@@ -304,6 +312,14 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
             steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
             if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
                 changed.append(steer)
+            if prev is not None and u[model.U_LON_SOURCE] != prev[model.U_LON_SOURCE]:
+                # the force model's commands: the one whose source the table switches to (a
+                # speed_cmd switches back, above); any of them changed since
+                changed += [i for i in torques if u[i] != prev[i]] or \
+                    [model.U_ACCELERATION if u[model.U_LON_SOURCE] == model.LON_ACCELERATION
+                     else model.U_BRAKE_TORQUE]
+            elif prev is not None:
+                changed += [i for i in torques if u[i] != prev[i]]
             # a step without a change runs only where the Session publishes (every decimation-th)
             if changed or k % session.decimation == 0:
                 yield k, [(names[i], float(u[i])) for i in changed]
