@@ -115,7 +115,11 @@ def _finite(name: str, value: Any) -> Optional[str]:
     return None
 
 
-LONGITUDINAL_COMMANDS = ('drive_torque_cmd', 'brake_torque_cmd', 'acceleration_cmd')
+# the force model's commands: the input each sets and the source it makes drive (the latest of
+# these and speed_cmd decides, docs/longitudinal.md)
+LONGITUDINAL_COMMANDS = {'drive_torque_cmd': (model.U_DRIVE_TORQUE, model.LON_TORQUE),
+                         'brake_torque_cmd': (model.U_BRAKE_TORQUE, model.LON_TORQUE),
+                         'acceleration_cmd': (model.U_ACCELERATION, model.LON_ACCELERATION)}
 MAX_ACCELERATION_CMD = 50.0      # m/s^2, |acceleration_cmd| (five times what a tyre gives)
 
 

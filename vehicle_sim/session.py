@@ -72,12 +72,6 @@ from .session_params import (CURVE_PAIRS, STARTUP_ONLY, decimation_of, list_leng
                              reference_path_of, same_value, step_ns_of)
 from .topics import COMMAND_TOPICS, TOPICS
 
-# the force model's commands: the input each sets and the source it makes drive (the latest of
-# these and speed_cmd decides, docs/longitudinal.md)
-LONGITUDINAL_COMMANDS = {'drive_torque_cmd': (model.U_DRIVE_TORQUE, model.LON_TORQUE),
-                         'brake_torque_cmd': (model.U_BRAKE_TORQUE, model.LON_TORQUE),
-                         'acceleration_cmd': (model.U_ACCELERATION, model.LON_ACCELERATION)}
-
 
 def recording_stopped(error: Any) -> str:
     """The one-line reason recording stopped, worded once: 'recording stopped: <what>'."""
@@ -484,8 +478,8 @@ class Session:
             u[model.U_SPEED] = value
             u[model.U_COAST] = 0.0                   # a speed command: the speed law again
             u[model.U_LON_SOURCE] = model.LON_SPEED
-        elif name in LONGITUDINAL_COMMANDS:
-            index, source = LONGITUDINAL_COMMANDS[name]
+        elif name in input_limits.LONGITUDINAL_COMMANDS:
+            index, source = input_limits.LONGITUDINAL_COMMANDS[name]
             u[index], u[model.U_LON_SOURCE], u[model.U_COAST] = value, source, 0.0
         elif name == 'coast_cmd':
             u[model.U_COAST] = value                 # U_SPEED is kept for a later coast_cmd 0
