@@ -21,7 +21,7 @@ def kernel_sources() -> list[str]:
     """The files the model's kernels are compiled from (what their cache stamp covers)."""
     files = [os.path.join(_PACKAGE, name) for name in ('tyres.py', 'tyre_longitudinal.py',
                                                         'lane_math.py',
-                                                        os.path.join('params', '__init__.py'))]
+                                                        os.path.join('params', 'spec.py'))]
     for folder in (_MODEL, os.path.join(_PACKAGE, 'steering')):
         files += [os.path.join(folder, name) for name in os.listdir(folder)
                   if name.endswith('.py')]

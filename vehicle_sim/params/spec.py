@@ -7,8 +7,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..constants import MAX_DEAD_TIME_STEPS
+from ..errors import InvalidInput
 
 INF = math.inf
+MAX_CURVE_POINTS = 8  # boost-curve table size
+
+
+class ParameterError(InvalidInput):
+    """A parameter file or value is invalid. The message is one line naming the key."""
 
 
 @dataclass(frozen=True)

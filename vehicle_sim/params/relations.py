@@ -1,0 +1,153 @@
+"""The parameter table's rules across parameters (applied by params.from_flat after each value's
+own range): list pairs, models that need each other, lockstep rates, and the fixed-step RK4's
+stability bound on the fastest mode a parameter set makes."""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+from .spec import MAX_CURVE_POINTS, ParameterError
+
+
+def check_relations(flat: Mapping[str, Any], source: str) -> None:
+    for xs_name, ys_name in (('steering.boost_torque', 'steering.boost_assist'),
+                             ('steering.boost_speed', 'steering.boost_speed_factor')):
+        xs, ys = flat[xs_name], flat[ys_name]
+        if len(xs) != len(ys):
+            raise ParameterError(f"{source}: parameter '{ys_name}' needs one value per "
+                                 f"'{xs_name}' entry ({len(xs)}), got {len(ys)}")
+        if any(b <= a for a, b in zip(xs, xs[1:])) or any(x < 0 for x in xs):
+            raise ParameterError(f"{source}: parameter '{xs_name}' must be non-negative and "
+                                 f'strictly ascending, got {list(xs)}')
+    sigma = flat['tyres.relaxation_length']
+    if 0.0 < sigma < 0.05:
+        raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
+                             '0 (off) or at least 0.05 m')
+    if flat['steering.model'] == 'analytic':
+        for name, value in (('steering.assist_source', 'external'),
+                            ('steering.driver_model', 'hands_on'),
+                            ('steering.system', 'steer_by_wire')):
+            if flat[name] == value:
+                raise ParameterError(f"{source}: parameter '{name}' = {value!r} needs "
+                                     'steering.model simple or complex (the analytic level has '
+                                     'no steering dynamics)')
+    for name in ('steering.eps_dead_time_steps', 'steering.rack_actuator_dead_time_steps',
+                 'steering.feedback_dead_time_steps'):
+        if flat[name] != int(flat[name]):
+            raise ParameterError(f"{source}: parameter '{name}' = {flat[name]:g} must be a "
+                                 'whole number of steps')
+    if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
+        raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
+                             "steering.model simple or complex (the analytic level's closed "
+                             'forms are those of the linear tyre)')
+    if flat['vehicle.longitudinal_model'] == 'force' and flat['tyres.model'] != 'magic_formula':
+        raise ParameterError(f"{source}: parameter 'vehicle.longitudinal_model' = 'force' needs "
+                             "tyres.model magic_formula (the other tyres have no longitudinal "
+                             'force)')
+    for name in ('fnomin', 'unloaded_radius', 'pcy1', 'pky2', 'pty1', 'pty2', 'pcx1', 'pdx1',
+                 'pkx1', 'ptx1'):
+        if flat['tyres.magic_formula.' + name] <= 0.0:
+            raise ParameterError(f"{source}: parameter 'tyres.magic_formula.{name}' must be > 0")
+    if flat['steering.caster_trail'] + flat['steering.pneumatic_trail'] <= 0.0:
+        raise ParameterError(f"{source}: parameters 'steering.caster_trail' + "
+                             "'steering.pneumatic_trail' must be > 0 (no aligning torque, 5.21)")
+    for name in ('steering.boost_torque', 'steering.boost_speed'):
+        if len(flat[name]) > MAX_CURVE_POINTS:
+            raise ParameterError(f"{source}: parameter '{name}' has {len(flat[name])} points, "
+                                 f'at most {MAX_CURVE_POINTS}')
+    if len(flat['steering.boost_torque']) == 1:
+        raise ParameterError(f"{source}: parameter 'steering.boost_torque' needs at least 2 "
+                             'points (or none)')
+    bt, ba = flat['steering.boost_torque'], flat['steering.boost_assist']
+    if bt and (bt[0] != 0.0 or ba[0] != 0.0):
+        raise ParameterError(f"{source}: parameter 'steering.boost_torque' must start at 0 with "
+                             'boost_assist 0 (the curve is odd-symmetric)')
+    if any(b < a for a, b in zip(ba, ba[1:])):
+        raise ParameterError(f"{source}: parameter 'steering.boost_assist' must not decrease, "
+                             f'got {list(ba)}')
+    if any(f < 0 for f in flat['steering.boost_speed_factor']):
+        raise ParameterError(f"{source}: parameter 'steering.boost_speed_factor' must be >= 0")
+    _check_lockstep(flat, source)
+
+
+def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
+    control, publish = flat['simulation.control_rate_hz'], flat['publish_rate_hz']
+    if control > 0.0:
+        ratio = publish / control
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ParameterError(f"{source}: parameter 'simulation.control_rate_hz' = "
+                                 f'{control:g} Hz must divide publish_rate_hz = {publish:g} Hz '
+                                 '(every control period ends on a published period)')
+    if len(flat['reference_path.points']) % 2:
+        raise ParameterError(f"{source}: parameter 'reference_path.points' needs x, y pairs, "
+                             f"got {len(flat['reference_path.points'])} values")
+    if flat['simulation.sync'] == 'lockstep' and not flat['simulation.lockstep_topics']:
+        raise ParameterError(f"{source}: parameter 'simulation.lockstep_topics' must name at "
+                             'least one command topic when simulation.sync is lockstep')
+
+
+RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 real, 2.83 imaginary)
+END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model/layout.py)
+
+
+def check_integrator_stability(flat: Mapping[str, Any], source: str,
+                                changed: tuple[str, ...] = ()) -> None:
+    """Reject parameter sets whose fastest mode the fixed-step RK4 cannot integrate.
+
+    |lambda| of each degree of freedom is bounded by (damping / inertia) + sqrt(stiffness /
+    inertia), with every stiffness and damping acting on it (torsion bar, axle, assist, friction
+    pre-sliding, end stop; for the vehicle the tyres at the lowest dynamic speed v_kin/2).
+    """
+    h = 1.0 / flat['simulation.physics_rate_hz']
+    if None in (flat.get('vehicle.mass'), flat.get('steering.ratio')):
+        return
+    m, Iz = flat['vehicle.mass'], flat['vehicle.yaw_inertia']
+    lF, lR = flat['vehicle.cg_to_front_axle'], flat['vehicle.cg_to_rear_axle']
+    CF, CR = flat['tyres.cornering_stiffness_front'], flat['tyres.cornering_stiffness_rear']
+    v = 0.5 * flat['vehicle.kinematic_speed']
+    modes = [('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v),
+              ('vehicle.', 'tyres.cornering_stiffness'))]
+    if flat['steering.model'] != 'analytic':
+        iS, AS = flat['steering.ratio'], flat['steering.assist_ratio']
+        boost_t, boost_a = flat['steering.boost_torque'], flat['steering.boost_assist']
+        slopes = [(a1 - a0) / (t1 - t0) for t0, t1, a0, a1 in
+                  zip(boost_t, boost_t[1:], boost_a, boost_a[1:])]
+        gain = max([AS] + [1.0 + g * max(flat['steering.boost_speed_factor'] or (1.0,))
+                           for g in slopes])
+        friction = flat['steering.model'] == 'complex'
+        zeta = flat['steering.presliding_damping_ratio']
+        JH, JR = flat['steering.wheel_inertia'], flat['steering.rack_inertia']
+        s0H = flat['steering.column_friction'] / flat['steering.column_presliding_angle'] \
+            if friction else 0.0
+        s0R = flat['steering.rack_friction'] / flat['steering.rack_presliding_angle'] \
+            if friction else 0.0
+        CT = flat['steering.torsion_bar_stiffness']
+        column = (flat['steering.wheel_damping'] + 2.0 * zeta * math.sqrt(s0H * JH)) / JH + \
+            math.sqrt((CT + s0H) / JH)
+        rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
+        rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
+            1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
+        if flat['steering.driver_model'] == 'hands_on':
+            J = JH + flat['steering.driver_arm_inertia']
+            column = (flat['steering.wheel_damping'] + flat['steering.driver_arm_damping']
+                      + 2.0 * zeta * math.sqrt(s0H * J)) / J + \
+                math.sqrt((CT + s0H + flat['steering.driver_arm_stiffness']) / J)
+        if flat['steering.system'] == 'steer_by_wire':
+            w = 2.0 * math.pi * flat['steering.rack_actuator_bandwidth']   # the position loop
+            rack += 2.0 * flat['steering.rack_actuator_damping_ratio'] * w + w
+        modes += [('steering.wheel_inertia', column, ('steering.',)),
+                  ('steering.rack_inertia', rack, ('steering.',))]
+    sigma = flat['tyres.relaxation_length']
+    if sigma > 0.0:
+        modes.append(('tyres.relaxation_length', 100.0 / sigma, ()))   # v/sigma at 100 m/s
+    for name, lam, enters in modes:
+        if h * lam > RK4_STABLE_STEP:
+            # name the parameter the caller set, if one of them enters this mode
+            from . import SPECS
+            name = next((c for c in changed if c in SPECS and c != 'simulation.physics_rate_hz'
+                         and c.startswith(enters) and SPECS[c].kind is float), name)
+            raise ParameterError(
+                f"{source}: parameter '{name}' = {flat[name]:.6g} {SPECS[name].unit} makes a "
+                f"mode too fast for simulation.physics_rate_hz = {1.0 / h:g} Hz (h*|lambda| = "
+                f'{h * lam:.3g} > {RK4_STABLE_STEP}, RK4 may be unstable): change it or raise '
+                'simulation.physics_rate_hz')
