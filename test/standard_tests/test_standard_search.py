@@ -285,7 +285,7 @@ def test_every_test_on_a_diverging_car_has_no_answer():
         at_speed = 'speed' in test.defaults
         speed = {'speed': 100.0 / 3.6} if at_speed else {}
         for run in test.simulate(DIVERGING, 'left', **speed):
-            if name == 'brake-stop':
+            if name in ('brake-stop', 'iso7975-braking-in-turn', 'iso9816-power-off'):
                 # a speed_lag car has no brakes to test: no answer either, and it says why
                 assert run.status == 'invalid' and 'longitudinal_model force' in run.message
                 assert all(v is None for v in run.kpis.values())

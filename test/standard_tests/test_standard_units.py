@@ -26,10 +26,12 @@ CHEAP = {
     'iso3888-2': {'search_speeds': (60 / 3.6, 62 / 3.6)},
     'iso7401-random': {'length': 60.0},
     'iso7401-continuous-sine': {'frequencies': (0.2, 0.3, 0.4, 1.0)},
+    'iso7975-braking-in-turn': {'decelerations': (3.0,)},
 }
 
 # the car a test needs where the default car cannot run it (brake-stop: the force model)
-CARS = {'brake-stop': ('limit_handling.yaml', {'vehicle.longitudinal_model': 'force'})}
+CARS = {name: ('limit_handling.yaml', {'vehicle.longitudinal_model': 'force'})
+        for name in ('brake-stop', 'iso7975-braking-in-turn', 'iso9816-power-off')}
 
 
 def _car(name: str):

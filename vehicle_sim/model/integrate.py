@@ -118,6 +118,20 @@ def _update_actuators(x, u, P, j):
 
 
 @numba.njit(**_LOOP)
+def _commit_rows(x, xt, aux, i0, i1, lanes):
+    """Rows i0 .. i1-1 of the new state xt into x for the lanes not diverged before the step
+    (aux[4] 0); a value that is not finite is committed as 0 and marks its lane (aux[3] 0)."""
+    for i in range(i0, i1):
+        for j in range(lanes):
+            value = xt[i, j]
+            finite = math.isfinite(value)
+            if not finite:
+                aux[3, j] = 0.0
+            if aux[4, j] == 0.0:
+                x[i, j] = value if finite else 0.0
+
+
+@numba.njit(**_LOOP)
 def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext, lon=0.0):
     """Advance every lane of x by one step h under inputs u held constant (RK4).
 
@@ -244,23 +258,9 @@ def _step_lanes(x, u, P, k1, k2, k3, k4, xt, aux, h, lanes, level, tyre, ext, lo
               and abs(xt[X_RACK_ANGLE, j]) <= 1.0)
         aux[3, j] = 1.0 if ok else 0.0
         aux[4, j] = x[X_DIVERGED, j]
-    for i in range(nx):
-        for j in range(lanes):
-            value = xt[i, j]
-            finite = math.isfinite(value)
-            if not finite:
-                aux[3, j] = 0.0
-            if aux[4, j] == 0.0:
-                x[i, j] = value if finite else 0.0
+    _commit_rows(x, xt, aux, 0, nx, lanes)
     if lon != 0.0:
-        for i in range(X_LON, NX):
-            for j in range(lanes):
-                value = xt[i, j]
-                finite = math.isfinite(value)
-                if not finite:
-                    aux[3, j] = 0.0
-                if aux[4, j] == 0.0:
-                    x[i, j] = value if finite else 0.0
+        _commit_rows(x, xt, aux, X_LON, NX, lanes)
     for j in range(lanes):
         if aux[4, j] == 0.0 and aux[3, j] == 0.0:
             x[X_DIVERGED, j] = 1.0

@@ -18,7 +18,9 @@ def _register(module) -> None:
         TESTS[test.name] = dataclasses.replace(test, simulate=judged(test.name, test.simulate))
 
 
-from . import fmvss126, iso3888, iso4138, iso7401, iso13674, iso17288, iso21994  # noqa: E402
+from . import (fmvss126, iso3888, iso4138, iso7401, iso7975, iso9816, iso13674,  # noqa: E402
+               iso17288, iso21994)
 
-for _module in (iso4138, iso7401, iso13674, iso17288, fmvss126, iso3888, iso21994):
+for _module in (iso4138, iso7401, iso13674, iso17288, fmvss126, iso3888, iso21994, iso7975,
+                iso9816):
     _register(_module)

@@ -53,6 +53,14 @@ LANE_CHANGE = (
     'exit_speed', 'max_entry_speed')
 
 BRAKE_STOP = ('stopping_distance', 'mean_fully_developed_deceleration', 'brake_speed')
+BRAKING_IN_TURN = (
+    'yaw_rate_ratio', 'yaw_rate_difference', 'lateral_acceleration_ratio', 'curvature_ratio',
+    'sideslip_angle_difference', 'mean_deceleration', 'yaw_rate_initial',
+    'lateral_acceleration_initial', 'sideslip_angle_initial')
+POWER_OFF = (
+    'yaw_rate_change', 'yaw_rate_ratio', 'lateral_acceleration_change', 'sideslip_angle_change',
+    'mean_deceleration', 'yaw_rate_initial', 'lateral_acceleration_initial',
+    'sideslip_angle_initial')
 
 KPI_NAMES: dict[str, tuple[str, ...]] = {
     'iso4138-constant-radius': STEADY_STATE,
@@ -71,4 +79,6 @@ KPI_NAMES: dict[str, tuple[str, ...]] = {
     'iso3888-1': LANE_CHANGE,
     'iso3888-2': LANE_CHANGE,
     'brake-stop': BRAKE_STOP,
+    'iso7975-braking-in-turn': BRAKING_IN_TURN,
+    'iso9816-power-off': POWER_OFF,
 }

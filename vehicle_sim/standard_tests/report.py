@@ -72,6 +72,10 @@ EXPLICIT = {
     'steering_ratio': RATIO, 'wheelbase': METRES, 'spun': FLAG, 'time_to_centre': SECONDS,
     'lateral_acceleration_step': ACC, 'lateral_acceleration_end': ACC,
     'stopping_distance': METRES, 'mean_fully_developed_deceleration': ('m/s^2', 1.0, 'm/s^2'),
+    'mean_deceleration': ('m/s^2', 1.0, 'm/s^2'), 'curvature_ratio': RATIO,
+    'yaw_rate_difference': RAD_S, 'yaw_rate_change': RAD_S, 'deceleration': ACC,
+    'lateral_acceleration_change': ACC, 'sideslip_angle_difference': RAD,
+    'sideslip_angle_change': RAD,
     # run values (TestRun.run) of the open-loop tests: input sizes and rates
     'width': SECONDS, 'pulse_width': SECONDS, 'cutoff': HERTZ, 'frequency': HERTZ,
     'rms': RAD, 'steer_rate': RAD_S, 'seed': ('', 1.0, ''),

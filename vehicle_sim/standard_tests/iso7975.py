@@ -1,0 +1,137 @@
+"""ISO 7975:2019 braking in a turn, open loop: test `iso7975-braking-in-turn`, its KPIs.
+
+Procedure (ISO 7975; what the standard says and how sure each point is: docs/longitudinal.md,
+"Standard tests"): steady-state circular driving at the lateral acceleration
+`lateral_acceleration` (5 m/s²) on the radius `radius` (100 m), i.e. at v0 = sqrt(ay R), with
+the steering wheel held at the angle that gives it (simulate.amplitude_for_lateral_acceleration,
+the speed held by speed_cmd); at `start_time` + `settle_time` (t0) the car brakes at each
+deceleration of `decelerations` (acceleration_cmd = -a through the force model's acceleration
+controller), the steering wheel still held, for `measure_time` (1 s) and beyond. One run per
+deceleration. Needs vehicle.longitudinal_model force.
+
+KPIs (SI) at t_n = t0 + measure_time, each against its value at t0 (subscript 0):
+yaw_rate_ratio                   -      psi_dot(t_n) / psi_dot_0
+yaw_rate_difference              rad/s  psi_dot(t_n) - psi_dot_0 v(t_n)/v0 (the yaw rate the car
+                                        would have on its initial circle at its present speed)
+lateral_acceleration_ratio       -      ay(t_n) / ay_0
+curvature_ratio                  -      rho(t_n) / rho_0, path curvature rho = ay / v^2
+sideslip_angle_difference        rad    beta(t_n) - beta_0
+mean_deceleration                m/s²   (v0 - v(t_n)) / measure_time
+yaw_rate_initial, lateral_acceleration_initial, sideslip_angle_initial: the state at t0.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .. import model
+from ..params import Params
+from .catalogue import Series, StandardTest, TestRun
+from .kpis import KpiError
+from .simulate import OpenLoop, amplitude_for_lateral_acceleration, direction_sign, options, \
+    simulate
+from .validity import INVALID, NoAnswer
+
+STANDARD = 'ISO 7975:2019'
+SIGNALS = ('yaw_rate', 'lateral_acceleration', 'sideslip_angle', 'speed')
+DEFAULTS = {'radius': 100.0, 'lateral_acceleration': 5.0, 'decelerations': (2.0, 4.0, 6.0),
+            'start_time': 0.0, 'settle_time': 6.0, 'measure_time': 1.0, 'tail': 1.0}
+
+
+def at(t: np.ndarray, y: np.ndarray, when: float) -> float:
+    """y at the instant `when`, linearly between the samples around it."""
+    if not t[0] <= when <= t[-1]:
+        raise KpiError(f'the record ({t[0]:g} .. {t[-1]:g} s) does not hold t = {when:g} s')
+    return float(np.interp(when, t, y))
+
+
+def turn_kpis(series: Series, t0: float, measure_time: float) -> dict:
+    """The state at t0 and its changes at t0 + measure_time (shared with ISO 9816)."""
+    tn = t0 + measure_time
+    r0, rn = at(series.t, series.yaw_rate, t0), at(series.t, series.yaw_rate, tn)
+    a0, an = (at(series.t, series.lateral_acceleration, t0),
+              at(series.t, series.lateral_acceleration, tn))
+    b0, bn = at(series.t, series.sideslip_angle, t0), at(series.t, series.sideslip_angle, tn)
+    v0, vn = at(series.t, series.speed, t0), at(series.t, series.speed, tn)
+    if abs(r0) < 1e-6 or abs(a0) < 1e-6 or v0 <= 0.0:
+        raise KpiError(f'no turn at t0 = {t0:g} s (yaw rate {r0:g} rad/s, ay {a0:g} m/s^2)')
+    return {'r0': r0, 'rn': rn, 'a0': a0, 'an': an, 'b0': b0, 'bn': bn, 'v0': v0, 'vn': vn}
+
+
+def evaluate_braking(series: Series, t0: float, measure_time: float = 1.0) -> dict:
+    """The braking-in-a-turn KPIs of a record braked at t0 (s)."""
+    s = turn_kpis(series, t0, measure_time)
+    rho0, rhon = s['a0'] / s['v0'] ** 2, s['an'] / max(s['vn'], 1e-9) ** 2
+    return {
+        'yaw_rate_ratio': s['rn'] / s['r0'],
+        'yaw_rate_difference': s['rn'] - s['r0'] * s['vn'] / s['v0'],
+        'lateral_acceleration_ratio': s['an'] / s['a0'],
+        'curvature_ratio': rhon / rho0,
+        'sideslip_angle_difference': s['bn'] - s['b0'],
+        'mean_deceleration': (s['v0'] - s['vn']) / measure_time,
+        'yaw_rate_initial': s['r0'],
+        'lateral_acceleration_initial': s['a0'],
+        'sideslip_angle_initial': s['b0'],
+    }
+
+
+class LongitudinalStep:
+    """From t0 on, one longitudinal command as a Session applies it: `source` (model.LON_*)
+    with its input `index` at `value`, or coasting (index None: coast_cmd 1)."""
+
+    def __init__(self, t0: float, index, value: float, source: float = model.LON_TORQUE):
+        self.t0, self.index, self.value, self.source = t0, index, value, source
+
+    def __call__(self, t: np.ndarray, U: np.ndarray) -> None:
+        on = t >= self.t0
+        if self.index is None:
+            U[on, model.U_COAST] = 1.0
+            return
+        U[on, model.U_LON_SOURCE] = self.source
+        U[on, model.U_COAST] = 0.0
+        U[on, self.index] = self.value
+
+
+def turn_run(test: str, params: Params, direction: str, o: dict,
+             step: Callable[[float], LongitudinalStep]) -> tuple[OpenLoop, Series, dict]:
+    """The steady circle of o['lateral_acceleration'] on o['radius'], then step(t0) from
+    t0 = start_time + settle_time on, the wheel held: (run, series, identifying values)."""
+    sign = direction_sign(direction)
+    speed = float(np.sqrt(o['lateral_acceleration'] * o['radius']))
+    ident = {'speed': speed, 'radius': o['radius'],
+             'lateral_acceleration': o['lateral_acceleration']}
+    if params.vehicle.longitudinal_model != 'force':
+        raise NoAnswer(INVALID, f'{test} needs vehicle.longitudinal_model force (the speed_lag '
+                       'car has no brakes or drive, only a speed law)', ident)
+    angle = sign * amplitude_for_lateral_acceleration(params, speed, o['lateral_acceleration'],
+                                                      o['settle_time'])
+    t0 = o['start_time'] + o['settle_time']
+    run = OpenLoop(speed, t0 + o['measure_time'] + o['tail'],
+                   lambda t: np.full_like(t, angle), longitudinal=step(t0))
+    return run, simulate(params, run), {**ident, 'steering_wheel_angle': abs(angle)}
+
+
+def simulate_braking(params: Params, direction: str, **overrides) -> list[TestRun]:
+    o = options('iso7975-braking-in-turn', DEFAULTS, overrides)
+    out = []
+    for a in o['decelerations']:
+        run, series, ident = turn_run(
+            'iso7975-braking-in-turn', params, direction, o,
+            lambda t0: LongitudinalStep(t0, model.U_ACCELERATION, -float(a),
+                                        model.LON_ACCELERATION))
+        t0 = o['start_time'] + o['settle_time']
+        kp = evaluate_braking(series, t0, o['measure_time'])
+        out.append(TestRun('iso7975-braking-in-turn', '', direction,
+                           {**ident, 'deceleration': float(a)}, kp, series,
+                           {'open_loop': run}))
+    return out
+
+
+def _evaluate(series: Series, **overrides) -> dict:
+    o = options('iso7975-braking-in-turn', DEFAULTS, overrides)
+    return evaluate_braking(series, o['start_time'] + o['settle_time'], o['measure_time'])
+
+
+TESTS = (StandardTest('iso7975-braking-in-turn', STANDARD, 'braking in a turn, open loop',
+                      SIGNALS, DEFAULTS, simulate_braking, _evaluate),)
