@@ -233,8 +233,19 @@ def test_check_of_a_bag_from_before_coasting(tmp_path):
     """A bag of the model version before coasting (10 inputs per applied_inputs record: no
     U_COAST) re-simulates with the speed law, U_COAST 0: a speed command below the speed the
     car runs at slows it as the speed law does."""
-    assert model.NU_BEFORE_COAST == model.U_COAST == model.NU - 1
+    assert model.NU_BEFORE_COAST == model.U_COAST < model.NU_BEFORE_LON
     result = _bag_of_an_older_model(str(tmp_path / 'old'), model.NU_BEFORE_COAST, model.NX,
+                                    steering_wheel_angle=0.2, speed=15.0)
+    assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
+
+
+def test_check_of_a_bag_from_before_the_force_model(tmp_path):
+    """A bag of the model version before the force longitudinal model (11 inputs per
+    applied_inputs record, the states up to X_LON) re-simulates with its speed law: the
+    force model's inputs (all appended after U_COAST) and states at 0."""
+    assert model.NU_BEFORE_LON == model.U_COAST + 1 == model.U_DRIVE_TORQUE
+    assert model.U_LON_SOURCE == model.NU - 1 and model.X_LON + model.NX_LON == model.NX
+    result = _bag_of_an_older_model(str(tmp_path / 'old'), model.NU_BEFORE_LON, model.X_LON,
                                     steering_wheel_angle=0.2, speed=15.0)
     assert result.ok and result.signals[0].max_error == 0.0 and result.signals[0].peak > 0.01
 

@@ -91,9 +91,10 @@ def _state(text: str, where: str) -> np.ndarray:
         x = np.array(json.loads(text), dtype=float)
     except (ValueError, TypeError):
         raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
-    if x.shape in ((model.NX_LINEAR,), (model.NX_RK,)):
-        # a bag from before the nonlinear tyres' states or the EPS motor's: they start at 0
-        # (the actuator at rest)
+    if x.shape in ((model.NX_LINEAR,), (model.NX_RK,), (model.X_LON,)):
+        # a bag from before the nonlinear tyres' states, the EPS motor's or the force
+        # model's: they start at 0 (the actuator at rest; a speed_lag car never reads the
+        # force model's)
         x = np.concatenate([x, np.zeros(model.NX - x.size)])
     if x.shape != (model.NX,):
         raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
