@@ -35,8 +35,10 @@ LATERAL_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in (
     'motor_torque', 'motor_angle', 'motor_rate', 'torsion_bar_twist', 'torsion_bar_twist_rate',
     'rack_travel', 'rack_velocity', 'rack_force', 'rack_actuator_force',
     'road_wheel_angle_reference', 'feedback_torque')]
-EVEN_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in ('speed', 'longitudinal_acceleration', 'x',
-                                                  'status')]
+EVEN_OUTPUTS = [M.OUTPUT_NAMES.index(n) for n in (
+    'speed', 'longitudinal_acceleration', 'x', 'status', 'wheel_speed_front', 'wheel_speed_rear',
+    'slip_ratio_front', 'slip_ratio_rear', 'longitudinal_force_front', 'longitudinal_force_rear',
+    'drive_torque', 'brake_torque')]
 assert sorted(LATERAL_OUTPUTS + EVEN_OUTPUTS) == list(range(M.NY))
 # the lateral inputs; mode and speed are even
 LATERAL_INPUTS = [M.U_SW_ANGLE, M.U_SW_TORQUE, M.U_REAR_STEER, M.U_FY_AERO, M.U_MZ_AERO,
