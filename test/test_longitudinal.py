@@ -168,3 +168,18 @@ def test_acceleration_command_is_followed_on_a_straight():
 def test_force_needs_the_magic_formula_tyre():
     with pytest.raises(ParameterError, match="'vehicle.longitudinal_model' = 'force' needs"):
         params.load('config/default.yaml').replace(**{'vehicle.longitudinal_model': 'force'})
+
+
+def test_the_longitudinal_commands_are_checked_in_one_line():
+    from vehicle_sim import input_limits
+    lag, force = LIMIT, force_car()
+    assert input_limits.check_command(lag, 'brake_torque_cmd', 100.0) == (
+        'brake_torque_cmd: needs vehicle.longitudinal_model force (it is speed_lag)')
+    assert input_limits.check_command(force, 'brake_torque_cmd', 100.0) is None
+    assert input_limits.check_command(force, 'brake_torque_cmd', -1.0) == (
+        'brake_torque_cmd: -1 N m is negative (a brake only brakes)')
+    assert 'outside [-50, 50] m/s^2' in input_limits.check_command(force, 'acceleration_cmd',
+                                                                   60.0)
+    assert input_limits.check_command(force, 'drive_torque_cmd', math.nan) == (
+        'drive_torque_cmd: nan is not a finite number')
+    assert input_limits.saturate(force, 'drive_torque_cmd', 9000.0)[0] == 4000.0
