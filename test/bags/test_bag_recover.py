@@ -30,7 +30,10 @@ from vehicle_sim.standard_tests.evaluate import SourceError
 
 # uncompressed bytes per chunk: a 2 s run at 100 Hz (1010 messages, ~43 kB of records) gives
 # two chunks at 24 kB and four at 12 kB; chunk_duration 1e9 s so wall-clock time never closes one
-TWO_CHUNKS, FOUR_CHUNKS = 24000, 12000
+# chunk sizes (bytes) that cut the test bag in two and four; the last-chunk case needs the cut
+# at the end of a published step (the five outputs of one step can straddle a chunk boundary,
+# and check then counts that step as lost): 24100 puts it there for today's message sizes
+TWO_CHUNKS, FOUR_CHUNKS = 24100, 12000
 
 
 def _sha(path) -> str:
