@@ -19,7 +19,6 @@ are per axle (both tyres added), N/rad.  Equation numbers refer to Pfeffer & Bra
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -27,7 +26,7 @@ import yaml
 
 from ..constants import KMH, MAX_DEAD_TIME_STEPS
 from .longitudinal import longitudinal_specs
-from .relations import check_integrator_stability, check_relations
+from .relations import check_integrator_stability, check_relations, check_value  # noqa: F401
 from .spec import INF, MAX_CURVE_POINTS, ParameterError, Spec, _f, _torque_actuator  # noqa: F401
 from .tyre_specs import magic_formula_specs
 
@@ -47,6 +46,8 @@ ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
+# the node's ROS interface (docs/autoware.md): its own topics only, or Autoware's beside them
+INTERFACE_PROFILES = ('native', 'autoware')
 
 # Upper bounds are plausibility limits, deliberately wide (a 100 t vehicle, a 20 m wheelbase, ten
 # times the stiffest tyre or steering part in use): they catch typos and unit slips (1e30 kg, a
@@ -317,6 +318,13 @@ SCHEMA: tuple[Spec, ...] = (
     _f('bag_chunk_size', 1048576.0, 'B', '', 'recorder',
        'uncompressed bytes after which a chunk is written even before bag_chunk_duration',
        1024.0, 1073741824.0),
+    # --- the node's ROS interface (ROS adapter only, not physics; docs/autoware.md) ---
+    Spec('interface.profile', str, 'native', '-', '', 'node',
+         "native: the node's own topics; autoware: also simple_planning_simulator's interface "
+         '(Control in, steering/velocity/gear/control-mode reports, /localization/kinematic_state '
+         'and acceleration out), the tyre angle reaching the road wheels through the steering '
+         'actuator of steering.system (docs/autoware.md); set at startup only',
+         choices=INTERFACE_PROFILES),
     # --- live view and real-time scheduling (ROS adapter only, not physics) ---
     _f('foxglove.port', 0.0, '-', '', 'live view',
        'Foxglove WebSocket server port (a whole number); 0 = no server', 0.0, 65535.0),
@@ -330,7 +338,7 @@ SCHEMA: tuple[Spec, ...] = (
 
 SPECS: dict[str, Spec] = {s.name: s for s in SCHEMA}
 MODEL_GROUPS = ('vehicle', 'tyres', 'steering', 'simulation', 'road')
-GROUPS = MODEL_GROUPS + ('reference_path', 'foxglove')
+GROUPS = MODEL_GROUPS + ('reference_path', 'foxglove', 'interface')
 
 
 def _attr(name: str) -> str:
@@ -352,6 +360,7 @@ SteeringParams = _group_class('steering', 'Steering system (5.17-5.28) and its d
 SimulationParams = _group_class('simulation', 'Integrator and initial state.')
 RoadParams = _group_class('road', 'Road surface (friction).')
 FoxgloveParams = _group_class('foxglove', 'Foxglove live view (vehicle_sim.ros.live).')
+InterfaceParams = _group_class('interface', "The node's ROS interface profile (docs/autoware.md).")
 ReferencePathParams = _group_class('reference_path', 'Reference path for lateral errors.')
 NodeParams = dataclasses.make_dataclass(
     'NodeParams',
@@ -370,6 +379,7 @@ class Params:
     node: Any = dataclasses.field(default_factory=NodeParams)
     foxglove: Any = dataclasses.field(default_factory=FoxgloveParams)
     reference_path: Any = dataclasses.field(default_factory=ReferencePathParams)
+    interface: Any = dataclasses.field(default_factory=InterfaceParams)
 
     @property
     def wheelbase(self) -> float:
@@ -391,59 +401,6 @@ class Params:
         merged = self.to_flat()
         merged.update(flat)
         return from_flat(merged, source='replace()')
-
-
-def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
-    """Validate and normalise one value; raise ParameterError with a one-line message."""
-    spec = SPECS.get(name)
-    if spec is None:
-        close = [k for k in SPECS if k.split('.')[-1] == name.split('.')[-1]]
-        hint = f" (did you mean '{close[0]}'?)" if close else ''
-        raise ParameterError(f"{source}: unknown parameter '{name}'{hint}")
-    where = f"{source}: parameter '{name}'"
-    if spec.kind is bool:
-        if not isinstance(value, bool):
-            raise ParameterError(f'{where} must be true or false, got {value!r}')
-        return value
-    if spec.kind is str:
-        if not isinstance(value, str):
-            raise ParameterError(f'{where} must be a string, got {value!r}')
-        if spec.choices and value not in spec.choices:
-            raise ParameterError(f"{where} = {value!r} is not one of {', '.join(spec.choices)}")
-        return value
-    if spec.kind is tuple:
-        if not isinstance(value, (list, tuple)) or \
-                not all(isinstance(item, str) for item in value):
-            raise ParameterError(f'{where} must be a list of strings, got {value!r}')
-        for item in value:
-            if spec.choices and item not in spec.choices:
-                raise ParameterError(f"{where}: {item!r} is not one of {', '.join(spec.choices)}")
-        if len(set(value)) != len(value):
-            raise ParameterError(f'{where} lists a name twice: {list(value)}')
-        return tuple(value)
-    if spec.kind is list:
-        if not isinstance(value, (list, tuple)):
-            raise ParameterError(f'{where} must be a list of numbers, got {value!r}')
-        items = []
-        for item in value:
-            if isinstance(item, bool) or not isinstance(item, (int, float)) \
-                    or not math.isfinite(item):
-                raise ParameterError(f'{where} must be a list of finite numbers, got {value!r}')
-            items.append(float(item))
-        return tuple(items)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f'{where} must be a number [{spec.unit}], got {value!r}')
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f'{where} must be finite, got {value!r}')
-    too_low = value <= spec.low if spec.low_open else value < spec.low
-    if too_low or value > spec.high:
-        lo = '(' if spec.low_open else '['
-        raise ParameterError(f'{where} = {value:g} {spec.unit} is outside the allowed range '
-                             f'{lo}{spec.low:g}, {spec.high:g}]')
-    if name in WHOLE_NUMBERS and value != int(value):
-        raise ParameterError(f'{where} = {value:g} must be a whole number')
-    return value
 
 
 def from_flat(flat: Mapping[str, Any], source: str = 'parameters',
@@ -485,7 +442,8 @@ def from_checked(values: Mapping[str, Any], source: str = 'parameters',
                   simulation=SimulationParams(**groups['simulation']),
                   road=RoadParams(**groups['road']), node=NodeParams(**node),
                   foxglove=FoxgloveParams(**groups['foxglove']),
-                  reference_path=ReferencePathParams(**groups['reference_path']))
+                  reference_path=ReferencePathParams(**groups['reference_path']),
+                  interface=InterfaceParams(**groups['interface']))
 
 
 # every parameter's default (lists as tuples) and where from_checked puts it: (name, group or

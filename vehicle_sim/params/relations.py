@@ -1,12 +1,67 @@
-"""The parameter table's rules across parameters (applied by params.from_flat after each value's
-own range): list pairs, models that need each other, lockstep rates, and the fixed-step RK4's
-stability bound on the fastest mode a parameter set makes."""
+"""The parameter table's rules: one value's type and range (check_value), and the rules across
+parameters (applied by params.from_flat after each value's own): list pairs, models that need
+each other, lockstep rates, and the fixed-step RK4's stability bound on the fastest mode a
+parameter set makes."""
 from __future__ import annotations
 
 import math
 from typing import Any, Mapping
 
 from .spec import MAX_CURVE_POINTS, ParameterError
+
+
+def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
+    """Validate and normalise one value; raise ParameterError with a one-line message."""
+    from . import SPECS, WHOLE_NUMBERS
+    spec = SPECS.get(name)
+    if spec is None:
+        close = [k for k in SPECS if k.split('.')[-1] == name.split('.')[-1]]
+        hint = f" (did you mean '{close[0]}'?)" if close else ''
+        raise ParameterError(f"{source}: unknown parameter '{name}'{hint}")
+    where = f"{source}: parameter '{name}'"
+    if spec.kind is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f'{where} must be true or false, got {value!r}')
+        return value
+    if spec.kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(f'{where} must be a string, got {value!r}')
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(f"{where} = {value!r} is not one of {', '.join(spec.choices)}")
+        return value
+    if spec.kind is tuple:
+        if not isinstance(value, (list, tuple)) or \
+                not all(isinstance(item, str) for item in value):
+            raise ParameterError(f'{where} must be a list of strings, got {value!r}')
+        for item in value:
+            if spec.choices and item not in spec.choices:
+                raise ParameterError(f"{where}: {item!r} is not one of {', '.join(spec.choices)}")
+        if len(set(value)) != len(value):
+            raise ParameterError(f'{where} lists a name twice: {list(value)}')
+        return tuple(value)
+    if spec.kind is list:
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(f'{where} must be a list of numbers, got {value!r}')
+        items = []
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, (int, float)) \
+                    or not math.isfinite(item):
+                raise ParameterError(f'{where} must be a list of finite numbers, got {value!r}')
+            items.append(float(item))
+        return tuple(items)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f'{where} must be a number [{spec.unit}], got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f'{where} must be finite, got {value!r}')
+    too_low = value <= spec.low if spec.low_open else value < spec.low
+    if too_low or value > spec.high:
+        lo = '(' if spec.low_open else '['
+        raise ParameterError(f'{where} = {value:g} {spec.unit} is outside the allowed range '
+                             f'{lo}{spec.low:g}, {spec.high:g}]')
+    if name in WHOLE_NUMBERS and value != int(value):
+        raise ParameterError(f'{where} = {value:g} must be a whole number')
+    return value
 
 
 def check_relations(flat: Mapping[str, Any], source: str) -> None:

@@ -19,6 +19,10 @@
   simulation.lockstep_topics topic, or simulation.lockstep_timeout (logged, on /diagnostics).
 * Parameters and params files: vehicle_sim.ros.params_bridge. ROS start-up and shutdown:
   vehicle_sim.ros.runtime.
+* ackermann_cmd (ackermann_msgs/AckermannDriveStamped) in every profile, and with
+  interface.profile autoware simple_planning_simulator's topics (vehicle_sim.ros.ackermann,
+  vehicle_sim.ros.autoware, docs/autoware.md): their tyre angle and speed become the model's own
+  commands through the steering actuator of steering.system (vehicle_sim.interfaces).
 * reference_path (nav_msgs/Path) or reference_path.* parameters: outputs lateral_offset,
   heading_error, path_curvature(_preview) (vehicle_sim.reference_path).
 * SIGINT and SIGTERM stop the loop, close the recorder and exit with code 0.
@@ -49,14 +53,20 @@ from geometry_msgs.msg import Wrench  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from . import ackermann  # noqa: E402
+from .autoware import AutowareInterface  # noqa: E402
 from .live.view import LiveView  # noqa: E402
+from .optional_msgs import MissingMessages  # noqa: E402
 from .lockstep import Lockstep, LockstepPeriods  # noqa: E402
 from .messages import CdrCodec  # noqa: E402
 from .. import cli  # noqa: E402
 from ..errors import VehicleSimError  # noqa: E402
+from ..installation.kernels import COMPILE_ESTIMATE, cache_dirs, node_kernels_cached  # noqa: E402
+from ..interfaces import steering_actuator  # noqa: E402
 from ..params import ParameterError  # noqa: E402
 from .pacing import PacingLoop  # noqa: E402
-from .params_bridge import NODE_NAME, ParamsBridge, precheck  # noqa: E402
+from .params_bridge import (NODE_NAME, ParamsBridge, precheck,  # noqa: E402
+                            with_default_params_file)
 from .publishers import OutputPublishers  # noqa: E402
 from ..bags.cdr import float64_data  # noqa: E402
 from ..reference_path import PathError, ReferencePath  # noqa: E402
@@ -125,7 +135,7 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                                status_name=f'{self.get_fully_qualified_name()}: simulation',
                                on_recorder_error=self.get_logger().error)
         self.session.recorder_error = recorder_error
-        self.session.warm_up()
+        self._warm_up()
         # live view (vehicle_sim.ros.live): markers, URDF, joint_states, /tf, a Foxglove server
         self.live = LiveView(self, self.session, {pub.topic_name: OUTPUT_TOPICS[name][1]
                                                   for name, pub in self._pubs.items()})
@@ -152,11 +162,31 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                                        QoSProfile(depth=10))
         topic_names['reference_path'] = sub.topic_name
         self._subs.append(sub)
+        # drive commands of other stacks (docs/autoware.md): ackermann_cmd in every profile,
+        # Autoware's interface in the autoware profile (refused without its message packages)
+        self.autoware = None
+        if self.params.interface.profile == 'autoware':
+            self.autoware = AutowareInterface(self, COMMAND_QOS)
+        self.ackermann = ackermann.subscribe(self, COMMAND_QOS)
         self.session.topic_names.update(topic_names)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self._init_pacing()     # statistics, scheduling, the thread
+
+    def _warm_up(self) -> None:
+        """The kernels loaded (or compiled) before the first period; a compile said at the start,
+        as the node is silent meanwhile (vehicle_sim.installation.kernels)."""
+        cached = node_kernels_cached()
+        if cached is False:
+            self.get_logger().info(
+                "compiling the model's kernels (numba; once per install, "
+                f'{COMPILE_ESTIMATE}; `vehicle_sim_compile` does it ahead of a start)')
+        t0 = time.perf_counter()
+        self.session.warm_up()
+        if cached is False:
+            self.get_logger().info(f'kernels compiled in {time.perf_counter() - t0:.1f} s, '
+                                   'cached in ' + ', '.join(cache_dirs()))
 
     # ----- recorder -----
     def _open_recorder(self):
@@ -213,6 +243,27 @@ class VehicleSimNode(ParamsBridge, PacingLoop, LockstepPeriods, Node):
                     self._warn((name, 'saturated'), f'input {session.last_saturation}')
         return callback
 
+    def submit_drive(self, topic: str, tyre_angle, speed, *, angle_field: str,
+                     speed_field: str) -> None:
+        """A drive message of another stack (Autoware's Control, ackermann_cmd): its tyre angle
+        through the steering actuator and its speed, as the model's commands
+        (interfaces.steering_actuator), both accepted or both rejected (a warning at most
+        once a second per topic, counted on /diagnostics)."""
+        commands = steering_actuator.drive_commands(self._latest, tyre_angle, speed)
+        reason = None
+        for (name, value), field in zip(commands, (angle_field, speed_field)):
+            refused = self.session.check_command(name, value)
+            if reason is None and refused is not None:
+                reason = f'{field} -> {refused}'
+        if reason is not None:
+            reason = f'{topic}: {reason}'
+            self.session.reject(topic, reason)
+            self._warn((topic, 'rejected'), f'input rejected: {reason}')
+            return
+        at_step = self._step_now()
+        for name, value in commands:
+            self.session.submit(name, value, None, at_step)
+
     def _on_reference_path(self, msg: Path) -> None:
         """A new reference path (poses' x, y in the odom frame); empty = none. Applied at the
         next step boundary, like a command."""
@@ -264,24 +315,27 @@ def _fail(message: str) -> int:
     return cli.EXIT_USAGE
 
 
-USAGE = """usage: vehicle_sim_node [-h] --ros-args --params-file FILE [-p NAME:=VALUE ...]
+USAGE = """usage: vehicle_sim_node [-h] [--ros-args --params-file FILE] [-p NAME:=VALUE ...]
                         [-r __ns:=/car2] [-r __node:=NAME]
 
 Simulate a car's lateral dynamics and steering system in real time (ROS 2 node `vehicle_sim`).
 
   --params-file FILE   the car (config/default.yaml, complex.yaml, power_assist.yaml, ...);
-                       required parameters: mass, inertia, geometry, stiffnesses, trails
+                       required parameters: mass, inertia, geometry, stiffnesses, trails;
+                       without one, the installed config/default.yaml (logged at start)
   -p NAME:=VALUE       override one parameter, e.g. -p real_time_factor:=0.0 -p record:=true
   -r __ns:=/car2       a second car (it leaves /clock to the first unless -p publish_clock:=true)
 
 Commands in (std_msgs/Float64, SI units, ISO 8855): steering_wheel_angle_cmd [rad],
 steering_wheel_torque_cmd [N m], speed_cmd [m/s], coast_cmd [1 = throttle released, 0 = speed
 law], rear_steer_angle_cmd [rad]; disturbance
-(geometry_msgs/Wrench). Outputs: yaw_rate, sideslip_angle, steering_wheel_torque,
-steering_wheel_angle, lateral_acceleration, odom, imu, steering/joint_states, applied_inputs,
-/diagnostics, /clock. Service: reset (std_srvs/Trigger). Every parameter, topic and unit:
-docs/node.md and the README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM,
-1 simulation failure, 2 invalid parameters or unusable recording target."""
+(geometry_msgs/Wrench); ackermann_cmd (ackermann_msgs/AckermannDriveStamped, where installed).
+Outputs: yaw_rate, sideslip_angle, steering_wheel_torque, steering_wheel_angle,
+lateral_acceleration, odom, imu, steering/joint_states, applied_inputs, /diagnostics, /clock;
+-p interface.profile:=autoware adds simple_planning_simulator's topics (docs/autoware.md).
+Service: reset (std_srvs/Trigger). Every parameter, topic and unit: docs/node.md and the
+README's parameter table. Exit codes: 0 stopped by SIGINT/SIGTERM, 1 simulation failure,
+2 invalid parameters, unusable recording target or missing message packages."""
 
 
 def _wants_help(argv: list[str]) -> bool:
@@ -313,8 +367,9 @@ def run(argv: list[str]) -> int:
         print(USAGE)
         return 0
     try:
+        argv, default_file = with_default_params_file(list(argv))
         source, file_values = precheck(argv)
-    except ParameterError as exc:
+    except VehicleSimError as exc:
         return _fail(str(exc))
     try:
         runtime.init(argv)
@@ -329,10 +384,12 @@ def run(argv: list[str]) -> int:
     try:
         try:
             node = VehicleSimNode(params_source=source, file_values=file_values)
-        except (ParameterError, RecordingError) as exc:
+        except (ParameterError, RecordingError, MissingMessages) as exc:
             return _fail(str(exc))
         except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions
             return _fail(' '.join(str(exc).split()))
+        if default_file is not None:
+            node.get_logger().info(f'no --params-file given: the default car, {default_file}')
         executor = _executor_for()
         executor.add_node(node)
         node.start()
