@@ -42,7 +42,7 @@ class FoxgloveServer:
             raise
         self.front.start(('127.0.0.1', self.server.port))
         self.port = self.front.port
-        self._channels: dict[str, object] = {}
+        self._channels: dict[str, foxglove.Channel] = {}
 
     def add_channel(self, topic: str, type_name: str) -> None:
         encoding, text = msg_definitions.definition(type_name)
@@ -55,7 +55,7 @@ class FoxgloveServer:
         channel = self._channels.get(topic)
         return channel is not None and channel.has_sinks()
 
-    def log(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
+    def log(self, topic: str, cdr: bytes | bytearray | memoryview, log_time_ns: int) -> None:
         channel = self._channels.get(topic)
         if channel is not None and channel.has_sinks():
             channel.log(bytes(cdr), log_time=int(log_time_ns))
