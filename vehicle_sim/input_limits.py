@@ -42,6 +42,10 @@ def saturation_limit(params: Params, name: str) -> Optional[tuple[float, str, st
         return params.steering.max_wheel_torque, 'N m', 'steering.max_wheel_torque'
     if name == 'rear_steer_angle_cmd':
         return MAX_REAR_STEER, 'rad', 'MAX_REAR_STEER'
+    if name == 'drive_torque_cmd':
+        return params.vehicle.max_drive_torque, 'N m', 'vehicle.max_drive_torque'
+    if name == 'brake_torque_cmd':
+        return params.vehicle.max_brake_torque, 'N m', 'vehicle.max_brake_torque'
     return None
 
 
@@ -119,6 +123,14 @@ def _finite(name: str, value: Any) -> Optional[str]:
     return None
 
 
+# the force model's commands: the input each sets and the source it makes drive (the latest of
+# these and speed_cmd decides, docs/longitudinal.md)
+LONGITUDINAL_COMMANDS = {'drive_torque_cmd': (model.U_DRIVE_TORQUE, model.LON_TORQUE),
+                         'brake_torque_cmd': (model.U_BRAKE_TORQUE, model.LON_TORQUE),
+                         'acceleration_cmd': (model.U_ACCELERATION, model.LON_ACCELERATION)}
+MAX_ACCELERATION_CMD = 50.0      # m/s^2, |acceleration_cmd| (five times what a tyre gives)
+
+
 def check_command(p: Params, name: str, value: Any) -> Optional[str]:
     """None if the command is acceptable under the parameters p, else a one-line reason."""
     if name not in COMMAND_TOPICS:
@@ -145,6 +157,14 @@ def check_command(p: Params, name: str, value: Any) -> Optional[str]:
         return f'speed_cmd: {value:g} m/s is outside [0, {MAX_SPEED:g}] m/s'
     if name == 'coast_cmd' and value not in (0.0, 1.0):
         return f'coast_cmd: {value:g} is neither 1 (throttle released) nor 0 (speed law)'
+    if name in LONGITUDINAL_COMMANDS and p.vehicle.longitudinal_model != 'force':
+        return f'{name}: needs vehicle.longitudinal_model force (it is ' \
+               f'{p.vehicle.longitudinal_model})'
+    if name == 'brake_torque_cmd' and value < 0.0:
+        return f'brake_torque_cmd: {value:g} N m is negative (a brake only brakes)'
+    if name == 'acceleration_cmd' and abs(value) > MAX_ACCELERATION_CMD:
+        return f'acceleration_cmd: {value:g} m/s^2 is outside [-{MAX_ACCELERATION_CMD:g}, ' \
+               f'{MAX_ACCELERATION_CMD:g}] m/s^2'
     if name == 'road_friction_cmd':
         try:
             check_value('road.friction', value, 'road_friction_cmd')

@@ -483,6 +483,10 @@ class Session:
         elif name == 'speed_cmd':
             u[model.U_SPEED] = value
             u[model.U_COAST] = 0.0                   # a speed command: the speed law again
+            u[model.U_LON_SOURCE] = model.LON_SPEED
+        elif name in input_limits.LONGITUDINAL_COMMANDS:
+            index, source = input_limits.LONGITUDINAL_COMMANDS[name]
+            u[index], u[model.U_LON_SOURCE], u[model.U_COAST] = value, source, 0.0
         elif name == 'coast_cmd':
             u[model.U_COAST] = value                 # U_SPEED is kept for a later coast_cmd 0
         elif name == 'rear_steer_angle_cmd':

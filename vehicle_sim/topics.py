@@ -24,6 +24,12 @@ COMMAND_TOPICS = {
     # 1 = throttle released (no drive force: the car coasts, 5.11), 0 = back to the speed law;
     # any speed_cmd returns to the speed law too
     'coast_cmd': ('coast_cmd', 'std_msgs/msg/Float64'),
+    # vehicle.longitudinal_model force (docs/longitudinal.md): total drive torque at the wheels
+    # (N m), total brake torque (N m, >= 0), longitudinal acceleration (m/s^2); the latest of
+    # these and speed_cmd decides which drives
+    'drive_torque_cmd': ('drive_torque_cmd', 'std_msgs/msg/Float64'),
+    'brake_torque_cmd': ('brake_torque_cmd', 'std_msgs/msg/Float64'),
+    'acceleration_cmd': ('acceleration_cmd', 'std_msgs/msg/Float64'),
 }
 FLOAT_OUTPUTS = ('yaw_rate', 'sideslip_angle', 'steering_wheel_torque', 'steering_wheel_angle',
                  'lateral_acceleration')
@@ -42,6 +48,16 @@ SIGNAL_TOPICS = {
     'rack_actuator_force': 'steering/rack_actuator_force',    # N, at the rack
     'road_wheel_angle_reference': 'steering/road_wheel_angle_reference',  # rad
     'feedback_torque': 'steering/feedback_torque',            # N m, applied at the wheel
+    # force longitudinal model (docs/longitudinal.md; 0 with speed_lag)
+    'longitudinal_acceleration': 'longitudinal/acceleration',  # m/s^2, body x
+    'wheel_speed_front': 'longitudinal/wheel_speed_front',    # rad/s
+    'wheel_speed_rear': 'longitudinal/wheel_speed_rear',      # rad/s
+    'slip_ratio_front': 'longitudinal/slip_ratio_front',      # -, kappa'
+    'slip_ratio_rear': 'longitudinal/slip_ratio_rear',        # -
+    'longitudinal_force_front': 'longitudinal/force_front',   # N, wheel frame
+    'longitudinal_force_rear': 'longitudinal/force_rear',     # N
+    'drive_torque': 'longitudinal/drive_torque',              # N m, applied
+    'brake_torque': 'longitudinal/brake_torque',              # N m, applied
 }
 # The EPS controller's signals (docs/steering_interfaces.md): one sensor_msgs/JointState
 # per joint, stamped with simulation time, one named joint each: name = joint name -> (topic,

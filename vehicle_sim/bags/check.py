@@ -91,9 +91,10 @@ def _state(text: str, where: str) -> np.ndarray:
         x = np.array(json.loads(text), dtype=float)
     except (ValueError, TypeError):
         raise BagError(f'{where}: initial_state is not a JSON list of numbers') from None
-    if x.shape in ((model.NX_LINEAR,), (model.NX_RK,)):
-        # a bag from before the nonlinear tyres' states or the EPS motor's: they start at 0
-        # (the actuator at rest)
+    if x.shape in ((model.NX_LINEAR,), (model.NX_RK,), (model.X_LON,)):
+        # a bag from before the nonlinear tyres' states, the EPS motor's or the force
+        # model's: they start at 0 (the actuator at rest; a speed_lag car never reads the
+        # force model's)
         x = np.concatenate([x, np.zeros(model.NX - x.size)])
     if x.shape != (model.NX,):
         raise BagError(f'{where}: initial_state has {x.size} values, the model has {model.NX} '
@@ -147,10 +148,11 @@ def load_run(bag: BagReader, inputs: Table | None) -> Run:
     last = start
     if inputs is not None and len(inputs.times):
         cols = [inputs.columns.get(f'data[{i}]') for i in range(1 + model.NU)]
-        for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST):
+        for before in (model.NU_BEFORE_EPS, model.NU_BEFORE_COAST, model.NU_BEFORE_LON):
             if cols[1 + before] is None and all(c is not None for c in cols[:1 + before]):
                 # a bag from before the EPS motor input (its commands were 0) or
-                # from before coasting (its speed followed speed_cmd: U_COAST 0)
+                # from before coasting (its speed followed speed_cmd: U_COAST 0) or before
+                # the force model (speed_cmd drove: U_LON_SOURCE 0)
                 cols[1 + before:] = [np.zeros(len(inputs.times))] * (model.NU - before)
         present = [c for c in cols if c is not None]
         if len(present) != len(cols):

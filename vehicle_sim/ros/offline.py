@@ -73,7 +73,8 @@ def run_into_bag(params: Params, bag: str, drive: Callable[[Session], Iterator[t
 def record_inputs(params: Params, U: np.ndarray, bag: str,
                   initial_state: np.ndarray | None = None) -> None:
     """Replay an input table U (one row of model inputs per physics step, as model.run takes
-    it; angle or torque mode, speed and coasting are recorded as commands) through a Session
+    it; angle or torque mode, speed, coasting and the force model's torque and acceleration
+    commands are recorded as commands) through a Session
     started from
     `initial_state` (default: straight running at params' simulation.initial_speed) into the
     bag `bag`; the bag's metadata holds that state, so `vehicle_sim_bag check` replays it.
@@ -84,7 +85,9 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
     p = params.replace(**{'command_timeout': 0.0, 'angle_command_interpolation': False})
     names = {model.U_SW_ANGLE: 'steering_wheel_angle_cmd',
              model.U_SW_TORQUE: 'steering_wheel_torque_cmd', model.U_SPEED: 'speed_cmd',
-             model.U_COAST: 'coast_cmd'}
+             model.U_COAST: 'coast_cmd', model.U_DRIVE_TORQUE: 'drive_torque_cmd',
+             model.U_BRAKE_TORQUE: 'brake_torque_cmd', model.U_ACCELERATION: 'acceleration_cmd'}
+    torques = (model.U_DRIVE_TORQUE, model.U_BRAKE_TORQUE, model.U_ACCELERATION)
 
     def drive(session):
         prev = None
@@ -101,6 +104,14 @@ def record_inputs(params: Params, U: np.ndarray, bag: str,
             steer = model.U_SW_ANGLE if u[model.U_MODE] == model.MODE_ANGLE else model.U_SW_TORQUE
             if prev is None or u[model.U_MODE] != prev[model.U_MODE] or u[steer] != prev[steer]:
                 changed.append(steer)
+            if prev is not None and u[model.U_LON_SOURCE] != prev[model.U_LON_SOURCE]:
+                # the force model's commands: the one whose source the table switches to (a
+                # speed_cmd switches back, above); any of them changed since
+                changed += [i for i in torques if u[i] != prev[i]] or \
+                    [model.U_ACCELERATION if u[model.U_LON_SOURCE] == model.LON_ACCELERATION
+                     else model.U_BRAKE_TORQUE]
+            elif prev is not None:
+                changed += [i for i in torques if u[i] != prev[i]]
             # a step without a change runs only where the Session publishes (every decimation-th)
             if changed or k % session.decimation == 0:
                 yield k, [(names[i], float(u[i])) for i in changed]

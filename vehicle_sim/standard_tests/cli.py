@@ -249,7 +249,8 @@ def _do_job(i: int) -> list[TestRun] | str:
             if os.path.exists(bag):
                 shutil.rmtree(bag)
             if 'open_loop' in r.extra:
-                p = run_params(params, r.extra['open_loop'])
+                # (a test that changes the car, brake-stop's ABS, keeps it in extra['params'])
+                p = run_params(r.extra.get('params', params), r.extra['open_loop'])
                 record_inputs(p, applied_inputs(p, r.extra['open_loop']), bag)
             else:
                 car = r.extra.get('params')

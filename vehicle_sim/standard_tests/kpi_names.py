@@ -52,6 +52,16 @@ LANE_CHANGE = (
     'lateral_acceleration_peak', 'yaw_rate_peak', 'sideslip_angle_peak', 'entry_speed',
     'exit_speed', 'max_entry_speed')
 
+BRAKE_STOP = ('stopping_distance', 'mean_fully_developed_deceleration', 'brake_speed')
+BRAKING_IN_TURN = (
+    'yaw_rate_ratio', 'yaw_rate_difference', 'lateral_acceleration_ratio', 'curvature_ratio',
+    'sideslip_angle_difference', 'mean_deceleration', 'yaw_rate_initial',
+    'lateral_acceleration_initial', 'sideslip_angle_initial')
+POWER_OFF = (
+    'yaw_rate_change', 'yaw_rate_ratio', 'lateral_acceleration_change', 'sideslip_angle_change',
+    'mean_deceleration', 'yaw_rate_initial', 'lateral_acceleration_initial',
+    'sideslip_angle_initial')
+
 KPI_NAMES: dict[str, tuple[str, ...]] = {
     'iso4138-constant-radius': STEADY_STATE,
     'iso4138-constant-steer': STEADY_STATE,
@@ -68,4 +78,7 @@ KPI_NAMES: dict[str, tuple[str, ...]] = {
     'fmvss126-sine-with-dwell': SINE_WITH_DWELL,
     'iso3888-1': LANE_CHANGE,
     'iso3888-2': LANE_CHANGE,
+    'brake-stop': BRAKE_STOP,
+    'iso7975-braking-in-turn': BRAKING_IN_TURN,
+    'iso9816-power-off': POWER_OFF,
 }

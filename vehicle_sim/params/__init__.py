@@ -19,14 +19,16 @@ are per axle (both tyres added), N/rad.  Equation numbers refer to Pfeffer & Bra
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 import yaml
 
-from .constants import KMH, MAX_DEAD_TIME_STEPS
-from .errors import InvalidInput
+from ..constants import KMH, MAX_DEAD_TIME_STEPS
+from .longitudinal import longitudinal_specs
+from .relations import check_integrator_stability, check_relations, check_value  # noqa: F401
+from .spec import INF, MAX_CURVE_POINTS, ParameterError, Spec, _f, _torque_actuator  # noqa: F401
+from .tyre_specs import magic_formula_specs
 
 STEERING_MODELS = ('analytic', 'simple', 'complex')
 TYRE_MODELS = ('linear', 'magic_formula', 'load_linear')
@@ -39,80 +41,13 @@ SYNC_MODES = ('realtime', 'free', 'lockstep')
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
                    'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
                    'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd',
-                   'coast_cmd')
+                   'coast_cmd', 'drive_torque_cmd', 'brake_torque_cmd', 'acceleration_cmd')
 ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
 DRIVER_MODELS = ('hands_off', 'hands_on')
 # the node's ROS interface (docs/autoware.md): its own topics only, or Autoware's beside them
 INTERFACE_PROFILES = ('native', 'autoware')
-INF = math.inf
-MAX_CURVE_POINTS = 8  # boost-curve table size
-
-
-class ParameterError(InvalidInput):
-    """A parameter file or value is invalid. The message is one line naming the key."""
-
-
-@dataclass(frozen=True)
-class Spec:
-    name: str
-    kind: type          # float, int, bool, str, list (list of floats) or tuple (of strings)
-    default: Any        # None: required
-    unit: str
-    symbol: str
-    equation: str
-    doc: str
-    low: float = -INF   # inclusive unless low_open
-    high: float = INF
-    low_open: bool = False
-    choices: tuple = ()
-
-
-def _f(name, default, unit, symbol, equation, doc, low=-INF, high=INF, low_open=False):
-    return Spec(name, float, default, unit, symbol, equation, doc, low, high, low_open)
-
-
-def _torque_actuator(prefix: str, what: str, symbol: str, max_torque: float) -> list[Spec]:
-    """The four parameters of a torque actuator (vehicle_sim.steering.eps.actuator_update)."""
-    return [
-        _f(f'{prefix}_max_torque', max_torque, 'N m', f'T_{symbol},max', 'Sect. 5.3',
-           f'{what} torque limit; larger commands saturate at it', 0.0, 1e4, True),
-        _f(f'{prefix}_max_torque_rate', 0.0, 'N m/s', f'dT_{symbol},max', 'Sect. 5.3',
-           f'{what} torque rate limit; 0 = no limit', 0.0, 1e7),
-        _f(f'{prefix}_bandwidth', 0.0, 'Hz', f'f_{symbol}', 'Sect. 5.3',
-           f'{what} current-loop bandwidth as a first-order lag, time constant 1/(2 pi f); '
-           '0 = no lag', 0.0, 1e5),
-        _f(f'{prefix}_dead_time_steps', 0.0, 'steps', f'n_{symbol}', 'Sect. 5.3',
-           f'{what} dead time in whole physics steps (0..16)', 0.0, MAX_DEAD_TIME_STEPS),
-    ]
-
-
-# MF 5.2 coefficients (.tir names, lower case): default value (set A), unit, meaning
-_MF_DOCS = (
-    ('fnomin', 4850.0, 'N', 'nominal wheel load Fz0'),
-    ('unloaded_radius', 0.344, 'm', 'unloaded tyre radius R0 (scales the trail)'),
-    ('pcy1', 1.3507, '-', 'shape factor Cy'),
-    ('pdy1', 1.0489, '-', 'lateral friction muy at Fz0'),
-    ('pdy2', -0.18033, '-', 'variation of muy with load dfz'),
-    ('pey1', -0.0074722, '-', 'lateral curvature Ey at Fz0'),
-    ('pey2', -0.0063208, '-', 'variation of Ey with load'),
-    ('pky1', -21.92, '-', 'maximum cornering stiffness Kya / Fz0 (sign ignored)'),
-    ('pky2', 2.0012, '-', 'load at which Kya is maximal, / Fz0'),
-    ('qbz1', 10.904, '-', 'trail slope factor Bt at Fz0'),
-    ('qbz2', -1.8412, '-', 'variation of Bt with load'),
-    ('qbz3', -0.52041, '-', 'variation of Bt with load squared'),
-    ('qcz1', 1.2136, '-', 'trail shape factor Ct'),
-    ('qdz1', 0.093509, '-', 'trail peak Dt / R0 at Fz0 (t0 = Dt at zero slip)'),
-    ('qdz2', -0.0092183, '-', 'variation of Dt with load'),
-    ('qez1', -1.5697, '-', 'trail curvature Et at Fz0'),
-    ('qez2', 0.33394, '-', 'variation of Et with load'),
-    ('qez3', 0.0, '-', 'variation of Et with load squared'),
-    ('qez4', 0.26711, '-', 'variation of Et with slip (atan(Bt Ct alpha))'),
-    ('pty1', 2.1439, '-', 'peak relaxation length / R0 (used if tyres.relaxation_length is 0)'),
-    ('pty2', 1.9829, '-', 'load at the relaxation-length peak, / Fz0'),
-)
-
 
 # Upper bounds are plausibility limits, deliberately wide (a 100 t vehicle, a 20 m wheelbase, ten
 # times the stiffest tyre or steering part in use): they catch typos and unit slips (1e30 kg, a
@@ -148,6 +83,7 @@ SCHEMA: tuple[Spec, ...] = (
     _f('vehicle.air_density', 1.225, 'kg/m^3', 'rho', '5.11',
        'air density for the drag (ISO 2533 standard atmosphere at sea level, 15 deg C)',
        0.0, 5.0),
+    *longitudinal_specs(),
     # --- vehicle body outline (standard tests: ISO 3888 cone layout and gate checks) ---
     _f('vehicle.width', 1.8, 'm', 'w', 'ISO 3888',
        'overall body width (without mirrors): sets the ISO 3888 lane widths and the body corners '
@@ -174,9 +110,7 @@ SCHEMA: tuple[Spec, ...] = (
     Spec('tyres.magic_formula.match_linear', bool, True, '-', '', 'LKY, LTR',
          'scale the MF cornering stiffness (LKY per axle) and trail (LTR) so that at small slip '
          'the car equals its linear configuration (CaF, CaR, steering.pneumatic_trail)'),
-    *[_f('tyres.magic_formula.' + name, value, unit, name.upper(), 'MF 5.2',
-         doc + ' (default: MSC ADAMS pac2002_235_60R16.tir, TYRES.md set A)')
-      for name, value, unit, doc in _MF_DOCS],
+    *magic_formula_specs(),
     _f('road.friction', 1.0, '-', 'mu', 'LMUY',
        'road friction relative to the tyre data: scales the peak force and divides the trail '
        'slope Bt (magic_formula, load_linear; no effect on linear tyres); settable at run time '
@@ -469,199 +403,6 @@ class Params:
         return from_flat(merged, source='replace()')
 
 
-def check_value(name: str, value: Any, source: str = 'parameter') -> Any:
-    """Validate and normalise one value; raise ParameterError with a one-line message."""
-    spec = SPECS.get(name)
-    if spec is None:
-        close = [k for k in SPECS if k.split('.')[-1] == name.split('.')[-1]]
-        hint = f" (did you mean '{close[0]}'?)" if close else ''
-        raise ParameterError(f"{source}: unknown parameter '{name}'{hint}")
-    where = f"{source}: parameter '{name}'"
-    if spec.kind is bool:
-        if not isinstance(value, bool):
-            raise ParameterError(f'{where} must be true or false, got {value!r}')
-        return value
-    if spec.kind is str:
-        if not isinstance(value, str):
-            raise ParameterError(f'{where} must be a string, got {value!r}')
-        if spec.choices and value not in spec.choices:
-            raise ParameterError(f"{where} = {value!r} is not one of {', '.join(spec.choices)}")
-        return value
-    if spec.kind is tuple:
-        if not isinstance(value, (list, tuple)) or \
-                not all(isinstance(item, str) for item in value):
-            raise ParameterError(f'{where} must be a list of strings, got {value!r}')
-        for item in value:
-            if spec.choices and item not in spec.choices:
-                raise ParameterError(f"{where}: {item!r} is not one of {', '.join(spec.choices)}")
-        if len(set(value)) != len(value):
-            raise ParameterError(f'{where} lists a name twice: {list(value)}')
-        return tuple(value)
-    if spec.kind is list:
-        if not isinstance(value, (list, tuple)):
-            raise ParameterError(f'{where} must be a list of numbers, got {value!r}')
-        items = []
-        for item in value:
-            if isinstance(item, bool) or not isinstance(item, (int, float)) \
-                    or not math.isfinite(item):
-                raise ParameterError(f'{where} must be a list of finite numbers, got {value!r}')
-            items.append(float(item))
-        return tuple(items)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f'{where} must be a number [{spec.unit}], got {value!r}')
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f'{where} must be finite, got {value!r}')
-    too_low = value <= spec.low if spec.low_open else value < spec.low
-    if too_low or value > spec.high:
-        lo = '(' if spec.low_open else '['
-        raise ParameterError(f'{where} = {value:g} {spec.unit} is outside the allowed range '
-                             f'{lo}{spec.low:g}, {spec.high:g}]')
-    if name in WHOLE_NUMBERS and value != int(value):
-        raise ParameterError(f'{where} = {value:g} must be a whole number')
-    return value
-
-
-def _check_relations(flat: Mapping[str, Any], source: str) -> None:
-    for xs_name, ys_name in (('steering.boost_torque', 'steering.boost_assist'),
-                             ('steering.boost_speed', 'steering.boost_speed_factor')):
-        xs, ys = flat[xs_name], flat[ys_name]
-        if len(xs) != len(ys):
-            raise ParameterError(f"{source}: parameter '{ys_name}' needs one value per "
-                                 f"'{xs_name}' entry ({len(xs)}), got {len(ys)}")
-        if any(b <= a for a, b in zip(xs, xs[1:])) or any(x < 0 for x in xs):
-            raise ParameterError(f"{source}: parameter '{xs_name}' must be non-negative and "
-                                 f'strictly ascending, got {list(xs)}')
-    sigma = flat['tyres.relaxation_length']
-    if 0.0 < sigma < 0.05:
-        raise ParameterError(f"{source}: parameter 'tyres.relaxation_length' = {sigma:g} m must be "
-                             '0 (off) or at least 0.05 m')
-    if flat['steering.model'] == 'analytic':
-        for name, value in (('steering.assist_source', 'external'),
-                            ('steering.driver_model', 'hands_on'),
-                            ('steering.system', 'steer_by_wire')):
-            if flat[name] == value:
-                raise ParameterError(f"{source}: parameter '{name}' = {value!r} needs "
-                                     'steering.model simple or complex (the analytic level has '
-                                     'no steering dynamics)')
-    for name in ('steering.eps_dead_time_steps', 'steering.rack_actuator_dead_time_steps',
-                 'steering.feedback_dead_time_steps'):
-        if flat[name] != int(flat[name]):
-            raise ParameterError(f"{source}: parameter '{name}' = {flat[name]:g} must be a "
-                                 'whole number of steps')
-    if flat['tyres.model'] != 'linear' and flat['steering.model'] == 'analytic':
-        raise ParameterError(f"{source}: parameter 'tyres.model' = {flat['tyres.model']!r} needs "
-                             "steering.model simple or complex (the analytic level's closed "
-                             'forms are those of the linear tyre)')
-    for name in ('fnomin', 'unloaded_radius', 'pcy1', 'pky2', 'pty1', 'pty2'):
-        if flat['tyres.magic_formula.' + name] <= 0.0:
-            raise ParameterError(f"{source}: parameter 'tyres.magic_formula.{name}' must be > 0")
-    if flat['steering.caster_trail'] + flat['steering.pneumatic_trail'] <= 0.0:
-        raise ParameterError(f"{source}: parameters 'steering.caster_trail' + "
-                             "'steering.pneumatic_trail' must be > 0 (no aligning torque, 5.21)")
-    for name in ('steering.boost_torque', 'steering.boost_speed'):
-        if len(flat[name]) > MAX_CURVE_POINTS:
-            raise ParameterError(f"{source}: parameter '{name}' has {len(flat[name])} points, "
-                                 f'at most {MAX_CURVE_POINTS}')
-    if len(flat['steering.boost_torque']) == 1:
-        raise ParameterError(f"{source}: parameter 'steering.boost_torque' needs at least 2 "
-                             'points (or none)')
-    bt, ba = flat['steering.boost_torque'], flat['steering.boost_assist']
-    if bt and (bt[0] != 0.0 or ba[0] != 0.0):
-        raise ParameterError(f"{source}: parameter 'steering.boost_torque' must start at 0 with "
-                             'boost_assist 0 (the curve is odd-symmetric)')
-    if any(b < a for a, b in zip(ba, ba[1:])):
-        raise ParameterError(f"{source}: parameter 'steering.boost_assist' must not decrease, "
-                             f'got {list(ba)}')
-    if any(f < 0 for f in flat['steering.boost_speed_factor']):
-        raise ParameterError(f"{source}: parameter 'steering.boost_speed_factor' must be >= 0")
-    _check_lockstep(flat, source)
-
-
-def _check_lockstep(flat: Mapping[str, Any], source: str) -> None:
-    control, publish = flat['simulation.control_rate_hz'], flat['publish_rate_hz']
-    if control > 0.0:
-        ratio = publish / control
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ParameterError(f"{source}: parameter 'simulation.control_rate_hz' = "
-                                 f'{control:g} Hz must divide publish_rate_hz = {publish:g} Hz '
-                                 '(every control period ends on a published period)')
-    if len(flat['reference_path.points']) % 2:
-        raise ParameterError(f"{source}: parameter 'reference_path.points' needs x, y pairs, "
-                             f"got {len(flat['reference_path.points'])} values")
-    if flat['simulation.sync'] == 'lockstep' and not flat['simulation.lockstep_topics']:
-        raise ParameterError(f"{source}: parameter 'simulation.lockstep_topics' must name at "
-                             'least one command topic when simulation.sync is lockstep')
-
-
-RK4_STABLE_STEP = 2.5   # h*|lambda| bound, inside RK4's stability limit (2.78 real, 2.83 imaginary)
-END_STOP_OMEGA = 2.0 * math.pi * 25.0   # rad/s, the rack end stop's mode (model/layout.py)
-
-
-def _check_integrator_stability(flat: Mapping[str, Any], source: str,
-                                changed: tuple[str, ...] = ()) -> None:
-    """Reject parameter sets whose fastest mode the fixed-step RK4 cannot integrate.
-
-    |lambda| of each degree of freedom is bounded by (damping / inertia) + sqrt(stiffness /
-    inertia), with every stiffness and damping acting on it (torsion bar, axle, assist, friction
-    pre-sliding, end stop; for the vehicle the tyres at the lowest dynamic speed v_kin/2).
-    """
-    h = 1.0 / flat['simulation.physics_rate_hz']
-    if None in (flat.get('vehicle.mass'), flat.get('steering.ratio')):
-        return
-    m, Iz = flat['vehicle.mass'], flat['vehicle.yaw_inertia']
-    lF, lR = flat['vehicle.cg_to_front_axle'], flat['vehicle.cg_to_rear_axle']
-    CF, CR = flat['tyres.cornering_stiffness_front'], flat['tyres.cornering_stiffness_rear']
-    v = 0.5 * flat['vehicle.kinematic_speed']
-    # (the parameter a message names, the mode's rate in 1/s, the prefixes of those entering it)
-    modes: list[tuple[str, float, tuple[str, ...]]] = [
-        ('vehicle.mass', (CF + CR) / (m * v) + (CF * lF ** 2 + CR * lR ** 2) / (Iz * v),
-         ('vehicle.', 'tyres.cornering_stiffness'))]
-    if flat['steering.model'] != 'analytic':
-        iS, AS = flat['steering.ratio'], flat['steering.assist_ratio']
-        boost_t, boost_a = flat['steering.boost_torque'], flat['steering.boost_assist']
-        slopes = [(a1 - a0) / (t1 - t0) for t0, t1, a0, a1 in
-                  zip(boost_t, boost_t[1:], boost_a, boost_a[1:])]
-        gain = max([AS] + [1.0 + g * max(flat['steering.boost_speed_factor'] or (1.0,))
-                           for g in slopes])
-        friction = flat['steering.model'] == 'complex'
-        zeta = flat['steering.presliding_damping_ratio']
-        JH, JR = flat['steering.wheel_inertia'], flat['steering.rack_inertia']
-        s0H = flat['steering.column_friction'] / flat['steering.column_presliding_angle'] \
-            if friction else 0.0
-        s0R = flat['steering.rack_friction'] / flat['steering.rack_presliding_angle'] \
-            if friction else 0.0
-        CT = flat['steering.torsion_bar_stiffness']
-        column = (flat['steering.wheel_damping'] + 2.0 * zeta * math.sqrt(s0H * JH)) / JH + \
-            math.sqrt((CT + s0H) / JH)
-        rack_stiffness = CT * iS ** 2 * gain + flat['steering.axle_stiffness'] + s0R
-        rack = (flat['steering.rack_damping'] + 2.0 * zeta * math.sqrt(s0R * JR)) / JR + \
-            1.4 * END_STOP_OMEGA + math.sqrt(rack_stiffness / JR + END_STOP_OMEGA ** 2)
-        if flat['steering.driver_model'] == 'hands_on':
-            J = JH + flat['steering.driver_arm_inertia']
-            column = (flat['steering.wheel_damping'] + flat['steering.driver_arm_damping']
-                      + 2.0 * zeta * math.sqrt(s0H * J)) / J + \
-                math.sqrt((CT + s0H + flat['steering.driver_arm_stiffness']) / J)
-        if flat['steering.system'] == 'steer_by_wire':
-            w = 2.0 * math.pi * flat['steering.rack_actuator_bandwidth']   # the position loop
-            rack += 2.0 * flat['steering.rack_actuator_damping_ratio'] * w + w
-        modes += [('steering.wheel_inertia', column, ('steering.',)),
-                  ('steering.rack_inertia', rack, ('steering.',))]
-    sigma = flat['tyres.relaxation_length']
-    if sigma > 0.0:
-        modes.append(('tyres.relaxation_length', 100.0 / sigma, ()))   # v/sigma at 100 m/s
-    for name, lam, enters in modes:
-        if h * lam > RK4_STABLE_STEP:
-            # name the parameter the caller set, if one of them enters this mode
-            name = next((c for c in changed if c in SPECS and c != 'simulation.physics_rate_hz'
-                         and c.startswith(enters) and SPECS[c].kind is float), name)
-            raise ParameterError(
-                f"{source}: parameter '{name}' = {flat[name]:.6g} {SPECS[name].unit} makes a "
-                f"mode too fast for simulation.physics_rate_hz = {1.0 / h:g} Hz (h*|lambda| = "
-                f'{h * lam:.3g} > {RK4_STABLE_STEP}, RK4 may be unstable): change it or raise '
-                'simulation.physics_rate_hz')
-
-
 def from_flat(flat: Mapping[str, Any], source: str = 'parameters',
               changed: tuple[str, ...] = ()) -> Params:
     """Build Params from dotted names; missing names take their defaults. changed: the names
@@ -687,8 +428,8 @@ def from_checked(values: Mapping[str, Any], source: str = 'parameters',
                  changed: tuple[str, ...] = ()) -> Params:
     """Params from checked_values' dict (every name, each value checked alone): checks the
     relations between them and the integrator's stability, then builds the groups."""
-    _check_relations(values, source)
-    _check_integrator_stability(values, source, changed)
+    check_relations(values, source)
+    check_integrator_stability(values, source, changed)
     groups: dict[str, dict[str, Any]] = {g: {} for g in GROUPS}
     node = {}
     for name, group, attr in _FIELDS:
