@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from . import tyres
-from .lane_math import atan, cos_sin
+from .lane_math import LANE_JIT, atan, cos_sin
 
 # .tir names (lower case) of the packed vector, in order (fnomin and R0 again: the block is
 # self-contained)
@@ -59,7 +59,7 @@ NC = len(COEFFICIENTS)
 C_INV_FNOMIN, C_INV_PCX1 = NC, NC + 1          # derived: fewer divisions in the kernels
 NPACK = NC + 2
 KAPPA_MAX = 10.0          # |kappa| clamp (a wheel spinning at 11 times the road speed)
-_LANE = dict(forceinline=True, error_model='numpy')
+_LANE = LANE_JIT
 
 
 def coefficients(values: dict) -> np.ndarray:

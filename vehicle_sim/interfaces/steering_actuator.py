@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from typing import Any
 
-# the model commands a tyre-angle command can become (keys of session.COMMAND_TOPICS)
+# the model commands a tyre-angle command can become (keys of topics.COMMAND_TOPICS)
 ROAD_WHEEL_ANGLE = 'road_wheel_angle_cmd'
 STEERING_WHEEL_ANGLE = 'steering_wheel_angle_cmd'
 SPEED = 'speed_cmd'

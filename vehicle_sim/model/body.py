@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import numba
 
+from ..lane_math import LANE_JIT
 from ..lane_math import atan as _atan
 from ..lane_math import cos_sin as _cos_sin
 from . import longitudinal as _lon
 from .layout import *  # noqa: F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, limits)
 
-_LANE = dict(forceinline=True, error_model='numpy')
+_LANE = LANE_JIT
 
 
 @numba.njit(**_LANE)

@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import numba
 
+from ..lane_math import LANE_JIT
 from .layout import *  # noqa: F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, limits)
 
-_LANE = dict(forceinline=True, error_model='numpy')
+_LANE = LANE_JIT
 INV_GRAVITY = 1.0 / GRAVITY  # noqa: F405
 ABS_RATE = 200.0      # 1/s, how fast the ideal ABS brings the wheel speed to its target
 

@@ -37,7 +37,7 @@ RECORD_FAILURE_ACTIONS = ('exit', 'continue')
 BAG_COMPRESSIONS = ('zstd', 'lz4', 'none')
 WHOLE_NUMBERS = ('bag_compression_level',)      # number parameters that must be integers
 SYNC_MODES = ('realtime', 'free', 'lockstep')
-# the command topics lockstep can wait for (the keys of session.COMMAND_TOPICS)
+# the command topics lockstep can wait for (the keys of topics.COMMAND_TOPICS)
 LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
                    'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
                    'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd',

@@ -38,7 +38,8 @@ STANDSTILL = 0.01          # m/s: a car slower than this stands
 
 def path_length(series: Series) -> np.ndarray:
     """The path length (m) from the log's start at every sample, from the CG positions."""
-    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(series.x), np.diff(series.y)))])
+    steps = np.hypot(np.diff(series.signal('x')), np.diff(series.signal('y')))
+    return np.concatenate([[0.0], np.cumsum(steps)])
 
 
 def _crossing(s: np.ndarray, v: np.ndarray, level: float) -> float:
@@ -56,7 +57,7 @@ def evaluate_stop(series: Series, start_time: float = 1.0) -> dict:
     sel = series.t >= start_time - 1e-9
     if not np.any(sel):
         raise KpiError(f'the log ends before the brake onset at {start_time:g} s')
-    t, v = series.t[sel], series.speed[sel]
+    t, v = series.t[sel], series.signal('speed')[sel]
     s = path_length(series)[sel]
     s = s - s[0]
     v0 = float(v[0])

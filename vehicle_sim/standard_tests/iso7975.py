@@ -49,11 +49,11 @@ def at(t: np.ndarray, y: np.ndarray, when: float) -> float:
 def turn_kpis(series: Series, t0: float, measure_time: float) -> dict:
     """The state at t0 and its changes at t0 + measure_time (shared with ISO 9816)."""
     tn = t0 + measure_time
-    r0, rn = at(series.t, series.yaw_rate, t0), at(series.t, series.yaw_rate, tn)
-    a0, an = (at(series.t, series.lateral_acceleration, t0),
-              at(series.t, series.lateral_acceleration, tn))
-    b0, bn = at(series.t, series.sideslip_angle, t0), at(series.t, series.sideslip_angle, tn)
-    v0, vn = at(series.t, series.speed, t0), at(series.t, series.speed, tn)
+    r0, rn = at(series.t, series.signal('yaw_rate'), t0), at(series.t, series.signal('yaw_rate'), tn)
+    a0, an = (at(series.t, series.signal('lateral_acceleration'), t0),
+              at(series.t, series.signal('lateral_acceleration'), tn))
+    b0, bn = at(series.t, series.signal('sideslip_angle'), t0), at(series.t, series.signal('sideslip_angle'), tn)
+    v0, vn = at(series.t, series.signal('speed'), t0), at(series.t, series.signal('speed'), tn)
     if abs(r0) < 1e-6 or abs(a0) < 1e-6 or v0 <= 0.0:
         raise KpiError(f'no turn at t0 = {t0:g} s (yaw rate {r0:g} rad/s, ay {a0:g} m/s^2)')
     return {'r0': r0, 'rn': rn, 'a0': a0, 'an': an, 'b0': b0, 'bn': bn, 'v0': v0, 'vn': vn}
