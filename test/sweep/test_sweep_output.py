@@ -95,9 +95,9 @@ def test_one_line_before_the_batch_kernel_compiles(tmp_path, monkeypatch):
 
 def test_kernel_cached_asks_numba():
     """After a run_batch_outputs call the kernel is compiled and cached (cache=True)."""
-    from vehicle_sim.model import integrate
+    from vehicle_sim.model import batch
     from vehicle_sim.sweep import procedures
     procedures.run_rows({'test': 'step_steer', 'options': {'duration': 0.02}, 'base':
                          params.flat_from_yaml_text(open(DEFAULT).read()), 'car': [0],
                          'speed': [20.0], 'columns': {}})
-    assert execute.kernel_cached(integrate.run_batch_outputs) is True
+    assert execute.kernel_cached(batch.run_batch_outputs) is True

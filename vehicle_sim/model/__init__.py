@@ -14,7 +14,8 @@ its single runs bit for bit). The subpackage:
 * dynamics.py   the equations of motion per lane: steering torques, tyre forces, friction,
                 dx/dt, the outputs
 * integrate.py  the once-per-step actuator update, RK4 and commit; derivatives(), step(),
-                run(), run_batch(), run_batch_outputs(), outputs(), Simulator
+                run(), outputs(), Simulator
+* batch.py      many vehicles per call on the same lanes: run_batch(), run_batch_outputs()
 * kernel_cache.py  numba's cache stamp over every file the kernels compile (not only their own)
 
 Everything public is importable from here (`from vehicle_sim import model; model.run(...)`).
@@ -22,4 +23,5 @@ Everything public is importable from here (`from vehicle_sim import model; model
 from . import kernel_cache  # noqa: F401  (before the kernels: their cache locator)
 from .layout import *  # noqa: F401,F403  (the index: X_*, U_*, P_*, Y_*, STATUS_*, pack, ...)
 from .integrate import (BLOCK, L_K, L_ROWS, L_XT, Simulator, derivatives,  # noqa: F401
-                        outputs, run, run_batch, run_batch_outputs, step)
+                        outputs, run, step)
+from .batch import run_batch, run_batch_outputs  # noqa: F401

@@ -124,8 +124,8 @@ def compile_notice(study: Study, stream=None) -> Optional[str]:
     like a hang. tools/bootstrap.sh fills the cache (tools/warm_numba_cache.py)."""
     if not any(procedures.is_batchable(t.name) for t in study.tests):
         return None
-    from ..model import integrate
-    if kernel_cached(integrate.run_batch_outputs) is not False:
+    from ..model import batch
+    if kernel_cached(batch.run_batch_outputs) is not False:
         return None
     line = ('vehicle_sim_sweep: compiling the batch kernel (model.run_batch_outputs) on first use '
             'after an install or a model change: a few minutes, cached afterwards '
