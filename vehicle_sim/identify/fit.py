@@ -48,6 +48,12 @@ class NotConverged(InvalidInput):
 STEP = 1e-4                  # theta step of the finite differences (relative to the base value)
 PENALTY = 1e3                # a rejected car's residual: this times that of predicting zero
 NOISE_FLOOR = 1e-12          # the least sigma_s, relative to the signal's RMS (noise-free data)
+# the intervals assume white residuals: above this lag-1 autocorrelation (white noise of a
+# 1000-sample record gives |rho_1| ~ 0.03) the residual is a systematic misfit, not noise
+WHITENESS_LIMIT = 0.5
+# ... where the residual matters: its RMS at least this fraction of sigma_s (an exact fit of
+# noise-free data leaves round-off, which need not be white and bounds nothing)
+WHITENESS_LEVEL = 0.1
 PASSES = 4                   # fits at most (the first with restarts)
 SIGMA_SETTLED = 0.05         # relative change of every sigma_s that ends the passes
 START_FACTORS = (0.7, 1.4)   # the restarts: each car parameter times these (clipped to bounds)
@@ -342,6 +348,41 @@ def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
             sums.setdefault(s, []).append(part)
             i += n
     return {s: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for s, v in sums.items()}
+
+
+def lag1_autocorrelation(parts: Sequence[np.ndarray]) -> float:
+    """The lag-1 autocorrelation of residual records taken together: sum over the records of
+    (r_k - mean)(r_k+1 - mean) over the sum of (r_k - mean)^2 (0 for white noise, cos(w dt) for a
+    sampled sinusoid, 0 where there is no variance)."""
+    num = den = 0.0
+    for r in parts:
+        d = np.asarray(r, dtype=float) - float(np.mean(r))
+        num += float(np.dot(d[:-1], d[1:]))
+        den += float(np.dot(d, d))
+    return num / den if den > 0.0 else 0.0
+
+
+def residual_whiteness(fit: Fit, solution: Solution) -> list[str]:
+    """A warning for each fitted signal whose residual at the solution is no white noise (a
+    misfit of the model or of the replayed input): its intervals are then too narrow."""
+    parts: dict[str, list] = {}
+    residual = solution.residual
+    assert residual is not None, 'run_fit returns a start that ran (a finite cost)'
+    i = 0
+    for e in fit.experiments:
+        for s in e.outputs:
+            n = len(e.t)
+            parts.setdefault(s, []).append(residual[i:i + n])     # in units of sigma_s
+            i += n
+    out = []
+    for s, v in parts.items():
+        level = float(np.sqrt(np.mean(np.concatenate(v) ** 2)))
+        rho = lag1_autocorrelation(v)
+        if level >= WHITENESS_LEVEL and rho > WHITENESS_LIMIT:
+            out.append(f'{s}: the residual is not white noise (lag-1 autocorrelation {rho:.2f}): '
+                       'the model or the replayed input misfits systematically, so the 95 % '
+                       'intervals are too narrow (docs/identification.md)')
+    return out
 
 
 def run_fit(experiments: Sequence[Experiment], unknowns: Sequence[Unknown], base: Params,

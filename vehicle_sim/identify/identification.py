@@ -162,7 +162,8 @@ def identify(records: Sequence[str], params: 'str | Params', fit: Sequence[str],
         per, trace = _compare(fit_, e, solution.theta, sims[0])
         validation[e.source] = per
         vtraces.append(trace)
-    warnings = list(judged.warnings) + notes + _start_notes(fit_, solution)
+    warnings = (list(judged.warnings) + notes + _start_notes(fit_, solution)
+                + _fit.residual_whiteness(fit_, solution))
     return Identification(
         names=[u.name for u in unknowns], kinds=[u.kind for u in unknowns],
         initial=[u.initial for u in unknowns], values=[float(v) for v in values],
