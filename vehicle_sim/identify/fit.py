@@ -335,19 +335,25 @@ def difference_noise(experiments: Sequence[Experiment], signal: str) -> float:
     return float(np.std(d) / np.sqrt(6.0)) if len(d) else 0.0
 
 
-def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
-    """The RMS of each signal's residual (SI units) over every record at the solution."""
-    sums: dict[str, list] = {}
+def _residual_parts(fit: Fit, solution: Solution) -> dict[str, list[np.ndarray]]:
+    """Each signal's weighted residual at the solution (in units of its sigma_s), a part per
+    record, cut out of the residual vector in its order (record by record, signal by signal)."""
+    parts: dict[str, list] = {}
     residual = solution.residual
     assert residual is not None, 'run_fit returns a start that ran (a finite cost)'
     i = 0
     for e in fit.experiments:
         for s in e.outputs:
             n = len(e.t)
-            part = residual[i:i + n] * fit.sigma[s]
-            sums.setdefault(s, []).append(part)
+            parts.setdefault(s, []).append(residual[i:i + n])
             i += n
-    return {s: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for s, v in sums.items()}
+    return parts
+
+
+def residual_rms(fit: Fit, solution: Solution) -> dict[str, float]:
+    """The RMS of each signal's residual (SI units) over every record at the solution."""
+    return {s: float(np.sqrt(np.mean((np.concatenate(v) * fit.sigma[s]) ** 2)))
+            for s, v in _residual_parts(fit, solution).items()}
 
 
 def lag1_autocorrelation(parts: Sequence[np.ndarray]) -> float:
@@ -365,17 +371,8 @@ def lag1_autocorrelation(parts: Sequence[np.ndarray]) -> float:
 def residual_whiteness(fit: Fit, solution: Solution) -> list[str]:
     """A warning for each fitted signal whose residual at the solution is no white noise (a
     misfit of the model or of the replayed input): its intervals are then too narrow."""
-    parts: dict[str, list] = {}
-    residual = solution.residual
-    assert residual is not None, 'run_fit returns a start that ran (a finite cost)'
-    i = 0
-    for e in fit.experiments:
-        for s in e.outputs:
-            n = len(e.t)
-            parts.setdefault(s, []).append(residual[i:i + n])     # in units of sigma_s
-            i += n
     out = []
-    for s, v in parts.items():
+    for s, v in _residual_parts(fit, solution).items():
         level = float(np.sqrt(np.mean(np.concatenate(v) ** 2)))
         rho = lag1_autocorrelation(v)
         if level >= WHITENESS_LEVEL and rho > WHITENESS_LIMIT:
