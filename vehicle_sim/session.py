@@ -45,7 +45,8 @@ ROS-free: any object with these methods will do):
   recorder  a BagRecorder: write(topic, type_name, cdr_bytes, log_time_ns),
             write_metadata(name, dict[str,str]); an exception or a non-empty `.error` stops
             recording, never the simulation.
-  on_frame  callable(k, stamp_ns, y, u) at every publish boundary (numeric outputs, no ROS).
+  on_frame  callable(k, stamp_ns, y, u) at every publish boundary (numeric outputs, no ROS);
+            more listeners join with add_frame_listener (the live view, the Autoware reports).
   on_recorder_error  callable(message) called once when recording stops (the node logs it at
             ERROR); the message is the recorder's one line, e.g. 'recording stopped: cannot
             write bags/run1/run1_0.mcap: No space left on device'.
@@ -134,7 +135,9 @@ class Session:
             self._initial_state = x0
             self.sim.x = x0.copy()
             self.sim.u = model.inputs(speed=x0[model.X_SPEED])
-        self.codec, self.recorder, self.publish, self.on_frame = codec, recorder, publish, on_frame
+        self.codec, self.recorder, self.publish = codec, recorder, publish
+        self._frame_listeners: list[Callable[[int, int, np.ndarray, np.ndarray], None]] = (
+            [] if on_frame is None else [on_frame])
         self.topic_names = {k: (v[0] if v[0].startswith('/') else '/' + v[0])
                             for k, v in TOPICS.items()}
         self.topic_names.update(topic_names or {})
@@ -181,6 +184,11 @@ class Session:
             'params_yaml': params_yaml(params),
             'initial_state': json.dumps([float(v) for v in self.sim.x]),
             'start_step': '0'})
+
+    def add_frame_listener(self, listener: Callable[[int, int, np.ndarray, np.ndarray], None]
+                           ) -> None:
+        """Call listener(k, stamp_ns, y, u) at every publish boundary, after those before it."""
+        self._frame_listeners.append(listener)
 
     def warm_up(self) -> None:
         """Load/compile the numba kernels on scratch copies (so the first period is not late)."""
@@ -422,8 +430,8 @@ class Session:
         if self.status & model.STATUS_BEYOND_LINEAR_RANGE and self.left_linear_range_at is None:
             self.left_linear_range_at = t_ns * 1e-9
         self.publishes += 1
-        if self.on_frame is not None:
-            self.on_frame(k, t_ns, self._y, u)
+        for listener in self._frame_listeners:
+            listener(k, t_ns, self._y, u)
         errors = None
         if self.reference_path is not None:
             x = self.sim.x

@@ -56,13 +56,7 @@ class AutowareInterface:
             self.subscriptions.append(node.create_subscription(
                 classes[type_name], topic,
                 lambda msg, attr=attr: self.ack.set(attr, msg.command), command_qos))
-        previous = self.session.on_frame
-
-        def on_frame(k, stamp_ns, y, u):
-            if previous is not None:
-                previous(k, stamp_ns, y, u)
-            self.on_frame(stamp_ns, y)
-        self.session.on_frame = on_frame
+        self.session.add_frame_listener(lambda k, stamp_ns, y, u: self.on_frame(stamp_ns, y))
 
     def _on_control(self, msg) -> None:
         self.node.submit_drive(

@@ -5,7 +5,7 @@ The node makes one after its publishers exist and forwards every published outpu
     self.live = LiveView(self, self.session, topic_types)   # in VehicleSimNode.__init__
     self.live.forward(name, msg_or_cdr)                      # in VehicleSimNode._publish
 
-The pacing thread only hands over numbers: at each publish boundary (Session.on_frame) the state
+The pacing thread only hands over numbers: at each publish boundary (a Session frame listener) the state
 drawn is copied and the path extended (a point every PATH_SPACING m). Markers, joint_states and
 /tf are built and published by a wall-clock timer at LIVE_RATE_HZ on the executor's thread, each
 stamped with the simulation time of the state it draws, so the live view costs the pacing nothing
@@ -108,13 +108,7 @@ class LiveView:
                 self.foxglove.add_channel('/tf', robot.TF_TYPE)
                 node.get_logger().info(f'Foxglove live view on ws://{p.foxglove.host}:'
                                        f'{self.foxglove.port}')
-        previous = session.on_frame
-
-        def on_frame(k, stamp_ns, y, u):
-            if previous is not None:
-                previous(k, stamp_ns, y, u)
-            self.on_frame(k, stamp_ns, y, u)
-        session.on_frame = on_frame
+        session.add_frame_listener(self.on_frame)
         self._timer = node.create_timer(1.0 / LIVE_RATE_HZ, self.publish)
 
     # ----- pacing thread -----
