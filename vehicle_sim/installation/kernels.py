@@ -25,12 +25,14 @@ def _node_kernels():
     return (model.run, model.outputs)
 
 
-def _cached(dispatcher) -> bool | None:
-    """True when numba's on-disk cache holds a compilation of dispatcher for this CPU; None when
-    that cannot be told (no cache, another numba's internals)."""
+def kernel_cached(dispatcher) -> bool | None:
+    """True when this process loaded dispatcher from numba's on-disk cache or that cache holds a
+    compilation of it for this CPU; None when that cannot be told (no cache, another numba's
+    internals)."""
     try:
-        cache = dispatcher._cache
-        index = cache._cache_file._load_index()
+        if dispatcher.stats.cache_hits:
+            return True
+        index = dispatcher._cache._cache_file._load_index()
         magic = dispatcher.targetctx.codegen().magic_tuple()
     except Exception:  # noqa: BLE001 - numba internals: unknown is an answer
         return None
@@ -40,7 +42,7 @@ def _cached(dispatcher) -> bool | None:
 def node_kernels_cached() -> bool | None:
     """Will the node's first start load its kernels (True), compile them (False), or cannot it
     be told (None)?"""
-    states = [_cached(k) for k in _node_kernels()]
+    states = [kernel_cached(k) for k in _node_kernels()]
     if None in states:
         return None
     return all(states)

@@ -32,6 +32,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ..installation.kernels import kernel_cached
 from ..progress import Progress
 from . import procedures
 from .sampling import design
@@ -107,15 +108,6 @@ def make_batches(study: Study) -> tuple[list[Batch], dict, list[str]]:
             ).encode()).hexdigest()
             batches.append(Batch(len(batches), key, payload, len(c)))
     return batches, columns, names
-
-
-def kernel_cached(dispatcher) -> Optional[bool]:
-    """Whether numba's on-disk cache holds a compiled version of `dispatcher` for the current
-    sources (None where numba's cache cannot be asked: its internals changed)."""
-    try:
-        return bool(dispatcher.stats.cache_hits) or bool(dispatcher._cache._cache_file._load_index())
-    except Exception:     # noqa: BLE001  (private numba API: never let it stop a study)
-        return None
 
 
 def compile_notice(study: Study, stream=None) -> Optional[str]:
