@@ -38,14 +38,14 @@ sys.path.insert(0, ROOT)
 
 from vehicle_sim import model, params as _params  # noqa: E402
 from vehicle_sim.identify import identify  # noqa: E402
+from vehicle_sim.identify.experiment import OUTPUT_INDEX  # noqa: E402
 from vehicle_sim.identify.fit import START_FACTORS  # noqa: E402
 
 NAMES = ('tyres.cornering_stiffness_front', 'tyres.cornering_stiffness_rear',
          'vehicle.yaw_inertia', 'vehicle.mass')
 NOISE = {'yaw_rate': 0.005, 'lateral_acceleration': 0.05, 'sideslip_angle': 0.002,
          'steering_wheel_torque': 0.05}
-OUTS = {'yaw_rate': model.Y_YAW_RATE, 'lateral_acceleration': model.Y_LAT_ACC,
-        'sideslip_angle': model.Y_SIDESLIP, 'steering_wheel_torque': model.Y_SW_TORQUE}
+OUTS = {s: OUTPUT_INDEX[s] for s in NOISE}
 SPEED = 80.0 / 3.6
 
 
@@ -146,7 +146,7 @@ def main() -> None:
             res = identify([csv_path], base, list(NAMES), noise=NOISE)
             t1 = time.perf_counter()
             print(f'vehicle_sim.identify: {t1 - t0:.2f} s wall (converged {res.converged}; '
-                  f'{len(NAMES) and 1 + len(START_FACTORS)} starts side by side)')
+                  f'{1 + len(START_FACTORS)} starts side by side)')
             for n, v, s in zip(res.names, res.values, res.std):
                 print(f'    {n:34s} {v:12.6g}  truth {flat[n]:12.6g}  '
                       f'({(v / flat[n] - 1) * 100:+.3f} %, std {s if s is None else f"{s:.3g}"})')

@@ -133,7 +133,10 @@ def identify(records: Sequence[str], params: 'str | Params', fit: Sequence[str],
     # a signal named by --outputs or mapped by --map must be there; the others where present
     need = [input_signal, 'speed'] + list(outputs or (s for s in DEFAULT_OUTPUTS
                                                          if s in mapping))
-    series = _read_all(records, need, mapping)
+    # the first record is read once: where it lacks a needed signal, reading it again with
+    # `need` raises the reader's own one line naming every missing one
+    series = ([(records[0], first)] if not first.missing(need) else
+              _read_all(records[:1], need, mapping)) + _read_all(records[1:], need, mapping)
     out = _outputs(series, outputs, input_signal)
     unknowns = resolve(list(fit), base, (input_signal, 'speed'), out)
     experiments = [Experiment(p, s, base, input_signal, out, settle) for p, s in series]
