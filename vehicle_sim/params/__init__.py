@@ -25,6 +25,7 @@ from typing import Any, Mapping
 import yaml
 
 from ..constants import KMH, MAX_DEAD_TIME_STEPS
+from ..topics import COMMAND_TOPICS
 from .longitudinal import longitudinal_specs
 from .relations import check_integrator_stability, check_relations, check_value  # noqa: F401
 from .spec import INF, MAX_CURVE_POINTS, ParameterError, Spec, _f, _torque_actuator  # noqa: F401
@@ -37,11 +38,8 @@ RECORD_FAILURE_ACTIONS = ('exit', 'continue')
 BAG_COMPRESSIONS = ('zstd', 'lz4', 'none')
 WHOLE_NUMBERS = ('bag_compression_level',)      # number parameters that must be integers
 SYNC_MODES = ('realtime', 'free', 'lockstep')
-# the command topics lockstep can wait for (the keys of topics.COMMAND_TOPICS)
-LOCKSTEP_TOPICS = ('steering_wheel_angle_cmd', 'steering_wheel_torque_cmd', 'speed_cmd',
-                   'rear_steer_angle_cmd', 'disturbance', 'road_friction_cmd',
-                   'eps_motor_torque_cmd', 'road_wheel_angle_cmd', 'feedback_torque_cmd',
-                   'coast_cmd', 'drive_torque_cmd', 'brake_torque_cmd', 'acceleration_cmd')
+# the command topics lockstep can wait for: every command topic the Session takes
+LOCKSTEP_TOPICS = tuple(COMMAND_TOPICS)
 ASSIST_SOURCES = ('internal', 'external')
 STEERING_SYSTEMS = ('mechanical', 'steer_by_wire')
 EPS_TYPES = ('column', 'rack')
