@@ -20,7 +20,7 @@ _MODEL = os.path.join(_PACKAGE, 'model')
 def kernel_sources() -> list[str]:
     """The files the model's kernels are compiled from (what their cache stamp covers)."""
     files = [os.path.join(_PACKAGE, name) for name in ('tyres.py', 'tyre_longitudinal.py',
-                                                        'lane_math.py',
+                                                        'lane_math.py', 'constants.py',
                                                         os.path.join('params', 'spec.py'))]
     for folder in (_MODEL, os.path.join(_PACKAGE, 'steering')):
         files += [os.path.join(folder, name) for name in os.listdir(folder)
